@@ -1,0 +1,1 @@
+"""Client side (importable without casadi)."""

@@ -1,0 +1,1 @@
+"""Server side: robot model, kinematics and the compiled PDQ solver."""

@@ -1,0 +1,161 @@
+"""Build once, run often: the symbolic PCC model in CasADi, generated to C with the solver
+iteration, compiled by the system C compiler and cached on disk.
+
+The cache key covers everything the machine code depends on: section lengths and bending limits,
+the casadi version, the driver source, the compiler and its flags. A second start with the same
+key loads the cached library without compiling; a changed geometry compiles a new one.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import platform
+import shutil
+import subprocess
+import tempfile
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+from .errors import SolverBuildError
+from .robot import RobotModel
+
+CACHE_ENV = "PDQIK_CACHE_DIR"
+CC_ENV = "CC"
+CFLAGS = ("-O3", "-fPIC", "-shared", "-fno-math-errno", "-std=gnu11")
+# Rows of the constraint: the vector parts of the real and the dual quaternion. The scalar parts
+# follow from unit norm and r.d = 0, so all 8 rows are redundant (and confuse the SQP).
+CONSTRAINT_ROWS = (1, 2, 3, 5, 6, 7)
+_BUILD_FORMAT = "pdqik-codegen-2"  # bump when the generated code's shape changes
+
+
+@dataclass(frozen=True)
+class BuildInfo:
+    """Where the compiled solver came from.
+
+    Attributes:
+        library_path: The shared library loaded.
+        key: The cache key (hex).
+        compiled: True when this call compiled it, False when it came from the cache.
+        compile_seconds: Time spent generating and compiling, s (0 when cached).
+    """
+
+    library_path: Path
+    key: str
+    compiled: bool
+    compile_seconds: float
+
+
+def cache_dir() -> Path:
+    """The cache folder: $PDQIK_CACHE_DIR, else $XDG_CACHE_HOME/pdqik, else ~/.cache/pdqik."""
+    if os.environ.get(CACHE_ENV):
+        return Path(os.environ[CACHE_ENV])
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "pdqik"
+
+
+def _compiler() -> str:
+    cc = os.environ.get(CC_ENV) or shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
+    if not cc:
+        raise SolverBuildError("no C compiler found (tried $CC, cc, gcc, clang); install one, e.g. "
+                               "'apt-get install gcc', or set CC to its path")
+    return cc
+
+
+def _driver_source() -> str:
+    return resources.files("pdqik.server").joinpath("csrc/pdq_driver.c").read_text(encoding="utf-8")
+
+
+def build_key(robot: RobotModel, cc: str | None = None) -> str:
+    """Cache key for a robot's compiled solver (hex, 20 characters)."""
+    import casadi
+
+    parts = [_BUILD_FORMAT, robot.geometry_key(), casadi.__version__, _driver_source(),
+             cc or _compiler(), " ".join(CFLAGS), platform.machine()]
+    return hashlib.sha256("\n".join(parts).encode()).hexdigest()[:20]
+
+
+def _functions(robot: RobotModel) -> list:
+    """The three generated model functions, each (x, qdes) -> (q, c, J)."""
+    import casadi as ca
+
+    from .dual_quaternion import dq_conj, dq_mul, quat_conj, quat_mul
+    from .kinematics import chain_dq_symbolic
+
+    nx = 2 * robot.n_sections
+    x, qd = ca.SX.sym("x", nx), ca.SX.sym("qdes", 8)
+    q = chain_dq_symbolic(x, robot.lengths_mm())
+    qdl = [qd[k] for k in range(8)]
+    sub = ca.vertcat(*[q[k] - qdl[k] for k in CONSTRAINT_ROWS])
+    div_q = dq_mul(q, dq_conj(qdl))  # Eq. 15; Eq. 16 asks its vector parts to vanish
+    div = ca.vertcat(*[div_q[k] for k in CONSTRAINT_ROWS])
+    # IJ: pose error, position (mm) and twice the vector part of the relative rotation (rad).
+    pos = quat_mul([2 * v for v in q[4:8]], quat_conj(q[0:4]))[1:4]
+    pos_d = quat_mul([2 * v for v in qdl[4:8]], quat_conj(qdl[0:4]))[1:4]
+    rel = quat_mul(q[0:4], quat_conj(qdl[0:4]))
+    # IJ: the pose error in the same units as the PDQ rows (half the rotation vector, then half the
+    # position error in mm), so that one tolerance means the same for both methods.
+    ij = ca.vertcat(*[rel[k] for k in (1, 2, 3)], *[0.5 * (pos[k] - pos_d[k]) for k in range(3)])
+    qv = ca.vertcat(*q)
+    # Rows in mm: a rotation error of the real part turns a robot of length L by about twice that
+    # angle, which moves the tip by about L times the row, so the real-part rows are scaled by L.
+    scale = ca.DM([robot.total_length_mm] * 3 + [1.0] * 3)
+    sub, div = scale * sub, scale * div
+    ij = scale * ij
+    out = []
+    for name, c in (("pdq_eval_sub", sub), ("pdq_eval_div", div), ("pdq_eval_ij", ij)):
+        jac = ca.densify(ca.jacobian(c, x))
+        out.append(ca.Function(name, [x, qd], [qv, c, jac]))
+    return out
+
+
+def generate_source(robot: RobotModel) -> str:
+    """The complete C translation unit: defines, the generated model, then the driver."""
+    import casadi as ca
+
+    funcs = _functions(robot)
+    cg = ca.CodeGenerator("pdq_model.c", {"with_header": False, "casadi_real": "double",
+                                          "casadi_int": "long long int"})
+    for f in funcs:
+        cg.add(f)
+    limits = ", ".join(repr(float(v)) for v in robot.max_bending_rad())
+    prelude = (f"#define NSEC {robot.n_sections}\n"
+               f"#define THETA_MAX_INIT {{{limits}}}\n"
+               f"#define EVAL_SZ_W {max(int(f.sz_w()) for f in funcs)}\n")
+    if any(int(f.sz_iw()) for f in funcs):
+        raise SolverBuildError("generated model needs integer work space; the driver does not "
+                               "provide it (update csrc/pdq_driver.c)")
+    return prelude + cg.dump() + "\n" + _driver_source()
+
+
+def build_library(robot: RobotModel, force: bool = False) -> BuildInfo:
+    """Returns the compiled solver for this robot, compiling it only when not cached.
+
+    Raises:
+        SolverBuildError: no compiler, or compilation failed (its output is in the message).
+    """
+    import time
+
+    cc = _compiler()
+    key = build_key(robot, cc)
+    folder = cache_dir()
+    lib = folder / f"pdq_{robot.n_sections}s_{key}.so"
+    if lib.exists() and not force:
+        return BuildInfo(lib, key, compiled=False, compile_seconds=0.0)
+    start = time.perf_counter()
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise SolverBuildError(f"cannot create the solver cache folder {str(folder)!r}: {exc.strerror}; "
+                               f"set {CACHE_ENV} to a writable folder") from exc
+    with tempfile.TemporaryDirectory(dir=folder) as tmp:
+        src = Path(tmp) / "pdq_solver.c"
+        src.write_text(generate_source(robot), encoding="utf-8")
+        tmp_lib = Path(tmp) / lib.name
+        cmd = [cc, *CFLAGS, "-o", str(tmp_lib), str(src), "-lm"]
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise SolverBuildError(f"compiling the solver failed ({' '.join(cmd)}):\n{proc.stderr[-4000:]}")
+        os.replace(tmp_lib, lib)  # atomic: a concurrent start sees the old file or the new one
+    return BuildInfo(lib, key, compiled=True, compile_seconds=time.perf_counter() - start)

@@ -24,10 +24,11 @@ from .robot import RobotModel
 CACHE_ENV = "PDQIK_CACHE_DIR"
 CC_ENV = "CC"
 CFLAGS = ("-O3", "-fPIC", "-shared", "-fno-math-errno", "-std=gnu11")
-# Rows of the constraint: the vector parts of the real and the dual quaternion. The scalar parts
-# follow from unit norm and r.d = 0, so all 8 rows are redundant (and confuse the SQP).
+# Rows of the division constraint (Eq. 16): the vector parts of the real and the dual part of
+# q (x) qdes^-1. Their scalar parts follow from unit norm and r.d = 0: all 8 rows are redundant
+# (and confuse the SQP), and this 6-row chart is valid wherever the relative rotation is < 180 deg.
 CONSTRAINT_ROWS = (1, 2, 3, 5, 6, 7)
-_BUILD_FORMAT = "pdqik-codegen-2"  # bump when the generated code's shape changes
+_BUILD_FORMAT = "pdqik-codegen-3"  # bump when the generated code's shape changes
 
 
 @dataclass(frozen=True)
@@ -63,8 +64,12 @@ def _compiler() -> str:
     return cc
 
 
+DRIVER_FILES = ("pdq_common.c", "pdq_step.c", "pdq_sqp.c", "pdq_api.c")  # one translation unit, in order
+
+
 def _driver_source() -> str:
-    return resources.files("pdqik.server").joinpath("csrc/pdq_driver.c").read_text(encoding="utf-8")
+    folder = resources.files("pdqik.server").joinpath("csrc")
+    return "\n".join(folder.joinpath(name).read_text(encoding="utf-8") for name in DRIVER_FILES)
 
 
 def build_key(robot: RobotModel, cc: str | None = None) -> str:
@@ -87,7 +92,8 @@ def _functions(robot: RobotModel) -> list:
     x, qd = ca.SX.sym("x", nx), ca.SX.sym("qdes", 8)
     q = chain_dq_symbolic(x, robot.lengths_mm())
     qdl = [qd[k] for k in range(8)]
-    sub = ca.vertcat(*[q[k] - qdl[k] for k in CONSTRAINT_ROWS])
+    # Subtraction keeps all 8 rows: the driver picks 6 of them per target (see csrc/pdq_sqp.c).
+    sub = ca.vertcat(*[q[k] - qdl[k] for k in range(8)])
     div_q = dq_mul(q, dq_conj(qdl))  # Eq. 15; Eq. 16 asks its vector parts to vanish
     div = ca.vertcat(*[div_q[k] for k in CONSTRAINT_ROWS])
     # IJ: pose error, position (mm) and twice the vector part of the relative rotation (rad).
@@ -101,7 +107,8 @@ def _functions(robot: RobotModel) -> list:
     # Rows in mm: a rotation error of the real part turns a robot of length L by about twice that
     # angle, which moves the tip by about L times the row, so the real-part rows are scaled by L.
     scale = ca.DM([robot.total_length_mm] * 3 + [1.0] * 3)
-    sub, div = scale * sub, scale * div
+    sub = ca.DM([robot.total_length_mm] * 4 + [1.0] * 4) * sub
+    div = scale * div
     ij = scale * ij
     out = []
     for name, c in (("pdq_eval_sub", sub), ("pdq_eval_div", div), ("pdq_eval_ij", ij)):
@@ -125,7 +132,7 @@ def generate_source(robot: RobotModel) -> str:
                f"#define EVAL_SZ_W {max(int(f.sz_w()) for f in funcs)}\n")
     if any(int(f.sz_iw()) for f in funcs):
         raise SolverBuildError("generated model needs integer work space; the driver does not "
-                               "provide it (update csrc/pdq_driver.c)")
+                               "provide it (update csrc/pdq_sqp.c)")
     return prelude + cg.dump() + "\n" + _driver_source()
 
 
@@ -154,7 +161,11 @@ def build_library(robot: RobotModel, force: bool = False) -> BuildInfo:
         src.write_text(generate_source(robot), encoding="utf-8")
         tmp_lib = Path(tmp) / lib.name
         cmd = [cc, *CFLAGS, "-o", str(tmp_lib), str(src), "-lm"]
-        proc = subprocess.run(cmd, capture_output=True, text=True)
+        try:
+            proc = subprocess.run(cmd, capture_output=True, text=True)
+        except OSError as exc:
+            raise SolverBuildError(f"cannot run the C compiler {cc!r}: {exc.strerror}; install gcc or "
+                                   f"set {CC_ENV} to a working compiler") from exc
         if proc.returncode != 0:
             raise SolverBuildError(f"compiling the solver failed ({' '.join(cmd)}):\n{proc.stderr[-4000:]}")
         os.replace(tmp_lib, lib)  # atomic: a concurrent start sees the old file or the new one

@@ -30,7 +30,7 @@ INITIAL_GUESS_RAD = 0.01  # the paper's first guess for every angle
 METHODS = ("pdq", "ij")
 CONSTRAINTS = ("subtraction", "division")
 _MODE = {("pdq", "subtraction"): 0, ("pdq", "division"): 1, ("ij", "subtraction"): 2, ("ij", "division"): 2}
-_P_COUNT = 11
+_P_COUNT = 12
 
 
 class SolveStatus(IntEnum):
@@ -62,7 +62,10 @@ class SolverOptions:
         max_step_rad: Longest step per iteration, rad: keeps far first targets from overshooting.
         quaternion_norm_tolerance: | |q| - 1 | allowed before a target is rejected; within it q is normalised.
         regularisation: Relative damping of the KKT system, raised automatically when singular.
-        max_backtracks: Halvings of a step that does not reduce the residual before giving up.
+        max_backtracks: Halvings of a step that does not reduce the merit before giving up.
+        continuation_steps: When a target is not reached from the warm start (a jump rather than a
+            path), it is approached again through this many sub-targets on the straight path from
+            the warm start's tip pose; 0 or 1 turns this fallback off.
     """
 
     method: str = "pdq"
@@ -77,6 +80,7 @@ class SolverOptions:
     quaternion_norm_tolerance: float = 1e-3
     regularisation: float = 1e-12
     max_backtracks: int = 12
+    continuation_steps: int = 16
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -90,19 +94,20 @@ class SolverOptions:
                 raise SolverOptionsError(f"{name} = {v!r}, allowed a finite number > 0")
         if not isinstance(self.regularisation, (int, float)) or not 0.0 <= self.regularisation < 1.0:
             raise SolverOptionsError(f"regularisation = {self.regularisation!r}, allowed [0, 1)")
-        for name, high in (("max_iterations", 100_000), ("max_backtracks", 60)):
+        for name, high in (("max_iterations", 100_000), ("max_backtracks", 60), ("continuation_steps", 1000)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= high:
                 raise SolverOptionsError(f"{name} = {v!r}, allowed an integer in [0, {high}]")
 
     def as_params(self) -> list[float]:
-        """The C driver's parameter vector (order fixed by csrc/pdq_driver.c)."""
+        """The C driver's parameter vector (order fixed by csrc/pdq_common.c)."""
         return [self.tol_constraint, self.tol_step_rad, self.tol_optimality, float(self.max_iterations),
                 self.weight_theta, self.weight_phi, self.max_step_rad, self.quaternion_norm_tolerance,
-                float(_MODE[(self.method, self.constraint)]), self.regularisation, float(self.max_backtracks)]
+                float(_MODE[(self.method, self.constraint)]), self.regularisation, float(self.max_backtracks),
+                float(self.continuation_steps)]
 
 
-_OUT_EXTRA = 18  # output buffer: nx angles, then 18 values (layout of csrc/pdq_driver.c)
+_OUT_EXTRA = 18  # output buffer: nx angles, then 18 values (layout of csrc/pdq_common.c)
 
 
 @dataclass(frozen=True, slots=True)
@@ -114,7 +119,7 @@ class IkResult:
 
     Attributes:
         status: SolveStatus.OK when converged; otherwise the best configuration within the limits.
-        values: The raw output (see csrc/pdq_driver.c); use the properties below.
+        values: The raw output (see csrc/pdq_common.c); use the properties below.
     """
 
     status: SolveStatus
@@ -312,7 +317,7 @@ class IkSolver:
         return self._call(*self._args)
 
     def raw_output(self) -> "ctypes.Array[ctypes.c_double]":
-        """The output buffer of the last solve_raw (layout: see csrc/pdq_driver.c)."""
+        """The output buffer of the last solve_raw (layout: see csrc/pdq_common.c)."""
         return self._out
 
     def _invalid(self, status: int) -> InvalidTargetError:

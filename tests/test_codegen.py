@@ -1,0 +1,75 @@
+"""The compiled-code cache: built once, reused, rebuilt when the geometry changes."""
+
+from __future__ import annotations
+
+import pytest
+
+from pdqik.server import codegen
+from pdqik.server.errors import SolverBuildError
+from pdqik.server.robot import uniform_robot
+from pdqik.server.solver import IkSolver, SolveStatus
+
+
+@pytest.fixture
+def fresh_cache(tmp_path, monkeypatch):
+    monkeypatch.setenv(codegen.CACHE_ENV, str(tmp_path / "cache"))
+    return tmp_path / "cache"
+
+
+def test_first_start_compiles_and_a_second_start_does_not(fresh_cache):
+    robot = uniform_robot(2, length_mm=40.0)
+    first = codegen.build_library(robot)
+    second = codegen.build_library(robot)
+    assert first.compiled and not second.compiled
+    assert first.library_path == second.library_path
+    assert first.library_path.parent == fresh_cache
+    assert second.compile_seconds == 0.0
+
+
+def test_a_changed_geometry_compiles_a_new_library(fresh_cache):
+    a = codegen.build_library(uniform_robot(2, length_mm=40.0))
+    b = codegen.build_library(uniform_robot(2, length_mm=41.0))
+    c = codegen.build_library(uniform_robot(2, length_mm=40.0, max_bending_deg=90.0))
+    assert b.compiled and c.compiled
+    assert len({a.key, b.key, c.key}) == 3
+    assert len(list(fresh_cache.glob("*.so"))) == 3
+
+
+def test_a_solver_from_the_cache_solves_like_a_fresh_one(fresh_cache):
+    robot = uniform_robot(2, length_mm=40.0)
+    fresh = IkSolver(robot)
+    cached = IkSolver(robot)
+    assert fresh.build_info.compiled and not cached.build_info.compiled
+    target = [10.0, 0.0, 70.0, 1.0, 0.0, 0.0, 0.0]
+    a, b = fresh.solve(target), cached.solve(target)
+    assert a.values == b.values
+    assert a.status in tuple(SolveStatus)
+
+
+def test_the_key_covers_the_casadi_version_and_the_driver_source(monkeypatch):
+    import casadi
+
+    robot = uniform_robot(3)
+    key = codegen.build_key(robot, "cc")
+    monkeypatch.setattr(casadi, "__version__", "0.0.0")
+    assert codegen.build_key(robot, "cc") != key
+
+
+def test_generated_source_bakes_in_the_bending_limits():
+    src = codegen.generate_source(uniform_robot(2, max_bending_deg=90.0))
+    assert "#define NSEC 2" in src
+    assert "#define THETA_MAX_INIT {1.5707963267948966, 1.5707963267948966}" in src
+
+
+def test_a_missing_compiler_is_a_named_error(fresh_cache, monkeypatch):
+    monkeypatch.setenv(codegen.CC_ENV, "/nonexistent/cc")
+    with pytest.raises(SolverBuildError, match=r"cannot run the C compiler '/nonexistent/cc'"):
+        codegen.build_library(uniform_robot(2, length_mm=33.0))
+
+
+def test_an_unwritable_cache_is_a_named_error(tmp_path, monkeypatch):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    monkeypatch.setenv(codegen.CACHE_ENV, str(blocker / "cache"))
+    with pytest.raises(SolverBuildError, match=r"cannot create the solver cache folder"):
+        codegen.build_library(uniform_robot(2, length_mm=34.0))

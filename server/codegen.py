@@ -2,7 +2,7 @@
 iteration, compiled by the system C compiler and cached on disk.
 
 The cache key covers everything the machine code depends on: section lengths and bending limits,
-the casadi version, the driver source, the compiler and its flags. A second start with the same
+the casadi version, the Python that writes the model, the driver source, the compiler and its flags. A second start with the same
 key loads the cached library without compiling; a changed geometry compiles a new one.
 """
 
@@ -72,11 +72,20 @@ def _driver_source() -> str:
     return "\n".join(folder.joinpath(name).read_text(encoding="utf-8") for name in DRIVER_FILES)
 
 
+MODEL_MODULES = ("codegen.py", "kinematics.py", "dual_quaternion.py")  # the Python that writes the model
+
+
+def _model_source() -> str:
+    folder = resources.files("pdqik.server")
+    return "\n".join(folder.joinpath(name).read_text(encoding="utf-8") for name in MODEL_MODULES)
+
+
 def build_key(robot: RobotModel, cc: str | None = None) -> str:
-    """Cache key for a robot's compiled solver (hex, 20 characters)."""
+    """Cache key for a robot's compiled solver (hex, 20 characters): geometry, casadi version, the
+    model-writing Python, the C driver, the compiler and its flags, the machine."""
     import casadi
 
-    parts = [_BUILD_FORMAT, robot.geometry_key(), casadi.__version__, _driver_source(),
+    parts = [_BUILD_FORMAT, robot.geometry_key(), casadi.__version__, _model_source(), _driver_source(),
              cc or _compiler(), " ".join(CFLAGS), platform.machine()]
     return hashlib.sha256("\n".join(parts).encode()).hexdigest()[:20]
 

@@ -78,6 +78,16 @@ def section_dq(theta: Any, phi: Any, length_mm: float, ops: Any = _FloatOps) -> 
     return dq_mul(dq_mul(q1, q2), q3)
 
 
+def section_dq_closed(theta: Any, phi: Any, length_mm: float, ops: Any = _FloatOps) -> list:
+    """The product of Eq. 4-7 in closed form, half the operations of the literal product.
+
+    The real part is the rotation by theta about Rz(phi) Y = (-sin phi, cos phi, 0); the dual part of
+    q_tr2 lies along Z, which commutes with q_tr1 and q_tr3 = q_tr1^-1, so it passes through unchanged.
+    """
+    c, s = ops.cos(theta / 2), ops.sin(theta / 2)
+    return [c, -ops.sin(phi) * s, ops.cos(phi) * s, 0.0, 0.0, 0.0, 0.0, 0.5 * length_mm * ops.sinc(theta / 2)]
+
+
 def chain_dq(config: Sequence, lengths_mm: Sequence[float], ops: Any = _FloatOps) -> list:
     """Tip dual quaternion, Eq. 8: the product of every section's dual quaternion, base first.
 
@@ -92,8 +102,11 @@ def chain_dq(config: Sequence, lengths_mm: Sequence[float], ops: Any = _FloatOps
 
 
 def chain_dq_symbolic(config: Any, lengths_mm: Sequence[float]) -> list:
-    """chain_dq on a CasADi vector (theta_1, phi_1, ...); returns 8 scalar expressions."""
-    return chain_dq([config[k] for k in range(2 * len(lengths_mm))], lengths_mm, _CasadiOps)
+    """Eq. 8 on a CasADi vector (theta_1, phi_1, ...) with the closed-form sections; 8 expressions."""
+    q = section_dq_closed(config[0], config[1], lengths_mm[0], _CasadiOps)
+    for i in range(1, len(lengths_mm)):
+        q = dq_mul(q, section_dq_closed(config[2 * i], config[2 * i + 1], lengths_mm[i], _CasadiOps))
+    return q
 
 
 def section_transform(theta: float, phi: float, length_mm: float) -> np.ndarray:

@@ -46,12 +46,19 @@ def test_a_solver_from_the_cache_solves_like_a_fresh_one(fresh_cache):
     assert a.status in tuple(SolveStatus)
 
 
-def test_the_key_covers_the_casadi_version_and_the_driver_source(monkeypatch):
+def test_the_key_covers_the_casadi_version_the_model_code_and_the_driver(monkeypatch):
     import casadi
 
     robot = uniform_robot(3)
     key = codegen.build_key(robot, "cc")
     monkeypatch.setattr(casadi, "__version__", "0.0.0")
+    assert codegen.build_key(robot, "cc") != key
+    monkeypatch.undo()
+    real_model, real_driver = codegen._model_source, codegen._driver_source
+    monkeypatch.setattr(codegen, "_model_source", lambda: real_model() + "# edited")
+    assert codegen.build_key(robot, "cc") != key
+    monkeypatch.setattr(codegen, "_model_source", real_model)
+    monkeypatch.setattr(codegen, "_driver_source", lambda: real_driver() + "/* edited */")
     assert codegen.build_key(robot, "cc") != key
 
 

@@ -70,6 +70,14 @@ def test_dual_quaternion_and_transform_chains_agree_to_1e_12(n):
         assert np.max(np.abs(t[:3, :3] - quat_to_matrix(quat))) < 1e-12
 
 
+def test_closed_form_section_equals_the_product_of_eq4_to_eq7():
+    rng = np.random.default_rng(8)
+    for theta, phi in rng.uniform(-3, 3, size=(50, 2)):
+        literal = kin.section_dq(theta, phi, 55.0)
+        closed = kin.section_dq_closed(theta, phi, 55.0)
+        assert closed == pytest.approx(literal, abs=1e-14)
+
+
 def test_sinc_is_one_at_zero_and_continuous_across_the_series_bound():
     assert kin.sinc(0.0) == 1.0
     b = kin.SINC_SERIES_BOUND

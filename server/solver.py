@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import ctypes
 import math
+import struct
 from dataclasses import dataclass
 from enum import IntEnum
 from typing import Sequence
@@ -232,8 +233,11 @@ class IkSolver:
                                    "delete the solver cache folder and start again")
         self._params = (ctypes.c_double * _P_COUNT)(*self.options.as_params())
         self._target = (ctypes.c_double * 7)()
+        self._target_view = np.frombuffer(self._target, dtype=np.float64)
+        self._pack = struct.Struct("7d").pack_into  # the cheapest way from Python floats into the buffer
         self._state = (ctypes.c_double * (self._nx + 8))()
         self._out = (ctypes.c_double * (self._nx + _OUT_EXTRA))()
+        self._unpack = struct.Struct(f"{self._nx + _OUT_EXTRA}d").unpack_from
         fn = self._lib.pdq_solve
         fn.argtypes = [ctypes.c_void_p] * 4
         fn.restype = ctypes.c_int
@@ -289,7 +293,7 @@ class IkSolver:
         status = self.solve_raw(target)
         if status >= SolveStatus.INVALID_NUMBER:
             raise self._invalid(status)
-        return IkResult(_STATUS[status], tuple(self._out[:]))
+        return IkResult(_STATUS[status], self._unpack(self._out))
 
     def solve_raw(self, target: Pose | Sequence[float] | np.ndarray) -> int:
         """Solves into the preallocated output buffer and returns the status code (no exception
@@ -298,20 +302,22 @@ class IkSolver:
         Raises:
             InvalidTargetError: the target does not have the shape of a pose.
         """
-        t = self._target
         try:
             if type(target) is Pose:
                 p, o = target.position_mm, target.orientation_wxyz
                 if len(p) != 3 or len(o) != 4:
                     raise ValueError
-                t[0], t[1], t[2] = p
-                t[3], t[4], t[5], t[6] = o
-            else:
-                v = np.asarray(target, dtype=float)
-                if v.shape != (7,):
+                self._pack(self._target, 0, *p, *o)
+            elif type(target) is np.ndarray:
+                if target.shape != (7,):
                     raise ValueError
-                t[0:7] = v.tolist()
-        except (TypeError, ValueError):
+                self._target_view[:] = target
+            else:
+                values = tuple(target)
+                if len(values) != 7:
+                    raise ValueError
+                self._pack(self._target, 0, *values)
+        except (TypeError, ValueError, struct.error):
             raise InvalidTargetError(
                 f"target must be a Pose or 7 numbers (x_mm, y_mm, z_mm, w, qx, qy, qz), got {target!r}") from None
         return self._call(*self._args)

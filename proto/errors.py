@@ -65,3 +65,9 @@ class InvalidKeyPrefixError(ProtocolError, ValueError):
     """A key prefix that is not one or more plain Zenoh key chunks."""
 
     status = WireStatus.INTERNAL_ERROR
+
+
+class InternalServerError(ProtocolError):
+    """The server failed while answering a valid request (a bug; the message says where)."""
+
+    status = WireStatus.INTERNAL_ERROR

@@ -121,6 +121,13 @@ def encode_server_status(
     rate_hz: float = 0.0,
     last_sequence: int = 0,
     message: str = "",
+    missed_gc: int = 0,
+    missed_solver: int = 0,
+    missed_scheduling: int = 0,
+    queries: int = 0,
+    ticks_skipped: int = 0,
+    deadline_us: float = 0.0,
+    stale_after_ms: float = 0.0,
 ) -> bytes:
     """Serializes a ServerStatus health report.
 
@@ -141,6 +148,13 @@ def encode_server_status(
         rate_hz: Solutions per second over the reporting window.
         last_sequence: Sequence of the last answered target.
         message: Human-readable detail when state is not OK.
+        missed_gc: Misses during which the garbage collector ran.
+        missed_solver: Misses where the target was on time when its solve began.
+        missed_scheduling: Misses where it was late before its solve, or preempted.
+        queries: One-shot solve and info queries answered since start.
+        ticks_skipped: Loop ticks skipped because the loop fell a period behind.
+        deadline_us: The per-target time budget in µs.
+        stale_after_ms: No target for this long makes the state STALE, ms.
 
     Returns:
         The serialized ServerStatus.
@@ -151,7 +165,9 @@ def encode_server_status(
         superseded=superseded, rejected=rejected, missed=missed,
         receive_to_publish=_percentiles(receive_to_publish), solve_time=_percentiles(solve_time),
         tick_lateness=_percentiles(tick_lateness), rate_hz=rate_hz,
-        last_sequence=last_sequence, message=message,
+        last_sequence=last_sequence, message=message, missed_gc=missed_gc,
+        missed_solver=missed_solver, missed_scheduling=missed_scheduling, queries=queries,
+        ticks_skipped=ticks_skipped, deadline_us=deadline_us, stale_after_ms=stale_after_ms,
     ).SerializeToString()
 
 

@@ -142,7 +142,7 @@ class Percentiles(_message.Message):
     def __init__(self, p50_us: _Optional[float] = ..., p99_us: _Optional[float] = ..., p999_us: _Optional[float] = ..., max_us: _Optional[float] = ..., count: _Optional[int] = ...) -> None: ...
 
 class ServerStatus(_message.Message):
-    __slots__ = ("protocol_version", "robot_id", "server_time_ns", "uptime_s", "state", "received", "answered", "superseded", "rejected", "missed", "receive_to_publish", "solve_time", "tick_lateness", "rate_hz", "last_sequence", "message")
+    __slots__ = ("protocol_version", "robot_id", "server_time_ns", "uptime_s", "state", "received", "answered", "superseded", "rejected", "missed", "receive_to_publish", "solve_time", "tick_lateness", "rate_hz", "last_sequence", "message", "missed_gc", "missed_solver", "missed_scheduling", "queries", "ticks_skipped", "deadline_us", "stale_after_ms")
     PROTOCOL_VERSION_FIELD_NUMBER: _ClassVar[int]
     ROBOT_ID_FIELD_NUMBER: _ClassVar[int]
     SERVER_TIME_NS_FIELD_NUMBER: _ClassVar[int]
@@ -159,6 +159,13 @@ class ServerStatus(_message.Message):
     RATE_HZ_FIELD_NUMBER: _ClassVar[int]
     LAST_SEQUENCE_FIELD_NUMBER: _ClassVar[int]
     MESSAGE_FIELD_NUMBER: _ClassVar[int]
+    MISSED_GC_FIELD_NUMBER: _ClassVar[int]
+    MISSED_SOLVER_FIELD_NUMBER: _ClassVar[int]
+    MISSED_SCHEDULING_FIELD_NUMBER: _ClassVar[int]
+    QUERIES_FIELD_NUMBER: _ClassVar[int]
+    TICKS_SKIPPED_FIELD_NUMBER: _ClassVar[int]
+    DEADLINE_US_FIELD_NUMBER: _ClassVar[int]
+    STALE_AFTER_MS_FIELD_NUMBER: _ClassVar[int]
     protocol_version: int
     robot_id: str
     server_time_ns: int
@@ -175,7 +182,14 @@ class ServerStatus(_message.Message):
     rate_hz: float
     last_sequence: int
     message: str
-    def __init__(self, protocol_version: _Optional[int] = ..., robot_id: _Optional[str] = ..., server_time_ns: _Optional[int] = ..., uptime_s: _Optional[float] = ..., state: _Optional[_Union[Status, str]] = ..., received: _Optional[int] = ..., answered: _Optional[int] = ..., superseded: _Optional[int] = ..., rejected: _Optional[int] = ..., missed: _Optional[int] = ..., receive_to_publish: _Optional[_Union[Percentiles, _Mapping]] = ..., solve_time: _Optional[_Union[Percentiles, _Mapping]] = ..., tick_lateness: _Optional[_Union[Percentiles, _Mapping]] = ..., rate_hz: _Optional[float] = ..., last_sequence: _Optional[int] = ..., message: _Optional[str] = ...) -> None: ...
+    missed_gc: int
+    missed_solver: int
+    missed_scheduling: int
+    queries: int
+    ticks_skipped: int
+    deadline_us: float
+    stale_after_ms: float
+    def __init__(self, protocol_version: _Optional[int] = ..., robot_id: _Optional[str] = ..., server_time_ns: _Optional[int] = ..., uptime_s: _Optional[float] = ..., state: _Optional[_Union[Status, str]] = ..., received: _Optional[int] = ..., answered: _Optional[int] = ..., superseded: _Optional[int] = ..., rejected: _Optional[int] = ..., missed: _Optional[int] = ..., receive_to_publish: _Optional[_Union[Percentiles, _Mapping]] = ..., solve_time: _Optional[_Union[Percentiles, _Mapping]] = ..., tick_lateness: _Optional[_Union[Percentiles, _Mapping]] = ..., rate_hz: _Optional[float] = ..., last_sequence: _Optional[int] = ..., message: _Optional[str] = ..., missed_gc: _Optional[int] = ..., missed_solver: _Optional[int] = ..., missed_scheduling: _Optional[int] = ..., queries: _Optional[int] = ..., ticks_skipped: _Optional[int] = ..., deadline_us: _Optional[float] = ..., stale_after_ms: _Optional[float] = ...) -> None: ...
 
 class SectionInfo(_message.Message):
     __slots__ = ("length_mm", "max_bending_rad", "cable_count", "cable_radius_mm", "cable_offset_rad")

@@ -25,3 +25,19 @@ class SolverOptionsError(PdqError):
 
 class SolverBuildError(PdqError):
     """Generating or compiling the solver's C code failed."""
+
+
+class ClockError(PdqError):
+    """A loop rate or spin window is outside its allowed range."""
+
+
+class TelemetryError(PdqError):
+    """A telemetry window, histogram range or sample value is outside its allowed range."""
+
+
+class ServerOptionsError(PdqError):
+    """A server setting (rate, deadline, stale time, ...) is outside its allowed range."""
+
+
+class ServerStartError(PdqError):
+    """The server cannot start: robot ids clash, or the transport cannot be opened."""

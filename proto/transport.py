@@ -1,0 +1,201 @@
+"""The one Zenoh configuration helper, shared by the server and every client.
+
+A session is configured in three layers, later ones winning:
+
+1. defaults for this project: peer mode, multicast scouting off (a haptic loop
+   on loopback must not depend on, or be disturbed by, multicast traffic), and
+   a loopback endpoint (a server listens on ``tcp/127.0.0.1:7447``, a client
+   connects there) so that nothing binds every interface unless asked;
+2. an optional Zenoh JSON5 configuration file (``--zenoh-config``), which
+   replaces the default endpoints when it names its own;
+3. the command-line overrides ``--mode``, ``--listen``, ``--connect`` and
+   ``--multicast-scouting``.
+
+This module imports only zenoh and the standard library, so that clients can use
+it without casadi or any server module.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import zenoh
+
+from pdqik.proto.errors import ProtocolError
+from pdqik.proto.status import WireStatus
+
+DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+MODES = ("peer", "client", "router")
+ROLES = ("server", "client")
+DEFAULT_OPEN_TIMEOUT_S = 10.0
+_RETRY_INTERVAL_S = 0.1
+
+
+class TransportError(ProtocolError):
+    """A Zenoh configuration is invalid or a session cannot be opened."""
+
+    status = WireStatus.INTERNAL_ERROR
+
+
+@dataclass(frozen=True, slots=True)
+class TransportOptions:
+    """How to configure one Zenoh session (see the module docstring for the layers).
+
+    Attributes:
+        role: "server" (listens on DEFAULT_ENDPOINT unless told otherwise) or
+            "client" (connects to DEFAULT_ENDPOINT unless told otherwise).
+        config_file: A Zenoh JSON5 configuration file, or None.
+        mode: "peer", "client" or "router"; None keeps the file's (or peer).
+        listen: Endpoints to listen on, e.g. ("tcp/127.0.0.1:7447",); empty
+            keeps the file's, or the role's default.
+        connect: Endpoints to connect to; empty keeps the file's, or the role's
+            default.
+        multicast_scouting: Enable multicast scouting (off unless asked).
+    """
+
+    role: str = "server"
+    config_file: Path | None = None
+    mode: str | None = None
+    listen: tuple[str, ...] = ()
+    connect: tuple[str, ...] = ()
+    multicast_scouting: bool = False
+
+    def __post_init__(self) -> None:
+        if self.role not in ROLES:
+            raise TransportError(f"role {self.role!r} is not one of {ROLES}; pass 'server' "
+                                 f"for a process that others connect to, else 'client'")
+        if self.mode is not None and self.mode not in MODES:
+            raise TransportError(f"Zenoh mode {self.mode!r} is not one of {MODES}; "
+                                 f"use 'peer' unless you run a Zenoh router")
+        for endpoint in (*self.listen, *self.connect):
+            if not isinstance(endpoint, str) or "/" not in endpoint:
+                raise TransportError(
+                    f"endpoint {endpoint!r} is not a Zenoh locator; write it as "
+                    f"<protocol>/<address>:<port>, e.g. {DEFAULT_ENDPOINT!r}")
+
+
+def add_zenoh_arguments(parser: argparse.ArgumentParser) -> None:
+    """Adds --zenoh-config, --mode, --listen, --connect and --multicast-scouting."""
+    group = parser.add_argument_group("Zenoh")
+    group.add_argument("--zenoh-config", type=Path, default=None, metavar="FILE",
+                       help="Zenoh JSON5 configuration file (the flags below override it)")
+    group.add_argument("--mode", choices=MODES, default=None,
+                       help="Zenoh session mode (default: the file's, else peer)")
+    group.add_argument("--listen", action="append", default=[], metavar="ENDPOINT",
+                       help="endpoint to listen on, repeatable (server default: "
+                            f"{DEFAULT_ENDPOINT}, loopback only)")
+    group.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
+                       help=f"endpoint to connect to, repeatable (client default: {DEFAULT_ENDPOINT})")
+    group.add_argument("--multicast-scouting", action="store_true",
+                       help="enable Zenoh multicast scouting (off by default)")
+
+
+def options_from_args(args: argparse.Namespace, role: str) -> TransportOptions:
+    """TransportOptions from the arguments added by add_zenoh_arguments."""
+    return TransportOptions(
+        role=role, config_file=args.zenoh_config, mode=args.mode,
+        listen=tuple(args.listen), connect=tuple(args.connect),
+        multicast_scouting=bool(args.multicast_scouting),
+    )
+
+
+def _insert(config: zenoh.Config, key: str, value: object) -> None:
+    try:
+        config.insert_json5(key, json.dumps(value))
+    except zenoh.ZError as exc:
+        raise TransportError(f"Zenoh rejected {key} = {value!r}: {exc}; check the value "
+                             f"against the Zenoh configuration reference") from None
+
+
+def _load_file(path: Path) -> zenoh.Config:
+    if not path.is_file():
+        raise TransportError(f"Zenoh configuration file {str(path)!r} does not exist; "
+                             f"pass the path of a JSON5 file or leave --zenoh-config out")
+    try:
+        return zenoh.Config.from_file(str(path))
+    except zenoh.ZError as exc:
+        raise TransportError(f"Zenoh configuration file {str(path)!r} is not valid: {exc}; "
+                             f"fix the JSON5 (see the Zenoh DEFAULT_CONFIG.json5)") from None
+
+
+def _has_endpoints(config: zenoh.Config, key: str) -> bool:
+    """True when the file set endpoints of its own (not Zenoh's built-in defaults)."""
+    text = config.get_json(key)  # JSON text
+    if text == zenoh.Config().get_json(key):
+        return False
+    value = json.loads(text)
+    return any(value.values()) if isinstance(value, dict) else bool(value)
+
+
+def zenoh_config(options: TransportOptions) -> zenoh.Config:
+    """Builds the Zenoh configuration for ``options``.
+
+    Raises:
+        TransportError: unreadable/invalid file or a value Zenoh rejects.
+    """
+    from_file = options.config_file is not None
+    config = _load_file(options.config_file) if from_file else zenoh.Config()
+    if options.mode is not None or not from_file:
+        _insert(config, "mode", options.mode or "peer")
+    _insert(config, "scouting/multicast/enabled", options.multicast_scouting)
+    listen, connect = list(options.listen), list(options.connect)
+    file_listens = from_file and _has_endpoints(config, "listen/endpoints")
+    file_connects = from_file and _has_endpoints(config, "connect/endpoints")
+    if not listen and not file_listens:
+        # Zenoh's own default (tcp/[::]:0) binds every interface: never by default.
+        listen = [DEFAULT_ENDPOINT] if options.role == "server" else []
+        _insert(config, "listen/endpoints", listen)
+    elif listen:
+        _insert(config, "listen/endpoints", listen)
+    if not connect and not file_connects and options.role == "client":
+        connect = [DEFAULT_ENDPOINT]
+    if connect:
+        _insert(config, "connect/endpoints", connect)
+    return config
+
+
+def open_session(
+    config: zenoh.Config, *, timeout_s: float = DEFAULT_OPEN_TIMEOUT_S,
+    describe: Sequence[str] = (),
+) -> zenoh.Session:
+    """Opens a session, retrying until ``timeout_s`` while nothing listens yet.
+
+    A client-mode session fails at once when its endpoint has no listener (a peer
+    keeps trying in the background instead), so a client started before its
+    server retries here.
+
+    Args:
+        config: From zenoh_config.
+        timeout_s: How long to keep retrying, s (>= 0).
+        describe: Endpoints to name in the error message.
+
+    Returns:
+        The open session; close it (or use it in ``with``), or the process hangs at exit.
+
+    Raises:
+        TransportError: still failing after ``timeout_s``.
+    """
+    deadline = time.monotonic() + max(0.0, timeout_s)
+    while True:
+        try:
+            return zenoh.open(config)
+        except zenoh.ZError as exc:
+            if time.monotonic() >= deadline:
+                where = ", ".join(describe) or "the configured endpoints"
+                raise TransportError(
+                    f"cannot open a Zenoh session to {where} within {timeout_s:g} s: {exc}; "
+                    f"start the server first, or check --connect/--listen and the mode"
+                ) from None
+            time.sleep(_RETRY_INTERVAL_S)
+
+
+def open_from_options(options: TransportOptions, *,
+                      timeout_s: float = DEFAULT_OPEN_TIMEOUT_S) -> zenoh.Session:
+    """zenoh_config then open_session, naming the endpoints in any error."""
+    endpoints = (*options.listen, *options.connect) or (DEFAULT_ENDPOINT,)
+    return open_session(zenoh_config(options), timeout_s=timeout_s, describe=endpoints)

@@ -1,0 +1,248 @@
+"""`pdq-bench loop`: the 1 kHz server loop over Zenoh, measured end to end.
+
+Starts `pdq-server` as a child process on a free loopback port, waits for its
+liveliness token, primes the route with a few closed-loop targets, then streams the
+paper's circle at ``--rate`` for ``--seconds`` from a paced client in this process and
+stops the server with SIGTERM. Reported:
+
+* tick lateness: the server's own whole-run figure (its --stats-json), idle ticks
+  before the stream and the short drain after it included;
+* receive-to-publish: the server's whole-run figure, from taking a target off the
+  transport to the return of the solution's publish;
+* round trip: client send to client receipt of the solution, per answered target;
+* accounting of the measured targets: sent, answered, superseded (listed by a later
+  solution), rejected, lost (none of these), missed (answered DEADLINE_MISSED), and
+  the server's deadline misses by cause (gc / solver / scheduling).
+
+The load average is printed before and after: on a shared machine the figures say as
+much about the neighbours as about the server.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pdqik.proto.pose import Pose
+from pdqik.proto.status import WireStatus
+
+from .bench_loop_client import BenchClient, Received
+from .clock import PeriodicSchedule, sleep_until, spin_ns_from_us
+from .paths import circle
+from .robot import load_robot
+
+DEFAULT_ROBOT = Path(__file__).resolve().parents[1] / "robots" / "paper3.toml"
+PRIME_TARGETS = 5
+DRAIN_S = 0.5
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of `pdq-bench loop`."""
+    parser.add_argument("--seconds", type=float, default=60.0, help="measured stream length, s")
+    parser.add_argument("--rate", type=float, default=1000.0, help="target rate (and server tick rate), Hz")
+    parser.add_argument("--json", type=Path, default=None, metavar="PATH", help="write the results here")
+    parser.add_argument("--robot", type=Path, default=DEFAULT_ROBOT, metavar="FILE", help="robot file")
+    parser.add_argument("--lap-s", type=float, default=4.0, help="time for one lap of the circle, s")
+    parser.add_argument("--client-spin-us", type=float, default=100.0,
+                        help="busy-wait of the client before each send, us")
+    parser.add_argument("--client-wait", choices=("thread", "poll"), default="thread",
+                        help="client receives in a blocked thread, or busy-polls after each send "
+                             "until its reply (or the next send) (default %(default)s)")
+    parser.add_argument("--server-arg", action="append", default=[], metavar="ARG",
+                        help="extra pdq-server argument, repeatable (e.g. --server-arg=--cpu=1)")
+    parser.add_argument("--startup-timeout-s", type=float, default=60.0,
+                        help="how long to wait for the server's liveliness token, s")
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _circle_poses(robot_file: Path, rate_hz: float, lap_s: float) -> list[Pose]:
+    length = load_robot(robot_file).total_length_mm
+    points = max(8, round(rate_hz * lap_s))
+    step = 2.0 * np.pi * 0.12 * length / points
+    path = circle(length, step)
+    return [Pose(tuple(r[:3]), tuple(r[3:])) for r in path.poses()[:-1]]
+
+
+def _percentiles(samples_us: list[float] | np.ndarray) -> dict:
+    a = np.asarray(samples_us, dtype=float)
+    if a.size == 0:
+        return {"p50": None, "p99": None, "p999": None, "max": None, "count": 0}
+    p50, p99, p999 = np.percentile(a, [50.0, 99.0, 99.9])
+    return {"p50": float(p50), "p99": float(p99), "p999": float(p999), "max": float(a.max()),
+            "count": int(a.size)}
+
+
+def _stream(client: BenchClient, poses: list[Pose], args: argparse.Namespace,
+            first_sequence: int) -> dict[int, int]:
+    """Sends targets on absolute deadlines for args.seconds; returns sequence -> send ns."""
+    spin_ns = spin_ns_from_us(args.client_spin_us)
+    schedule = PeriodicSchedule(args.rate)
+    count = round(args.seconds * args.rate)
+    sent: dict[int, int] = {}
+    seq = first_sequence
+    poll = args.client_wait == "poll"
+    for i in range(count):
+        sleep_until(schedule.next_deadline_ns, spin_ns)
+        schedule.advance(time.monotonic_ns())
+        expected = client.replies_so_far() + 1
+        sent[seq] = client.send(seq, poses[i % len(poses)])
+        seq += 1
+        if poll:  # wait for this reply, but never past the spin window of the next send
+            client.poll_replies(expected, schedule.next_deadline_ns - spin_ns - 100_000)
+    return sent
+
+
+def _prime(client: BenchClient, poses: list[Pose]) -> None:
+    """A few closed-loop targets so that routes exist before measuring."""
+    for seq in range(1, PRIME_TARGETS + 1):
+        before = client.replies_so_far()
+        client.send(seq, poses[0])
+        client.wait_replies(before + 1, timeout_s=2.0)
+
+
+def _account(received: Received, sent: dict[int, int]) -> tuple[dict, list[float]]:
+    answered, superseded, missed = set(), set(), 0
+    round_trip_us: list[float] = []
+    for stamp, sol in received.solutions:
+        if sol.sequence not in sent:
+            continue
+        answered.add(sol.sequence)
+        round_trip_us.append((stamp - sol.client_send_time_ns) / 1000.0)
+        superseded.update(s for s in sol.superseded_sequences if s in sent)
+        if sol.status == WireStatus.DEADLINE_MISSED:
+            missed += 1
+    rejected = {e.sequence for e in received.errors if e.HasField("sequence") and e.sequence in sent}
+    accounted = answered | superseded | rejected
+    targets = {"sent": len(sent), "answered": len(answered), "superseded": len(superseded - answered),
+               "rejected": len(rejected), "lost": len(sent) - len(accounted), "missed": missed,
+               "undecodable_replies": received.undecodable}
+    return targets, round_trip_us
+
+
+def _start_server(args: argparse.Namespace, port: int, stats: Path, log) -> subprocess.Popen:
+    cmd = [sys.executable, "-m", "pdqik.server.app", "--robot", str(args.robot),
+           "--listen", f"tcp/127.0.0.1:{port}", "--rate", f"{args.rate:g}",
+           "--stats-json", str(stats), "--log-every-s", "0", *args.server_arg]
+    return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT)
+
+
+def _stop_server(proc: subprocess.Popen) -> float:
+    """SIGTERM, wait; returns the seconds it took (kills after 10 s)."""
+    t0 = time.monotonic()
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.wait(timeout=10.0)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    return time.monotonic() - t0
+
+
+def _measure(args: argparse.Namespace, tmp: Path) -> dict:
+    port, stats_path, log_path = _free_port(), tmp / "server-stats.json", tmp / "server.log"
+    poses = _circle_poses(args.robot, args.rate, args.lap_s)
+    robot_id = load_robot(args.robot).robot_id
+    load_before = os.getloadavg()
+    with open(log_path, "wb") as log:
+        proc = _start_server(args, port, stats_path, log)
+        client = None
+        try:
+            client = BenchClient(robot_id, f"tcp/127.0.0.1:{port}",
+                                 receive_thread=args.client_wait == "thread")
+            if not client.wait_alive(args.startup_timeout_s, lambda: proc.poll() is None):
+                raise RuntimeError("the server did not declare its liveliness token")
+            _prime(client, poses)
+            sent = _stream(client, poses, args, PRIME_TARGETS + 1)
+            time.sleep(DRAIN_S)
+        finally:
+            received = client.close() if client is not None else Received()
+            stop_s = _stop_server(proc)
+    server_log = log_path.read_text(encoding="utf-8", errors="replace")
+    if not stats_path.exists():
+        raise RuntimeError(f"the server wrote no statistics; its output:\n{server_log}")
+    stats = json.loads(stats_path.read_text(encoding="utf-8"))
+    targets, round_trip_us = _account(received, sent)
+    robot_stats = stats["robots"][robot_id]
+    return {
+        "seconds": args.seconds, "rate_hz": args.rate, "robot": robot_id,
+        "tick_lateness_us": stats["tick_lateness_us"],
+        "receive_to_publish_us": robot_stats["receive_to_publish_us"],
+        "round_trip_us": _percentiles(round_trip_us),
+        "solve_time_us": robot_stats["solve_time_us"],
+        "targets": targets,
+        "misses_by_cause": {"gc": robot_stats["counters"]["missed_gc"],
+                            "solver": robot_stats["counters"]["missed_solver"],
+                            "scheduling": robot_stats["counters"]["missed_scheduling"]},
+        "server": {"counters": robot_stats["counters"], "ticks": stats["ticks"],
+                   "ticks_skipped": stats["ticks_skipped"], "phase_shifts": stats["phase_shifts"],
+                   "gc": stats["gc"],
+                   "realtime": stats["realtime"], "exit_code": proc.returncode,
+                   "stop_s": stop_s},
+        "machine": {"cpus": os.cpu_count(), "loadavg_before": list(load_before),
+                    "loadavg_after": list(os.getloadavg())},
+    }
+
+
+def _row(name: str, p: dict) -> str:
+    if not p.get("count"):
+        return f"  {name:<22} no samples"
+    return (f"  {name:<22} p50 {p['p50']:8.1f}  p99 {p['p99']:8.1f}  p99.9 {p['p999']:8.1f}  "
+            f"max {p['max']:9.1f}  (n={p['count']})")
+
+
+def _report(r: dict) -> str:
+    t, c, srv = r["targets"], r["server"]["counters"], r["server"]
+    miss_pct = 100.0 * t["missed"] / t["sent"] if t["sent"] else 0.0
+    return "\n".join([
+        f"pdq-bench loop: {r['robot']} at {r['rate_hz']:g} Hz for {r['seconds']:g} s "
+        f"(load avg before {r['machine']['loadavg_before'][0]:.2f}, after "
+        f"{r['machine']['loadavg_after'][0]:.2f}, {r['machine']['cpus']} CPUs)",
+        "  latency, us",
+        _row("tick lateness", r["tick_lateness_us"]),
+        _row("receive-to-publish", r["receive_to_publish_us"]),
+        _row("round trip (client)", r["round_trip_us"]),
+        _row("solve time", r["solve_time_us"]),
+        f"  targets: sent {t['sent']}, answered {t['answered']}, superseded {t['superseded']}, "
+        f"rejected {t['rejected']}, lost {t['lost']}, missed {t['missed']} ({miss_pct:.3f} %)",
+        f"  server: received {c['received']}, answered {c['answered']}, superseded "
+        f"{c['superseded']}, rejected {c['rejected']} (priming targets included)",
+        f"  server misses by cause: gc {c['missed_gc']}, solver {c['missed_solver']}, "
+        f"scheduling {c['missed_scheduling']}; ticks {srv['ticks']}, skipped "
+        f"{srv['ticks_skipped']}, phase shifts {srv['phase_shifts']}; gc runs in the loop {srv['gc']['collections_in_loop']} "
+        f"({srv['gc']['in_loop_ms']:.2f} ms); server stopped in {srv['stop_s']:.2f} s "
+        f"(exit {srv['exit_code']})",
+    ])
+
+
+def run(args: argparse.Namespace) -> int:
+    """Runs the benchmark; returns 0, or 1 when it could not measure."""
+    if not args.seconds > 0 or not args.rate > 0:
+        print(f"pdq-bench loop: --seconds ({args.seconds}) and --rate ({args.rate}) must be > 0",
+              file=sys.stderr)
+        return 2
+    with tempfile.TemporaryDirectory(prefix="pdq-bench-loop-") as tmp:
+        try:
+            result = _measure(args, Path(tmp))
+        except RuntimeError as exc:
+            print(f"pdq-bench loop: {exc}", file=sys.stderr)
+            return 1
+    print(_report(result))
+    if args.json is not None:
+        args.json.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
+    return 0

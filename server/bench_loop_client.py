@@ -1,0 +1,154 @@
+"""The paced client of `pdq-bench loop`: sends targets on absolute deadlines, stamps every reply.
+
+Replies are received by one thread blocked in the FIFO channel's ``recv()`` (the
+tightest tail measured here; it holds the GIL only to stamp and store a reply), while
+the main thread paces the sends by sleeping and spinning only briefly: a client that
+busy-polls as well as the server was far worse on 2 cores. Decoding waits until the
+run is over, so that the receive path does nothing but stamp.
+
+The receiver thread ends when the session closes (``recv`` then raises): closing the
+session, not undeclaring the subscriber, is what is safe while a thread blocks in
+``recv``.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass, field
+
+import zenoh
+
+from pdqik.proto.codec import decode_error_reply, decode_solution, encode_target
+from pdqik.proto.keys import RobotKeys
+from pdqik.proto.pose import Pose
+from pdqik.proto.transport import TransportOptions, open_from_options
+
+_mono = time.monotonic_ns
+_REPLY_CAPACITY = 1 << 20  # never push back on the server during a run
+
+
+@dataclass
+class Received:
+    """What came back, decoded after the run.
+
+    Attributes:
+        solutions: (client receive ns, decoded Solution) in arrival order.
+        errors: Decoded ErrorReply messages.
+        undecodable: Replies that did not decode (should stay 0).
+    """
+
+    solutions: list = field(default_factory=list)
+    errors: list = field(default_factory=list)
+    undecodable: int = 0
+
+
+class BenchClient:
+    """A Zenoh client session for one robot's target/solution/error keys.
+
+    Args:
+        robot_id: The robot to drive.
+        connect: The server's endpoint, e.g. "tcp/127.0.0.1:7447".
+        prefix: Key prefix.
+        receive_thread: Receive in a thread blocked in ``recv()``; False = the caller
+            polls with poll_replies() (one thread, which busy-waits for its replies).
+    """
+
+    def __init__(self, robot_id: str, connect: str, prefix: str = "pdq",
+                 receive_thread: bool = True) -> None:
+        self.keys = RobotKeys.for_robot(robot_id, prefix)
+        self.robot_id = robot_id
+        self.session = open_from_options(TransportOptions(role="client", connect=(connect,)))
+        self._alive = self.session.liveliness().declare_subscriber(
+            self.keys.alive, zenoh.handlers.FifoChannel(16), history=True)
+        self._solutions = self.session.declare_subscriber(
+            self.keys.solution, zenoh.handlers.FifoChannel(_REPLY_CAPACITY))
+        self._errors = self.session.declare_subscriber(
+            self.keys.error, zenoh.handlers.FifoChannel(_REPLY_CAPACITY))
+        # BLOCK: a benchmark must not lose its own targets in a starved transmit queue.
+        self._publisher = self.session.declare_publisher(
+            self.keys.target, express=True, congestion_control=zenoh.CongestionControl.BLOCK)
+        self._raw: list[tuple[int, bytes]] = []
+        self._thread: threading.Thread | None = None
+        if receive_thread:
+            self._thread = threading.Thread(target=self._receive, name="bench-rx", daemon=True)
+            self._thread.start()
+
+    def _receive(self) -> None:
+        recv, store = self._solutions.recv, self._raw.append
+        while True:
+            try:
+                sample = recv()
+            except zenoh.ZError:  # the session closed: the run is over
+                return
+            store((_mono(), sample.payload.to_bytes()))
+
+    def poll_replies(self, count: int, until_ns: int) -> None:
+        """Busy-polls until ``count`` solutions arrived in total or ``until_ns`` (monotonic) passed."""
+        try_recv, store, raw = self._solutions.try_recv, self._raw.append, self._raw
+        while len(raw) < count:
+            sample = try_recv()
+            now = _mono()
+            if sample is not None:
+                store((now, sample.payload.to_bytes()))
+            elif now >= until_ns:
+                return
+
+    def wait_alive(self, timeout_s: float, still_running=lambda: True) -> bool:
+        """Waits for the server's liveliness token; False on timeout or when it died."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline and still_running():
+            sample = self._alive.try_recv()
+            if sample is not None and sample.kind == zenoh.SampleKind.PUT:
+                return True
+            time.sleep(0.01)
+        return False
+
+    def send(self, sequence: int, pose: Pose) -> int:
+        """Publishes one target; returns its client send time, ns."""
+        now = _mono()
+        self._publisher.put(encode_target(self.robot_id, sequence, pose, now))
+        return now
+
+    def put_raw(self, payload: bytes) -> None:
+        """Publishes arbitrary bytes on the target key (bad-input checks)."""
+        self._publisher.put(payload)
+
+    def replies_so_far(self) -> int:
+        """Solutions received so far."""
+        return len(self._raw)
+
+    def wait_replies(self, count: int, timeout_s: float) -> bool:
+        """Waits until ``count`` solutions arrived in total; False on timeout."""
+        if self._thread is None:
+            self.poll_replies(count, _mono() + int(timeout_s * 1e9))
+            return len(self._raw) >= count
+        deadline = time.monotonic() + timeout_s
+        while len(self._raw) < count and time.monotonic() < deadline:
+            time.sleep(0.0005)
+        return len(self._raw) >= count
+
+    def close(self) -> Received:
+        """Drains the errors, closes the session, ends the receiver thread, decodes everything."""
+        errors = []
+        sample = self._errors.try_recv()
+        while sample is not None:
+            errors.append(sample.payload.to_bytes())
+            sample = self._errors.try_recv()
+        if self._thread is None:
+            self.poll_replies(1 << 62, _mono())  # what is already queued
+        self.session.close()
+        if self._thread is not None:
+            self._thread.join(timeout=5.0)
+        out = Received()
+        for stamp, data in self._raw:
+            try:
+                out.solutions.append((stamp, decode_solution(data)))
+            except Exception:  # counted: a benchmark reports bad replies rather than dying
+                out.undecodable += 1
+        for data in errors:
+            try:
+                out.errors.append(decode_error_reply(data))
+            except Exception:
+                out.undecodable += 1
+        return out

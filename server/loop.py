@@ -1,0 +1,200 @@
+"""The server loop: one thread, ticks on absolute deadlines, targets answered as soon as polled.
+
+Two kinds of work share the thread:
+
+* targets: every robot's transport queue is polled, and what arrived is answered at
+  once (a target never waits for a tick);
+* ticks, at ``rate_hz`` on absolute deadlines: queries, stale detection, window
+  rotation, the 10 Hz status report, the log line and, when no robot is active,
+  garbage collection.
+
+While targets flow (until ``busy_hold_s`` after the last one) the loop busy-polls:
+measured on the 2-vCPU machine, a busy-polling server brought the 1 kHz closed-loop
+round trip from p50 250-400 us (blocking receive: every wake-up crosses vCPUs) down to
+80-120 us. When idle it sleeps to ``spin_us`` before the next tick and spins the rest,
+polling the queues while spinning; a target then starts the busy phase again.
+
+All of it runs in the thread that calls ``run`` (the main thread in the server
+process, so that SIGINT/SIGTERM handlers run between two polls). Exceptions from a
+robot's work are caught here, at the cycle boundary: the robot drops its pending
+target with an INTERNAL_ERROR reply and the loop carries on.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Sequence
+
+from .clock import PeriodicSchedule
+from .gc_monitor import GcMonitor
+from .server_options import ServerOptions
+from .service import RobotService
+from .telemetry import LatencyWindow
+
+_log = logging.getLogger("pdqik.server")
+_mono = time.monotonic_ns
+
+# Phase keeping: a client streaming at the loop's own rate sends at a fixed phase of
+# the tick schedule. When that phase is just before the ticks, every tick waits for an
+# answer in progress (measured here: tick lateness p50 20-33 us instead of 0.3 us, by
+# the luck of the phase). When most of the last PHASE_WINDOW ticks were later than
+# PHASE_LATE_NS, the ticks move half a period away from the answers, at most once per
+# PHASE_MIN_INTERVAL_NS; the deadlines stay absolute on the new origin.
+PHASE_WINDOW = 256
+PHASE_LATE_NS = 15_000
+PHASE_MIN_INTERVAL_NS = 1_000_000_000
+
+
+class ServerLoop:
+    """Runs the services of one process until request_stop().
+
+    Args:
+        services: The robots served, each on the same session.
+        options: Loop settings.
+        gc_monitor: The process's garbage-collector monitor.
+
+    Attributes:
+        tick_lateness: Lateness of every tick, ns samples (window and whole run).
+        schedule: The tick schedule of the current or last run.
+    """
+
+    def __init__(self, services: Sequence[RobotService], options: ServerOptions,
+                 gc_monitor: GcMonitor) -> None:
+        self.services = tuple(services)
+        self.options = options
+        self.tick_lateness = LatencyWindow(options.window_s)
+        self.schedule: PeriodicSchedule | None = None
+        self._gc = gc_monitor
+        self._stop = False
+        self._busy_until_ns = 0
+        self._next_log_ns = 0
+        self.started_ns = 0
+        self.stopped_ns = 0
+        self._gc_at_start = (0, 0)
+        self._late_ticks = 0
+        self._phase_ticks = 0
+        self._next_shift_ns = 0
+
+    def request_stop(self) -> None:
+        """Asks run() to return after the current poll or tick (safe from a signal handler)."""
+        self._stop = True
+
+    @property
+    def stop_requested(self) -> bool:
+        """True once request_stop() was called."""
+        return self._stop
+
+    def run(self, *, max_ticks: int | None = None) -> None:
+        """Loops until request_stop() (or ``max_ticks`` ticks, for tests)."""
+        opts = self.options
+        self.started_ns = _mono()
+        self._gc_at_start = (self._gc.collections, self._gc.total_ns)
+        sched = self.schedule = PeriodicSchedule(opts.rate_hz, self.started_ns + opts.period_ns)
+        log_ns = round(opts.log_every_s * 1e9)
+        self._next_log_ns = self.started_ns + log_ns if log_ns else 0
+        self._busy_until_ns = 0
+        record = self.tick_lateness.record_ns
+        poll_sleep_s = opts.poll_sleep_s
+        while not self._stop:
+            now = _mono()
+            if now >= sched.next_deadline_ns:
+                lateness = sched.advance(now)
+                record(lateness)
+                self._keep_phase(sched, now, lateness)
+                self._tick(now)
+                if max_ticks is not None and sched.ticks >= max_ticks:
+                    break
+            elif self._poll():
+                self._busy_until_ns = _mono() + opts.busy_hold_ns
+            elif now >= self._busy_until_ns:
+                self._idle_until(sched.next_deadline_ns)
+            elif poll_sleep_s:
+                time.sleep(poll_sleep_s)
+        self.stopped_ns = _mono()
+
+    def _keep_phase(self, sched: PeriodicSchedule, now_ns: int, lateness_ns: int) -> None:
+        """Counts late ticks; moves the ticks half a period when most of a window were late."""
+        self._phase_ticks += 1
+        if lateness_ns > PHASE_LATE_NS:
+            self._late_ticks += 1
+        if self._phase_ticks < PHASE_WINDOW:
+            return
+        if 2 * self._late_ticks > PHASE_WINDOW and now_ns >= self._next_shift_ns:
+            sched.shift_phase(sched.period_ns // 2)
+            self._next_shift_ns = now_ns + PHASE_MIN_INTERVAL_NS
+        self._phase_ticks = self._late_ticks = 0
+
+    def _poll(self) -> bool:
+        got = False
+        for service in self.services:
+            try:
+                got = service.poll() or got
+            except Exception as exc:  # cycle boundary: keep serving the other targets
+                service.recover(exc)
+        return got
+
+    def _idle_until(self, deadline_ns: int) -> None:
+        """Sleeps to spin_ns before the deadline, then spins to it polling the queues."""
+        remaining = deadline_ns - _mono() - self.options.spin_ns
+        if remaining > 0:
+            time.sleep(remaining / 1e9)
+        while not self._stop and _mono() < deadline_ns:
+            if self._poll():
+                self._busy_until_ns = _mono() + self.options.busy_hold_ns
+                return
+
+    def _tick(self, now_ns: int) -> None:
+        skipped = self.schedule.skipped if self.schedule else 0
+        fresh = False
+        for service in self.services:
+            try:
+                service.on_tick(now_ns, self.tick_lateness, skipped)
+                fresh = fresh or service.is_fresh(now_ns)
+            except Exception as exc:
+                service.recover(exc)
+        self.tick_lateness.rotate(now_ns)
+        if not fresh:
+            self._gc.collect_if_idle(now_ns)
+        if self._next_log_ns and now_ns >= self._next_log_ns:
+            self._next_log_ns += round(self.options.log_every_s * 1e9)
+            tick = self.tick_lateness.window()
+            for service in self.services:
+                _log.info("%s", service.log_line(now_ns, tick))
+
+    def stats(self) -> dict:
+        """Whole-run figures of this loop and its robots (for --stats-json and benchmarks)."""
+        sched = self.schedule
+        end = self.stopped_ns or _mono()
+        robots = {}
+        for s in self.services:
+            r = s.responder
+            robots[s.robot.robot_id] = {
+                "counters": _counters_dict(r.counters),
+                "receive_to_publish_us": _pct_dict(r.receive_to_publish.total()),
+                "solve_time_us": _pct_dict(r.solve_time.total()),
+                "internal_errors": s.internal_errors,
+                "deadline_us": self.options.deadline_ns / 1000.0,
+            }
+        return {
+            "run_s": (end - self.started_ns) / 1e9 if self.started_ns else 0.0,
+            "rate_hz": self.options.rate_hz,
+            "ticks": sched.ticks if sched else 0,
+            "ticks_skipped": sched.skipped if sched else 0,
+            "phase_shifts": sched.phase_shifts if sched else 0,
+            "tick_lateness_us": _pct_dict(self.tick_lateness.total()),
+            "gc": {"collections": self._gc.collections, "total_ms": self._gc.total_ns / 1e6,
+                   "collections_in_loop": self._gc.collections - self._gc_at_start[0],
+                   "in_loop_ms": (self._gc.total_ns - self._gc_at_start[1]) / 1e6,
+                   "frozen_objects": self._gc.frozen_objects},
+            "robots": robots,
+        }
+
+
+def _pct_dict(p) -> dict:
+    return {"p50": p.p50_us, "p99": p.p99_us, "p999": p.p999_us, "max": p.max_us,
+            "count": p.count}
+
+
+def _counters_dict(c) -> dict:
+    return {name: getattr(c, name) for name in c.__slots__ if name != "last_target_ns"}

@@ -1,0 +1,278 @@
+"""Answering targets for one robot: decode, supersede, solve, check the deadline, encode, publish.
+
+The transport hands over every payload it queued since the last poll. Each is decoded
+and validated; a bad one is answered at once with an ErrorReply naming what is wrong.
+Of the valid ones only the newest is solved: the older ones are superseded, and the
+Solution lists their sequence numbers so that a client can tell superseded from lost.
+A target's deadline is its receipt plus the budget; a late solution is still sent,
+flagged DEADLINE_MISSED, and its miss is put down to one cause:
+
+* GC: the garbage collector ran between receipt and send;
+* SOLVER: the target was on time when its solve began and the solve computed for
+  most of its wall time (its CPU time is at least half of it);
+* SCHEDULING: it was already late before its solve (queued behind other work, or
+  the process was not running), or it was preempted during the solve.
+
+Not thread-safe: one responder per robot, called from the loop's thread only.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import fields, replace
+from enum import IntEnum
+
+from pdqik.proto.codec import DecodedTarget, decode_target, error_reply_for, encode_target
+from pdqik.proto.errors import InternalServerError, InvalidTargetError, ProtocolError
+from pdqik.proto.pose import Pose
+from pdqik.proto.status import WireStatus
+
+from .gc_monitor import GcMonitor
+from .robot import RobotModel
+from .solution_writer import SOLVE_TO_WIRE, SolutionWriter, solve_message
+from .solver import IkResult, IkSolver, SolverOptions, SolveStatus
+from .telemetry import Counters, LatencyWindow
+
+_STATUS = tuple(SolveStatus)
+_FIRST_INVALID = SolveStatus.INVALID_NUMBER
+_mono = time.monotonic_ns
+_cpu = time.thread_time_ns
+
+Publish = Callable[[bytes], object]
+
+#: Iterations allowed for a target beyond the robot's reach (see Responder._solve_far).
+FAR_MAX_ITERATIONS = 20
+
+
+def _far_options(options: SolverOptions) -> SolverOptions:
+    """The stream's solver options with the iteration cap of far targets and no fallbacks."""
+    changes: dict = {"max_iterations": min(options.max_iterations, FAR_MAX_ITERATIONS)}
+    if any(f.name == "continuation_steps" for f in fields(SolverOptions)):
+        changes["continuation_steps"] = 0  # a retry through sub-targets cannot reach it either
+    return replace(options, **changes)
+
+
+class MissCause(IntEnum):
+    """Why a target missed its deadline (NONE = it did not)."""
+
+    NONE = 0
+    GC = 1
+    SOLVER = 2
+    SCHEDULING = 3
+
+
+class Responder:
+    """Answers the targets of one robot.
+
+    Args:
+        robot: The robot served.
+        solver: Its streaming solver (warm-started from the previous answer).
+        deadline_ns: Budget from receipt to send stamp, ns.
+        publish_solution: Sends a serialized Solution (e.g. a Zenoh publisher's put).
+        publish_error: Sends a serialized ErrorReply.
+        gc_monitor: Tells whether a collection ran during a target's life.
+        window_s: Length of the percentile windows, s.
+
+    Attributes:
+        counters: Target accounting since start (or since the last reset_stats).
+        receive_to_publish: Receipt to publish-returned latency.
+        solve_time: Solver wall time per streamed target.
+    """
+
+    def __init__(self, robot: RobotModel, solver: IkSolver, *, deadline_ns: int,
+                 publish_solution: Publish, publish_error: Publish,
+                 gc_monitor: GcMonitor, window_s: float = 10.0) -> None:
+        self.robot = robot
+        self.solver = solver
+        self.deadline_ns = deadline_ns
+        self._deadline_us = deadline_ns / 1000.0
+        self.publish_solution = publish_solution
+        self.publish_error = publish_error
+        self._gc = gc_monitor
+        self._window_s = window_s
+        self._writer = SolutionWriter(robot)
+        self._far = IkSolver(robot, _far_options(solver.options), build=solver.build_info)
+        self._reach_mm = robot.total_length_mm
+        self._pending: DecodedTarget | None = None
+        self._pending_ns = 0
+        self._skipped: list[int] = []
+        self.reset_stats()
+
+    def reset_stats(self, now_ns: int | None = None) -> None:
+        """Starts counters and windows afresh (after warm-up)."""
+        self.counters = Counters()
+        self.receive_to_publish = LatencyWindow(self._window_s, start_ns=now_ns)
+        self.solve_time = LatencyWindow(self._window_s, start_ns=now_ns)
+
+    # -- the streaming path ------------------------------------------------------------------
+    def take(self, data: bytes, receive_ns: int) -> None:
+        """Takes one received payload: a bad one is rejected at once, a valid one becomes the
+        pending target (superseding the one pending before it).
+
+        Args:
+            data: The payload.
+            receive_ns: When it was taken from the transport, time.monotonic_ns().
+        """
+        self.counters.received += 1
+        try:
+            target = decode_target(data, expected_robot_id=self.robot.robot_id)
+        except ProtocolError as err:
+            self._reject(err)
+            return
+        if self._pending is not None:
+            self._skipped.append(self._pending.sequence)
+        self._pending, self._pending_ns = target, receive_ns
+
+    def flush(self) -> bool:
+        """Solves and answers the pending target, if any; returns True when it answered one.
+
+        If answering raises, the target stays pending for abandon() (the cycle boundary).
+        """
+        target = self._pending
+        if target is None:
+            return False
+        skipped = self._skipped
+        missed, cause = self._answer_one(target, self._pending_ns, skipped)
+        c = self.counters
+        c.superseded += len(skipped)
+        c.last_target_ns = self._pending_ns
+        self._pending = None
+        skipped.clear()  # reused: the writer has copied it into the message
+        if missed:
+            c.missed += 1
+            if cause == MissCause.GC:
+                c.missed_gc += 1
+            elif cause == MissCause.SOLVER:
+                c.missed_solver += 1
+            else:
+                c.missed_scheduling += 1
+        return True
+
+    def answer(self, batch: Sequence[tuple[bytes, int]]) -> bool:
+        """take() every (payload, receipt ns) of ``batch`` in arrival order, then flush()."""
+        for data, receive_ns in batch:
+            self.take(data, receive_ns)
+        return self.flush()
+
+    def abandon(self, message: str) -> None:
+        """Drops the pending target after an internal failure, answering it with INTERNAL_ERROR.
+
+        Called at the cycle boundary so that the next poll starts from a clean state.
+        """
+        target, self._pending = self._pending, None
+        self.counters.superseded += len(self._skipped)  # skipped for it, before it failed
+        self._skipped.clear()
+        if target is not None:
+            self._reject(InternalServerError(message, sequence=target.sequence))
+
+    def _reject(self, err: ProtocolError) -> None:
+        self.counters.rejected += 1
+        self.publish_error(error_reply_for(self.robot.robot_id, err))
+
+    def _answer_one(self, target: DecodedTarget, receive_ns: int,
+                    skipped: Sequence[int]) -> tuple[bool, MissCause]:
+        data, cause = self.solve_to_bytes(self.solver, target, receive_ns, skipped,
+                                          record=True)
+        if data is None:
+            return False, MissCause.NONE
+        self.publish_solution(data)
+        self.receive_to_publish.record_ns(_mono() - receive_ns)
+        c = self.counters
+        c.answered += 1
+        c.last_sequence = target.sequence
+        return cause != MissCause.NONE, cause
+
+    # -- shared by streaming and one-shot solves ---------------------------------------------
+    def solve_to_bytes(self, solver: IkSolver, target: DecodedTarget, receive_ns: int,
+                       skipped: Sequence[int] = (), *,
+                       record: bool = False) -> tuple[bytes | None, MissCause]:
+        """Solves ``target`` with ``solver`` and returns its serialized Solution.
+
+        Returns (None, NONE) after publishing an ErrorReply when the solver itself
+        rejects the target (cannot happen for a target that passed decode_target).
+        """
+        x, y, z = target.pose.position_mm
+        beyond_mm = math.sqrt(x * x + y * y + z * z) - self._reach_mm
+        t0, c0 = _mono(), _cpu()
+        code = self._solve_far(solver, target.pose) if beyond_mm > 0.0 else solver.solve_raw(target.pose)
+        c1, t1 = _cpu(), _mono()
+        if code >= _FIRST_INVALID:
+            self._reject(InvalidTargetError(
+                f"Target sequence {target.sequence}: the solver rejected the pose "
+                f"{target.pose.as_tuple()} (code {code}); send finite numbers and a unit "
+                f"quaternion", sequence=target.sequence))
+            return None, MissCause.NONE
+        out = solver.raw_output() if beyond_mm <= 0.0 else self._far.raw_output()
+        result = IkResult(_STATUS[code], tuple(out[:]))
+        solve_ns = t1 - t0
+        if record:
+            self.solve_time.record_ns(solve_ns)
+        solve_status = WireStatus.UNREACHABLE if beyond_mm > 0.0 else SOLVE_TO_WIRE[result.status]
+        status = solve_status
+        message = "" if status == WireStatus.OK else solve_message(result, beyond_mm)
+        stamp = _mono()
+        late_ns = stamp - receive_ns - self.deadline_ns
+        cause = MissCause.NONE
+        if late_ns > 0:
+            cause = self._cause(receive_ns, t0, solve_ns, c1 - c0)
+            status = WireStatus.DEADLINE_MISSED
+            detail = (f"answered {late_ns / 1000:.1f} us after its {self._deadline_us:.0f} us "
+                      f"deadline (cause: {cause.name.lower()})")
+            message = f"{detail}; {message}" if message else detail
+        data = self._writer.write(
+            target, result, status=status, solve_status=solve_status,
+            server_receive_time_ns=receive_ns, server_send_time_ns=stamp,
+            solve_time_us=solve_ns / 1000.0, deadline_us=self._deadline_us,
+            superseded=skipped, message=message)
+        return data, cause
+
+    def _solve_far(self, solver: IkSolver, pose: Pose) -> int:
+        """Best effort for a target beyond reach, in at most FAR_MAX_ITERATIONS iterations.
+
+        The paper's 100 iterations (and the solver's continuation fallback) spend
+        milliseconds stretching towards a pose no configuration reaches; a bounded
+        solver started from ``solver``'s warm start keeps the loop's rate, and
+        ``solver`` then continues from its answer, so successive far targets keep
+        stretching the robot towards them.
+        """
+        far = self._far
+        far.reset(solver.configuration)
+        code = far.solve_raw(pose)
+        if code < _FIRST_INVALID:
+            solver.reset(far.configuration)
+        return code
+
+    def _cause(self, receive_ns: int, solve_start_ns: int, solve_ns: int, cpu_ns: int) -> MissCause:
+        if self._gc.ran_since(receive_ns):
+            return MissCause.GC
+        if solve_start_ns - receive_ns > self.deadline_ns:
+            return MissCause.SCHEDULING
+        return MissCause.SOLVER if 2 * cpu_ns >= solve_ns else MissCause.SCHEDULING
+
+    # -- warm-up -----------------------------------------------------------------------------
+    def warm_up(self, solves: int) -> None:
+        """Runs the whole answer path ``solves`` times on a small circle, publishing nothing,
+        then resets the solver's warm start and the statistics."""
+        publish_solution, publish_error = self.publish_solution, self.publish_error
+        self.publish_solution = self.publish_error = _discard
+        try:
+            length = self._reach_mm
+            for i in range(solves):
+                angle = 2.0 * math.pi * i / max(solves, 1)
+                pose = Pose((0.12 * length * math.cos(angle), 0.12 * length * math.sin(angle),
+                             0.9 * length))
+                data = encode_target(self.robot.robot_id, i, pose, 0)
+                self.answer(((data, _mono()),))
+            far = encode_target(self.robot.robot_id, solves, Pose((0.0, 0.0, -2.0 * length)), 0)
+            self.answer(((far, _mono()),))  # the far-target path
+            self.answer(((b"\xff", _mono()),))  # and the error path
+        finally:
+            self.publish_solution, self.publish_error = publish_solution, publish_error
+        self.solver.reset()
+        self.reset_stats()
+
+
+def _discard(_data: bytes) -> None:
+    """A publish function that sends nothing (warm-up)."""

@@ -1,0 +1,26 @@
+"""`pdq-bench loop` runs end to end (briefly) and writes the JSON the issue asks for."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+
+def test_a_short_loop_benchmark_writes_every_figure_and_accounts_for_every_target(tmp_path):
+    out = tmp_path / "loop.json"
+    done = subprocess.run(
+        [sys.executable, "-m", "pdqik.server.bench_cli", "loop", "--seconds", "1", "--rate", "200",
+         "--json", str(out)], capture_output=True, text=True, timeout=180)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "round trip (client)" in done.stdout and "misses by cause" in done.stdout
+    result = json.loads(out.read_text())
+    for key in ("tick_lateness_us", "receive_to_publish_us", "round_trip_us"):
+        assert set(result[key]) >= {"p50", "p99", "p999", "max"}, key
+        assert result[key]["count"] > 0 and result[key]["p50"] <= result[key]["max"]
+    t = result["targets"]
+    assert set(t) >= {"sent", "answered", "superseded", "lost", "missed"}
+    assert t["sent"] == 200
+    assert t["answered"] + t["superseded"] + t["rejected"] + t["lost"] == t["sent"]
+    assert t["lost"] == 0 and t["rejected"] == 0
+    assert result["server"]["exit_code"] == 0

@@ -1,0 +1,141 @@
+"""The server loop in this process over real Zenoh sessions: ticks, answers, status, stop, recovery."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import pytest
+import zenoh
+
+from loopback import connecting_session, drain, free_port, listening_session, wait_for
+from pdqik.proto.codec import decode_error_reply, decode_server_status, decode_solution, encode_target
+from pdqik.proto.pose import Pose
+from pdqik.proto.status import WireStatus
+from pdqik.server.gc_monitor import GcMonitor
+from pdqik.server.loop import ServerLoop
+from pdqik.server.server_options import ServerOptions
+from pdqik.server.service import RobotService
+
+NEAR = Pose((19.8, 0.0, 148.5))
+
+
+@pytest.fixture
+def setup(paper_robot):
+    port = free_port()
+    server, client = listening_session(port), connecting_session(port)
+    options = ServerOptions(warmup_solves=5, status_hz=50.0, log_every_s=0.1)
+    gc_monitor = GcMonitor()
+    service = RobotService(server, paper_robot, options, gc_monitor)
+    service.warm_up()
+    keys = service.keys
+    fifo = zenoh.handlers.FifoChannel
+    subs = {name: client.declare_subscriber(getattr(keys, name), fifo(4096))
+            for name in ("solution", "error", "status")}
+    publisher = client.declare_publisher(keys.target)
+    assert wait_for(lambda: publisher.matching_status.matching, 5.0)
+    for pub in (service._pub_solution, service._pub_status, service._pub_error):
+        assert wait_for(lambda: pub.matching_status.matching, 5.0)
+    yield ServerLoop([service], options, gc_monitor), service, publisher, subs
+    client.close()
+    server.close()
+
+
+def test_ticks_run_on_schedule_and_the_stats_cover_them(setup):
+    loop, *_ = setup
+    t0 = time.monotonic()
+    loop.run(max_ticks=300)
+    elapsed = time.monotonic() - t0
+    stats = loop.stats()
+    assert stats["ticks"] == 300 and 0.29 < elapsed < 5.0
+    assert stats["tick_lateness_us"]["count"] == 300
+    assert set(stats["robots"]["paper3"]) >= {"counters", "receive_to_publish_us", "solve_time_us"}
+
+
+def test_queued_targets_are_answered_and_status_is_published_while_running(setup):
+    loop, service, publisher, subs = setup
+    for seq in range(1, 4):
+        publisher.put(encode_target("paper3", seq, NEAR, seq))
+    time.sleep(0.1)
+    loop.run(max_ticks=300)  # 0.3 s at 1 kHz, status at 50 Hz
+    solutions = [decode_solution(s.payload.to_bytes()) for s in drain(subs["solution"], 1.0)]
+    answered = {s.sequence for s in solutions} | {q for s in solutions for q in s.superseded_sequences}
+    assert answered == {1, 2, 3}
+    statuses = [decode_server_status(s.payload.to_bytes()) for s in drain(subs["status"], 1.0)]
+    assert len(statuses) >= 5 and statuses[-1].received == 3
+    # 0.1 s after the last target the robot went stale (holding its configuration).
+    assert statuses[-1].state in (WireStatus.OK, WireStatus.STALE)
+
+
+def test_ticks_that_keep_colliding_with_answers_move_half_a_period_at_most_once_a_second(setup):
+    from pdqik.server.clock import PeriodicSchedule
+    from pdqik.server.loop import PHASE_LATE_NS, PHASE_WINDOW
+
+    loop, *_ = setup
+    sched = PeriodicSchedule(1000.0, start_ns=0)
+    for i in range(PHASE_WINDOW):  # most ticks late: shift
+        loop._keep_phase(sched, 10**9, PHASE_LATE_NS + 1 if i % 4 else 0)
+    assert sched.phase_shifts == 1
+    for _ in range(PHASE_WINDOW):  # late again within the second: no second shift yet
+        loop._keep_phase(sched, 10**9 + 1, PHASE_LATE_NS + 1)
+    assert sched.phase_shifts == 1
+    for _ in range(PHASE_WINDOW):  # on time: nothing to do
+        loop._keep_phase(sched, 3 * 10**9, 0)
+    assert sched.phase_shifts == 1
+
+
+def test_request_stop_from_another_thread_ends_the_run_promptly(setup):
+    loop, *_ = setup
+    timer = threading.Timer(0.2, loop.request_stop)
+    timer.start()
+    t0 = time.monotonic()
+    loop.run(max_ticks=20_000)  # 20 s unless stopped
+    assert time.monotonic() - t0 < 2.0 and loop.stop_requested
+    timer.join(1.0)
+
+
+def test_an_exception_in_a_robots_work_is_caught_and_the_loop_keeps_serving(setup):
+    loop, service, publisher, subs = setup
+    real_publish = service.responder.publish_solution
+    failures = []
+
+    def publish_failing_once(data):
+        if not failures:
+            failures.append(1)
+            raise RuntimeError("transport hiccup")
+        real_publish(data)
+
+    service.responder.publish_solution = publish_failing_once
+    publisher.put(encode_target("paper3", 1, NEAR, 1))
+    time.sleep(0.1)
+    loop.run(max_ticks=100)
+    publisher.put(encode_target("paper3", 2, NEAR, 2))
+    time.sleep(0.1)
+    loop.run(max_ticks=100)
+    err = decode_error_reply(wait_for(subs["error"].try_recv, 2.0).payload.to_bytes())
+    assert err.status == WireStatus.INTERNAL_ERROR and err.sequence == 1
+    assert "transport hiccup" in err.message
+    assert decode_solution(wait_for(subs["solution"].try_recv, 2.0).payload.to_bytes()).sequence == 2
+    assert service.internal_errors == 1
+
+
+def test_with_a_poll_sleep_the_loop_still_answers_and_ticks(paper_robot):
+    port = free_port()
+    server, client = listening_session(port), connecting_session(port)
+    try:
+        options = ServerOptions(warmup_solves=5, poll_sleep_us=50.0, busy_hold_s=10.0)
+        gc_monitor = GcMonitor()
+        service = RobotService(server, paper_robot, options, gc_monitor)
+        solutions = client.declare_subscriber(service.keys.solution, zenoh.handlers.FifoChannel(64))
+        publisher = client.declare_publisher(service.keys.target)
+        assert wait_for(lambda: publisher.matching_status.matching, 5.0)
+        assert wait_for(lambda: service._pub_solution.matching_status.matching, 5.0)
+        loop = ServerLoop([service], options, gc_monitor)
+        publisher.put(encode_target("paper3", 1, NEAR, 1))
+        time.sleep(0.1)
+        loop.run(max_ticks=200)
+        assert decode_solution(wait_for(solutions.try_recv, 2.0).payload.to_bytes()).sequence == 1
+        assert loop.stats()["ticks"] == 200
+    finally:
+        client.close()
+        server.close()

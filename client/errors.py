@@ -1,0 +1,32 @@
+"""The client package's exceptions: one root, one subclass per failure."""
+
+from __future__ import annotations
+
+
+class ClientError(Exception):
+    """Root of every error raised by `pdqik.client`."""
+
+
+class ServerAbsentError(ClientError):
+    """No server holds the robot's liveliness token (it is not running, or not reachable)."""
+
+
+class RequestTimeoutError(ClientError):
+    """A one-shot query (solve, info) got no reply within its timeout."""
+
+
+class ProtocolMismatchError(ClientError):
+    """The server speaks another protocol version, or sent bytes that do not decode."""
+
+
+class ServerRejectedError(ClientError):
+    """The server answered a request with an ErrorReply (the status and message are attached)."""
+
+    def __init__(self, message: str, status: int, sequence: int | None = None) -> None:
+        super().__init__(message)
+        self.status = status
+        self.sequence = sequence
+
+
+class ClientOptionsError(ClientError):
+    """A client setting is outside its allowed range."""

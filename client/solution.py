@@ -1,0 +1,105 @@
+"""What the client receives: typed views of the server's Solution and RobotInfo messages."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from pdqik.proto import pdqik_pb2 as pb
+from pdqik.proto.status import WireStatus
+
+from .timing import RoundTrip
+
+
+@dataclass(frozen=True, slots=True)
+class Solution:
+    """The server's answer to one target.
+
+    Attributes:
+        sequence: The target's sequence number (echoed).
+        status: What to make of the answer (OK, DEADLINE_MISSED, NOT_CONVERGED, ...).
+        solve_status: The solver's own outcome.
+        theta_rad: Bending angle per section, base to tip, rad.
+        phi_rad: Bending-plane angle per section, rad.
+        cable_displacement_mm: Per section, per cable, mm (positive = pulled).
+        tip_position_mm: The tip position the configuration reaches, mm.
+        tip_orientation_wxyz: Its orientation, unit quaternion.
+        position_error_mm: Distance from the reached to the commanded tip position, mm.
+        orientation_error_rad: Rotation angle between reached and commanded orientation, rad.
+        iterations: Solver iterations.
+        solve_time_us: Solver wall time, us.
+        superseded_sequences: Older targets the server skipped in favour of this one.
+        message: Human-readable detail when status is not OK.
+        round_trip: The four time stamps, when this client sent the target (else None).
+    """
+
+    sequence: int
+    status: WireStatus
+    solve_status: WireStatus
+    theta_rad: tuple[float, ...]
+    phi_rad: tuple[float, ...]
+    cable_displacement_mm: tuple[tuple[float, ...], ...]
+    tip_position_mm: tuple[float, float, float]
+    tip_orientation_wxyz: tuple[float, float, float, float]
+    position_error_mm: float
+    orientation_error_rad: float
+    iterations: int
+    solve_time_us: float
+    superseded_sequences: tuple[int, ...]
+    message: str
+    round_trip: RoundTrip | None
+
+    @staticmethod
+    def from_message(msg: pb.Solution, client_receive_ns: int | None = None) -> "Solution":
+        """Builds the view of a decoded Solution; client_receive_ns (client clock) adds the round trip."""
+        trip = None
+        if client_receive_ns is not None:
+            trip = RoundTrip(msg.sequence, msg.client_send_time_ns, msg.server_receive_time_ns,
+                             msg.server_send_time_ns, client_receive_ns)
+        sections = msg.sections
+        return Solution(
+            sequence=msg.sequence, status=_status(msg.status), solve_status=_status(msg.solve_status),
+            theta_rad=tuple(s.theta_rad for s in sections), phi_rad=tuple(s.phi_rad for s in sections),
+            cable_displacement_mm=tuple(tuple(s.cable_displacement_mm) for s in sections),
+            tip_position_mm=(msg.x_mm, msg.y_mm, msg.z_mm), tip_orientation_wxyz=(msg.qw, msg.qx, msg.qy, msg.qz),
+            position_error_mm=msg.position_error_mm, orientation_error_rad=msg.orientation_error_rad,
+            iterations=msg.iterations, solve_time_us=msg.solve_time_us,
+            superseded_sequences=tuple(msg.superseded_sequences), message=msg.message, round_trip=trip)
+
+
+@dataclass(frozen=True, slots=True)
+class SectionDescription:
+    """One section as the server describes it (lengths mm, angles rad)."""
+
+    length_mm: float
+    max_bending_rad: float
+    cable_count: int
+    cable_radius_mm: float
+    cable_offset_rad: float
+
+
+@dataclass(frozen=True, slots=True)
+class RobotDescription:
+    """The robot a server serves (from its `info` queryable)."""
+
+    robot_id: str
+    name: str
+    protocol_version: int
+    total_length_mm: float
+    key_prefix: str
+    sections: tuple[SectionDescription, ...]
+
+    @staticmethod
+    def from_message(msg: pb.RobotInfo) -> "RobotDescription":
+        """Builds the view of a decoded RobotInfo."""
+        return RobotDescription(
+            robot_id=msg.robot_id, name=msg.name, protocol_version=msg.protocol_version,
+            total_length_mm=msg.total_length_mm, key_prefix=msg.key_prefix,
+            sections=tuple(SectionDescription(s.length_mm, s.max_bending_rad, s.cable_count, s.cable_radius_mm,
+                                              s.cable_offset_rad) for s in msg.sections))
+
+
+def _status(value: int) -> WireStatus:
+    try:
+        return WireStatus(value)
+    except ValueError:
+        return WireStatus.INTERNAL_ERROR  # a newer server's status this client does not know

@@ -89,7 +89,7 @@ class HapticLoop:
         next_line = start + int(s.line_every_s * _NS) if s.line_every_s > 0 else None
         try:
             while not self._stopped:
-                self.lateness_ns.append(sched.wait(spin_ns))
+                self.lateness_ns.append(sched.wait(spin_ns, yield_gil=True))
                 now = time.monotonic_ns()
                 t_s = (now - start) / _NS
                 if s.seconds is not None and t_s >= s.seconds:

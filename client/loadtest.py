@@ -61,7 +61,7 @@ def client_worker(job: ClientJob) -> dict:
         end = sched.next_deadline_ns + int(job.seconds * 1e9)
         k = 0
         while sched.next_deadline_ns < end:
-            sched.wait(200_000)
+            sched.wait(200_000, yield_gil=True)
             client.send_target(Pose.from_sequence(poses[k % len(poses)]))
             k += 1
         time.sleep(job.drain_s)

@@ -26,7 +26,7 @@ def _checked(name: str, value: object, low: float, high: float, hint: str) -> fl
     return float(value)
 
 
-def sleep_until(deadline_ns: int, spin_ns: int) -> int:
+def sleep_until(deadline_ns: int, spin_ns: int, yield_gil: bool = False) -> int:
     """Waits until ``time.monotonic_ns() >= deadline_ns``; returns the lateness in ns.
 
     Sleeps while more than ``spin_ns`` remain, then spins (the GIL is held while
@@ -44,8 +44,15 @@ def sleep_until(deadline_ns: int, spin_ns: int) -> int:
     if remaining > 0:
         time.sleep(remaining / _NS_PER_S)
         now = time.monotonic_ns()
-    while now < deadline_ns:
-        now = time.monotonic_ns()
+    if yield_gil:
+        # time.sleep(0) hands the GIL over on every turn, so that other Python threads of the
+        # process (a client's Zenoh callbacks) are not held off for the 5 ms switch interval
+        while now < deadline_ns:
+            time.sleep(0)
+            now = time.monotonic_ns()
+    else:
+        while now < deadline_ns:
+            now = time.monotonic_ns()
     return now - deadline_ns
 
 
@@ -99,9 +106,12 @@ class PeriodicSchedule:
         self.next_deadline_ns += offset_ns % self.period_ns
         self.phase_shifts += 1
 
-    def wait(self, spin_ns: int) -> int:
-        """Sleeps-then-spins to the next deadline and takes the tick; returns its lateness, ns."""
-        sleep_until(self.next_deadline_ns, spin_ns)
+    def wait(self, spin_ns: int, yield_gil: bool = False) -> int:
+        """Sleeps-then-spins to the next deadline and takes the tick; returns its lateness, ns.
+
+        yield_gil: release the GIL while spinning (see sleep_until).
+        """
+        sleep_until(self.next_deadline_ns, spin_ns, yield_gil)
         return self.advance(time.monotonic_ns())
 
 

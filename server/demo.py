@@ -1,69 +1,142 @@
-"""`pdq-demo`: the README's main job.
+"""`pdq-demo`: the README's main job — a pdq-server and a simulated haptic client over Zenoh on
+loopback, streaming to Rerun.
 
-Until the Zenoh server and the haptic client land, it runs the compiled PDQ solver along the
-paper's circle path (section III) for the paper's robot and prints what it measured.
+It starts pdq-server for the paper's robot on a free loopback port (recording every frame to an
+.rrd file by default), runs the haptic-device loop at 1 kHz with the path back-end for one pass
+of the paper's circle (0.01 mm per tick), prints the live figures and a summary, stops the server
+and tells how to open the recording. Ctrl-C stops early. Flags after `--` go to pdq-server.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import signal
+import subprocess
 import sys
 import time
 from pathlib import Path
 
-import numpy as np
+from pdqik.client.connection import ClientOptions, RobotClient
+from pdqik.client.errors import ServerAbsentError
+from pdqik.client.devices import PathDevice
+from pdqik.client.haptic import HapticLoop, HapticSettings
+from pdqik.client.haptic_cli import print_summary
+from pdqik.client.loadtest import free_port
+from pdqik.proto.transport import TransportOptions
 
-from .metrics import percentiles_us
-from .paths import circle
+from .errors import PdqError
 from .robot import load_robot
-from .solver import IkSolver, SolveStatus
 
-DEFAULT_ROBOT = Path(__file__).resolve().parent.parent / "robots" / "paper3.toml"
+REPO = Path(__file__).resolve().parent.parent
+DEFAULT_ROBOT = REPO / "robots" / "paper3.toml"
+STARTUP_S = 120.0  # a cold cache compiles the solver first
 
 
 def build_parser() -> argparse.ArgumentParser:
     """Flags of `pdq-demo`."""
     p = argparse.ArgumentParser(prog="pdq-demo", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--robot", type=Path, default=DEFAULT_ROBOT,
-                   help="robot file (TOML); default: the paper's 3 x 55 mm robot in robots/paper3.toml")
-    p.add_argument("--step-mm", type=float, default=0.01, help="path step, mm (default: the paper's 0.01)")
+    p.add_argument("--robot", type=Path, default=DEFAULT_ROBOT, help="robot file (default: robots/paper3.toml)")
+    p.add_argument("--path", default="circle", help="paper path to play: circle, square, spiral, dual_loop, "
+                   "complex (default: circle)")
+    p.add_argument("--speed-mm-s", type=float, default=10.0, help="tip speed, mm/s (default 10: 0.01 mm per tick)")
+    p.add_argument("--seconds", type=float, help="stop after this long, s (default: one pass of the path)")
+    p.add_argument("--rerun", nargs="+", default=None, metavar="MODE",
+                   help="viewer: off | spawn | serve | connect [URL] | save FILE (default: save "
+                        "out/demo.rrd); serve binds 127.0.0.1 and prints the browser URL")
+    p.add_argument("--json", type=Path, metavar="PATH", help="write the client summary and server stats here")
     return p
+
+
+def _server_command(args: argparse.Namespace, endpoint: str, stats: Path, extra: list[str]) -> list[str]:
+    rerun = args.rerun or ["save", str(REPO / "out" / "demo.rrd")]
+    if rerun[0] == "save":
+        Path(rerun[1]).parent.mkdir(parents=True, exist_ok=True)
+    return [sys.executable, "-m", "pdqik.server.app", "--robot", str(args.robot), "--listen", endpoint,
+            "--stats-json", str(stats), "--log-every-s", "5", "--rerun", *rerun, *extra]
+
+
+def _stop(proc: subprocess.Popen) -> int:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(timeout=5)
+    return proc.returncode
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of `pdq-demo`."""
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else argv
+    extra = argv[argv.index("--") + 1:] if "--" in argv else []
+    args = build_parser().parse_args(argv[:argv.index("--")] if "--" in argv else argv)
     robot = load_robot(args.robot)
-    print(f"robot {robot.robot_id}: {robot.n_sections} sections, {robot.total_length_mm:g} mm", file=sys.stderr)
-    t0 = time.perf_counter()
-    solver = IkSolver(robot)
-    how = "compiled" if solver.build_info.compiled else "loaded from cache"
-    print(f"solver {how} in {time.perf_counter() - t0:.2f} s: {solver.build_info.library_path}", file=sys.stderr)
-    path = circle(robot.total_length_mm, args.step_mm)
-    poses = np.ascontiguousarray(path.poses())
-    times = np.empty(len(poses))
-    errors = np.empty((len(poses), 2))
-    converged = 0
-    start = time.perf_counter()
-    for k, pose in enumerate(poses):
-        t = time.perf_counter()
-        r = solver.solve(pose)
-        times[k] = time.perf_counter() - t
-        errors[k] = (r.position_error_mm, r.orientation_error_rad)
-        converged += r.status == SolveStatus.OK
-        if k % 2000 == 0:
-            print(f"\r  {k}/{len(poses)} steps", end="", file=sys.stderr, flush=True)  # progress
-    wall = time.perf_counter() - start
-    pc = percentiles_us(times * 1e6)
-    print("\r" + " " * 40 + "\r", end="", file=sys.stderr)
-    print(f"circle, radius {0.12 * robot.total_length_mm:.1f} mm at z = {0.9 * robot.total_length_mm:.1f} mm, "
-          f"{len(poses)} steps of {args.step_mm} mm")
-    print(f"  frequency {len(poses) / wall / 1e3:.1f} kHz (Eq. 13; the paper: 1.23 kHz)")
-    print(f"  per solve p50 {pc['p50']:.2f} us, p99 {pc['p99']:.2f} us, max {pc['max']:.1f} us")
-    print(f"  converged {converged}/{len(poses)}; tip error max {errors[:, 0].max():.2e} mm, "
-          f"mean {errors[:, 0].mean():.2e} mm; orientation error max {errors[:, 1].max():.2e} rad")
-    return 0 if converged == len(poses) else 1
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    stats_path = REPO / "out" / "demo-server-stats.json"
+    stats_path.parent.mkdir(parents=True, exist_ok=True)
+    cmd = _server_command(args, endpoint, stats_path, extra)
+    print("starting: " + " ".join(cmd[1:]), file=sys.stderr)
+    server = subprocess.Popen(cmd)
+    try:
+        summary = _run_client(args, robot.robot_id, robot.total_length_mm, endpoint, server)
+    except DemoError as exc:
+        print(f"pdq-demo: {exc}", file=sys.stderr)
+        _stop(server)
+        return 1
+    finally:
+        code = _stop(server)
+    print_summary(summary)
+    stats = json.loads(stats_path.read_text()) if stats_path.exists() else {}
+    _print_server(stats, args)
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps({"client": summary.__dict__, "server": stats}, indent=2, default=str))
+    return 0 if code == 0 else 1
+
+
+class DemoError(PdqError):
+    """The demo's server did not come up."""
+
+
+def _wait_for_server(client: RobotClient, server: subprocess.Popen) -> None:
+    deadline = time.monotonic() + STARTUP_S
+    while time.monotonic() < deadline:
+        if server.poll() is not None:
+            raise DemoError(f"pdq-server exited with code {server.returncode} before serving (see its output above)")
+        try:
+            client.wait_for_server(0.5)
+            return
+        except ServerAbsentError:
+            continue
+    raise DemoError(f"pdq-server did not serve within {STARTUP_S:g} s")
+
+
+def _run_client(args, robot_id: str, length_mm: float, endpoint: str, server: subprocess.Popen):
+    # peer mode: the session opens at once and keeps connecting in the background, so a server
+    # that dies during start-up is noticed here instead of in a retry loop
+    opts = ClientOptions(robot_id, transport=TransportOptions(role="client", mode="peer", connect=(endpoint,)))
+    with RobotClient(opts) as client:
+        _wait_for_server(client, server)
+        device = PathDevice.paper_path(args.path, length_mm, 1000.0, args.speed_mm_s)
+        loop = HapticLoop(client, device, HapticSettings(seconds=args.seconds))
+        previous = signal.signal(signal.SIGINT, lambda *_: loop.stop())
+        try:
+            print(f"playing the {args.path} ({len(device)} ticks at 1 kHz) on robot {robot_id}", file=sys.stderr)
+            return loop.run()
+        finally:
+            signal.signal(signal.SIGINT, previous)
+
+
+def _print_server(stats: dict, args: argparse.Namespace) -> None:
+    viewer = stats.get("viewer") or {}
+    if viewer:
+        print(f"viewer: {viewer.get('frames_recorded', 0)} frames recorded, {viewer.get('frames_dropped', 0)} dropped")
+    rerun = args.rerun or ["save", str(REPO / "out" / "demo.rrd")]
+    if rerun[0] == "save":
+        print(f"recording: {rerun[1]}  (open it with: .venv/bin/rerun {rerun[1]})")
 
 
 if __name__ == "__main__":

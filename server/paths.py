@@ -30,9 +30,10 @@ HEIGHT_FRACTION = 0.9          # paths lie at 90 % of the robot length
 CIRCLE_RADIUS_FRACTION = 0.12  # circle radius, fraction of L
 SPIRAL_PITCH_FRACTION = 0.05   # distance between spiral loops, fraction of L
 # Complex square side as a fraction of L. The 3 x 55 mm robot with
-# theta <= 100 deg reaches at most r = 0.413 L (68.15 mm) at z = 0.9 L
-# (multi-start IPOPT on the PCC model); a side of 0.473 L puts the square's
-# corners at 81 % of that radius, the paper's "81 % of the workspace boundary".
+# theta <= 100 deg reaches at most r = 0.413 L (68.15 mm) at z = 0.9 L with the
+# tip orientation free (multi-start IPOPT on the PCC model; 0.387 L = 63.8 mm with
+# the tip along Z0); a side of 0.473 L puts the square's corners at 81 % of the
+# orientation-free radius, the paper's "81 % of the workspace boundary".
 COMPLEX_SIDE_FRACTION = 0.473
 MAX_POINTS = 5_000_000         # refuse paths that would exhaust memory
 _OVERSAMPLE = 4                # dense samples per output step for resampling

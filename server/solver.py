@@ -31,7 +31,7 @@ INITIAL_GUESS_RAD = 0.01  # the paper's first guess for every angle
 METHODS = ("pdq", "ij")
 CONSTRAINTS = ("subtraction", "division")
 _MODE = {("pdq", "subtraction"): 0, ("pdq", "division"): 1, ("ij", "subtraction"): 2, ("ij", "division"): 2}
-_P_COUNT = 12
+_P_COUNT = 13
 
 
 class SolveStatus(IntEnum):
@@ -67,6 +67,9 @@ class SolverOptions:
         continuation_steps: When a target is not reached from the warm start (a jump rather than a
             path), it is approached again through this many sub-targets on the straight path from
             the warm start's tip pose; 0 or 1 turns this fallback off.
+        max_evaluations: Budget of model evaluations per solve, continuation included, which bounds
+            its time (a line search may overrun it by max_backtracks + 2); 0 = no budget. When it
+            is spent the best point so far is returned as NOT_CONVERGED.
     """
 
     method: str = "pdq"
@@ -82,6 +85,7 @@ class SolverOptions:
     regularisation: float = 1e-12
     max_backtracks: int = 12
     continuation_steps: int = 16
+    max_evaluations: int = 0
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -95,7 +99,8 @@ class SolverOptions:
                 raise SolverOptionsError(f"{name} = {v!r}, allowed a finite number > 0")
         if not isinstance(self.regularisation, (int, float)) or not 0.0 <= self.regularisation < 1.0:
             raise SolverOptionsError(f"regularisation = {self.regularisation!r}, allowed [0, 1)")
-        for name, high in (("max_iterations", 100_000), ("max_backtracks", 60), ("continuation_steps", 1000)):
+        for name, high in (("max_iterations", 100_000), ("max_backtracks", 60), ("continuation_steps", 1000),
+                           ("max_evaluations", 10_000_000)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= high:
                 raise SolverOptionsError(f"{name} = {v!r}, allowed an integer in [0, {high}]")
@@ -105,7 +110,7 @@ class SolverOptions:
         return [self.tol_constraint, self.tol_step_rad, self.tol_optimality, float(self.max_iterations),
                 self.weight_theta, self.weight_phi, self.max_step_rad, self.quaternion_norm_tolerance,
                 float(_MODE[(self.method, self.constraint)]), self.regularisation, float(self.max_backtracks),
-                float(self.continuation_steps)]
+                float(self.continuation_steps), float(self.max_evaluations)]
 
 
 _OUT_EXTRA = 18  # output buffer: nx angles, then 18 values (layout of csrc/pdq_common.c)

@@ -252,6 +252,7 @@ def test_reset_rejects_bad_configurations(paper_robot, config, match):
     ({"max_backtracks": 1.5}, r"max_backtracks = 1\.5"),
     ({"regularisation": 2.0}, r"regularisation = 2\.0, allowed \[0, 1\)"),
     ({"continuation_steps": 5000}, r"continuation_steps = 5000, allowed an integer in \[0, 1000\]"),
+    ({"max_evaluations": -3}, r"max_evaluations = -3, allowed an integer in \[0, 10000000\]"),
 ])
 def test_bad_options_raise_named_errors(kwargs, match):
     with pytest.raises(SolverOptionsError, match=match):
@@ -280,6 +281,15 @@ def test_continuation_rescues_a_far_jump_that_the_direct_attempt_misses():
     fallback = IkSolver(robot, SolverOptions(max_iterations=30)).solve(target)
     assert direct.status != SolveStatus.OK
     _assert_reaches(robot, fallback, target)
+
+
+def test_an_evaluation_budget_bounds_the_work_of_an_unreachable_target(paper_robot):
+    opts = SolverOptions(max_evaluations=40)
+    result = IkSolver(paper_robot, opts).solve(Pose((0.0, 0.0, 300.0)))  # far above the robot
+    assert result.status != SolveStatus.OK
+    assert result.evaluations <= 40 + opts.max_backtracks + 2
+    unlimited = IkSolver(paper_robot).solve(Pose((0.0, 0.0, 300.0)))
+    assert unlimited.evaluations > result.evaluations
 
 
 def test_compiled_forward_kinematics_matches_python(paper_robot):

@@ -69,7 +69,7 @@ static void interpolate(const double* ta, const double* ra, const double* tb, co
 /* Continuation: from the warm start's own tip pose to qdes in `steps` equal sub-targets, each solved
  * from the previous one (as along a path), the last being qdes itself. */
 static int continuation(const double* params, int mode, const double* state, const double* qdes, int steps,
-                        double* x, sqp_result* res, int* iters, int* evals) {
+                        int budget, double* x, sqp_result* res, int* iters, int* evals) {
   double ta[3], ra[4], tb[3], rb[4], qs[8], xref[NX];
   dq_pose(state + S_Q, ta, ra);
   dq_pose(qdes, tb, rb);
@@ -82,10 +82,11 @@ static int continuation(const double* params, int mode, const double* state, con
     for (int i = 0; i < 4; i++) dot += qs[i] * qdes[i];
     if (dot < 0.0) for (int i = 0; i < 8; i++) qs[i] = -qs[i];
     memcpy(xref, x, sizeof xref);
-    st = sqp_iterate(params, mode, qs, xref, x, res);
+    st = sqp_iterate(params, mode, qs, xref, x, budget - *evals, res);
     *iters += res->iterations;
     *evals += res->evaluations;
     if (st != ST_CONVERGED) break;
+    if (*evals >= budget && s < steps) { st = ST_MAX_ITER; break; } /* budget spent on the way */
   }
   return st;
 }
@@ -105,13 +106,14 @@ int pdq_solve(const double* params, const double* target, double* state, double*
   double x[NX];
   sqp_result res;
   memcpy(x, state + S_X, sizeof x);
-  st = sqp_iterate(params, mode, qdes, state + S_X, x, &res);
+  int budget = params[P_MAX_EVALS] > 0.0 ? (int)params[P_MAX_EVALS] : 0x7fffffff;
+  st = sqp_iterate(params, mode, qdes, state + S_X, x, budget, &res);
   int iters = res.iterations, evals = res.evaluations, steps = (int)params[P_CONTINUATION];
   if (st == ST_BAD_NUMBER) { out[O_STATUS] = st; return st; } /* broken warm start: caller resets */
-  if (st != ST_CONVERGED && steps > 1) {
+  if (st != ST_CONVERGED && steps > 1 && evals < budget) {
     double xc[NX];
     sqp_result rc;
-    int stc = continuation(params, mode, state, qdes, steps, xc, &rc, &iters, &evals);
+    int stc = continuation(params, mode, state, qdes, steps, budget, xc, &rc, &iters, &evals);
     /* a failed sub-target's residual is measured against that sub-target: only a finished
      * continuation is comparable with the direct attempt */
     if (stc == ST_CONVERGED) {

@@ -187,9 +187,10 @@ static int sqp_step(problem* pb, point* pts, int* cur, double* rho, int first_ch
 }
 
 /* The SQP iteration for one target dual quaternion qdes (sign already aligned), from x (updated in
- * place to the final point) with the cost measured from xref. Returns the status. */
+ * place to the final point) with the cost measured from xref, within eval_budget model evaluations.
+ * Returns the status. */
 static int sqp_iterate(const double* params, int mode, const double* qdes, const double* xref, double* x,
-                       sqp_result* res) {
+                       int eval_budget, sqp_result* res) {
   problem pb = {.params = params, .qdes = qdes, .xref = xref, .mode = mode, .evals = 0};
   pb.ev.fn = mode == MODE_DIV ? pdq_eval_div : (mode == MODE_IJ ? pdq_eval_ij : pdq_eval_sub);
   pb.ev.subtraction = mode == MODE_SUB;
@@ -201,7 +202,9 @@ static int sqp_iterate(const double* params, int mode, const double* qdes, const
   if (evaluate_point(&pb, x, &pts[0])) {
     for (;;) {
       if (update_chart(&pb.ev, mode, pts[cur].mv.q, qdes)) evaluate_point(&pb, pts[cur].x, &pts[cur]);
-      st = sqp_step(&pb, pts, &cur, &rho, iter < max_iter);
+      /* the evaluation budget bounds the time of one solve (a line search may overrun it by its
+       * backtracks); when spent, the iteration stops as at the iteration cap */
+      st = sqp_step(&pb, pts, &cur, &rho, iter < max_iter && pb.evals < eval_budget);
       if (st != 1) break;
       iter++;
     }

@@ -2,13 +2,19 @@
 
     pdq-server --robot robots/paper3.toml [--robot robots/uniform4.toml ...]
                [--rate 1000] [--deadline-us 1000] [--listen tcp/127.0.0.1:7447]
+               [--rerun off|spawn|connect [URL]|serve|save FILE.rrd]
 
 Start-up order matters for clients: open the session, declare every robot's
 subscriber, publishers and queryables, warm each solver up through the whole answer
-path, freeze the garbage collector, apply the optional CPU affinity / SCHED_FIFO,
-and only then declare the liveliness tokens ``<prefix>/<robot>/alive``. SIGINT and
-SIGTERM stop the loop between two polls; the tokens are withdrawn and the session
-closed (a Zenoh session left open hangs the interpreter at exit).
+path, start the live viewer's logger process (when --rerun is not off), apply the
+optional CPU affinity / SCHED_FIFO, freeze the garbage collector, and only then declare
+the liveliness tokens ``<prefix>/<robot>/alive``. SIGINT and SIGTERM stop the loop
+between two polls; the tokens are withdrawn, the viewer drains its last frames
+(bounded by VIEWER_CLOSE_TIMEOUT_S) and the session is closed (a Zenoh session left
+open hangs the interpreter at exit).
+
+The viewer's logger is started with the spawn method, which imports this module again
+in the child: keep the entry point under ``if __name__ == "__main__"``.
 """
 
 from __future__ import annotations
@@ -33,8 +39,17 @@ from .realtime import apply_realtime
 from .robot import RobotModel, load_robot
 from .server_options import ServerOptions
 from .service import RobotService
+from .viewer import Viewer
+from .viewer_feed import attach_viewer
+from .viewer_options import add_rerun_arguments, viewer_options_from_args
 
 _log = logging.getLogger("pdqik.server")
+
+#: Bound of the viewer's close at shutdown, s. The whole stop (signal to exit) is to take
+#: under a second; the logger needs a batch period (50 ms) plus the file's flush for its
+#: last frames, and one that cannot finish in time is killed, with the reason in the
+#: stats' ``viewer.error`` (what it had not sent is lost).
+VIEWER_CLOSE_TIMEOUT_S = 0.7
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -79,6 +94,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--stats-json", type=Path, default=None, metavar="PATH",
                    help="write whole-run statistics here at exit")
     add_zenoh_arguments(p)
+    add_rerun_arguments(p)
     return p
 
 
@@ -121,8 +137,14 @@ class _StopSignal:
 
 
 def serve(args: argparse.Namespace, stop: _StopSignal) -> dict:
-    """Runs the server until a stop signal; returns the whole-run statistics."""
+    """Runs the server until a stop signal; returns the whole-run statistics.
+
+    Raises:
+        PdqError: a setting is out of range, a robot file is bad, or the viewer did not start.
+        ProtocolError: the transport cannot be opened.
+    """
     options = _options(args)
+    viewer_options = viewer_options_from_args(args)
     robots = _robots(args.robot)
     transport = options_from_args(args, role="server")
     gc_monitor = GcMonitor().install()
@@ -133,28 +155,47 @@ def serve(args: argparse.Namespace, stop: _StopSignal) -> dict:
                                      start_ns=start_ns) for i, robot in enumerate(robots)]
             for service in services:
                 service.warm_up()
-            realtime = apply_realtime(tuple(args.cpu), args.fifo_priority)
-            gc_monitor.freeze()
-            loop = stop.loop = ServerLoop(services, options, gc_monitor)
-            for service in services:
-                service.declare_alive()
-                _log.info("pdq-server: serving %s under %s/%s/* (deadline %.0f us, rate %g Hz)",
-                          service.robot.robot_id, options.prefix, service.robot.robot_id,
-                          options.deadline_ns / 1000.0, options.rate_hz)
-            _log.info("pdq-server: loop thread %s; gc frozen (%d objects)", realtime.summary(),
-                      gc_monitor.frozen_objects)
+            # Before apply_realtime: the logger process must not inherit the loop thread's
+            # CPU pinning or SCHED_FIFO (it would compete with the loop on its own CPU).
+            viewer = Viewer.start(robots, viewer_options)
             try:
-                if not stop.requested:
-                    loop.run()
+                stats = _run(services, options, gc_monitor, viewer, args, stop)
             finally:
-                for service in services:
-                    service.withdraw()
-            stats = loop.stats()
-            stats["realtime"] = realtime.as_dict()
-            stats["options"] = asdict(options)
+                viewer_stats = viewer.close(VIEWER_CLOSE_TIMEOUT_S)
+            stats["viewer"] = viewer_stats
             return stats
     finally:
         gc_monitor.uninstall()
+
+
+def _run(services: list[RobotService], options: ServerOptions, gc_monitor: GcMonitor,
+         viewer: Viewer, args: argparse.Namespace, stop: _StopSignal) -> dict:
+    """Freezes the heap, declares liveliness, runs the loop until stopped; returns its stats."""
+    realtime = apply_realtime(tuple(args.cpu), args.fifo_priority)
+    gc_monitor.freeze()
+    loop = stop.loop = ServerLoop(services, options, gc_monitor)
+    attach_viewer(viewer, services, loop)
+    for service in services:
+        service.declare_alive()
+        _log.info("pdq-server: serving %s under %s/%s/* (deadline %.0f us, rate %g Hz)",
+                  service.robot.robot_id, options.prefix, service.robot.robot_id,
+                  options.deadline_ns / 1000.0, options.rate_hz)
+    _log.info("pdq-server: loop thread %s; gc frozen (%d objects)", realtime.summary(),
+              gc_monitor.frozen_objects)
+    if viewer.enabled:
+        _log.info("pdq-server: viewer %s (logger %s), every %d frame(s): %s", viewer.options.mode,
+                  viewer.logger_priority, viewer.options.every,
+                  ", ".join(f"{k} {v}" for k, v in viewer.endpoints.items()) or "-")
+    try:
+        if not stop.requested:
+            loop.run()
+    finally:
+        for service in services:
+            service.withdraw()
+    stats = loop.stats()
+    stats["realtime"] = realtime.as_dict()
+    stats["options"] = asdict(options)
+    return stats
 
 
 def main(argv: list[str] | None = None) -> int:

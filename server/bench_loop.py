@@ -16,6 +16,13 @@ stops the server with SIGTERM. Reported:
 
 The load average is printed before and after: on a shared machine the figures say as
 much about the neighbours as about the server.
+
+``--compare-rerun`` runs the measurement twice in one invocation, the server with
+``--rerun off`` and then with every frame recorded to an .rrd file in a temporary
+folder, and prints both side by side with the on/off ratios of tick-lateness p99 and of
+deadline misses (issue 6's target: both within 10 %, and no frame dropped at 1 kHz).
+Its JSON holds both results under ``off`` and ``on`` (each as above) plus
+``frames_recorded`` and ``frames_dropped``.
 """
 
 from __future__ import annotations
@@ -29,6 +36,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -37,6 +45,7 @@ from pdqik.proto.pose import Pose
 from pdqik.proto.status import WireStatus
 
 from .bench_loop_client import BenchClient, Received
+from .bench_viewer import rerun_server_args, viewer_counts
 from .clock import PeriodicSchedule, sleep_until, spin_ns_from_us
 from .paths import circle
 from .robot import load_robot
@@ -44,6 +53,8 @@ from .robot import load_robot
 DEFAULT_ROBOT = Path(__file__).resolve().parents[1] / "robots" / "paper3.toml"
 PRIME_TARGETS = 5
 DRAIN_S = 0.5
+#: Issue 6's target for --compare-rerun: Rerun on within this factor of Rerun off.
+RERUN_TOLERANCE = 1.10
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -62,6 +73,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="extra pdq-server argument, repeatable (e.g. --server-arg=--cpu=1)")
     parser.add_argument("--startup-timeout-s", type=float, default=60.0,
                         help="how long to wait for the server's liveliness token, s")
+    parser.add_argument("--compare-rerun", action="store_true",
+                        help="run twice, Rerun off then on (every frame saved to an .rrd in a "
+                             "temporary folder), and compare")
 
 
 def _free_port() -> int:
@@ -134,10 +148,11 @@ def _account(received: Received, sent: dict[int, int]) -> tuple[dict, list[float
     return targets, round_trip_us
 
 
-def _start_server(args: argparse.Namespace, port: int, stats: Path, log) -> subprocess.Popen:
+def _start_server(args: argparse.Namespace, port: int, stats: Path, log,
+                  extra: list[str]) -> subprocess.Popen:
     cmd = [sys.executable, "-m", "pdqik.server.app", "--robot", str(args.robot),
            "--listen", f"tcp/127.0.0.1:{port}", "--rate", f"{args.rate:g}",
-           "--stats-json", str(stats), "--log-every-s", "0", *args.server_arg]
+           "--stats-json", str(stats), "--log-every-s", "0", *args.server_arg, *extra]
     return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT)
 
 
@@ -154,13 +169,14 @@ def _stop_server(proc: subprocess.Popen) -> float:
     return time.monotonic() - t0
 
 
-def _measure(args: argparse.Namespace, tmp: Path) -> dict:
+def _measure(args: argparse.Namespace, tmp: Path, server_extra: Sequence[str] = ()) -> dict:
+    """One run: server (with ``server_extra`` flags), priming, the paced stream, the figures."""
     port, stats_path, log_path = _free_port(), tmp / "server-stats.json", tmp / "server.log"
     poses = _circle_poses(args.robot, args.rate, args.lap_s)
     robot_id = load_robot(args.robot).robot_id
     load_before = os.getloadavg()
     with open(log_path, "wb") as log:
-        proc = _start_server(args, port, stats_path, log)
+        proc = _start_server(args, port, stats_path, log, list(server_extra))
         client = None
         try:
             client = BenchClient(robot_id, f"tcp/127.0.0.1:{port}",
@@ -194,6 +210,7 @@ def _measure(args: argparse.Namespace, tmp: Path) -> dict:
                    "gc": stats["gc"],
                    "realtime": stats["realtime"], "exit_code": proc.returncode,
                    "stop_s": stop_s},
+        "viewer": stats.get("viewer") or {},
         "machine": {"cpus": os.cpu_count(), "loadavg_before": list(load_before),
                     "loadavg_after": list(os.getloadavg())},
     }
@@ -230,19 +247,100 @@ def _report(r: dict) -> str:
     ])
 
 
+def _ratio(on: float | None, off: float | None) -> float | None:
+    """on / off; 1.0 when both are 0; None when only off is 0 or a figure is missing."""
+    if on is None or off is None:
+        return None
+    if off == 0:
+        return 1.0 if on == 0 else None
+    return on / off
+
+
+def _compare(args: argparse.Namespace, tmp: Path) -> dict:
+    """Two runs, Rerun off then on (every frame saved to ``tmp``/on/loop.rrd)."""
+    (tmp / "off").mkdir()
+    (tmp / "on").mkdir()
+    load_before = os.getloadavg()
+    off = _measure(args, tmp / "off")
+    rrd = tmp / "on" / "loop.rrd"
+    on = _measure(args, tmp / "on", rerun_server_args(rrd))
+    return {
+        "off": off, "on": on, **viewer_counts(on),
+        "frames_answered": on["server"]["counters"]["answered"],
+        "rrd_bytes": rrd.stat().st_size if rrd.exists() else 0,
+        "viewer_error": on["viewer"].get("error"),
+        "ratio_on_off": {
+            "tick_lateness_p99": _ratio(on["tick_lateness_us"]["p99"], off["tick_lateness_us"]["p99"]),
+            "missed": _ratio(on["targets"]["missed"], off["targets"]["missed"])},
+        "machine": {"cpus": os.cpu_count(), "loadavg_before": list(load_before),
+                    "loadavg_after": list(os.getloadavg())},
+    }
+
+
+_COMPARE_ROWS = (("tick lateness", "tick_lateness_us", ("p50", "p99", "p999", "max")),
+                 ("receive-to-publish", "receive_to_publish_us", ("p50", "p99", "p999", "max")),
+                 ("round trip", "round_trip_us", ("p50", "p99", "p999", "max")),
+                 ("solve time", "solve_time_us", ("p50", "p99")))
+
+
+def _cell(value: float | None, fmt: str = "{:10.1f}") -> str:
+    return fmt.format(value) if value is not None else f"{'n/a':>{len(fmt.format(0.0))}}"
+
+
+def _verdict(c: dict) -> str:
+    r, fails = c["ratio_on_off"], []
+    if r["tick_lateness_p99"] is None or r["tick_lateness_p99"] > RERUN_TOLERANCE:
+        fails.append(f"tick lateness p99 x{_cell(r['tick_lateness_p99'], '{:.2f}')}")
+    if r["missed"] is None or r["missed"] > RERUN_TOLERANCE:
+        fails.append(f"misses {c['off']['targets']['missed']} -> {c['on']['targets']['missed']}")
+    if c["frames_dropped"]:
+        fails.append(f"{c['frames_dropped']} frames dropped")
+    target = (f"target (Rerun on within {100 * (RERUN_TOLERANCE - 1):.0f} % of off for tick "
+              "lateness p99 and misses, no frame dropped)")
+    return f"  {target}: " + ("met" if not fails else "not met: " + "; ".join(fails))
+
+
+def _compare_report(c: dict) -> str:
+    off, on, m = c["off"], c["on"], c["machine"]
+    lines = [f"pdq-bench loop --compare-rerun: {off['robot']} at {off['rate_hz']:g} Hz, {off['seconds']:g} s "
+             f"each, Rerun off then on (every frame saved to an .rrd) (load avg before "
+             f"{m['loadavg_before'][0]:.2f}, after {m['loadavg_after'][0]:.2f}, {m['cpus']} CPUs)",
+             f"  {'':<28}{'off':>10}{'on':>10}{'on/off':>9}"]
+    for label, key, quantiles in _COMPARE_ROWS:
+        for q in quantiles:
+            a, b = off[key][q], on[key][q]
+            name = f"{label} {q.replace('p999', 'p99.9')} us"
+            lines.append(f"  {name:<28}{_cell(a)}{_cell(b)}{_cell(_ratio(b, a), '{:9.2f}')}")
+    for label, key in (("deadline misses", "missed"), ("superseded", "superseded"),
+                       ("lost", "lost"), ("answered", "answered")):
+        a, b = off["targets"][key], on["targets"][key]
+        lines.append(f"  {label:<28}{a:10d}{b:10d}{_cell(_ratio(b, a), '{:9.2f}')}")
+    error = f"; viewer error: {c['viewer_error']}" if c["viewer_error"] else ""
+    lines.append(f"  viewer (on): {c['frames_recorded']} frames recorded of {c['frames_answered']} "
+                 f"answered (priming included), {c['frames_dropped']} dropped, .rrd "
+                 f"{c['rrd_bytes'] / 1e6:.1f} MB{error}")
+    lines.append(_verdict(c))
+    return "\n".join(lines)
+
+
 def run(args: argparse.Namespace) -> int:
-    """Runs the benchmark; returns 0, or 1 when it could not measure."""
+    """Runs the benchmark (once, or off and on with --compare-rerun); returns 0, or 1 when it
+    could not measure."""
     if not args.seconds > 0 or not args.rate > 0:
         print(f"pdq-bench loop: --seconds ({args.seconds}) and --rate ({args.rate}) must be > 0",
               file=sys.stderr)
         return 2
     with tempfile.TemporaryDirectory(prefix="pdq-bench-loop-") as tmp:
         try:
-            result = _measure(args, Path(tmp))
+            result = _compare(args, Path(tmp)) if args.compare_rerun else _measure(args, Path(tmp))
         except RuntimeError as exc:
             print(f"pdq-bench loop: {exc}", file=sys.stderr)
             return 1
-    print(_report(result))
+    if args.compare_rerun:
+        print(_report(result["off"]) + "\n" + _report(result["on"]))
+        print(_compare_report(result))
+    else:
+        print(_report(result))
     if args.json is not None:
         args.json.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
     return 0

@@ -28,8 +28,8 @@ import numpy as np
 from .frame_ring import FrameLayout, FrameRing
 from .robot import RobotModel, uniform_robot
 from .viewer import Viewer, cable_count
-from .viewer_logger import FrameLogger, LoggerSpec
 from .viewer_options import ViewerOptions
+from .viewer_spec import LoggerSpec
 
 WRITES = 100_000
 LOGGER_FRAMES = 5_000
@@ -77,6 +77,10 @@ def measure_ring_writes(robot: RobotModel, writes: int = WRITES) -> dict:
 def measure_logger_throughput(robot: RobotModel, frames: int = LOGGER_FRAMES,
                               batch: int = LOGGER_BATCH) -> dict:
     """Frames/s the logger's batch path (ring read, geometry, send_columns) sends to a file."""
+    # Imported here: the other measurements (and pdq-bench loop, which uses this module's
+    # helpers) keep Rerun out of their process.
+    from .viewer_logger import FrameLogger
+
     layout = FrameLayout(2 * batch, robot.n_sections, cable_count(robot))
     with tempfile.TemporaryDirectory() as tmp, FrameRing.create(layout) as ring:
         options = ViewerOptions(mode="save", path=Path(tmp) / "throughput.rrd")

@@ -81,6 +81,13 @@ class ServerLoop:
         self._stop = True
 
     @property
+    def tick(self) -> int:
+        """Ticks taken so far in the current or last run (0 before the first): the sequence
+        the live viewer stamps its frames with."""
+        sched = self.schedule
+        return sched.ticks if sched is not None else 0
+
+    @property
     def stop_requested(self) -> bool:
         """True once request_stop() was called."""
         return self._stop

@@ -41,6 +41,10 @@ _mono = time.monotonic_ns
 _cpu = time.thread_time_ns
 
 Publish = Callable[[bytes], object]
+#: Told of every streamed target answered, after its Solution is published and counted:
+#: (target, result, wire status, deadline missed, solve ns, receive-to-publish ns, send
+#: stamp ns). The live viewer's feed is one (viewer_feed.ViewerFeed).
+AnswerHook = Callable[[DecodedTarget, IkResult, int, bool, int, int, int], object]
 
 #: Iterations allowed for a target beyond the robot's reach (see Responder._solve_far).
 FAR_MAX_ITERATIONS = 20
@@ -79,6 +83,8 @@ class Responder:
         counters: Target accounting since start (or since the last reset_stats).
         receive_to_publish: Receipt to publish-returned latency.
         solve_time: Solver wall time per streamed target.
+        on_answer: Called for every streamed target answered (None = nobody listens);
+            not during warm-up.
     """
 
     def __init__(self, robot: RobotModel, solver: IkSolver, *, deadline_ns: int,
@@ -98,6 +104,7 @@ class Responder:
         self._pending: DecodedTarget | None = None
         self._pending_ns = 0
         self._skipped: list[int] = []
+        self.on_answer: AnswerHook | None = None
         self.reset_stats()
 
     def reset_stats(self, now_ns: int | None = None) -> None:
@@ -129,18 +136,24 @@ class Responder:
         """Solves and answers the pending target, if any; returns True when it answered one.
 
         If answering raises, the target stays pending for abandon() (the cycle boundary).
+        ``on_answer`` is called last, once the target is fully accounted for, so that an
+        error it raises is only counted at the cycle boundary and never answers the
+        target a second time.
         """
         target = self._pending
         if target is None:
             return False
         skipped = self._skipped
-        missed, cause = self._answer_one(target, self._pending_ns, skipped)
+        answer = self._answer_one(target, self._pending_ns, skipped)
         c = self.counters
         c.superseded += len(skipped)
         c.last_target_ns = self._pending_ns
         self._pending = None
         skipped.clear()  # reused: the writer has copied it into the message
-        if missed:
+        if answer is None:
+            return True
+        result, status, cause, solve_ns, r2p_ns, stamp_ns = answer
+        if cause != MissCause.NONE:
             c.missed += 1
             if cause == MissCause.GC:
                 c.missed_gc += 1
@@ -148,6 +161,9 @@ class Responder:
                 c.missed_solver += 1
             else:
                 c.missed_scheduling += 1
+        if self.on_answer is not None:
+            self.on_answer(target, result, status, cause != MissCause.NONE, solve_ns, r2p_ns,
+                           stamp_ns)
         return True
 
     def answer(self, batch: Sequence[tuple[bytes, int]]) -> bool:
@@ -171,28 +187,40 @@ class Responder:
         self.counters.rejected += 1
         self.publish_error(error_reply_for(self.robot.robot_id, err))
 
-    def _answer_one(self, target: DecodedTarget, receive_ns: int,
-                    skipped: Sequence[int]) -> tuple[bool, MissCause]:
-        data, cause = self.solve_to_bytes(self.solver, target, receive_ns, skipped,
-                                          record=True)
+    def _answer_one(self, target: DecodedTarget, receive_ns: int, skipped: Sequence[int]):
+        """Solves, publishes and counts one streamed target.
+
+        Returns:
+            (result, wire status, miss cause, solve ns, receive-to-publish ns, send stamp
+            ns), or None when the solver rejected the target (an ErrorReply went out).
+        """
+        data, cause, result, status, solve_ns, stamp_ns = self._solve_answer(
+            self.solver, target, receive_ns, skipped)
         if data is None:
-            return False, MissCause.NONE
+            return None
         self.publish_solution(data)
-        self.receive_to_publish.record_ns(_mono() - receive_ns)
+        r2p_ns = _mono() - receive_ns
+        self.receive_to_publish.record_ns(r2p_ns)
+        self.solve_time.record_ns(solve_ns)
         c = self.counters
         c.answered += 1
         c.last_sequence = target.sequence
-        return cause != MissCause.NONE, cause
+        return result, status, cause, solve_ns, r2p_ns, stamp_ns
 
     # -- shared by streaming and one-shot solves ---------------------------------------------
     def solve_to_bytes(self, solver: IkSolver, target: DecodedTarget, receive_ns: int,
-                       skipped: Sequence[int] = (), *,
-                       record: bool = False) -> tuple[bytes | None, MissCause]:
+                       skipped: Sequence[int] = ()) -> tuple[bytes | None, MissCause]:
         """Solves ``target`` with ``solver`` and returns its serialized Solution.
 
         Returns (None, NONE) after publishing an ErrorReply when the solver itself
         rejects the target (cannot happen for a target that passed decode_target).
         """
+        data, cause, *_ = self._solve_answer(solver, target, receive_ns, skipped)
+        return data, cause
+
+    def _solve_answer(self, solver: IkSolver, target: DecodedTarget, receive_ns: int,
+                      skipped: Sequence[int]):
+        """solve_to_bytes, also returning (result, wire status, solve ns, send stamp ns)."""
         x, y, z = target.pose.position_mm
         beyond_mm = math.sqrt(x * x + y * y + z * z) - self._reach_mm
         t0, c0 = _mono(), _cpu()
@@ -203,12 +231,10 @@ class Responder:
                 f"Target sequence {target.sequence}: the solver rejected the pose "
                 f"{target.pose.as_tuple()} (code {code}); send finite numbers and a unit "
                 f"quaternion", sequence=target.sequence))
-            return None, MissCause.NONE
+            return None, MissCause.NONE, None, None, 0, 0
         out = solver.raw_output() if beyond_mm <= 0.0 else self._far.raw_output()
         result = IkResult(_STATUS[code], tuple(out[:]))
         solve_ns = t1 - t0
-        if record:
-            self.solve_time.record_ns(solve_ns)
         solve_status = WireStatus.UNREACHABLE if beyond_mm > 0.0 else SOLVE_TO_WIRE[result.status]
         status = solve_status
         message = "" if status == WireStatus.OK else solve_message(result, beyond_mm)
@@ -226,7 +252,7 @@ class Responder:
             server_receive_time_ns=receive_ns, server_send_time_ns=stamp,
             solve_time_us=solve_ns / 1000.0, deadline_us=self._deadline_us,
             superseded=skipped, message=message)
-        return data, cause
+        return data, cause, result, status, solve_ns, stamp
 
     def _solve_far(self, solver: IkSolver, pose: Pose) -> int:
         """Best effort for a target beyond reach, in at most FAR_MAX_ITERATIONS iterations.
@@ -253,9 +279,11 @@ class Responder:
 
     # -- warm-up -----------------------------------------------------------------------------
     def warm_up(self, solves: int) -> None:
-        """Runs the whole answer path ``solves`` times on a small circle, publishing nothing,
-        then resets the solver's warm start and the statistics."""
+        """Runs the whole answer path ``solves`` times on a small circle, publishing nothing
+        and telling ``on_answer`` nothing, then resets the solver's warm start and the
+        statistics."""
         publish_solution, publish_error = self.publish_solution, self.publish_error
+        on_answer, self.on_answer = self.on_answer, None  # warm-up answers are not frames
         self.publish_solution = self.publish_error = _discard
         try:
             length = self._reach_mm
@@ -270,6 +298,7 @@ class Responder:
             self.answer(((b"\xff", _mono()),))  # and the error path
         finally:
             self.publish_solution, self.publish_error = publish_solution, publish_error
+            self.on_answer = on_answer
         self.solver.reset()
         self.reset_stats()
 

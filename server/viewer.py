@@ -2,6 +2,7 @@
 
 ``record`` only writes one record into a shared-memory ring (frame_ring; about 2 us) and
 never waits; a separate logger process (viewer_logger) turns the frames into Rerun data.
+This module does not import Rerun, so neither does the process that records.
 With ``ViewerOptions(mode="off")`` nothing is started and ``record`` returns False at once.
 
     viewer = Viewer.start(robots, viewer_options_from_args(args))
@@ -24,8 +25,8 @@ from collections.abc import Sequence
 from .frame_ring import FrameLayout, FrameRing, FrameWriter
 from .robot import RobotModel
 from .viewer_errors import ViewerError
-from .viewer_logger import LoggerSpec, run_logger
 from .viewer_options import ViewerOptions
+from .viewer_spec import LoggerSpec, describe_priority, logger_main
 
 _POLL_S = 0.1
 CLOSE_TIMEOUT_S = 60.0  # drain of a full ring plus the final flush, on a loaded 2-vCPU machine
@@ -46,6 +47,7 @@ class Viewer:
         self.robots = tuple(robots)
         self.options = options
         self.endpoints: dict = {}
+        self.logger_priority = ""
         self._ring: FrameRing | None = None
         self._writers: tuple[FrameWriter, ...] = ()
         self._process = None
@@ -78,7 +80,7 @@ class Viewer:
         self._conn, child = ctx.Pipe(duplex=False)
         self._stop = ctx.Event()
         spec = LoggerSpec(self._ring.name, self.robots, self.options)
-        self._process = ctx.Process(target=run_logger, args=(spec, child, self._stop),
+        self._process = ctx.Process(target=logger_main, args=(spec, child, self._stop),
                                     name="pdqik-viewer-logger", daemon=True)
         self._process.start()
         child.close()
@@ -89,6 +91,7 @@ class Viewer:
             raise ViewerError(f"the viewer logger (mode {self.options.mode!r}) did not start: "
                               f"{reason}")
         self.endpoints = message[1]
+        self.logger_priority = describe_priority(self._process.pid)
         self._writers = tuple(self._ring.writer(i, r.n_sections, cable_count(r))
                               for i, r in enumerate(self.robots))
 
@@ -175,17 +178,23 @@ class Viewer:
         return self._ring.frames_dropped if self._ring else 0
 
     def stats(self) -> dict:
-        """Counters for the server's stats: offered, skipped (every), dropped, recorded."""
+        """Counters for the server's stats: offered, skipped (every), dropped, recorded, and
+        the endpoints, the logger's CPU priority ("SCHED_IDLE", "nice 19", ...) and its error."""
         if self._final is not None:
             return dict(self._final)
         return {"mode": self.options.mode, "frames_offered": self._offered,
                 "frames_skipped": self._skipped, "frames_dropped": self.frames_dropped,
                 "frames_recorded": self.frames_recorded, "endpoints": dict(self.endpoints),
-                "error": None}
+                "logger_priority": self.logger_priority, "error": None}
 
     # -- shutdown -----------------------------------------------------------------------------
     def close(self, timeout_s: float = CLOSE_TIMEOUT_S) -> dict:
-        """Drains the ring, stops the logger, closes the sinks; returns ``stats()``. Idempotent."""
+        """Drains the ring, stops the logger, closes the sinks; returns ``stats()``. Idempotent.
+
+        Args:
+            timeout_s: Bound of the whole close, s: past it the logger is killed (what it
+                had not sent is lost, and ``stats()["error"]`` says so).
+        """
         if self._final is None:
             self._final = self._shutdown(timeout_s)
         return dict(self._final)
@@ -195,9 +204,10 @@ class Viewer:
         self._writers = ()
         closed = None
         if self._process is not None:
+            deadline = time.monotonic() + timeout_s
             self._stop.set()
-            closed = self._await_closed(timeout_s)
-            self._process.join(timeout=timeout_s)
+            closed = self._await_closed(deadline)
+            self._process.join(timeout=max(0.0, deadline - time.monotonic()))
             if self._process.is_alive():
                 self._process.kill()
                 self._process.join(timeout=5.0)
@@ -215,9 +225,9 @@ class Viewer:
             self._conn.close()
         return stats
 
-    def _await_closed(self, timeout_s: float) -> dict | None:
+    def _await_closed(self, deadline: float) -> dict | None:
         for _ in range(8):  # at most: a late "ready"/"error", then "closed"
-            message = self._receive(timeout_s)
+            message = self._receive(max(0.0, deadline - time.monotonic()))
             if message is None:
                 return None
             if message[0] == "closed":

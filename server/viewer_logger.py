@@ -1,10 +1,10 @@
 """The logger process: reads the frame ring at ~20 Hz and sends every frame to Rerun in batches.
 
-It is started by viewer.Viewer with the "spawn" start method (a fresh interpreter: no
-copy of the server's Zenoh session or solver state) and is the only process that calls
-Rerun. Measured with rerun-sdk 0.41.0 on the 2-vCPU machine: ``rr.log`` inline in the loop
-cost 390-445 us p50 per frame and a blocked sink stalled it for seconds, whereas a ring
-read by a separate process kept the loop's p99 unchanged.
+It is started by viewer.Viewer with the "spawn" start method through viewer_spec.logger_main
+(a fresh interpreter: no copy of the server's Zenoh session or solver state) and is the only
+process that imports or calls Rerun. Measured with rerun-sdk 0.41.0 on the 2-vCPU machine:
+``rr.log`` inline in the loop cost 390-445 us p50 per frame and a blocked sink stalled it for
+seconds, whereas a ring read by a separate process kept the loop's p99 unchanged.
 
 Messages to the parent over ``conn``: ("ready", endpoints) once the sinks are open and the
 static data is sent, or ("error", text); at exit ("closed", counts).
@@ -14,37 +14,18 @@ from __future__ import annotations
 
 import multiprocessing
 import time
-from dataclasses import dataclass
 from multiprocessing.connection import Connection
 
 import numpy as np
 import rerun as rr
 
 from .frame_ring import FrameRing
-from .robot import RobotModel
-from .viewer_options import ViewerOptions
 from .viewer_scene import VIEWER_EVENTS, blueprint, log_static
 from .viewer_sinks import OpenSinks, open_sinks
+from .viewer_spec import LoggerSpec
 from .viewer_stream import RobotStream, time_columns
 
 FLUSH_TIMEOUT_S = 10.0  # a viewer that stopped reading must not keep the logger from exiting
-
-
-@dataclass(frozen=True, slots=True)
-class LoggerSpec:
-    """What the logger process needs (pickled to it).
-
-    Attributes:
-        ring_name: The shared-memory frame ring to attach to.
-        robots: The robots, in the order of the frames' ``robot`` index.
-        options: Viewer settings.
-        recording_id: Rerun recording id; None = a fresh one.
-    """
-
-    ring_name: str
-    robots: tuple[RobotModel, ...]
-    options: ViewerOptions
-    recording_id: str | None = None
 
 
 class FrameLogger:

@@ -8,6 +8,7 @@ The server's CLI calls ``add_rerun_arguments(parser)`` and, after parsing,
     --rerun-every N                 (send every Nth frame of each robot; default 1 = all)
     --rerun-bind 127.0.0.1          (serve/spawn: listen address; loopback unless told)
     --rerun-grpc-port 9876 --rerun-web-port 9090
+    --rerun-logger-priority idle    (the logger's CPU priority: idle | low | normal)
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from pathlib import Path
 from .viewer_errors import ViewerError
 
 MODES = ("off", "spawn", "connect", "serve", "save")
+LOGGER_PRIORITIES = ("idle", "low", "normal")
 DEFAULT_CONNECT_URL = "rerun+http://127.0.0.1:9876/proxy"
 LOOPBACK = "127.0.0.1"
 _MEMORY = re.compile(r"^\d+(\.\d+)?\s*(B|kB|KB|MB|GB|TB|KiB|MiB|GiB|TiB|%)$")
@@ -58,6 +60,13 @@ class ViewerOptions:
         trail_frames: Achieved tip positions kept in the tip trail.
         startup_timeout_s: How long ``Viewer.start`` waits for the logger to be ready, s.
         application_id: Rerun application id (the viewer keeps one blueprint per id).
+        logger_priority: CPU priority of the logger process (and of what it starts): "idle"
+            (SCHED_IDLE, only CPU time nothing else wants; "low" where refused), "low"
+            (nice 19) or "normal". Measured on the 2-vCPU machine with pdq-bench loop
+            --compare-rerun at 1 kHz: a normal-priority logger doubled the loop's tick
+            lateness p99 and raised the client's round-trip p99 from 0.4-0.5 ms to 2.3-2.4 ms;
+            under SCHED_IDLE both stayed within the run-to-run noise and no frame was
+            dropped. A logger starved by a fully loaded machine drops frames (counted).
     """
 
     mode: str = "off"
@@ -74,10 +83,14 @@ class ViewerOptions:
     trail_frames: int = 1000
     startup_timeout_s: float = 60.0
     application_id: str = "pdqik"
+    logger_priority: str = "idle"
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
             raise ViewerError(f"viewer mode {self.mode!r} is not one of {', '.join(MODES)}")
+        if self.logger_priority not in LOGGER_PRIORITIES:
+            raise ViewerError(f"viewer logger priority {self.logger_priority!r} is not one of "
+                              f"{', '.join(LOGGER_PRIORITIES)}")
         if self.mode == "save" and (self.path is None or Path(self.path).suffix != ".rrd"):
             raise ViewerError(f"viewer mode save needs a file ending in .rrd, got {self.path!r}; "
                               "pass e.g. --rerun save out/run.rrd")
@@ -156,6 +169,10 @@ def add_rerun_arguments(parser: argparse.ArgumentParser) -> None:
                    help="gRPC port for serve/spawn (default %(default)s)")
     g.add_argument("--rerun-web-port", type=int, default=d.web_port, metavar="PORT",
                    help="web viewer port for serve (default %(default)s)")
+    g.add_argument("--rerun-logger-priority", choices=LOGGER_PRIORITIES, default=d.logger_priority,
+                   help="CPU priority of the logger process: idle (SCHED_IDLE), low (nice 19) "
+                   "or normal (default %(default)s: the loop and its clients come first; on a "
+                   "fully loaded machine the logger may then drop frames, counted)")
 
 
 def viewer_options_from_args(args: argparse.Namespace) -> ViewerOptions:
@@ -172,4 +189,6 @@ def viewer_options_from_args(args: argparse.Namespace) -> ViewerOptions:
         extra["path"] = Path(arg)
     return ViewerOptions(mode=mode, memory_limit=args.rerun_memory_limit, every=args.rerun_every,
                          bind=args.rerun_bind, grpc_port=args.rerun_grpc_port,
-                         web_port=args.rerun_web_port, **extra)
+                         web_port=args.rerun_web_port,
+                         logger_priority=args.rerun_logger_priority,
+                         **extra)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 
@@ -24,3 +25,28 @@ def test_a_short_loop_benchmark_writes_every_figure_and_accounts_for_every_targe
     assert t["answered"] + t["superseded"] + t["rejected"] + t["lost"] == t["sent"]
     assert t["lost"] == 0 and t["rejected"] == 0
     assert result["server"]["exit_code"] == 0
+
+
+def _finite_figures(result: dict) -> None:
+    for key in ("tick_lateness_us", "receive_to_publish_us", "round_trip_us"):
+        p = result[key]
+        assert all(math.isfinite(p[q]) for q in ("p50", "p99", "p999", "max")), (key, p)
+    assert all(isinstance(v, int) for v in result["targets"].values())
+
+
+def test_compare_rerun_runs_off_then_on_and_counts_the_recorded_frames(tmp_path):
+    out = tmp_path / "compare.json"
+    done = subprocess.run(
+        [sys.executable, "-m", "pdqik.server.bench_cli", "loop", "--compare-rerun", "--seconds", "2",
+         "--rate", "200", "--json", str(out)], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "--compare-rerun" in done.stdout and "on/off" in done.stdout
+    result = json.loads(out.read_text())
+    assert set(result) >= {"off", "on", "frames_recorded", "frames_dropped"}
+    for run in ("off", "on"):
+        _finite_figures(result[run])
+        assert result[run]["targets"]["sent"] == 400 and result[run]["server"]["exit_code"] == 0
+    assert result["off"]["viewer"]["mode"] == "off" and result["on"]["viewer"]["mode"] == "save"
+    assert isinstance(result["frames_recorded"], int) and isinstance(result["frames_dropped"], int)
+    assert result["frames_recorded"] > 0
+    assert result["frames_recorded"] + result["frames_dropped"] == result["frames_answered"]

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import signal
 import subprocess
 import sys
@@ -31,6 +32,7 @@ from pdqik.server import kinematics as kin
 from pdqik.server.dual_quaternion import rotation_angle_rad
 from pdqik.server.paths import circle
 from pdqik.server.tendons import cable_displacements_mm
+from rrd_reading import Recording
 
 REPO = Path(__file__).resolve().parent.parent
 STARTUP_S = 90.0  # a cold solver cache compiles C code first
@@ -40,7 +42,9 @@ FIFO = zenoh.handlers.FifoChannel
 class Server:
     """A pdq-server child process and a client session connected to it."""
 
-    def __init__(self, tmp: Path, robots: list[str], *extra: str) -> None:
+    def __init__(self, tmp: Path, robots: list[str], *extra: str, group: bool = False) -> None:
+        """``group``: the server leads a process group of its own, so that a test can signal
+        it together with its children, as Ctrl-C in a terminal does."""
         self.port = free_port()
         self.log_path = tmp / f"server-{self.port}.log"
         self.stats_path = tmp / f"stats-{self.port}.json"
@@ -49,7 +53,9 @@ class Server:
         for name in robots:
             args += ["--robot", str(REPO / "robots" / name)]
         self._log = open(self.log_path, "wb")
-        self.proc = subprocess.Popen(args, stdout=self._log, stderr=subprocess.STDOUT)
+        self.proc = subprocess.Popen(args, stdout=self._log, stderr=subprocess.STDOUT,
+                                     start_new_session=group)
+        self.group = group
         self.client = connecting_session(self.port)
         self.alive = self.client.liveliness().declare_subscriber(
             alive_wildcard(), FIFO(64), history=True)
@@ -77,6 +83,11 @@ class Server:
         if self.proc.poll() is None:
             self.proc.kill()
         self.proc.wait(timeout=10)
+        if self.group:  # a viewer logger left behind by a failed test
+            try:
+                os.killpg(self.proc.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
         self._log.close()
 
 
@@ -274,9 +285,57 @@ def test_a_tiny_budget_flags_misses_and_sigterm_stops_within_a_second(tmp_path):
     (["--robot", "robots/paper3.toml", "--robot", "robots/paper3.toml"], "robot id 'paper3' is in both"),
     (["--robot", "robots/paper3.toml", "--rate", "0"], "rate_hz = 0.0; allowed"),
     (["--robot", "robots/missing.toml"], "cannot read robot file"),
+    (["--robot", "robots/paper3.toml", "--rerun", "save", "run.txt"], "needs a file ending in .rrd"),
+    (["--robot", "robots/paper3.toml", "--rerun", "save", "pyproject.toml/run.rrd"],
+     "viewer logger (mode 'save') did not start"),
 ])
 def test_bad_start_up_arguments_exit_with_code_1_and_say_why(args, message):
     done = subprocess.run([sys.executable, "-m", "pdqik.server.app", "--listen",
                            endpoint(free_port()), *args], cwd=REPO, capture_output=True,
                           text=True, timeout=60)
     assert done.returncode == 1 and message in done.stderr, done.stderr
+
+
+def test_rerun_save_records_one_frame_per_answered_target_with_the_reported_values(tmp_path,
+                                                                                   paper_robot):
+    rrd = tmp_path / "run.rrd"
+    srv = Server(tmp_path, ["paper3.toml"], "--rerun", "save", str(rrd), group=True)
+    try:
+        srv.wait_alive(1)
+        robot = Robot(srv, "paper3")
+        path = circle(paper_robot.total_length_mm, step_mm=0.5)
+        poses = path.poses()[:200]
+        solutions = []
+        for seq, row in enumerate(poses, start=1):  # one at a time: none is superseded
+            robot.send(seq, Pose(tuple(row[:3]), tuple(row[3:])))
+            solutions.append(robot.solution())
+        assert [s.sequence for s in solutions] == list(range(1, len(poses) + 1))
+        os.killpg(srv.proc.pid, signal.SIGINT)  # Ctrl-C: the viewer's logger gets it too
+        srv.proc.wait(timeout=10)
+        assert srv.proc.returncode == 0, srv.log()
+        stats = json.loads(srv.stats_path.read_text())
+    finally:
+        srv.close()
+    answered = stats["robots"]["paper3"]["counters"]["answered"]
+    assert answered == len(poses) == 200  # the warm-up's answers are neither counted nor recorded
+    viewer = stats["viewer"]
+    assert viewer["mode"] == "save" and viewer["error"] is None, viewer
+    assert viewer["logger_priority"] in ("SCHED_IDLE", "nice 19")
+    assert viewer["frames_recorded"] == answered and viewer["frames_dropped"] == 0
+    rec = Recording(rrd)
+    backbone = rec.column("/robots/paper3/backbone", "LineStrips3D:strips")
+    assert len(backbone.values) == answered
+    solve = rec.column("/robots/paper3/timing/solve_us", "Scalars:scalars")
+    assert [v[0] for v in solve.values] == [s.solve_time_us for s in solutions]
+    assert solve.times_ns.tolist() == [s.server_send_time_ns for s in solutions]
+    assert np.all(np.diff(solve.ticks) >= 0)
+    status = rec.column("/robots/paper3/health/status", "Scalars:scalars")
+    assert [v[0] for v in status.values] == [float(s.status) for s in solutions]
+    tip_error = rec.column("/robots/paper3/error/tip_mm", "Scalars:scalars")
+    assert [v[0] for v in tip_error.values] == [s.position_error_mm for s in solutions]
+    last = solutions[-1]
+    config = [v for sec in last.sections for v in (sec.theta_rad, sec.phi_rad)]
+    strips = np.array(backbone.values[-1])
+    assert strips.shape[0] == paper_robot.n_sections
+    np.testing.assert_allclose(strips[-1, -1], [last.x_mm, last.y_mm, last.z_mm], atol=1e-3)
+    np.testing.assert_allclose(strips[-1, -1], kin.tip_pose(paper_robot, config)[0], atol=1e-3)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import time
 
 import numpy as np
@@ -54,6 +55,7 @@ def test_every_frame_is_recorded_and_none_dropped(recorded):
     assert stats["frames_recorded"] == 2 * FRAMES and stats["frames_dropped"] == 0
     assert stats["error"] is None
     assert len(rec.recordings) == 1 and len(rec.blueprints) == 1
+    assert stats["logger_priority"] in ("SCHED_IDLE", "nice 19")  # "low" where IDLE is refused
 
 
 def test_entity_paths(recorded):
@@ -171,6 +173,12 @@ def test_a_logger_that_falls_behind_costs_drops_not_waits(tmp_path):
     assert stats["frames_recorded"] == sum(accepted) and stats["frames_dropped"] == dropped
     notes = Recording(tmp_path / "drops.rrd").column("/viewer/events", "TextLog:text")
     assert notes.values and f"({dropped} in all)" in notes.values[-1][0]
+
+
+def test_a_logger_at_normal_priority_when_asked(tmp_path):
+    options = ViewerOptions(mode="save", path=tmp_path / "n.rrd", logger_priority="normal")
+    with Viewer.start([uniform_robot(2)], options) as viewer:
+        assert viewer.logger_priority == f"nice {os.getpriority(os.PRIO_PROCESS, 0)}"
 
 
 def test_robot_index_out_of_range(tmp_path):

@@ -22,6 +22,8 @@ def _parse(*argv: str) -> ViewerOptions:
 def test_default_is_off_on_loopback():
     o = _parse()
     assert o.mode == "off" and not o.enabled and o.bind == "127.0.0.1" and o.every == 1
+    assert o.logger_priority == "idle"
+    assert _parse("--rerun-logger-priority", "normal").logger_priority == "normal"
 
 
 def test_modes_and_their_argument():
@@ -58,6 +60,13 @@ def test_malformed_mode_is_a_usage_error(argv):
 def test_out_of_range_values_name_the_value_and_the_range(argv, match):
     with pytest.raises(ViewerError, match=match):
         _parse(*argv)
+
+
+def test_an_unknown_logger_priority_names_the_choices():
+    with pytest.raises(ViewerError, match="'high' is not one of idle, low, normal"):
+        ViewerOptions(logger_priority="high")
+    with pytest.raises(argparse.ArgumentError, match="invalid choice"):
+        _parse("--rerun-logger-priority", "high")
 
 
 def test_options_are_frozen():

@@ -29,7 +29,7 @@ from .gc_monitor import GcMonitor
 from .responder import Responder
 from .robot import RobotModel
 from .server_options import ServerOptions
-from .solver import IkSolver
+from .solver import IkSolver, SolverOptions
 from .telemetry import EMPTY, LatencyWindow, LogLineInputs, format_log_line
 
 _log = logging.getLogger("pdqik.server")
@@ -46,6 +46,25 @@ def robot_info_bytes(robot: RobotModel, prefix: str) -> bytes:
     ]
     return encode_robot_info(robot_id=robot.robot_id, name=robot.name, sections=sections,
                              key_prefix=prefix)
+
+
+SOLVE_SHARE_OF_DEADLINE = 0.5  # a streamed solve may spend at most this share of its budget
+MIN_EVAL_BUDGET = 30  # enough for any path step (2-3 evaluations) and most jumps
+
+
+def evaluation_budget(solver: IkSolver, deadline_ns: int, samples: int = 500) -> int:
+    """Model evaluations that fit in SOLVE_SHARE_OF_DEADLINE of the deadline.
+
+    One evaluation's cost is measured here through the compiled forward kinematics, Python
+    call included, which overestimates it and so errs towards a smaller budget.
+    """
+    x = solver.configuration
+    solver.forward_dq(x)
+    start = time.perf_counter_ns()
+    for _ in range(samples):
+        solver.forward_dq(x)
+    per_eval_ns = max(1.0, (time.perf_counter_ns() - start) / samples)
+    return max(MIN_EVAL_BUDGET, int(SOLVE_SHARE_OF_DEADLINE * deadline_ns / per_eval_ns))
 
 
 class RobotService:
@@ -67,9 +86,12 @@ class RobotService:
         self.keys = RobotKeys.for_robot(robot.robot_id, options.prefix)
         self._session = session
         self._start_ns = _mono() if start_ns is None else start_ns
-        self.solver = IkSolver(robot)
-        # One-shot solves start from the stream's configuration but must not move its warm start.
-        self._query_solver = IkSolver(robot, build=self.solver.build_info)
+        probe = IkSolver(robot)
+        self.eval_budget = evaluation_budget(probe, options.deadline_ns)
+        self.solver = IkSolver(robot, SolverOptions(max_evaluations=self.eval_budget), build=probe.build_info)
+        # One-shot solves start from the stream's configuration but must not move its warm start;
+        # they have no deadline, so no evaluation budget either.
+        self._query_solver = IkSolver(robot, build=probe.build_info)
         self._info = robot_info_bytes(robot, options.prefix)
         keys = self.keys
         # Not express: an express message takes a transmit-queue slot of its own, and a burst

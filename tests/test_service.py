@@ -222,3 +222,14 @@ def test_recover_answers_the_pending_target_with_internal_error(rig):
     err = rig.error()
     assert err.status == WireStatus.INTERNAL_ERROR and err.sequence == 12 and "boom" in err.message
     assert rig.service.internal_errors == 1
+
+
+def test_the_streamed_solver_gets_an_evaluation_budget_within_half_the_deadline():
+    from pdqik.server.robot import uniform_robot
+    from pdqik.server.service import MIN_EVAL_BUDGET, evaluation_budget
+    from pdqik.server.solver import IkSolver
+
+    solver = IkSolver(uniform_robot(3))
+    short, long = evaluation_budget(solver, 100_000), evaluation_budget(solver, 10_000_000)
+    assert MIN_EVAL_BUDGET <= short <= long
+    assert long > 10 * MIN_EVAL_BUDGET  # a 10 ms budget holds far more than the minimum

@@ -107,11 +107,11 @@ def _record(cfg, path, times, outs, walls, passes) -> SolverBenchRecord:
 
 
 def _print_table(records: list[SolverBenchRecord]) -> None:
-    head = (f"{'method':<8}{'n':>3}{'steps':>8}{'p50 us':>9}{'p99 us':>9}{'max us':>9}{'kHz':>8}"
+    head = (f"{'method':<8}{'n':>3}{'tol':>7}{'steps':>8}{'p50 us':>9}{'p99 us':>9}{'max us':>9}{'kHz':>8}"
             f"{'iter':>6}{'conv':>7}{'tip max mm':>12}{'tip mean mm':>12}{'ori max rad':>12}")
     print(head)
     for r in records:
-        print(f"{r.method:<8}{r.sections:>3}{r.steps:>8}{r.p50_us:>9.2f}{r.p99_us:>9.2f}{r.max_us:>9.1f}"
+        print(f"{r.method:<8}{r.sections:>3}{r.tol_constraint:>7.0e}{r.steps:>8}{r.p50_us:>9.2f}{r.p99_us:>9.2f}{r.max_us:>9.1f}"
               f"{r.hz / 1e3:>8.1f}{r.iterations_mean:>6.2f}{r.converged_fraction:>7.3f}"
               f"{r.tip_error_mm_max:>12.2e}{r.tip_error_mm_mean:>12.2e}{r.orientation_error_rad_max:>12.2e}")
 
@@ -128,7 +128,8 @@ def run(args: argparse.Namespace) -> int:
         records += _bench(configs, args.step_mm, args.passes)
     if args.tolerance_sweep:
         n = args.sections[0]
-        configs = [(f"pdq-{t:g}", n, SolverOptions(tol_constraint=t)) for t in (1e-6, 1e-8, 1e-10)]
+        # method stays "pdq": the records tell the tolerances apart by tol_constraint
+        configs = [("pdq", n, SolverOptions(tol_constraint=t)) for t in (1e-6, 1e-8, 1e-10)]
         records += _bench(configs, args.step_mm, args.passes)
     _print_table(records)
     if args.json:

@@ -12,7 +12,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pdqik.proto.status import WireStatus
 from pdqik.server.clock import DEFAULT_SPIN_US, PeriodicSchedule  # no casadi behind this import
 
 from .connection import RobotClient

@@ -13,7 +13,6 @@ misses exceed --miss-threshold and reports the highest sustainable rate.
 
 from __future__ import annotations
 
-import argparse
 import json
 import multiprocessing as mp
 import socket
@@ -25,6 +24,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from .processes import stop_child
 
 REPO_ROBOT = Path(__file__).resolve().parent.parent / "robots" / "paper3.toml"
 
@@ -113,13 +114,7 @@ class OwnServer:
 
     def stop(self) -> dict:
         """SIGTERM, wait (bounded), and the server's whole-run statistics if it wrote them."""
-        if self.proc.poll() is None:
-            self.proc.terminate()
-            try:
-                self.proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait(timeout=5)
+        stop_child(self.proc, timeout_s=10.0)
         stats = json.loads(self.stats_path.read_text()) if self.stats_path.exists() else {}
         self._tmp.cleanup()
         return stats

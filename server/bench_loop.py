@@ -30,7 +30,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import signal
 import socket
 import subprocess
 import sys
@@ -43,6 +42,8 @@ import numpy as np
 
 from pdqik.proto.pose import Pose
 from pdqik.proto.status import WireStatus
+
+from pdqik.client.processes import stop_child
 
 from .bench_loop_client import BenchClient, Received
 from .bench_viewer import rerun_server_args, viewer_counts
@@ -159,13 +160,7 @@ def _start_server(args: argparse.Namespace, port: int, stats: Path, log,
 def _stop_server(proc: subprocess.Popen) -> float:
     """SIGTERM, wait; returns the seconds it took (kills after 10 s)."""
     t0 = time.monotonic()
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(timeout=10.0)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+    stop_child(proc, timeout_s=10.0)
     return time.monotonic() - t0
 
 

@@ -23,6 +23,7 @@ from pdqik.client.devices import PathDevice
 from pdqik.client.haptic import HapticLoop, HapticSettings
 from pdqik.client.haptic_cli import print_summary
 from pdqik.client.loadtest import free_port
+from pdqik.client.processes import stop_child
 from pdqik.proto.transport import TransportOptions
 
 from .errors import PdqError
@@ -58,14 +59,7 @@ def _server_command(args: argparse.Namespace, endpoint: str, stats: Path, extra:
 
 
 def _stop(proc: subprocess.Popen) -> int:
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=5)
-    return proc.returncode
+    return stop_child(proc, timeout_s=20.0, sig=signal.SIGINT)
 
 
 def main(argv: list[str] | None = None) -> int:

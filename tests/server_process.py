@@ -8,6 +8,7 @@ from pathlib import Path
 
 from loopback import endpoint, free_port
 
+from pdqik.client.processes import stop_child
 from pdqik.proto.transport import TransportOptions
 
 REPO = Path(__file__).resolve().parent.parent
@@ -36,15 +37,9 @@ class ServerProcess:
 
     def stop(self, timeout_s: float = 10.0) -> int:
         """SIGTERM, then kill after timeout_s; returns the exit code."""
-        if self.proc.poll() is None:
-            self.proc.terminate()
-            try:
-                self.proc.wait(timeout=timeout_s)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait(timeout=5)
+        code = stop_child(self.proc, timeout_s)
         self._log.close()
-        return self.proc.returncode
+        return code
 
     def __enter__(self) -> "ServerProcess":
         return self

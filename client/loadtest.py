@@ -28,6 +28,9 @@ import numpy as np
 from .processes import stop_child
 
 REPO_ROBOT = Path(__file__).resolve().parent.parent / "robots" / "paper3.toml"
+# Load clients pace by sleeping only: K spinning clients would take the CPU the server needs
+# (5 clients spinning 200 us per 1 ms tick are a whole core of this 2-core machine).
+LOAD_SPIN_NS = 0
 
 
 @dataclass(frozen=True)
@@ -62,7 +65,7 @@ def client_worker(job: ClientJob) -> dict:
         end = sched.next_deadline_ns + int(job.seconds * 1e9)
         k = 0
         while sched.next_deadline_ns < end:
-            sched.wait(200_000, yield_gil=True)
+            sched.wait(LOAD_SPIN_NS, yield_gil=True)
             client.send_target(Pose.from_sequence(poses[k % len(poses)]))
             k += 1
         time.sleep(job.drain_s)

@@ -17,6 +17,7 @@ from pdqik.server.clock import DEFAULT_SPIN_US, PeriodicSchedule  # no casadi be
 from .connection import RobotClient
 from .devices import HapticDevice
 from .force import ZERO_N, SpringLaw
+from .timing import tail_percentiles_us
 
 _NS = 1_000_000_000
 
@@ -136,12 +137,8 @@ class HapticLoop:
     def summary(self, duration_s: float) -> HapticSummary:
         """The run's figures."""
         acc = self.client.accounting()
-        lat = np.array(self.lateness_ns, dtype=float) / 1e3
+        pc = tail_percentiles_us(np.array(self.lateness_ns, dtype=float) / 1e3)
         forces = np.array(self.forces) if self.forces else np.zeros(1)
-        pc = {"p50": float("nan"), "p99": float("nan"), "p999": float("nan"), "max": float("nan")}
-        if lat.size:
-            p50, p99, p999 = np.percentile(lat, [50, 99, 99.9])
-            pc = {"p50": float(p50), "p99": float(p99), "p999": float(p999), "max": float(lat.max())}
         ticks = len(self.forces)
         return HapticSummary(
             ticks=ticks, duration_s=duration_s, rate_hz=ticks / duration_s if duration_s > 0 else 0.0,

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import json
 import multiprocessing as mp
-import socket
 import subprocess
 import sys
 import tempfile
@@ -23,9 +22,9 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 
-from .processes import stop_child
+from .processes import free_loopback_port, stop_child
+from .timing import tail_percentiles_us
 
 REPO_ROBOT = Path(__file__).resolve().parent.parent / "robots" / "paper3.toml"
 # Load clients pace by sleeping only: K spinning clients would take the CPU the server needs
@@ -75,13 +74,6 @@ def client_worker(job: ClientJob) -> dict:
                 "round_trips_us": client.round_trips.round_trips_us().tolist()}
 
 
-def free_port() -> int:
-    """A TCP port on 127.0.0.1 that nothing listens on right now."""
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
-
-
 def write_robot_files(folder: Path, count: int, source: Path = REPO_ROBOT) -> list[Path]:
     """count copies of a robot file with ids lt0, lt1, ... (one server, several robots)."""
     text = source.read_text(encoding="utf-8")
@@ -101,7 +93,7 @@ class OwnServer:
         self._tmp = tempfile.TemporaryDirectory(prefix="pdq-loadtest-")
         folder = Path(self._tmp.name)
         self.robot_ids = [f"lt{i}" for i in range(robots)]
-        self.endpoint = f"tcp/127.0.0.1:{free_port()}"
+        self.endpoint = f"tcp/127.0.0.1:{free_loopback_port()}"
         self.stats_path = folder / "server-stats.json"
         cmd = [sys.executable, "-m", "pdqik.server.app", "--listen", self.endpoint, "--rate", str(rate_hz),
                "--stats-json", str(self.stats_path), "--log-every-s", "0"]
@@ -179,19 +171,11 @@ class StatusWatch:
         self._session.close()
 
 
-def _percentiles(values: list[float]) -> dict[str, float]:
-    arr = np.asarray(values, dtype=float)
-    if arr.size == 0:
-        return {"p50": float("nan"), "p99": float("nan"), "p999": float("nan"), "max": float("nan")}
-    p50, p99, p999 = np.percentile(arr, [50, 99, 99.9])
-    return {"p50": float(p50), "p99": float(p99), "p999": float(p999), "max": float(arr.max())}
-
-
 def summarise(results: list[dict], before: dict, after: dict) -> dict:
     """Per-client and total figures of one step; server counters as deltas over the step."""
     keys = ("sent", "answered", "superseded", "lost", "missed")
     clients = [{"index": r["index"], "robot_id": r["robot_id"], "rate_hz": r["rate_hz"],
-                "targets": {k: r[k] for k in keys}, "round_trip_us": _percentiles(r["round_trips_us"]),
+                "targets": {k: r[k] for k in keys}, "round_trip_us": tail_percentiles_us(r["round_trips_us"]),
                 "skipped_ticks": r["skipped_ticks"]} for r in results]
     total = {k: sum(r[k] for r in results) for k in keys}
     servers = {}
@@ -202,7 +186,7 @@ def summarise(results: list[dict], before: dict, after: dict) -> dict:
                                                          "missed_scheduling")},
                         "receive_to_publish_us": a["receive_to_publish_us"]}
     all_rt = [v for r in results for v in r["round_trips_us"]]
-    return {"targets": total, "round_trip_us": _percentiles(all_rt), "clients": clients, "servers": servers,
+    return {"targets": total, "round_trip_us": tail_percentiles_us(all_rt), "clients": clients, "servers": servers,
             "accounting_closes": all(c["targets"]["sent"] == c["targets"]["answered"] + c["targets"]["superseded"]
                                      + c["targets"]["lost"] for c in clients)}
 

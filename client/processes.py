@@ -1,9 +1,18 @@
-"""Child processes of our programs (a server started by the demo, the load test, a benchmark)."""
+"""Child processes of our programs (a server started by the demo, the load test, a benchmark) and
+the loopback ports they listen on."""
 
 from __future__ import annotations
 
 import signal
+import socket
 import subprocess
+
+
+def free_loopback_port() -> int:
+    """A TCP port on 127.0.0.1 that nothing listened on a moment ago."""
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
 
 
 def stop_child(proc: subprocess.Popen, timeout_s: float = 10.0, sig: int = signal.SIGTERM) -> int:

@@ -61,6 +61,15 @@ class RoundTrip:
         return ((self.server_receive_ns - self.client_send_ns) + (self.server_send_ns - self.client_receive_ns)) / 2
 
 
+def tail_percentiles_us(values_us) -> dict[str, float]:
+    """p50, p99, p999 and max of samples in us (all NaN when there are none)."""
+    arr = np.asarray(values_us, dtype=float)
+    if arr.size == 0:
+        return {"p50": float("nan"), "p99": float("nan"), "p999": float("nan"), "max": float("nan")}
+    p50, p99, p999 = np.percentile(arr, [50, 99, 99.9])
+    return {"p50": float(p50), "p99": float(p99), "p999": float(p999), "max": float(arr.max())}
+
+
 class RoundTripWindow:
     """The last `size` round trips with their percentiles and the clock-offset estimate."""
 
@@ -80,11 +89,7 @@ class RoundTripWindow:
 
     def percentiles_us(self) -> dict[str, float]:
         """p50, p99, p999 and max of the round trip, us (NaN when empty)."""
-        rt = self.round_trips_us()
-        if rt.size == 0:
-            return {"p50": float("nan"), "p99": float("nan"), "p999": float("nan"), "max": float("nan")}
-        p50, p99, p999 = np.percentile(rt, [50, 99, 99.9])
-        return {"p50": float(p50), "p99": float(p99), "p999": float(p999), "max": float(rt.max())}
+        return tail_percentiles_us(self.round_trips_us())
 
     def clock_offset_ns(self) -> float:
         """Server minus client clock, ns, from the least-queued round trip (NaN when empty)."""

@@ -30,7 +30,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import socket
 import subprocess
 import sys
 import tempfile
@@ -43,7 +42,7 @@ import numpy as np
 from pdqik.proto.pose import Pose
 from pdqik.proto.status import WireStatus
 
-from pdqik.client.processes import stop_child
+from pdqik.client.processes import free_loopback_port, stop_child
 
 from .bench_loop_client import BenchClient, Received
 from .bench_viewer import rerun_server_args, viewer_counts
@@ -77,12 +76,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--compare-rerun", action="store_true",
                         help="run twice, Rerun off then on (every frame saved to an .rrd in a "
                              "temporary folder), and compare")
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _circle_poses(robot_file: Path, rate_hz: float, lap_s: float) -> list[Pose]:
@@ -166,7 +159,7 @@ def _stop_server(proc: subprocess.Popen) -> float:
 
 def _measure(args: argparse.Namespace, tmp: Path, server_extra: Sequence[str] = ()) -> dict:
     """One run: server (with ``server_extra`` flags), priming, the paced stream, the figures."""
-    port, stats_path, log_path = _free_port(), tmp / "server-stats.json", tmp / "server.log"
+    port, stats_path, log_path = free_loopback_port(), tmp / "server-stats.json", tmp / "server.log"
     poses = _circle_poses(args.robot, args.rate, args.lap_s)
     robot_id = load_robot(args.robot).robot_id
     load_before = os.getloadavg()

@@ -22,8 +22,7 @@ from pdqik.client.errors import ServerAbsentError
 from pdqik.client.devices import PathDevice
 from pdqik.client.haptic import HapticLoop, HapticSettings
 from pdqik.client.haptic_cli import print_summary
-from pdqik.client.loadtest import free_port
-from pdqik.client.processes import stop_child
+from pdqik.client.processes import free_loopback_port, stop_child
 from pdqik.proto.transport import TransportOptions
 
 from .errors import PdqError
@@ -68,7 +67,7 @@ def main(argv: list[str] | None = None) -> int:
     extra = argv[argv.index("--") + 1:] if "--" in argv else []
     args = build_parser().parse_args(argv[:argv.index("--")] if "--" in argv else argv)
     robot = load_robot(args.robot)
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    endpoint = f"tcp/127.0.0.1:{free_loopback_port()}"
     stats_path = REPO / "out" / "demo-server-stats.json"
     stats_path.parent.mkdir(parents=True, exist_ok=True)
     cmd = _server_command(args, endpoint, stats_path, extra)

@@ -230,7 +230,6 @@ class IkSolver:
         self._nx = 2 * n
         layout = (ctypes.c_long * 10)()
         self._lib.pdq_layout(layout)
-        self._o_status = self._nx + 17
         expected = [n, self._nx, _P_COUNT, self._nx + 8, self._nx + 18, 0, self._nx, self._nx + 8,
                     self._nx + 11, self._nx + 17]
         if list(layout) != expected:

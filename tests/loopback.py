@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import socket
 import time
 from collections.abc import Callable
 from typing import TypeVar
 
 import zenoh
 
+from pdqik.client.processes import free_loopback_port
 from pdqik.proto.transport import TransportOptions, open_from_options
 
 T = TypeVar("T")
@@ -16,9 +16,7 @@ T = TypeVar("T")
 
 def free_port() -> int:
     """A TCP port on 127.0.0.1 that was free a moment ago."""
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+    return free_loopback_port()
 
 
 def endpoint(port: int) -> str:

@@ -66,9 +66,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--lap-s", type=float, default=4.0, help="time for one lap of the circle, s")
     parser.add_argument("--client-spin-us", type=float, default=100.0,
                         help="busy-wait of the client before each send, us")
-    parser.add_argument("--client-wait", choices=("thread", "poll"), default="thread",
-                        help="client receives in a blocked thread, or busy-polls after each send "
-                             "until its reply (or the next send) (default %(default)s)")
+    parser.add_argument("--client-wait", choices=("callback", "thread", "poll"), default="callback",
+                        help="client stamps its replies in Zenoh's receive callback, in a thread "
+                             "blocked in recv(), or busy-polls after each send until its reply "
+                             "(or the next send) (default %(default)s)")
     parser.add_argument("--server-arg", action="append", default=[], metavar="ARG",
                         help="extra pdq-server argument, repeatable (e.g. --server-arg=--cpu=1)")
     parser.add_argument("--startup-timeout-s", type=float, default=60.0,
@@ -168,7 +169,7 @@ def _measure(args: argparse.Namespace, tmp: Path, server_extra: Sequence[str] = 
         client = None
         try:
             client = BenchClient(robot_id, f"tcp/127.0.0.1:{port}",
-                                 receive_thread=args.client_wait == "thread")
+                                 receive=args.client_wait)
             if not client.wait_alive(args.startup_timeout_s, lambda: proc.poll() is None):
                 raise RuntimeError("the server did not declare its liveliness token")
             _prime(client, poses)

@@ -1,10 +1,11 @@
 """The paced client of `pdq-bench loop`: sends targets on absolute deadlines, stamps every reply.
 
-Replies are received by one thread blocked in the FIFO channel's ``recv()`` (the
-tightest tail measured here; it holds the GIL only to stamp and store a reply), while
-the main thread paces the sends by sleeping and spinning only briefly: a client that
-busy-polls as well as the server was far worse on 2 cores. Decoding waits until the
-run is over, so that the receive path does nothing but stamp.
+Replies are stamped in Zenoh's receive callback by default (no Python thread to wake:
+one wake-up fewer per reply than a thread blocked in a FIFO channel's ``recv()``,
+which remains as an option), while the main thread paces the sends by sleeping and
+spinning only briefly: a client that busy-polls as well as the server was far worse
+on 2 cores. Decoding waits until the run is over, so that the receive path does
+nothing but stamp.
 
 The receiver thread ends when the session closes (``recv`` then raises): closing the
 session, not undeclaring the subscriber, is what is safe while a thread blocks in
@@ -26,6 +27,7 @@ from pdqik.proto.transport import TransportOptions, open_from_options
 
 _mono = time.monotonic_ns
 _REPLY_CAPACITY = 1 << 20  # never push back on the server during a run
+RECEIVE_MODES = ("callback", "thread", "poll")
 
 
 @dataclass
@@ -50,27 +52,39 @@ class BenchClient:
         robot_id: The robot to drive.
         connect: The server's endpoint, e.g. "tcp/127.0.0.1:7447".
         prefix: Key prefix.
-        receive_thread: Receive in a thread blocked in ``recv()``; False = the caller
-            polls with poll_replies() (one thread, which busy-waits for its replies).
+        receive: "callback" (stamp in Zenoh's callback), "thread" (a thread blocked in
+            ``recv()``) or "poll" (the caller polls with poll_replies(): one thread, which
+            busy-waits for its replies).
     """
 
     def __init__(self, robot_id: str, connect: str, prefix: str = "pdq",
-                 receive_thread: bool = True) -> None:
+                 receive: str = "callback") -> None:
+        if receive not in RECEIVE_MODES:
+            raise ValueError(f"receive mode {receive!r} is not one of {RECEIVE_MODES}")
         self.keys = RobotKeys.for_robot(robot_id, prefix)
         self.robot_id = robot_id
         self.session = open_from_options(TransportOptions(role="client", connect=(connect,)))
         self._alive = self.session.liveliness().declare_subscriber(
             self.keys.alive, zenoh.handlers.FifoChannel(16), history=True)
-        self._solutions = self.session.declare_subscriber(
-            self.keys.solution, zenoh.handlers.FifoChannel(_REPLY_CAPACITY))
+        self._raw: list[tuple[int, bytes]] = []
+        self._callback = receive == "callback"
+        if self._callback:
+            store = self._raw.append
+
+            def stamp(sample: zenoh.Sample) -> None:
+                store((_mono(), sample.payload.to_bytes()))
+
+            self._solutions = self.session.declare_subscriber(self.keys.solution, stamp)
+        else:
+            self._solutions = self.session.declare_subscriber(
+                self.keys.solution, zenoh.handlers.FifoChannel(_REPLY_CAPACITY))
         self._errors = self.session.declare_subscriber(
             self.keys.error, zenoh.handlers.FifoChannel(_REPLY_CAPACITY))
         # BLOCK: a benchmark must not lose its own targets in a starved transmit queue.
         self._publisher = self.session.declare_publisher(
             self.keys.target, express=True, congestion_control=zenoh.CongestionControl.BLOCK)
-        self._raw: list[tuple[int, bytes]] = []
         self._thread: threading.Thread | None = None
-        if receive_thread:
+        if receive == "thread":
             self._thread = threading.Thread(target=self._receive, name="bench-rx", daemon=True)
             self._thread.start()
 
@@ -120,7 +134,7 @@ class BenchClient:
 
     def wait_replies(self, count: int, timeout_s: float) -> bool:
         """Waits until ``count`` solutions arrived in total; False on timeout."""
-        if self._thread is None:
+        if self._thread is None and not self._callback:
             self.poll_replies(count, _mono() + int(timeout_s * 1e9))
             return len(self._raw) >= count
         deadline = time.monotonic() + timeout_s
@@ -135,7 +149,7 @@ class BenchClient:
         while sample is not None:
             errors.append(sample.payload.to_bytes())
             sample = self._errors.try_recv()
-        if self._thread is None:
+        if self._thread is None and not self._callback:
             self.poll_replies(1 << 62, _mono())  # what is already queued
         self.session.close()
         if self._thread is not None:

@@ -151,12 +151,32 @@ def build_library(robot: RobotModel, force: bool = False) -> BuildInfo:
     Raises:
         SolverBuildError: no compiler, or compilation failed (its output is in the message).
     """
-    import time
-
     cc = _compiler()
     key = build_key(robot, cc)
+    return compile_cached(f"pdq_{robot.n_sections}s_{key}.so", key, lambda: generate_source(robot),
+                          cc=cc, force=force)
+
+
+def compile_cached(name: str, key: str, source, *, cc: str | None = None,
+                   flags: tuple[str, ...] = CFLAGS, force: bool = False) -> BuildInfo:
+    """Compiles the C text ``source()`` into ``cache_dir()/name`` unless that file exists.
+
+    Args:
+        name: File name of the library; it must contain ``key``.
+        key: The cache key the name was made from.
+        source: Called (only when compiling) for the complete translation unit.
+        cc: The compiler (default: _compiler()).
+        flags: Compiler flags.
+        force: Compile even when cached.
+
+    Raises:
+        SolverBuildError: no compiler, an unwritable cache, or compilation failed.
+    """
+    import time
+
+    cc = cc or _compiler()
     folder = cache_dir()
-    lib = folder / f"pdq_{robot.n_sections}s_{key}.so"
+    lib = folder / name
     if lib.exists() and not force:
         return BuildInfo(lib, key, compiled=False, compile_seconds=0.0)
     start = time.perf_counter()
@@ -166,16 +186,16 @@ def build_library(robot: RobotModel, force: bool = False) -> BuildInfo:
         raise SolverBuildError(f"cannot create the solver cache folder {str(folder)!r}: {exc.strerror}; "
                                f"set {CACHE_ENV} to a writable folder") from exc
     with tempfile.TemporaryDirectory(dir=folder) as tmp:
-        src = Path(tmp) / "pdq_solver.c"
-        src.write_text(generate_source(robot), encoding="utf-8")
+        src = Path(tmp) / (Path(name).stem + ".c")
+        src.write_text(source(), encoding="utf-8")
         tmp_lib = Path(tmp) / lib.name
-        cmd = [cc, *CFLAGS, "-o", str(tmp_lib), str(src), "-lm"]
+        cmd = [cc, *flags, "-o", str(tmp_lib), str(src), "-lm"]
         try:
             proc = subprocess.run(cmd, capture_output=True, text=True)
         except OSError as exc:
             raise SolverBuildError(f"cannot run the C compiler {cc!r}: {exc.strerror}; install gcc or "
                                    f"set {CC_ENV} to a working compiler") from exc
         if proc.returncode != 0:
-            raise SolverBuildError(f"compiling the solver failed ({' '.join(cmd)}):\n{proc.stderr[-4000:]}")
+            raise SolverBuildError(f"compiling {name} failed ({' '.join(cmd)}):\n{proc.stderr[-4000:]}")
         os.replace(tmp_lib, lib)  # atomic: a concurrent start sees the old file or the new one
     return BuildInfo(lib, key, compiled=True, compile_seconds=time.perf_counter() - start)

@@ -31,11 +31,13 @@ from pdqik.proto.status import WireStatus
 
 from .gc_monitor import GcMonitor
 from .robot import RobotModel
-from .solution_writer import SOLVE_TO_WIRE, SolutionWriter, solve_message
+from .solve_outcome import SOLVE_TO_WIRE, solve_message
 from .solver import IkResult, IkSolver, SolverOptions, SolveStatus
 from .telemetry import Counters, LatencyWindow
+from .wire_codec import WireCodec
 
 _STATUS = tuple(SolveStatus)
+_CODE_TO_WIRE = tuple(SOLVE_TO_WIRE.get(s, WireStatus.INTERNAL_ERROR) for s in SolveStatus)
 _FIRST_INVALID = SolveStatus.INVALID_NUMBER
 _mono = time.monotonic_ns
 _cpu = time.thread_time_ns
@@ -98,7 +100,7 @@ class Responder:
         self.publish_error = publish_error
         self._gc = gc_monitor
         self._window_s = window_s
-        self._writer = SolutionWriter(robot)
+        self._codec = WireCodec(robot)
         self._far = IkSolver(robot, _far_options(solver.options), build=solver.build_info)
         self._reach_mm = robot.total_length_mm
         self._pending: DecodedTarget | None = None
@@ -123,11 +125,13 @@ class Responder:
             receive_ns: When it was taken from the transport, time.monotonic_ns().
         """
         self.counters.received += 1
-        try:
-            target = decode_target(data, expected_robot_id=self.robot.robot_id)
-        except ProtocolError as err:
-            self._reject(err)
-            return
+        target = self._codec.decode_target(data)
+        if target is None:  # not the canonical valid Target: the Python decoder decides
+            try:
+                target = decode_target(data, expected_robot_id=self.robot.robot_id)
+            except ProtocolError as err:
+                self._reject(err)
+                return
         if self._pending is not None:
             self._skipped.append(self._pending.sequence)
         self._pending, self._pending_ns = target, receive_ns
@@ -152,7 +156,7 @@ class Responder:
         skipped.clear()  # reused: the writer has copied it into the message
         if answer is None:
             return True
-        result, status, cause, solve_ns, r2p_ns, stamp_ns = answer
+        result, status, cause, solve_ns, r2p_ns, stamp_ns, code, out = answer
         if cause != MissCause.NONE:
             c.missed += 1
             if cause == MissCause.GC:
@@ -162,6 +166,8 @@ class Responder:
             else:
                 c.missed_scheduling += 1
         if self.on_answer is not None:
+            if result is None:  # built only now, after publishing: nobody else needs it
+                result = IkResult(_STATUS[code], tuple(out[:]))
             self.on_answer(target, result, status, cause != MissCause.NONE, solve_ns, r2p_ns,
                            stamp_ns)
         return True
@@ -191,10 +197,12 @@ class Responder:
         """Solves, publishes and counts one streamed target.
 
         Returns:
-            (result, wire status, miss cause, solve ns, receive-to-publish ns, send stamp
-            ns), or None when the solver rejected the target (an ErrorReply went out).
+            (result or None, wire status, miss cause, solve ns, receive-to-publish ns, send
+            stamp ns, solver code, solver output buffer), or None when the solver rejected
+            the target (an ErrorReply went out). The result is None when the status is OK:
+            flush() builds it from the buffer only for on_answer.
         """
-        data, cause, result, status, solve_ns, stamp_ns = self._solve_answer(
+        data, cause, result, status, solve_ns, stamp_ns, code, out = self._solve_answer(
             self.solver, target, receive_ns, skipped)
         if data is None:
             return None
@@ -205,7 +213,7 @@ class Responder:
         c = self.counters
         c.answered += 1
         c.last_sequence = target.sequence
-        return result, status, cause, solve_ns, r2p_ns, stamp_ns
+        return result, status, cause, solve_ns, r2p_ns, stamp_ns, code, out
 
     # -- shared by streaming and one-shot solves ---------------------------------------------
     def solve_to_bytes(self, solver: IkSolver, target: DecodedTarget, receive_ns: int,
@@ -220,24 +228,27 @@ class Responder:
 
     def _solve_answer(self, solver: IkSolver, target: DecodedTarget, receive_ns: int,
                       skipped: Sequence[int]):
-        """solve_to_bytes, also returning (result, wire status, solve ns, send stamp ns)."""
+        """solve_to_bytes, also returning (result or None, wire status, solve ns, send stamp
+        ns, solver code, output buffer); the result is only built when the status is not OK."""
         x, y, z = target.pose.position_mm
         beyond_mm = math.sqrt(x * x + y * y + z * z) - self._reach_mm
+        far = beyond_mm > 0.0
         t0, c0 = _mono(), _cpu()
-        code = self._solve_far(solver, target.pose) if beyond_mm > 0.0 else solver.solve_raw(target.pose)
+        code = self._solve_far(solver, target.pose) if far else solver.solve_raw(target.pose)
         c1, t1 = _cpu(), _mono()
         if code >= _FIRST_INVALID:
             self._reject(InvalidTargetError(
                 f"Target sequence {target.sequence}: the solver rejected the pose "
                 f"{target.pose.as_tuple()} (code {code}); send finite numbers and a unit "
                 f"quaternion", sequence=target.sequence))
-            return None, MissCause.NONE, None, None, 0, 0
-        out = solver.raw_output() if beyond_mm <= 0.0 else self._far.raw_output()
-        result = IkResult(_STATUS[code], tuple(out[:]))
+            return None, MissCause.NONE, None, None, 0, 0, code, None
+        out = self._far.raw_output() if far else solver.raw_output()
         solve_ns = t1 - t0
-        solve_status = WireStatus.UNREACHABLE if beyond_mm > 0.0 else SOLVE_TO_WIRE[result.status]
-        status = solve_status
-        message = "" if status == WireStatus.OK else solve_message(result, beyond_mm)
+        status = solve_status = WireStatus.UNREACHABLE if far else _CODE_TO_WIRE[code]
+        result, message = None, ""
+        if status != WireStatus.OK:
+            result = IkResult(_STATUS[code], tuple(out[:]))
+            message = solve_message(result, beyond_mm)
         stamp = _mono()
         late_ns = stamp - receive_ns - self.deadline_ns
         cause = MissCause.NONE
@@ -247,12 +258,10 @@ class Responder:
             detail = (f"answered {late_ns / 1000:.1f} us after its {self._deadline_us:.0f} us "
                       f"deadline (cause: {cause.name.lower()})")
             message = f"{detail}; {message}" if message else detail
-        data = self._writer.write(
-            target, result, status=status, solve_status=solve_status,
-            server_receive_time_ns=receive_ns, server_send_time_ns=stamp,
-            solve_time_us=solve_ns / 1000.0, deadline_us=self._deadline_us,
-            superseded=skipped, message=message)
-        return data, cause, result, status, solve_ns, stamp
+        data = self._codec.encode_solution(
+            out, target, receive_ns, stamp, status, solve_status, solve_ns / 1000.0,
+            self._deadline_us, skipped, message)
+        return data, cause, result, status, solve_ns, stamp, code, out
 
     def _solve_far(self, solver: IkSolver, pose: Pose) -> int:
         """Best effort for a target beyond reach, in at most FAR_MAX_ITERATIONS iterations.

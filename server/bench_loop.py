@@ -23,6 +23,11 @@ folder, and prints both side by side with the on/off ratios of tick-lateness p99
 deadline misses (issue 6's target: both within 10 %, and no frame dropped at 1 kHz).
 Its JSON holds both results under ``off`` and ``on`` (each as above) plus
 ``frames_recorded`` and ``frames_dropped``.
+
+``--compare-echo`` runs the same client first against bench_echo.py (a process that
+answers each target with the compiled codec and one publish, no solver, no loop), then
+against pdq-server: the echo's round trip is what Zenoh and the operating system cost on
+this machine, the difference is what the server adds. JSON: ``echo`` and ``server``.
 """
 
 from __future__ import annotations
@@ -74,9 +79,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="extra pdq-server argument, repeatable (e.g. --server-arg=--cpu=1)")
     parser.add_argument("--startup-timeout-s", type=float, default=60.0,
                         help="how long to wait for the server's liveliness token, s")
-    parser.add_argument("--compare-rerun", action="store_true",
-                        help="run twice, Rerun off then on (every frame saved to an .rrd in a "
-                             "temporary folder), and compare")
+    mode = parser.add_mutually_exclusive_group()
+    mode.add_argument("--compare-rerun", action="store_true",
+                      help="run twice, Rerun off then on (every frame saved to an .rrd in a "
+                           "temporary folder), and compare")
+    mode.add_argument("--compare-echo", action="store_true",
+                      help="run twice, first against an echo process (the same hot path "
+                           "without solver or loop: the transport floor), then against "
+                           "pdq-server, and compare")
 
 
 def _circle_poses(robot_file: Path, rate_hz: float, lap_s: float) -> list[Pose]:
@@ -144,10 +154,14 @@ def _account(received: Received, sent: dict[int, int]) -> tuple[dict, list[float
 
 
 def _start_server(args: argparse.Namespace, port: int, stats: Path, log,
-                  extra: list[str]) -> subprocess.Popen:
-    cmd = [sys.executable, "-m", "pdqik.server.app", "--robot", str(args.robot),
-           "--listen", f"tcp/127.0.0.1:{port}", "--rate", f"{args.rate:g}",
-           "--stats-json", str(stats), "--log-every-s", "0", *args.server_arg, *extra]
+                  extra: list[str], echo: bool = False) -> subprocess.Popen:
+    common = ["--robot", str(args.robot), "--listen", f"tcp/127.0.0.1:{port}",
+              "--stats-json", str(stats)]
+    if echo:
+        cmd = [sys.executable, "-m", "pdqik.server.bench_echo", *common]
+    else:
+        cmd = [sys.executable, "-m", "pdqik.server.app", *common, "--rate", f"{args.rate:g}",
+               "--log-every-s", "0", *args.server_arg, *extra]
     return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT)
 
 
@@ -158,14 +172,16 @@ def _stop_server(proc: subprocess.Popen) -> float:
     return time.monotonic() - t0
 
 
-def _measure(args: argparse.Namespace, tmp: Path, server_extra: Sequence[str] = ()) -> dict:
-    """One run: server (with ``server_extra`` flags), priming, the paced stream, the figures."""
+def _measure(args: argparse.Namespace, tmp: Path, server_extra: Sequence[str] = (),
+             echo: bool = False) -> dict:
+    """One run: server (with ``server_extra`` flags; the echo process when ``echo``),
+    priming, the paced stream, the figures."""
     port, stats_path, log_path = free_loopback_port(), tmp / "server-stats.json", tmp / "server.log"
     poses = _circle_poses(args.robot, args.rate, args.lap_s)
     robot_id = load_robot(args.robot).robot_id
     load_before = os.getloadavg()
     with open(log_path, "wb") as log:
-        proc = _start_server(args, port, stats_path, log, list(server_extra))
+        proc = _start_server(args, port, stats_path, log, list(server_extra), echo)
         client = None
         try:
             client = BenchClient(robot_id, f"tcp/127.0.0.1:{port}",
@@ -289,27 +305,58 @@ def _verdict(c: dict) -> str:
     return f"  {target}: " + ("met" if not fails else "not met: " + "; ".join(fails))
 
 
+def _side_by_side(a: dict, b: dict, names: tuple[str, str]) -> list[str]:
+    """Rows of two results, their figures and the ratio second / first."""
+    lines = [f"  {'':<28}{names[0]:>10}{names[1]:>10}{names[1] + '/' + names[0]:>14}"]
+    for label, key, quantiles in _COMPARE_ROWS:
+        for q in quantiles:
+            x, y = a[key][q], b[key][q]
+            name = f"{label} {q.replace('p999', 'p99.9')} us"
+            lines.append(f"  {name:<28}{_cell(x)}{_cell(y)}{_cell(_ratio(y, x), '{:14.2f}')}")
+    for label, key in (("deadline misses", "missed"), ("superseded", "superseded"),
+                       ("lost", "lost"), ("answered", "answered")):
+        x, y = a["targets"][key], b["targets"][key]
+        lines.append(f"  {label:<28}{x:10d}{y:10d}{_cell(_ratio(y, x), '{:14.2f}')}")
+    return lines
+
+
 def _compare_report(c: dict) -> str:
     off, on, m = c["off"], c["on"], c["machine"]
     lines = [f"pdq-bench loop --compare-rerun: {off['robot']} at {off['rate_hz']:g} Hz, {off['seconds']:g} s "
              f"each, Rerun off then on (every frame saved to an .rrd) (load avg before "
              f"{m['loadavg_before'][0]:.2f}, after {m['loadavg_after'][0]:.2f}, {m['cpus']} CPUs)",
-             f"  {'':<28}{'off':>10}{'on':>10}{'on/off':>9}"]
-    for label, key, quantiles in _COMPARE_ROWS:
-        for q in quantiles:
-            a, b = off[key][q], on[key][q]
-            name = f"{label} {q.replace('p999', 'p99.9')} us"
-            lines.append(f"  {name:<28}{_cell(a)}{_cell(b)}{_cell(_ratio(b, a), '{:9.2f}')}")
-    for label, key in (("deadline misses", "missed"), ("superseded", "superseded"),
-                       ("lost", "lost"), ("answered", "answered")):
-        a, b = off["targets"][key], on["targets"][key]
-        lines.append(f"  {label:<28}{a:10d}{b:10d}{_cell(_ratio(b, a), '{:9.2f}')}")
+             *_side_by_side(off, on, ("off", "on"))]
     error = f"; viewer error: {c['viewer_error']}" if c["viewer_error"] else ""
     lines.append(f"  viewer (on): {c['frames_recorded']} frames recorded of {c['frames_answered']} "
                  f"answered (priming included), {c['frames_dropped']} dropped, .rrd "
                  f"{c['rrd_bytes'] / 1e6:.1f} MB{error}")
     lines.append(_verdict(c))
     return "\n".join(lines)
+
+
+def _compare_echo(args: argparse.Namespace, tmp: Path) -> dict:
+    """Two runs with the same client: the echo process, then pdq-server."""
+    (tmp / "echo").mkdir()
+    (tmp / "server").mkdir()
+    load_before = os.getloadavg()
+    echo = _measure(args, tmp / "echo", echo=True)
+    server = _measure(args, tmp / "server")
+    added = {q: server["round_trip_us"][q] - echo["round_trip_us"][q] for q in ("p50", "p99")}
+    return {"echo": echo, "server": server, "round_trip_added_by_server_us": added,
+            "machine": {"cpus": os.cpu_count(), "loadavg_before": list(load_before),
+                        "loadavg_after": list(os.getloadavg())}}
+
+
+def _echo_report(c: dict) -> str:
+    echo, server, m, added = c["echo"], c["server"], c["machine"], c["round_trip_added_by_server_us"]
+    return "\n".join([
+        f"pdq-bench loop --compare-echo: {echo['robot']} at {echo['rate_hz']:g} Hz, "
+        f"{echo['seconds']:g} s each, the echo process (no solver, no loop) then pdq-server "
+        f"(load avg before {m['loadavg_before'][0]:.2f}, after {m['loadavg_after'][0]:.2f}, "
+        f"{m['cpus']} CPUs)",
+        *_side_by_side(echo, server, ("echo", "server")),
+        f"  the server adds {added['p50']:.1f} us to the round trip at p50 and "
+        f"{added['p99']:.1f} us at p99; the echo's round trip is the floor of this machine"])
 
 
 def run(args: argparse.Namespace) -> int:
@@ -321,13 +368,21 @@ def run(args: argparse.Namespace) -> int:
         return 2
     with tempfile.TemporaryDirectory(prefix="pdq-bench-loop-") as tmp:
         try:
-            result = _compare(args, Path(tmp)) if args.compare_rerun else _measure(args, Path(tmp))
+            if args.compare_rerun:
+                result = _compare(args, Path(tmp))
+            elif args.compare_echo:
+                result = _compare_echo(args, Path(tmp))
+            else:
+                result = _measure(args, Path(tmp))
         except RuntimeError as exc:
             print(f"pdq-bench loop: {exc}", file=sys.stderr)
             return 1
     if args.compare_rerun:
         print(_report(result["off"]) + "\n" + _report(result["on"]))
         print(_compare_report(result))
+    elif args.compare_echo:
+        print(_report(result["echo"]) + "\n" + _report(result["server"]))
+        print(_echo_report(result))
     else:
         print(_report(result))
     if args.json is not None:

@@ -178,8 +178,8 @@ class ServerLoop:
             r = s.responder
             robots[s.robot.robot_id] = {
                 "counters": _counters_dict(r.counters),
-                "receive_to_publish_us": _pct_dict(r.receive_to_publish.total()),
-                "solve_time_us": _pct_dict(r.solve_time.total()),
+                "receive_to_publish_us": percentile_dict(r.receive_to_publish.total()),
+                "solve_time_us": percentile_dict(r.solve_time.total()),
                 "internal_errors": s.internal_errors,
                 "deadline_us": self.options.deadline_ns / 1000.0,
             }
@@ -189,7 +189,7 @@ class ServerLoop:
             "ticks": sched.ticks if sched else 0,
             "ticks_skipped": sched.skipped if sched else 0,
             "phase_shifts": sched.phase_shifts if sched else 0,
-            "tick_lateness_us": _pct_dict(self.tick_lateness.total()),
+            "tick_lateness_us": percentile_dict(self.tick_lateness.total()),
             "gc": {"collections": self._gc.collections, "total_ms": self._gc.total_ns / 1e6,
                    "collections_in_loop": self._gc.collections - self._gc_at_start[0],
                    "in_loop_ms": (self._gc.total_ns - self._gc_at_start[1]) / 1e6,
@@ -198,7 +198,8 @@ class ServerLoop:
         }
 
 
-def _pct_dict(p) -> dict:
+def percentile_dict(p) -> dict:
+    """A PercentileValues as the {p50, p99, p999, max, count} dict of the JSON reports (us)."""
     return {"p50": p.p50_us, "p99": p.p99_us, "p999": p.p999_us, "max": p.max_us,
             "count": p.count}
 

@@ -113,7 +113,7 @@ class SolverOptions:
                 float(self.continuation_steps), float(self.max_evaluations)]
 
 
-_OUT_EXTRA = 18  # output buffer: nx angles, then 18 values (layout of csrc/pdq_common.c)
+OUTPUT_EXTRA = 18  # output buffer: nx angles, then 18 values (layout of csrc/pdq_common.c)
 
 
 @dataclass(frozen=True, slots=True)
@@ -133,7 +133,7 @@ class IkResult:
 
     @property
     def _nx(self) -> int:
-        return len(self.values) - _OUT_EXTRA
+        return len(self.values) - OUTPUT_EXTRA
 
     @property
     def theta_rad(self) -> tuple[float, ...]:
@@ -240,8 +240,8 @@ class IkSolver:
         self._target_view = np.frombuffer(self._target, dtype=np.float64)
         self._pack = struct.Struct("7d").pack_into  # the cheapest way from Python floats into the buffer
         self._state = (ctypes.c_double * (self._nx + 8))()
-        self._out = (ctypes.c_double * (self._nx + _OUT_EXTRA))()
-        self._unpack = struct.Struct(f"{self._nx + _OUT_EXTRA}d").unpack_from
+        self._out = (ctypes.c_double * (self._nx + OUTPUT_EXTRA))()
+        self._unpack = struct.Struct(f"{self._nx + OUTPUT_EXTRA}d").unpack_from
         fn = self._lib.pdq_solve
         fn.argtypes = [ctypes.c_void_p] * 4
         fn.restype = ctypes.c_int

@@ -50,3 +50,22 @@ def test_compare_rerun_runs_off_then_on_and_counts_the_recorded_frames(tmp_path)
     assert isinstance(result["frames_recorded"], int) and isinstance(result["frames_dropped"], int)
     assert result["frames_recorded"] > 0
     assert result["frames_recorded"] + result["frames_dropped"] == result["frames_answered"]
+
+
+def test_compare_echo_measures_the_same_client_against_the_echo_then_the_server(tmp_path):
+    out = tmp_path / "echo.json"
+    done = subprocess.run(
+        [sys.executable, "-m", "pdqik.server.bench_cli", "loop", "--compare-echo", "--seconds", "1",
+         "--rate", "200", "--json", str(out)], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "--compare-echo" in done.stdout and "server/echo" in done.stdout
+    result = json.loads(out.read_text())
+    for run in ("echo", "server"):
+        _finite_figures(result[run])
+        t = result[run]["targets"]
+        assert t["sent"] == 200 and t["lost"] == 0 and t["answered"] + t["superseded"] == 200
+        assert result[run]["server"]["exit_code"] == 0
+    assert result["echo"]["solve_time_us"]["count"] == 0  # the echo solves nothing
+    assert result["echo"]["receive_to_publish_us"]["count"] >= 200
+    added = result["round_trip_added_by_server_us"]
+    assert added["p50"] == result["server"]["round_trip_us"]["p50"] - result["echo"]["round_trip_us"]["p50"]

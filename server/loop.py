@@ -28,23 +28,13 @@ from collections.abc import Sequence
 
 from .clock import PeriodicSchedule
 from .gc_monitor import GcMonitor
+from .phase import PhaseKeeper
 from .server_options import ServerOptions
 from .service import RobotService
 from .telemetry import LatencyWindow
 
 _log = logging.getLogger("pdqik.server")
 _mono = time.monotonic_ns
-
-# Phase keeping: a client streaming at the loop's own rate sends at a fixed phase of
-# the tick schedule. When that phase is just before the ticks, every tick waits for an
-# answer in progress (measured here: tick lateness p50 20-33 us instead of 0.3 us, by
-# the luck of the phase). When most of the last PHASE_WINDOW ticks were later than
-# PHASE_LATE_NS, the ticks move half a period away from the answers, at most once per
-# PHASE_MIN_INTERVAL_NS; the deadlines stay absolute on the new origin.
-PHASE_WINDOW = 256
-PHASE_LATE_NS = 15_000
-PHASE_MIN_INTERVAL_NS = 1_000_000_000
-
 
 class ServerLoop:
     """Runs the services of one process until request_stop().
@@ -72,9 +62,7 @@ class ServerLoop:
         self.started_ns = 0
         self.stopped_ns = 0
         self._gc_at_start = (0, 0)
-        self._late_ticks = 0
-        self._phase_ticks = 0
-        self._next_shift_ns = 0
+        self.phase: PhaseKeeper | None = None
 
     def request_stop(self) -> None:
         """Asks run() to return after the current poll or tick (safe from a signal handler)."""
@@ -98,6 +86,7 @@ class ServerLoop:
         self.started_ns = _mono()
         self._gc_at_start = (self._gc.collections, self._gc.total_ns)
         sched = self.schedule = PeriodicSchedule(opts.rate_hz, self.started_ns + opts.period_ns)
+        phase = self.phase = PhaseKeeper(sched.period_ns)
         log_ns = round(opts.log_every_s * 1e9)
         self._next_log_ns = self.started_ns + log_ns if log_ns else 0
         self._busy_until_ns = 0
@@ -108,29 +97,18 @@ class ServerLoop:
             if now >= sched.next_deadline_ns:
                 lateness = sched.advance(now)
                 record(lateness)
-                self._keep_phase(sched, now, lateness)
+                phase.tick(sched, now, lateness)
                 self._tick(now)
                 if max_ticks is not None and sched.ticks >= max_ticks:
                     break
             elif self._poll():
+                phase.arrival(now, sched.next_deadline_ns)
                 self._busy_until_ns = _mono() + opts.busy_hold_ns
             elif now >= self._busy_until_ns:
                 self._idle_until(sched.next_deadline_ns)
             elif poll_sleep_s:
                 time.sleep(poll_sleep_s)
         self.stopped_ns = _mono()
-
-    def _keep_phase(self, sched: PeriodicSchedule, now_ns: int, lateness_ns: int) -> None:
-        """Counts late ticks; moves the ticks half a period when most of a window were late."""
-        self._phase_ticks += 1
-        if lateness_ns > PHASE_LATE_NS:
-            self._late_ticks += 1
-        if self._phase_ticks < PHASE_WINDOW:
-            return
-        if 2 * self._late_ticks > PHASE_WINDOW and now_ns >= self._next_shift_ns:
-            sched.shift_phase(sched.period_ns // 2)
-            self._next_shift_ns = now_ns + PHASE_MIN_INTERVAL_NS
-        self._phase_ticks = self._late_ticks = 0
 
     def _poll(self) -> bool:
         got = False
@@ -146,8 +124,9 @@ class ServerLoop:
         remaining = deadline_ns - _mono() - self.options.spin_ns
         if remaining > 0:
             time.sleep(remaining / 1e9)
-        while not self._stop and _mono() < deadline_ns:
+        while not self._stop and (now := _mono()) < deadline_ns:
             if self._poll():
+                self.phase.arrival(now, deadline_ns)
                 self._busy_until_ns = _mono() + self.options.busy_hold_ns
                 return
 

@@ -67,23 +67,6 @@ def test_queued_targets_are_answered_and_status_is_published_while_running(setup
     assert statuses[-1].state in (WireStatus.OK, WireStatus.STALE)
 
 
-def test_ticks_that_keep_colliding_with_answers_move_half_a_period_at_most_once_a_second(setup):
-    from pdqik.server.clock import PeriodicSchedule
-    from pdqik.server.loop import PHASE_LATE_NS, PHASE_WINDOW
-
-    loop, *_ = setup
-    sched = PeriodicSchedule(1000.0, start_ns=0)
-    for i in range(PHASE_WINDOW):  # most ticks late: shift
-        loop._keep_phase(sched, 10**9, PHASE_LATE_NS + 1 if i % 4 else 0)
-    assert sched.phase_shifts == 1
-    for _ in range(PHASE_WINDOW):  # late again within the second: no second shift yet
-        loop._keep_phase(sched, 10**9 + 1, PHASE_LATE_NS + 1)
-    assert sched.phase_shifts == 1
-    for _ in range(PHASE_WINDOW):  # on time: nothing to do
-        loop._keep_phase(sched, 3 * 10**9, 0)
-    assert sched.phase_shifts == 1
-
-
 def test_request_stop_from_another_thread_ends_the_run_promptly(setup):
     loop, *_ = setup
     timer = threading.Timer(0.2, loop.request_stop)

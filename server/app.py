@@ -36,6 +36,7 @@ from .errors import PdqError, ServerStartError
 from .gc_monitor import GcMonitor
 from .loop import ServerLoop
 from .realtime import apply_realtime
+from .unknown_robots import UnknownRobotWatcher
 from .robot import RobotModel, load_robot
 from .server_options import ServerOptions
 from .service import RobotService
@@ -153,13 +154,15 @@ def serve(args: argparse.Namespace, stop: _StopSignal) -> dict:
             start_ns = time.monotonic_ns()
             services = [RobotService(session, robot, options, gc_monitor, index=i,
                                      start_ns=start_ns) for i, robot in enumerate(robots)]
+            unknown = UnknownRobotWatcher(session, options.prefix,
+                                          tuple(r.robot_id for r in robots))
             for service in services:
                 service.warm_up()
             # Before apply_realtime: the logger process must not inherit the loop thread's
             # CPU pinning or SCHED_FIFO (it would compete with the loop on its own CPU).
             viewer = Viewer.start(robots, viewer_options)
             try:
-                stats = _run(services, options, gc_monitor, viewer, args, stop)
+                stats = _run(services, unknown, options, gc_monitor, viewer, args, stop)
             finally:
                 viewer_stats = viewer.close(VIEWER_CLOSE_TIMEOUT_S)
             stats["viewer"] = viewer_stats
@@ -168,12 +171,13 @@ def serve(args: argparse.Namespace, stop: _StopSignal) -> dict:
         gc_monitor.uninstall()
 
 
-def _run(services: list[RobotService], options: ServerOptions, gc_monitor: GcMonitor,
-         viewer: Viewer, args: argparse.Namespace, stop: _StopSignal) -> dict:
+def _run(services: list[RobotService], unknown: UnknownRobotWatcher, options: ServerOptions,
+         gc_monitor: GcMonitor, viewer: Viewer, args: argparse.Namespace,
+         stop: _StopSignal) -> dict:
     """Freezes the heap, declares liveliness, runs the loop until stopped; returns its stats."""
     realtime = apply_realtime(tuple(args.cpu), args.fifo_priority)
     gc_monitor.freeze()
-    loop = stop.loop = ServerLoop(services, options, gc_monitor)
+    loop = stop.loop = ServerLoop(services, options, gc_monitor, unknown_robots=unknown)
     attach_viewer(viewer, services, loop)
     for service in services:
         service.declare_alive()

@@ -32,6 +32,7 @@ from .phase import PhaseKeeper
 from .server_options import ServerOptions
 from .service import RobotService
 from .telemetry import LatencyWindow
+from .unknown_robots import UnknownRobotWatcher
 
 _log = logging.getLogger("pdqik.server")
 _mono = time.monotonic_ns
@@ -43,6 +44,7 @@ class ServerLoop:
         services: The robots served, each on the same session.
         options: Loop settings.
         gc_monitor: The process's garbage-collector monitor.
+        unknown_robots: Answers targets for robots served nowhere, at ticks (None = not).
 
     Attributes:
         tick_lateness: Lateness of every tick, ns samples (window and whole run).
@@ -50,12 +52,14 @@ class ServerLoop:
     """
 
     def __init__(self, services: Sequence[RobotService], options: ServerOptions,
-                 gc_monitor: GcMonitor) -> None:
+                 gc_monitor: GcMonitor, unknown_robots: UnknownRobotWatcher | None = None) -> None:
         self.services = tuple(services)
         self.options = options
         self.tick_lateness = LatencyWindow(options.window_s)
         self.schedule: PeriodicSchedule | None = None
         self._gc = gc_monitor
+        self.unknown_robots = unknown_robots
+        self._unknown_errors = 0
         self._stop = False
         self._busy_until_ns = 0
         self._next_log_ns = 0
@@ -139,6 +143,13 @@ class ServerLoop:
                 fresh = fresh or service.is_fresh(now_ns)
             except Exception as exc:
                 service.recover(exc)
+        if self.unknown_robots is not None:
+            try:
+                self.unknown_robots.serve()
+            except Exception:  # cycle boundary: the robots' work must go on
+                self._unknown_errors += 1
+                if self._unknown_errors <= 10:
+                    _log.exception("pdq-server: answering a target for an unknown robot failed")
         self.tick_lateness.rotate(now_ns)
         if not fresh:
             self._gc.collect_if_idle(now_ns)
@@ -174,6 +185,8 @@ class ServerLoop:
                    "in_loop_ms": (self._gc.total_ns - self._gc_at_start[1]) / 1e6,
                    "frozen_objects": self._gc.frozen_objects},
             "robots": robots,
+            "unknown_robots": ({**self.unknown_robots.stats(), "errors": self._unknown_errors}
+                               if self.unknown_robots is not None else None),
         }
 
 

@@ -194,6 +194,29 @@ def test_bad_input_gets_a_status_and_a_message(paper, payload, status):
     assert err.status == status and len(err.message) > 30, err
 
 
+def test_a_target_for_a_robot_served_nowhere_is_answered_unknown_robot(server):
+    ghost = Robot(server, "ghost")  # the server's wildcard subscriber matches this key
+    ghost.send(77, Pose((0.0, 0.0, 100.0)))
+    err = ghost.error()
+    assert err.status == WireStatus.UNKNOWN_ROBOT and err.sequence == 77
+    assert "'ghost'" in err.message and "paper3" in err.message and "uniform4" in err.message
+    assert wait_for(lambda: ghost.solutions.try_recv(), 0.3) is None
+
+
+def test_a_robot_served_by_another_server_gets_no_unknown_robot_reply(server):
+    token = server.client.liveliness().declare_token(RobotKeys.for_robot("elsewhere").alive)
+    try:
+        other = Robot(server, "elsewhere")
+        time.sleep(0.3)  # the server learns of the token at its next ticks
+        other.send(5, Pose((0.0, 0.0, 100.0)))
+        assert wait_for(other.errors.try_recv, 0.5) is None
+    finally:
+        token.undeclare()
+    time.sleep(0.2)  # the token's end reaches the server
+    other.send(6, Pose((0.0, 0.0, 100.0)))  # token gone: nobody serves it any more
+    assert other.error().status == WireStatus.UNKNOWN_ROBOT
+
+
 def test_a_nearly_unit_quaternion_is_normalised_and_a_far_target_is_unreachable(paper):
     paper.pub.put(_raw(sequence=901, qw=1.0008))
     assert paper.solution().status == WireStatus.OK

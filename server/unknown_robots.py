@@ -1,0 +1,105 @@
+"""Answering targets sent to robots that no server serves.
+
+A Target published on ``<p>/<id>/target`` for an id no server serves would reach
+nobody, and the client would only see silence. This process watches every target key
+under its prefix; a target for an id that it does not serve and that holds no
+liveliness token (``<p>/<id>/alive``, i.e. no other server serves it either) is answered
+on ``<p>/<id>/error`` with UNKNOWN_ROBOT and a message naming the robots served here.
+
+It runs at the loop's ticks, never on the hot path: both subscriptions are ring
+channels (when full they drop the oldest sample instead of blocking Zenoh's receive
+thread), and at most MAX_REPLIES_PER_TICK answers go out per tick, so that a flood to a
+wrong key cannot take the loop's time. Targets for served robots also land in the ring
+(a wildcard matches them); they are skipped by one set lookup each.
+"""
+
+from __future__ import annotations
+
+import zenoh
+
+from pdqik.proto.codec import encode_error_reply, peek_sequence
+from pdqik.proto.errors import InvalidRobotIdError
+from pdqik.proto.keys import validate_robot_id
+from pdqik.proto.status import WireStatus
+
+RING_CAPACITY = 256
+MAX_SAMPLES_PER_TICK = 64
+MAX_REPLIES_PER_TICK = 4
+
+
+class UnknownRobotWatcher:
+    """Answers targets for robots served nowhere (call serve() at ticks).
+
+    Args:
+        session: The server's open session.
+        prefix: Key prefix of every robot.
+        served: Robot ids this process serves.
+
+    Attributes:
+        answered: Targets answered UNKNOWN_ROBOT.
+        unanswered: Targets for unknown robots left unanswered (over the per-tick budget).
+    """
+
+    def __init__(self, session: zenoh.Session, prefix: str, served: tuple[str, ...]) -> None:
+        self._session = session
+        self._prefix = prefix
+        self._chunks = prefix.count("/") + 1  # the robot id is the key chunk after the prefix
+        self._served = frozenset(served)
+        self._served_text = ", ".join(sorted(served))
+        self._elsewhere: set[str] = set()
+        self._targets = session.declare_subscriber(
+            f"{prefix}/*/target", zenoh.handlers.RingChannel(RING_CAPACITY))
+        self._alive = session.liveliness().declare_subscriber(
+            f"{prefix}/*/alive", zenoh.handlers.RingChannel(RING_CAPACITY), history=True)
+        self.answered = 0
+        self.unanswered = 0
+
+    def _robot_id(self, key: str) -> str | None:
+        chunks = key.split("/")
+        return chunks[self._chunks] if len(chunks) == self._chunks + 2 else None
+
+    def _update_alive(self) -> None:
+        sample = self._alive.try_recv()
+        while sample is not None:
+            robot_id = self._robot_id(str(sample.key_expr))
+            if robot_id is not None:
+                if sample.kind == zenoh.SampleKind.PUT:
+                    self._elsewhere.add(robot_id)
+                else:
+                    self._elsewhere.discard(robot_id)
+            sample = self._alive.try_recv()
+
+    def serve(self) -> int:
+        """Answers the targets for unknown robots received since the last call; returns how many."""
+        self._update_alive()
+        replies = 0
+        for _ in range(MAX_SAMPLES_PER_TICK):
+            sample = self._targets.try_recv()
+            if sample is None:
+                break
+            robot_id = self._robot_id(str(sample.key_expr))
+            if robot_id is None or robot_id in self._served or robot_id in self._elsewhere:
+                continue
+            if replies >= MAX_REPLIES_PER_TICK:
+                self.unanswered += 1
+                continue
+            self._reply(robot_id, sample.payload.to_bytes())
+            replies += 1
+        self.answered += replies
+        return replies
+
+    def _reply(self, robot_id: str, data: bytes) -> None:
+        try:
+            validate_robot_id(robot_id)
+        except InvalidRobotIdError:
+            return  # a key chunk no client of ours can have used (e.g. with '$'): nobody listens
+        message = (f"no server serves robot {robot_id!r} (this server serves "
+                   f"{self._served_text}); publish on {self._prefix}/<robot id>/target with a "
+                   f"served id, or start a server for {robot_id!r}")
+        reply = encode_error_reply(robot_id, WireStatus.UNKNOWN_ROBOT, message, peek_sequence(data))
+        self._session.put(f"{self._prefix}/{robot_id}/error", reply)
+
+    def stats(self) -> dict:
+        """Counters for --stats-json."""
+        return {"answered": self.answered, "unanswered": self.unanswered,
+                "served_elsewhere": sorted(self._elsewhere)}

@@ -3,8 +3,8 @@
 A session is configured in three layers, later ones winning:
 
 1. defaults for this project: peer mode, multicast scouting off (a haptic loop
-   on loopback must not depend on, or be disturbed by, multicast traffic), and
-   a loopback endpoint (a server listens on ``tcp/127.0.0.1:7447``, a client
+   on loopback must not depend on, or be disturbed by, multicast traffic), a
+   deeper transmit queue (TX_QUEUE_DATA_BATCHES), and a loopback endpoint (a server listens on ``tcp/127.0.0.1:7447``, a client
    connects there) so that nothing binds every interface unless asked;
 2. an optional Zenoh JSON5 configuration file (``--zenoh-config``), which
    replaces the default endpoints when it names its own;
@@ -33,6 +33,13 @@ DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 MODES = ("peer", "client", "router")
 ROLES = ("server", "client")
 DEFAULT_OPEN_TIMEOUT_S = 10.0
+#: Transmit queue of the data priority, in batches (Zenoh's default: 2). An express message
+#: takes a batch of its own, so 2 batches overflow (and drop, under DROP congestion control)
+#: as soon as the transmit thread is held up for two messages: measured on the 2-vCPU
+#: machine, 5 load clients at 1 kHz lost 50 of 48,307 targets with 2 and none of 48,768
+#: with 16. The batches are allocated lazily.
+TX_QUEUE_DATA_BATCHES = 16
+_TX_QUEUE_DATA_KEY = "transport/link/tx/queue/size/data"
 _RETRY_INTERVAL_S = 0.1
 
 
@@ -143,6 +150,8 @@ def zenoh_config(options: TransportOptions) -> zenoh.Config:
     if options.mode is not None or not from_file:
         _insert(config, "mode", options.mode or "peer")
     _insert(config, "scouting/multicast/enabled", options.multicast_scouting)
+    if config.get_json(_TX_QUEUE_DATA_KEY) == zenoh.Config().get_json(_TX_QUEUE_DATA_KEY):
+        _insert(config, _TX_QUEUE_DATA_KEY, TX_QUEUE_DATA_BATCHES)  # a file's own value wins
     listen, connect = list(options.listen), list(options.connect)
     file_listens = from_file and _has_endpoints(config, "listen/endpoints")
     file_connects = from_file and _has_endpoints(config, "connect/endpoints")

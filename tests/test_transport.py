@@ -15,6 +15,7 @@ from loopback import endpoint, free_port, wait_for
 from pdqik.proto.errors import ProtocolError
 from pdqik.proto.transport import (
     DEFAULT_ENDPOINT,
+    TX_QUEUE_DATA_BATCHES,
     TransportError,
     TransportOptions,
     add_zenoh_arguments,
@@ -60,6 +61,14 @@ def test_flags_override_the_file_and_the_file_overrides_the_defaults(tmp_path):
     assert _get(flagged, "connect/endpoints") == ["tcp/127.0.0.1:9002"]
     assert _get(flagged, "listen/endpoints") == ["tcp/127.0.0.1:9003"]
     assert _get(flagged, "scouting/multicast/enabled") is True
+
+
+def test_the_data_transmit_queue_is_deeper_by_default_and_a_files_own_depth_wins(tmp_path):
+    key = "transport/link/tx/queue/size/data"
+    assert _get(zenoh_config(TransportOptions(role="client")), key) == TX_QUEUE_DATA_BATCHES
+    path = tmp_path / "z.json5"
+    path.write_text("{ transport: { link: { tx: { queue: { size: { data: 5 } } } } } }")
+    assert _get(zenoh_config(TransportOptions(role="client", config_file=path)), key) == 5
 
 
 def test_command_line_arguments_map_onto_the_options():

@@ -30,19 +30,25 @@ from pathlib import Path
 
 from pdqik.proto.errors import ProtocolError
 from pdqik.proto.keys import DEFAULT_PREFIX
-from pdqik.proto.transport import add_zenoh_arguments, open_from_options, options_from_args
+from pdqik.proto.transport import (
+    TransportOptions,
+    add_zenoh_arguments,
+    open_from_options,
+    options_from_args,
+)
 
-from .errors import PdqError, ServerStartError
+from .errors import PdqError, ServerOptionsError, ServerStartError
 from .gc_monitor import GcMonitor
+from .idle_latency import DEFAULT_IDLE_LATENCY_US, IdleLatencyRequest, parse_idle_latency
 from .loop import ServerLoop
 from .realtime import apply_realtime
-from .unknown_robots import UnknownRobotWatcher
 from .robot import RobotModel, load_robot
 from .server_options import ServerOptions
 from .service import RobotService
+from .unknown_robots import UnknownRobotWatcher
 from .viewer import Viewer
 from .viewer_feed import attach_viewer
-from .viewer_options import add_rerun_arguments, viewer_options_from_args
+from .viewer_options import ViewerOptions, add_rerun_arguments, viewer_options_from_args
 
 _log = logging.getLogger("pdqik.server")
 
@@ -92,11 +98,25 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run the loop thread under SCHED_FIFO at priority P (reported, not "
                         "required; combine with --cpu, and with --busy-hold-s 0 unless RT "
                         "throttling is off: a spinning FIFO thread is stopped 50 ms each second)")
+    p.add_argument("--idle-latency-us", type=_idle_latency, default=DEFAULT_IDLE_LATENCY_US,
+                   metavar="US|off",
+                   help="while serving, hold a PM QoS request (/dev/cpu_dma_latency) that idle "
+                        "CPUs wake within US us: 0 keeps them polling, the fastest wake-ups "
+                        "(round trip p50 ~100 instead of ~180 us on the development VM) at the "
+                        "price of power; 'off' leaves the idle states alone (default "
+                        "%(default)s; reported, not required)")
     p.add_argument("--stats-json", type=Path, default=None, metavar="PATH",
                    help="write whole-run statistics here at exit")
     add_zenoh_arguments(p)
     add_rerun_arguments(p)
     return p
+
+
+def _idle_latency(text: str) -> int | None:
+    try:
+        return parse_idle_latency(text)
+    except ServerOptionsError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _options(args: argparse.Namespace) -> ServerOptions:
@@ -148,6 +168,16 @@ def serve(args: argparse.Namespace, stop: _StopSignal) -> dict:
     viewer_options = viewer_options_from_args(args)
     robots = _robots(args.robot)
     transport = options_from_args(args, role="server")
+    with IdleLatencyRequest(args.idle_latency_us) as idle:
+        _log.info("pdq-server: %s", idle.report.summary())
+        stats = _serve(robots, options, viewer_options, transport, args, stop)
+    stats["idle_latency"] = idle.report.as_dict()
+    return stats
+
+
+def _serve(robots: list[RobotModel], options: ServerOptions, viewer_options: ViewerOptions,
+           transport: TransportOptions, args: argparse.Namespace, stop: _StopSignal) -> dict:
+    """serve() once the settings are parsed: session, robots, viewer, loop."""
     gc_monitor = GcMonitor().install()
     try:
         with open_from_options(transport) as session:

@@ -27,6 +27,7 @@ from pdqik.proto.keys import RobotKeys
 from pdqik.proto.status import WireStatus
 from pdqik.proto.transport import TransportOptions, open_from_options
 
+from .idle_latency import DEFAULT_IDLE_LATENCY_US, IdleLatencyRequest, parse_idle_latency
 from .loop import percentile_dict
 from .robot import load_robot
 from .solver import OUTPUT_EXTRA
@@ -43,6 +44,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--listen", required=True, help="loopback endpoint, e.g. tcp/127.0.0.1:7447")
     p.add_argument("--stats-json", type=Path, required=True, help="where to write the figures")
     p.add_argument("--prefix", default="pdq", help="key prefix (default %(default)s)")
+    p.add_argument("--idle-latency-us", type=parse_idle_latency, default=DEFAULT_IDLE_LATENCY_US,
+                   metavar="US|off", help="PM QoS request held while serving, as pdq-server's "
+                   "(default %(default)s)")
     return p
 
 
@@ -75,7 +79,8 @@ def main(argv: list[str] | None = None) -> int:
     r2p = LatencyWindow(3600.0)
     counters = {"robot_id": robot.robot_id, "received": 0, "answered": 0}
     started = time.monotonic()
-    with open_from_options(TransportOptions(role="server", listen=(args.listen,))) as session:
+    with IdleLatencyRequest(args.idle_latency_us) as idle, \
+            open_from_options(TransportOptions(role="server", listen=(args.listen,))) as session:
         targets = session.declare_subscriber(keys.target, zenoh.handlers.FifoChannel(1 << 16))
         put = session.declare_publisher(keys.solution).put
         token = session.liveliness().declare_token(keys.alive)
@@ -95,6 +100,7 @@ def main(argv: list[str] | None = None) -> int:
             counters["answered"] += 1
         token.undeclare()
     stats = _stats(r2p, counters, time.monotonic() - started)
+    stats["idle_latency"] = idle.report.as_dict()
     args.stats_json.write_text(json.dumps(stats, indent=2) + "\n", encoding="utf-8")
     return 0
 

@@ -77,6 +77,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "(or the next send) (default %(default)s)")
     parser.add_argument("--server-arg", action="append", default=[], metavar="ARG",
                         help="extra pdq-server argument, repeatable (e.g. --server-arg=--cpu=1)")
+    parser.add_argument("--idle-latency-us", default="0", metavar="US|off",
+                        help="the PM QoS request of the server (and of the echo process), see "
+                             "pdq-server --help (default %(default)s)")
     parser.add_argument("--startup-timeout-s", type=float, default=60.0,
                         help="how long to wait for the server's liveliness token, s")
     mode = parser.add_mutually_exclusive_group()
@@ -156,7 +159,7 @@ def _account(received: Received, sent: dict[int, int]) -> tuple[dict, list[float
 def _start_server(args: argparse.Namespace, port: int, stats: Path, log,
                   extra: list[str], echo: bool = False) -> subprocess.Popen:
     common = ["--robot", str(args.robot), "--listen", f"tcp/127.0.0.1:{port}",
-              "--stats-json", str(stats)]
+              "--stats-json", str(stats), "--idle-latency-us", str(args.idle_latency_us)]
     if echo:
         cmd = [sys.executable, "-m", "pdqik.server.bench_echo", *common]
     else:
@@ -216,6 +219,7 @@ def _measure(args: argparse.Namespace, tmp: Path, server_extra: Sequence[str] = 
                    "realtime": stats["realtime"], "exit_code": proc.returncode,
                    "stop_s": stop_s},
         "viewer": stats.get("viewer") or {},
+        "idle_latency": stats.get("idle_latency") or {},
         "machine": {"cpus": os.cpu_count(), "loadavg_before": list(load_before),
                     "loadavg_after": list(os.getloadavg())},
     }
@@ -228,13 +232,22 @@ def _row(name: str, p: dict) -> str:
             f"max {p['max']:9.1f}  (n={p['count']})")
 
 
+def _idle_text(idle: dict) -> str:
+    if not idle or idle.get("requested_us") is None:
+        return "idle latency not requested"
+    if idle.get("granted"):
+        return f"idle CPUs held to {idle['requested_us']} us"
+    return f"idle latency {idle['requested_us']} us refused"
+
+
 def _report(r: dict) -> str:
     t, c, srv = r["targets"], r["server"]["counters"], r["server"]
     miss_pct = 100.0 * t["missed"] / t["sent"] if t["sent"] else 0.0
     return "\n".join([
         f"pdq-bench loop: {r['robot']} at {r['rate_hz']:g} Hz for {r['seconds']:g} s "
         f"(load avg before {r['machine']['loadavg_before'][0]:.2f}, after "
-        f"{r['machine']['loadavg_after'][0]:.2f}, {r['machine']['cpus']} CPUs)",
+        f"{r['machine']['loadavg_after'][0]:.2f}, {r['machine']['cpus']} CPUs; "
+        f"{_idle_text(r['idle_latency'])})",
         "  latency, us",
         _row("tick lateness", r["tick_lateness_us"]),
         _row("receive-to-publish", r["receive_to_publish_us"]),

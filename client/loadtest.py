@@ -7,8 +7,11 @@ its own Zenoh session, a paced sender and its own receive path; each client's se
 live in their own range, so that several clients of one robot can tell their answers apart.
 
 Per client and in total: sent = answered + superseded + lost, round trip p50/p99/p99.9/max, and
-the servers' own deadline figures from their ServerStatus. --ramp raises the rate until deadline
-misses exceed --miss-threshold and reports the highest sustainable rate.
+the servers' own deadline figures from their ServerStatus. --ramp raises the rate until a step is
+not sustainable and reports the highest sustainable rate: a step is sustainable when (misses +
+lost) / sent <= --miss-threshold, superseded / sent <= --superseded-threshold (an answer for
+nearly every target, not only for the newest of a queue) and the clients reached
+--min-achieved of the asked rate.
 """
 
 from __future__ import annotations

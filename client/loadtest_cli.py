@@ -29,12 +29,18 @@ def build_parser() -> argparse.ArgumentParser:
                    "default 5)")
     p.add_argument("--robots", type=int, default=1, help="robots the server serves; client i steers robot "
                    "i mod N (default 1)")
-    p.add_argument("--ramp", action="store_true", help="raise the rate by --ramp-factor per step until the miss "
-                   "fraction exceeds --miss-threshold; report the highest sustainable rate")
+    p.add_argument("--ramp", action="store_true", help="raise the rate by --ramp-factor per step until a step "
+                   "is not sustainable (see the thresholds below); report the highest sustainable rate")
     p.add_argument("--ramp-factor", type=float, default=1.5, help="rate growth per ramp step (default 1.5)")
     p.add_argument("--ramp-steps", type=int, default=8, help="at most this many ramp steps (default 8)")
     p.add_argument("--miss-threshold", type=float, default=0.001,
                    help="sustainable while (deadline misses + lost) / sent <= this (default 0.001 = 0.1%%)")
+    p.add_argument("--superseded-threshold", type=float, default=0.01,
+                   help="... and superseded / sent <= this (default 0.01 = 1%%: the server answers "
+                        "nearly every target, not only the newest of a queue)")
+    p.add_argument("--min-achieved", type=float, default=0.9,
+                   help="... and the clients sent at least this share of the asked rate "
+                        "(default 0.9)")
     p.add_argument("--connect", metavar="ENDPOINT", help="target an existing deployment at ENDPOINT (loopback "
                    "only, e.g. tcp/127.0.0.1:7447) instead of starting a server")
     p.add_argument("--robot-ids", nargs="+", help="with --connect: the robot ids to steer")
@@ -74,15 +80,30 @@ def print_step(step: dict) -> None:
               f"receive-to-publish p50 {r2p['p50']:.0f} us p99 {r2p['p99']:.0f} us")
 
 
+def judge_step(step: dict, args: argparse.Namespace) -> None:
+    """Adds the step's achieved rate, superseded share and whether it was sustainable."""
+    t = step["targets"]
+    sent = max(1, t["sent"])
+    step["miss_fraction"] = miss_fraction(step)
+    step["superseded_fraction"] = t["superseded"] / sent
+    step["achieved_hz"] = t["sent"] / (step["seconds"] * args.clients)
+    step["sustainable"] = (step["miss_fraction"] <= args.miss_threshold
+                           and step["superseded_fraction"] <= args.superseded_threshold
+                           and step["achieved_hz"] >= args.min_achieved * step["rate_hz"])
+    print(f"  achieved {step['achieved_hz']:.0f} Hz per client of {step['rate_hz']:g}; misses+lost "
+          f"{100 * step['miss_fraction']:.3f} %, superseded {100 * step['superseded_fraction']:.2f} %: "
+          f"{'sustainable' if step['sustainable'] else 'not sustainable'}")
+
+
 def _steps(args, endpoint: str, robot_ids: list[str], watch: StatusWatch) -> list[dict]:
     steps, rate = [], args.rate
     for _ in range(args.ramp_steps if args.ramp else 1):
         print(f"step: {args.clients} clients x {rate:g} Hz x {args.seconds:g} s", file=sys.stderr)
         step = run_step(endpoint, robot_ids, args.clients, rate, args.seconds, PAPER_LENGTH_MM, watch)
-        step["miss_fraction"] = miss_fraction(step)
         steps.append(step)
         print_step(step)
-        if not args.ramp or step["miss_fraction"] > args.miss_threshold:
+        judge_step(step, args)
+        if not args.ramp or not step["sustainable"]:
             break
         rate *= args.ramp_factor
     return steps
@@ -104,7 +125,7 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         watch.close()
         server_stats = server.stop() if server else {}
-    ok = [s["rate_hz"] for s in steps if s["miss_fraction"] <= args.miss_threshold]
+    ok = [s["rate_hz"] for s in steps if s["sustainable"]]
     report = {"steps": steps, "sustainable_rate_hz": max(ok) if ok else None, "server_stats": server_stats,
               **{k: steps[-1][k] for k in ("targets", "round_trip_us", "clients", "servers")}}
     if args.ramp:

@@ -8,10 +8,11 @@ A target's deadline is its receipt plus the budget; a late solution is still sen
 flagged DEADLINE_MISSED, and its miss is put down to one cause:
 
 * GC: the garbage collector ran between receipt and send;
-* SOLVER: the target was on time when its solve began and the solve computed for
-  most of its wall time (its CPU time is at least half of it);
+* SOLVER: the target was on time when its solve began, late when it ended, and the
+  solve computed for most of its wall time (its CPU time is at least half of it);
 * SCHEDULING: it was already late before its solve (queued behind other work, or
-  the process was not running), or it was preempted during the solve.
+  the process was not running), preempted during the solve, or still on time after
+  the solve and held up before its send stamp.
 
 Not thread-safe: one responder per robot, called from the loop's thread only.
 """
@@ -67,6 +68,26 @@ class MissCause(IntEnum):
     GC = 1
     SOLVER = 2
     SCHEDULING = 3
+
+
+def miss_cause(gc_ran: bool, wait_ns: int, solve_ns: int, cpu_ns: int,
+               deadline_ns: int) -> MissCause:
+    """Why a late answer was late (see the module docstring).
+
+    Args:
+        gc_ran: The collector ran between receipt and send.
+        wait_ns: Receipt to the start of the solve, ns.
+        solve_ns: The solve's wall time, ns.
+        cpu_ns: The solve's CPU time, ns.
+        deadline_ns: The budget, ns.
+    """
+    if gc_ran:
+        return MissCause.GC
+    if wait_ns > deadline_ns:  # late before its solve: queued or not running
+        return MissCause.SCHEDULING
+    if wait_ns + solve_ns <= deadline_ns:  # on time after its solve: held up afterwards
+        return MissCause.SCHEDULING
+    return MissCause.SOLVER if 2 * cpu_ns >= solve_ns else MissCause.SCHEDULING
 
 
 class Responder:
@@ -280,11 +301,8 @@ class Responder:
         return code
 
     def _cause(self, receive_ns: int, solve_start_ns: int, solve_ns: int, cpu_ns: int) -> MissCause:
-        if self._gc.ran_since(receive_ns):
-            return MissCause.GC
-        if solve_start_ns - receive_ns > self.deadline_ns:
-            return MissCause.SCHEDULING
-        return MissCause.SOLVER if 2 * cpu_ns >= solve_ns else MissCause.SCHEDULING
+        return miss_cause(self._gc.ran_since(receive_ns), solve_start_ns - receive_ns, solve_ns,
+                          cpu_ns, self.deadline_ns)
 
     # -- warm-up -----------------------------------------------------------------------------
     def warm_up(self, solves: int) -> None:

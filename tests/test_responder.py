@@ -191,3 +191,15 @@ def test_warm_up_publishes_nothing_and_leaves_fresh_counters_and_warm_start(resp
     assert wire.solutions == [] and wire.errors == []
     assert responder.counters.received == 0 and responder.solve_time.window().count == 0
     assert solver.configuration == pytest.approx([0.01] * 6)
+
+
+def test_miss_causes_tell_the_collector_the_solver_and_the_scheduler_apart():
+    from pdqik.server.responder import MissCause, miss_cause
+
+    ms = 1_000_000
+    assert miss_cause(True, 0, 5 * ms, 5 * ms, ms) == MissCause.GC
+    assert miss_cause(False, 2 * ms, 10_000, 10_000, ms) == MissCause.SCHEDULING  # queued
+    assert miss_cause(False, 100_000, 2 * ms, 2 * ms, ms) == MissCause.SOLVER  # computed long
+    assert miss_cause(False, 100_000, 2 * ms, ms // 4, ms) == MissCause.SCHEDULING  # preempted
+    # on time after a short solve, late at the send stamp: held up after the solve
+    assert miss_cause(False, 100_000, 20_000, 20_000, ms) == MissCause.SCHEDULING

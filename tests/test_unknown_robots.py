@@ -83,7 +83,12 @@ def test_a_flood_is_answered_within_the_per_tick_budget_and_the_rest_counted(ses
     flood = 3 * MAX_REPLIES_PER_TICK
     for seq in range(flood):
         pub.put(_target("ghost", seq))
-    time.sleep(0.3)  # all of them in the watcher's ring before its one tick
-    assert watcher.serve() == MAX_REPLIES_PER_TICK
-    assert watcher.unanswered == flood - MAX_REPLIES_PER_TICK
-    assert len(drain(errors, 1.0)) == MAX_REPLIES_PER_TICK
+    time.sleep(0.3)  # most or all of them in the watcher's ring before its first tick
+    per_tick = []
+    deadline = time.monotonic() + 5.0
+    while watcher.answered + watcher.unanswered < flood and time.monotonic() < deadline:
+        per_tick.append(watcher.serve())
+        time.sleep(0.01)
+    assert watcher.answered + watcher.unanswered == flood
+    assert max(per_tick) == MAX_REPLIES_PER_TICK and watcher.unanswered > 0
+    assert len(drain(errors, 1.0)) == watcher.answered

@@ -151,7 +151,8 @@ def zenoh_config(options: TransportOptions) -> zenoh.Config:
         _insert(config, "mode", options.mode or "peer")
     _insert(config, "scouting/multicast/enabled", options.multicast_scouting)
     if config.get_json(_TX_QUEUE_DATA_KEY) == zenoh.Config().get_json(_TX_QUEUE_DATA_KEY):
-        _insert(config, _TX_QUEUE_DATA_KEY, TX_QUEUE_DATA_BATCHES)  # a file's own value wins
+        # a file's own value wins, unless it is Zenoh's default (indistinguishable here)
+        _insert(config, _TX_QUEUE_DATA_KEY, TX_QUEUE_DATA_BATCHES)
     listen, connect = list(options.listen), list(options.connect)
     file_listens = from_file and _has_endpoints(config, "listen/endpoints")
     file_connects = from_file and _has_endpoints(config, "connect/endpoints")

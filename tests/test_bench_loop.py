@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import subprocess
 import sys
+
+from pm_qos import device_writable
 
 
 def test_a_short_loop_benchmark_writes_every_figure_and_accounts_for_every_target(tmp_path):
@@ -27,7 +28,7 @@ def test_a_short_loop_benchmark_writes_every_figure_and_accounts_for_every_targe
     assert t["lost"] == 0 and t["rejected"] == 0
     assert result["server"]["exit_code"] == 0
     assert result["idle_latency"]["requested_us"] == 0  # the server's default PM QoS request
-    assert result["idle_latency"]["granted"] == os.access("/dev/cpu_dma_latency", os.W_OK)
+    assert result["idle_latency"]["granted"] == device_writable()
 
 
 def _finite_figures(result: dict) -> None:

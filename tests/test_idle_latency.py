@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-import os
 import struct
 
 import pytest
 
 from pdqik.server.errors import ServerOptionsError
 from pdqik.server.idle_latency import DEVICE, IdleLatencyRequest, parse_idle_latency
+
+from pm_qos import device_writable
 
 
 def test_off_and_whole_microseconds_parse_and_anything_else_is_refused():
@@ -41,7 +42,7 @@ def test_the_request_holds_the_kernels_limit_where_permitted():
     with IdleLatencyRequest(0) as req:
         if not DEVICE.exists():  # a kernel without PM QoS: refused, and it says where it looked
             assert not req.report.granted and str(DEVICE) in req.report.error
-        elif os.access(DEVICE, os.W_OK):
+        elif device_writable():
             assert req.report.granted and req.report.error == ""
             assert _kernel_limit_us() == 0  # the kernel takes the smallest request
         else:

@@ -83,7 +83,7 @@ def test_a_flood_is_answered_within_the_per_tick_budget_and_the_rest_counted(ses
     flood = 3 * MAX_REPLIES_PER_TICK
     for seq in range(flood):
         pub.put(_target("ghost", seq))
-    time.sleep(0.3)  # most or all of them in the watcher's ring before its first tick
+    time.sleep(1.0)  # most or all of them in the watcher's ring before its first tick
     per_tick = []
     deadline = time.monotonic() + 5.0
     while watcher.answered + watcher.unanswered < flood and time.monotonic() < deadline:

@@ -151,6 +151,23 @@ def test_extreme_field_numbers_are_accepted_only_where_protobuf_accepts_them(cod
     assert got is None or got == want
 
 
+@pytest.mark.parametrize("why, hex_bytes", [
+    ("6-byte tag", "88808080800001" "1206706170657233" "41000000000000f03f"),
+    ("bad UTF-8 in an earlier robot_id", "0801" "1201ff" "1206706170657233" "41000000000000f03f"),
+    ("overlong UTF-8 in an earlier robot_id", "0801" "1202c080" "1206706170657233" "41000000000000f03f"),
+])
+def test_payloads_protobuf_rejects_are_never_accepted(codec, why, hex_bytes):
+    data = bytes.fromhex(hex_bytes)
+    with pytest.raises(ProtocolError):
+        decode_target(data, expected_robot_id="paper3")
+    assert codec.decode_target(data) is None, why
+
+
+def test_a_five_byte_tag_is_accepted_like_protobuf_does(codec):
+    data = bytes.fromhex("8880808000" "01" "1206706170657233" "41000000000000f03f")
+    assert codec.decode_target(data) == decode_target(data, expected_robot_id="paper3")
+
+
 @pytest.mark.parametrize("why, pose, kw", [
     ("NaN", Pose((math.nan, 0.0, 100.0)), {}),
     ("infinity", Pose((0.0, math.inf, 100.0)), {}),

@@ -101,7 +101,8 @@ int pdqw_decode_target(const pdqw_robot* robot, const uint8_t* data, int64_t n, 
   double v[7] = {0, 0, 0, 0, 0, 0, 0};
   while (p < end) {
     uint64_t key;
-    if (read_varint(&p, end, &key)) return 1;
+    const uint8_t* tag = p;
+    if (read_varint(&p, end, &key) || p - tag > 5) return 1; /* protobuf tags take <= 5 bytes */
     uint64_t field = key >> 3;
     int wt = (int)(key & 7);
     if (field == 0 || field > 536870911u) return 1; /* outside protobuf's field numbers */
@@ -112,7 +113,10 @@ int pdqw_decode_target(const pdqw_robot* robot, const uint8_t* data, int64_t n, 
     } else if (field == 2 && wt == 2) {
       uint64_t len;
       if (read_varint(&p, end, &len) || len > (uint64_t)(end - p)) return 1;
-      robot_ok = ((int64_t)len == robot->robot_id_len) && memcmp(p, robot->robot_id, len) == 0;
+      /* Any occurrence that is not the server's id goes to the Python decoder: protobuf checks
+       * the UTF-8 of every occurrence, even of one that a later one replaces. */
+      if ((int64_t)len != robot->robot_id_len || memcmp(p, robot->robot_id, len) != 0) return 2;
+      robot_ok = 1;
       p += len;
     } else if (field == 3 && wt == 0) {
       if (read_varint(&p, end, &seq)) return 1;

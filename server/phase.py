@@ -72,14 +72,21 @@ class PhaseKeeper:
         """How far to move the ticks (0 < shift < period), or 0 when no phase is quieter.
 
         Moving the ticks later by s turns an arrival ``ahead`` before the old tick into one
-        ``ahead + s`` (mod period) before the new one; the ticks collide with the arrivals
-        that come to lie in the GUARD_BINS bins before them.
+        ``ahead + s`` (mod period) before the new one. The ticks collide with the arrivals
+        that come to lie in the GUARD_BINS bins before them; arrivals in the GUARD_BINS bins
+        after a tick wait behind its work (the status report, queries). Of the shifts with
+        the fewest collisions, the one that leaves the most room after the tick wins.
         """
         bins = self.arrivals
         def guard(start: int) -> int:  # arrivals in bins start .. start+GUARD_BINS-1 (circular)
             return sum(bins[(start + i) % BINS] for i in range(GUARD_BINS))
+        def after(start: int) -> int:  # arrivals in the GUARD_BINS bins after the new tick
+            return sum(bins[(start - 1 - i) % BINS] for i in range(GUARD_BINS))
+        def centred(start: int) -> float:  # arrival-weighted distance from the middle of the gap
+            middle = (BINS - 1) / 2  # as far from the tick before as from the tick after
+            return sum(n * abs((b - start) % BINS - middle) for b, n in enumerate(bins) if n)
         now = guard(0)
-        best = min(range(BINS), key=lambda k: (guard(k), guard(k - 1) + guard(k + 1)))
+        best = min(range(BINS), key=lambda k: (guard(k), after(k), centred(k)))
         if 2 * guard(best) >= now:  # not clearly quieter: moving would only shuffle
             return 0
         # the old bins best.. come to lie in bins 0.. before the new tick: s = -best bins

@@ -36,6 +36,16 @@ def test_arrivals_just_before_the_ticks_move_the_ticks_away_from_them():
     assert ahead >= GUARD_BINS * PERIOD_NS // BINS  # outside the guard before the new tick
 
 
+def test_a_single_clients_arrivals_end_up_in_the_middle_of_the_period_between_two_ticks():
+    keeper, sched = PhaseKeeper(PERIOD_NS), PeriodicSchedule(1000.0, start_ns=0)
+    before = sched.next_deadline_ns
+    assert _window(keeper, sched, 10**9, late_every=2, arrivals_ahead_ns=[20_000])
+    ahead = _ahead_after(before, sched.next_deadline_ns, 20_000)
+    guard_ns = GUARD_BINS * PERIOD_NS // BINS
+    assert guard_ns <= ahead <= PERIOD_NS - guard_ns  # clear of the tick before and after
+    assert abs(ahead - PERIOD_NS / 2) <= PERIOD_NS // BINS  # about half a period from both
+
+
 def test_several_clients_put_the_ticks_in_the_largest_gap_between_them():
     keeper, sched = PhaseKeeper(PERIOD_NS), PeriodicSchedule(1000.0, start_ns=0)
     clients = [10_000, 260_000, 330_000, 410_000, 700_000]  # the largest gap: 410..700 us

@@ -37,7 +37,6 @@ from .solver import IkResult, IkSolver, SolverOptions, SolveStatus
 from .telemetry import Counters, LatencyWindow
 from .wire_codec import WireCodec
 
-_STATUS = tuple(SolveStatus)
 _CODE_TO_WIRE = tuple(SOLVE_TO_WIRE.get(s, WireStatus.INTERNAL_ERROR) for s in SolveStatus)
 _FIRST_INVALID = SolveStatus.INVALID_NUMBER
 _mono = time.monotonic_ns
@@ -177,7 +176,7 @@ class Responder:
         skipped.clear()  # reused: the writer has copied it into the message
         if answer is None:
             return True
-        result, status, cause, solve_ns, r2p_ns, stamp_ns, code, out = answer
+        result, status, cause, solve_ns, r2p_ns, stamp_ns, code, used = answer
         if cause != MissCause.NONE:
             c.missed += 1
             if cause == MissCause.GC:
@@ -188,7 +187,7 @@ class Responder:
                 c.missed_scheduling += 1
         if self.on_answer is not None:
             if result is None:  # built only now, after publishing: nobody else needs it
-                result = IkResult(_STATUS[code], tuple(out[:]))
+                result = used.result_of(code)
             self.on_answer(target, result, status, cause != MissCause.NONE, solve_ns, r2p_ns,
                            stamp_ns)
         return True
@@ -219,11 +218,11 @@ class Responder:
 
         Returns:
             (result or None, wire status, miss cause, solve ns, receive-to-publish ns, send
-            stamp ns, solver code, solver output buffer), or None when the solver rejected
-            the target (an ErrorReply went out). The result is None when the status is OK:
-            flush() builds it from the buffer only for on_answer.
+            stamp ns, solver code, the solver that produced it), or None when the solver
+            rejected the target (an ErrorReply went out). The result is None when the status
+            is OK: flush() builds it only for on_answer.
         """
-        data, cause, result, status, solve_ns, stamp_ns, code, out = self._solve_answer(
+        data, cause, result, status, solve_ns, stamp_ns, code, used = self._solve_answer(
             self.solver, target, receive_ns, skipped)
         if data is None:
             return None
@@ -234,7 +233,7 @@ class Responder:
         c = self.counters
         c.answered += 1
         c.last_sequence = target.sequence
-        return result, status, cause, solve_ns, r2p_ns, stamp_ns, code, out
+        return result, status, cause, solve_ns, r2p_ns, stamp_ns, code, used
 
     # -- shared by streaming and one-shot solves ---------------------------------------------
     def solve_to_bytes(self, solver: IkSolver, target: DecodedTarget, receive_ns: int,
@@ -250,7 +249,7 @@ class Responder:
     def _solve_answer(self, solver: IkSolver, target: DecodedTarget, receive_ns: int,
                       skipped: Sequence[int]):
         """solve_to_bytes, also returning (result or None, wire status, solve ns, send stamp
-        ns, solver code, output buffer); the result is only built when the status is not OK."""
+        ns, solver code, the solver used); the result is only built when the status is not OK."""
         x, y, z = target.pose.position_mm
         beyond_mm = math.sqrt(x * x + y * y + z * z) - self._reach_mm
         far = beyond_mm > 0.0
@@ -263,12 +262,12 @@ class Responder:
                 f"{target.pose.as_tuple()} (code {code}); send finite numbers and a unit "
                 f"quaternion", sequence=target.sequence))
             return None, MissCause.NONE, None, None, 0, 0, code, None
-        out = self._far.raw_output() if far else solver.raw_output()
+        used = self._far if far else solver
         solve_ns = t1 - t0
         status = solve_status = WireStatus.UNREACHABLE if far else _CODE_TO_WIRE[code]
         result, message = None, ""
         if status != WireStatus.OK:
-            result = IkResult(_STATUS[code], tuple(out[:]))
+            result = used.result_of(code)
             message = solve_message(result, beyond_mm)
         stamp = _mono()
         late_ns = stamp - receive_ns - self.deadline_ns
@@ -280,9 +279,9 @@ class Responder:
                       f"deadline (cause: {cause.name.lower()})")
             message = f"{detail}; {message}" if message else detail
         data = self._codec.encode_solution(
-            out, target, receive_ns, stamp, status, solve_status, solve_ns / 1000.0,
+            used.raw_output(), target, receive_ns, stamp, status, solve_status, solve_ns / 1000.0,
             self._deadline_us, skipped, message)
-        return data, cause, result, status, solve_ns, stamp, code, out
+        return data, cause, result, status, solve_ns, stamp, code, used
 
     def _solve_far(self, solver: IkSolver, pose: Pose) -> int:
         """Best effort for a target beyond reach, in at most FAR_MAX_ITERATIONS iterations.

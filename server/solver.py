@@ -297,6 +297,11 @@ class IkSolver:
         status = self.solve_raw(target)
         if status >= SolveStatus.INVALID_NUMBER:
             raise self._invalid(status)
+        return self.result_of(status)
+
+    def result_of(self, status: int) -> IkResult:
+        """The IkResult of the last solve_raw, which returned ``status`` (a valid SolveStatus),
+        read from the output buffer (valid until the next solve of this solver)."""
         return IkResult(_STATUS[status], self._unpack(self._out))
 
     def solve_raw(self, target: Pose | Sequence[float] | np.ndarray) -> int:

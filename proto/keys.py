@@ -138,6 +138,11 @@ def alive_wildcard(prefix: str = DEFAULT_PREFIX) -> str:
     return f"{validate_prefix(prefix)}/*/alive"
 
 
+def target_wildcard(prefix: str = DEFAULT_PREFIX) -> str:
+    """Key expression matching every robot's target key (``<p>/*/target``)."""
+    return f"{validate_prefix(prefix)}/*/target"
+
+
 def robot_id_from_key(key_expr: str, prefix: str = DEFAULT_PREFIX) -> str:
     """Extracts the robot id from a concrete key such as ``pdq/arm1/alive``.
 

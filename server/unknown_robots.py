@@ -19,7 +19,7 @@ import zenoh
 
 from pdqik.proto.codec import encode_error_reply, peek_sequence
 from pdqik.proto.errors import InvalidRobotIdError
-from pdqik.proto.keys import validate_robot_id
+from pdqik.proto.keys import RobotKeys, alive_wildcard, robot_id_from_key, target_wildcard
 from pdqik.proto.status import WireStatus
 
 RING_CAPACITY = 256
@@ -43,20 +43,24 @@ class UnknownRobotWatcher:
     def __init__(self, session: zenoh.Session, prefix: str, served: tuple[str, ...]) -> None:
         self._session = session
         self._prefix = prefix
-        self._chunks = prefix.count("/") + 1  # the robot id is the key chunk after the prefix
-        self._served = frozenset(served)
+        # a served robot's target, the common sample here, is skipped by one set lookup
+        self._served_keys = frozenset(RobotKeys.for_robot(r, prefix).target for r in served)
         self._served_text = ", ".join(sorted(served))
         self._elsewhere: set[str] = set()
         self._targets = session.declare_subscriber(
-            f"{prefix}/*/target", zenoh.handlers.RingChannel(RING_CAPACITY))
+            target_wildcard(prefix), zenoh.handlers.RingChannel(RING_CAPACITY))
         self._alive = session.liveliness().declare_subscriber(
-            f"{prefix}/*/alive", zenoh.handlers.RingChannel(RING_CAPACITY), history=True)
+            alive_wildcard(prefix), zenoh.handlers.RingChannel(RING_CAPACITY), history=True)
         self.answered = 0
         self.unanswered = 0
 
     def _robot_id(self, key: str) -> str | None:
-        chunks = key.split("/")
-        return chunks[self._chunks] if len(chunks) == self._chunks + 2 else None
+        """The robot id of ``<prefix>/<robot>/<leaf>``, or None for a key no client of ours
+        builds (e.g. a chunk with '$'): nobody would listen for a reply to it."""
+        try:
+            return robot_id_from_key(key, self._prefix)
+        except InvalidRobotIdError:
+            return None
 
     def _update_alive(self) -> None:
         sample = self._alive.try_recv()
@@ -77,8 +81,11 @@ class UnknownRobotWatcher:
             sample = self._targets.try_recv()
             if sample is None:
                 break
-            robot_id = self._robot_id(str(sample.key_expr))
-            if robot_id is None or robot_id in self._served or robot_id in self._elsewhere:
+            key = str(sample.key_expr)
+            if key in self._served_keys:
+                continue
+            robot_id = self._robot_id(key)
+            if robot_id is None or robot_id in self._elsewhere:
                 continue
             if replies >= MAX_REPLIES_PER_TICK:
                 self.unanswered += 1
@@ -89,15 +96,11 @@ class UnknownRobotWatcher:
         return replies
 
     def _reply(self, robot_id: str, data: bytes) -> None:
-        try:
-            validate_robot_id(robot_id)
-        except InvalidRobotIdError:
-            return  # a key chunk no client of ours can have used (e.g. with '$'): nobody listens
         message = (f"no server serves robot {robot_id!r} (this server serves "
                    f"{self._served_text}); publish on {self._prefix}/<robot id>/target with a "
                    f"served id, or start a server for {robot_id!r}")
         reply = encode_error_reply(robot_id, WireStatus.UNKNOWN_ROBOT, message, peek_sequence(data))
-        self._session.put(f"{self._prefix}/{robot_id}/error", reply)
+        self._session.put(RobotKeys.for_robot(robot_id, self._prefix).error, reply)
 
     def stats(self) -> dict:
         """Counters for --stats-json."""

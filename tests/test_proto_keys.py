@@ -12,6 +12,7 @@ from pdqik.proto.keys import (
     RobotKeys,
     alive_wildcard,
     robot_id_from_key,
+    target_wildcard,
     validate_robot_id,
 )
 
@@ -81,6 +82,11 @@ def test_invalid_prefixes_are_rejected(bad):
 def test_alive_wildcard_matches_one_robot_chunk():
     assert alive_wildcard() == "pdq/*/alive"
     assert alive_wildcard("lab2/pdq") == "lab2/pdq/*/alive"
+
+
+def test_target_wildcard_matches_one_robot_chunk():
+    assert target_wildcard() == "pdq/*/target"
+    assert target_wildcard("lab2/pdq") == "lab2/pdq/*/target"
 
 
 def test_robot_id_is_recovered_from_a_liveliness_key():

@@ -56,7 +56,12 @@ def cache_dir() -> Path:
     return Path(base) / "pdqik"
 
 
-def _compiler() -> str:
+def c_compiler() -> str:
+    """The C compiler to use: $CC, else cc, gcc or clang on PATH.
+
+    Raises:
+        SolverBuildError: none found.
+    """
     cc = os.environ.get(CC_ENV) or shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
     if not cc:
         raise SolverBuildError("no C compiler found (tried $CC, cc, gcc, clang); install one, e.g. "
@@ -86,7 +91,7 @@ def build_key(robot: RobotModel, cc: str | None = None) -> str:
     import casadi
 
     parts = [_BUILD_FORMAT, robot.geometry_key(), casadi.__version__, _model_source(), _driver_source(),
-             cc or _compiler(), " ".join(CFLAGS), platform.machine()]
+             cc or c_compiler(), " ".join(CFLAGS), platform.machine()]
     return hashlib.sha256("\n".join(parts).encode()).hexdigest()[:20]
 
 
@@ -151,7 +156,7 @@ def build_library(robot: RobotModel, force: bool = False) -> BuildInfo:
     Raises:
         SolverBuildError: no compiler, or compilation failed (its output is in the message).
     """
-    cc = _compiler()
+    cc = c_compiler()
     key = build_key(robot, cc)
     return compile_cached(f"pdq_{robot.n_sections}s_{key}.so", key, lambda: generate_source(robot),
                           cc=cc, force=force)
@@ -165,7 +170,7 @@ def compile_cached(name: str, key: str, source, *, cc: str | None = None,
         name: File name of the library; it must contain ``key``.
         key: The cache key the name was made from.
         source: Called (only when compiling) for the complete translation unit.
-        cc: The compiler (default: _compiler()).
+        cc: The compiler (default: c_compiler()).
         flags: Compiler flags.
         force: Compile even when cached.
 
@@ -174,7 +179,7 @@ def compile_cached(name: str, key: str, source, *, cc: str | None = None,
     """
     import time
 
-    cc = cc or _compiler()
+    cc = cc or c_compiler()
     folder = cache_dir()
     lib = folder / name
     if lib.exists() and not force:

@@ -25,7 +25,7 @@ from pdqik.proto.codec import QUATERNION_NORM_TOLERANCE, DecodedTarget
 from pdqik.proto.pose import Pose
 from pdqik.proto.version import PROTOCOL_VERSION
 
-from .codegen import CFLAGS, BuildInfo, _compiler, compile_cached
+from .codegen import CFLAGS, BuildInfo, c_compiler, compile_cached
 from .robot import RobotModel
 
 #: No fused multiply-add: the decoder must normalise a quaternion to the same bits as Python.
@@ -50,7 +50,7 @@ def _source() -> str:
 
 def build_wire_library(force: bool = False) -> BuildInfo:
     """The compiled codec (one library for every robot), compiled once and cached on disk."""
-    cc = _compiler()
+    cc = c_compiler()
     parts = [_source(), cc, " ".join(WIRE_CFLAGS), platform.machine()]
     key = hashlib.sha256("\n".join(parts).encode()).hexdigest()[:20]
     return compile_cached(f"pdq_wire_{key}.so", key, _source, cc=cc, flags=WIRE_CFLAGS, force=force)

@@ -71,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
     robot = load_robot(args.robot)
     codec = WireCodec(robot)
     output = (ctypes.c_double * (2 * robot.n_sections + OUTPUT_EXTRA))()
-    output[2 * robot.n_sections + 3] = 1.0  # tip orientation w: a valid unit quaternion
+    output[2 * robot.n_sections] = 1.0  # tip orientation w (layout: csrc/pdq_common.c): identity
     stop = []
     signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
     signal.signal(signal.SIGINT, lambda *_: stop.append(1))

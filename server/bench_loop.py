@@ -17,12 +17,13 @@ stops the server with SIGTERM. Reported:
 The load average is printed before and after: on a shared machine the figures say as
 much about the neighbours as about the server.
 
-``--compare-rerun`` runs the measurement twice in one invocation, the server with
-``--rerun off`` and then with every frame recorded to an .rrd file in a temporary
-folder, and prints both side by side with the on/off ratios of tick-lateness p99 and of
-deadline misses (issue 6's target: both within 10 %, and no frame dropped at 1 kHz).
-Its JSON holds both results under ``off`` and ``on`` (each as above) plus
-``frames_recorded`` and ``frames_dropped``.
+``--compare-rerun`` runs the measurement with the server's ``--rerun off`` and with every
+frame recorded to an .rrd file in a temporary folder, ``--pairs`` times each in
+alternating order, and prints both side by side (pooled over the pairs) with the on/off
+ratios of tick-lateness p99 and of deadline misses (issue 6's target: both within 10 %,
+and no frame dropped at 1 kHz; see bench_rerun.py). Its JSON holds both results under
+``off`` and ``on`` (each as above), every run under ``runs``, plus ``frames_recorded``
+and ``frames_dropped``.
 
 ``--compare-echo`` runs the same client first against bench_echo.py (a process that
 answers each target with the compiled codec and one publish, no solver, no loop), then
@@ -50,7 +51,8 @@ from pdqik.proto.status import WireStatus
 from pdqik.client.processes import free_loopback_port, stop_child
 
 from .bench_loop_client import BenchClient, Received
-from .bench_viewer import rerun_server_args, viewer_counts
+from . import bench_rerun
+from .bench_figures import percentiles, side_by_side
 from .clock import PeriodicSchedule, sleep_until, spin_ns_from_us
 from .paths import circle
 from .robot import load_robot
@@ -58,8 +60,6 @@ from .robot import load_robot
 DEFAULT_ROBOT = Path(__file__).resolve().parents[1] / "robots" / "paper3.toml"
 PRIME_TARGETS = 5
 DRAIN_S = 0.5
-#: Issue 6's target for --compare-rerun: Rerun on within this factor of Rerun off.
-RERUN_TOLERANCE = 1.10
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -82,10 +82,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "pdq-server --help (default %(default)s)")
     parser.add_argument("--startup-timeout-s", type=float, default=60.0,
                         help="how long to wait for the server's liveliness token, s")
+    parser.add_argument("--pairs", type=int, default=1, metavar="N",
+                        help="with --compare-rerun: pairs of runs, in alternating order "
+                             "(off-on, on-off, ...), pooled (default %(default)s)")
     mode = parser.add_mutually_exclusive_group()
     mode.add_argument("--compare-rerun", action="store_true",
-                      help="run twice, Rerun off then on (every frame saved to an .rrd in a "
-                           "temporary folder), and compare")
+                      help="run with Rerun off and on (every frame saved to an .rrd in a "
+                           "temporary folder), --pairs times each, and compare")
     mode.add_argument("--compare-echo", action="store_true",
                       help="run twice, first against an echo process (the same hot path "
                            "without solver or loop: the transport floor), then against "
@@ -98,15 +101,6 @@ def _circle_poses(robot_file: Path, rate_hz: float, lap_s: float) -> list[Pose]:
     step = 2.0 * np.pi * 0.12 * length / points
     path = circle(length, step)
     return [Pose(tuple(r[:3]), tuple(r[3:])) for r in path.poses()[:-1]]
-
-
-def _percentiles(samples_us: list[float] | np.ndarray) -> dict:
-    a = np.asarray(samples_us, dtype=float)
-    if a.size == 0:
-        return {"p50": None, "p99": None, "p999": None, "max": None, "count": 0}
-    p50, p99, p999 = np.percentile(a, [50.0, 99.0, 99.9])
-    return {"p50": float(p50), "p99": float(p99), "p999": float(p999), "max": float(a.max()),
-            "count": int(a.size)}
 
 
 def _stream(client: BenchClient, poses: list[Pose], args: argparse.Namespace,
@@ -175,10 +169,15 @@ def _stop_server(proc: subprocess.Popen) -> float:
     return time.monotonic() - t0
 
 
-def _measure(args: argparse.Namespace, tmp: Path, server_extra: Sequence[str] = (),
-             echo: bool = False) -> dict:
+def _measure(args: argparse.Namespace, tmp: Path, echo: bool = False) -> dict:
+    """One run (see measure_raw): its figures."""
+    return measure_raw(args, tmp, [], echo)[0]
+
+
+def measure_raw(args: argparse.Namespace, tmp: Path, server_extra: Sequence[str] = (),
+                echo: bool = False) -> tuple[dict, list[float]]:
     """One run: server (with ``server_extra`` flags; the echo process when ``echo``),
-    priming, the paced stream, the figures."""
+    priming, the paced stream; returns the figures and the round-trip samples, us."""
     port, stats_path, log_path = free_loopback_port(), tmp / "server-stats.json", tmp / "server.log"
     poses = _circle_poses(args.robot, args.rate, args.lap_s)
     robot_id = load_robot(args.robot).robot_id
@@ -203,11 +202,16 @@ def _measure(args: argparse.Namespace, tmp: Path, server_extra: Sequence[str] = 
     stats = json.loads(stats_path.read_text(encoding="utf-8"))
     targets, round_trip_us = _account(received, sent)
     robot_stats = stats["robots"][robot_id]
+    histograms = {**stats.get("histograms", {}), **robot_stats.get("histograms", {})}
     return {
         "seconds": args.seconds, "rate_hz": args.rate, "robot": robot_id,
         "tick_lateness_us": stats["tick_lateness_us"],
+        "ticks_later_than_us": stats.get("ticks_later_than_us", {}),
+        "tick_lateness_serving_us": stats.get("tick_lateness_serving_us", {}),
+        "serving_ticks_later_than_us": stats.get("serving_ticks_later_than_us", {}),
+        "late_ticks": stats.get("late_ticks", {}),
         "receive_to_publish_us": robot_stats["receive_to_publish_us"],
-        "round_trip_us": _percentiles(round_trip_us),
+        "round_trip_us": percentiles(round_trip_us),
         "solve_time_us": robot_stats["solve_time_us"],
         "targets": targets,
         "misses_by_cause": {"gc": robot_stats["counters"]["missed_gc"],
@@ -222,7 +226,8 @@ def _measure(args: argparse.Namespace, tmp: Path, server_extra: Sequence[str] = 
         "idle_latency": stats.get("idle_latency") or {},
         "machine": {"cpus": os.cpu_count(), "loadavg_before": list(load_before),
                     "loadavg_after": list(os.getloadavg())},
-    }
+        "histograms": histograms,
+    }, round_trip_us
 
 
 def _row(name: str, p: dict) -> str:
@@ -262,89 +267,22 @@ def _report(r: dict) -> str:
         f"{srv['ticks_skipped']}, phase shifts {srv['phase_shifts']}; gc runs in the loop {srv['gc']['collections_in_loop']} "
         f"({srv['gc']['in_loop_ms']:.2f} ms); server stopped in {srv['stop_s']:.2f} s "
         f"(exit {srv['exit_code']})",
+        *_late_lines(r),
     ])
 
 
-def _ratio(on: float | None, off: float | None) -> float | None:
-    """on / off; 1.0 when both are 0; None when only off is 0 or a figure is missing."""
-    if on is None or off is None:
-        return None
-    if off == 0:
-        return 1.0 if on == 0 else None
-    return on / off
-
-
-def _compare(args: argparse.Namespace, tmp: Path) -> dict:
-    """Two runs, Rerun off then on (every frame saved to ``tmp``/on/loop.rrd)."""
-    (tmp / "off").mkdir()
-    (tmp / "on").mkdir()
-    load_before = os.getloadavg()
-    off = _measure(args, tmp / "off")
-    rrd = tmp / "on" / "loop.rrd"
-    on = _measure(args, tmp / "on", rerun_server_args(rrd))
-    return {
-        "off": off, "on": on, **viewer_counts(on),
-        "frames_answered": on["server"]["counters"]["answered"],
-        "rrd_bytes": rrd.stat().st_size if rrd.exists() else 0,
-        "viewer_error": on["viewer"].get("error"),
-        "ratio_on_off": {
-            "tick_lateness_p99": _ratio(on["tick_lateness_us"]["p99"], off["tick_lateness_us"]["p99"]),
-            "missed": _ratio(on["targets"]["missed"], off["targets"]["missed"])},
-        "machine": {"cpus": os.cpu_count(), "loadavg_before": list(load_before),
-                    "loadavg_after": list(os.getloadavg())},
-    }
-
-
-_COMPARE_ROWS = (("tick lateness", "tick_lateness_us", ("p50", "p99", "p999", "max")),
-                 ("receive-to-publish", "receive_to_publish_us", ("p50", "p99", "p999", "max")),
-                 ("round trip", "round_trip_us", ("p50", "p99", "p999", "max")),
-                 ("solve time", "solve_time_us", ("p50", "p99")))
-
-
-def _cell(value: float | None, fmt: str = "{:10.1f}") -> str:
-    return fmt.format(value) if value is not None else f"{'n/a':>{len(fmt.format(0.0))}}"
-
-
-def _verdict(c: dict) -> str:
-    r, fails = c["ratio_on_off"], []
-    if r["tick_lateness_p99"] is None or r["tick_lateness_p99"] > RERUN_TOLERANCE:
-        fails.append(f"tick lateness p99 x{_cell(r['tick_lateness_p99'], '{:.2f}')}")
-    if r["missed"] is None or r["missed"] > RERUN_TOLERANCE:
-        fails.append(f"misses {c['off']['targets']['missed']} -> {c['on']['targets']['missed']}")
-    if c["frames_dropped"]:
-        fails.append(f"{c['frames_dropped']} frames dropped")
-    target = (f"target (Rerun on within {100 * (RERUN_TOLERANCE - 1):.0f} % of off for tick "
-              "lateness p99 and misses, no frame dropped)")
-    return f"  {target}: " + ("met" if not fails else "not met: " + "; ".join(fails))
-
-
-def _side_by_side(a: dict, b: dict, names: tuple[str, str]) -> list[str]:
-    """Rows of two results, their figures and the ratio second / first."""
-    lines = [f"  {'':<28}{names[0]:>10}{names[1]:>10}{names[1] + '/' + names[0]:>14}"]
-    for label, key, quantiles in _COMPARE_ROWS:
-        for q in quantiles:
-            x, y = a[key][q], b[key][q]
-            name = f"{label} {q.replace('p999', 'p99.9')} us"
-            lines.append(f"  {name:<28}{_cell(x)}{_cell(y)}{_cell(_ratio(y, x), '{:14.2f}')}")
-    for label, key in (("deadline misses", "missed"), ("superseded", "superseded"),
-                       ("lost", "lost"), ("answered", "answered")):
-        x, y = a["targets"][key], b["targets"][key]
-        lines.append(f"  {label:<28}{x:10d}{y:10d}{_cell(_ratio(y, x), '{:14.2f}')}")
-    return lines
-
-
-def _compare_report(c: dict) -> str:
-    off, on, m = c["off"], c["on"], c["machine"]
-    lines = [f"pdq-bench loop --compare-rerun: {off['robot']} at {off['rate_hz']:g} Hz, {off['seconds']:g} s "
-             f"each, Rerun off then on (every frame saved to an .rrd) (load avg before "
-             f"{m['loadavg_before'][0]:.2f}, after {m['loadavg_after'][0]:.2f}, {m['cpus']} CPUs)",
-             *_side_by_side(off, on, ("off", "on"))]
-    error = f"; viewer error: {c['viewer_error']}" if c["viewer_error"] else ""
-    lines.append(f"  viewer (on): {c['frames_recorded']} frames recorded of {c['frames_answered']} "
-                 f"answered (priming included), {c['frames_dropped']} dropped, .rrd "
-                 f"{c['rrd_bytes'] / 1e6:.1f} MB{error}")
-    lines.append(_verdict(c))
-    return "\n".join(lines)
+def _late_lines(r: dict) -> list[str]:
+    """Late ticks by threshold and by what the loop did before them (none for the echo)."""
+    over, late = r.get("ticks_later_than_us") or {}, r.get("late_ticks") or {}
+    if not over or not late:
+        return []
+    serving = r.get("tick_lateness_serving_us") or {}
+    return ["  ticks later than: " + ", ".join(f"{t} us {n}" for t, n in over.items())
+            + (f"; while serving p99 {serving['p99']:.1f} us (n={serving['count']})"
+               if serving.get("count") else ""),
+            f"  ticks later than {late['threshold_us']:g} us, after: an answer "
+            f"{late['after_answer']}, an empty poll (thread held off the CPU) "
+            f"{late['after_empty_poll']}, a wait {late['after_wait']}, a tick {late['after_tick']}"]
 
 
 def _compare_echo(args: argparse.Namespace, tmp: Path) -> dict:
@@ -367,7 +305,7 @@ def _echo_report(c: dict) -> str:
         f"{echo['seconds']:g} s each, the echo process (no solver, no loop) then pdq-server "
         f"(load avg before {m['loadavg_before'][0]:.2f}, after {m['loadavg_after'][0]:.2f}, "
         f"{m['cpus']} CPUs)",
-        *_side_by_side(echo, server, ("echo", "server")),
+        *side_by_side(echo, server, ("echo", "server")),
         f"  the server adds {added['p50']:.1f} us to the round trip at p50 and "
         f"{added['p99']:.1f} us at p99; the echo's round trip is the floor of this machine"])
 
@@ -375,14 +313,15 @@ def _echo_report(c: dict) -> str:
 def run(args: argparse.Namespace) -> int:
     """Runs the benchmark (once, or off and on with --compare-rerun); returns 0, or 1 when it
     could not measure."""
-    if not args.seconds > 0 or not args.rate > 0:
-        print(f"pdq-bench loop: --seconds ({args.seconds}) and --rate ({args.rate}) must be > 0",
-              file=sys.stderr)
+    if not args.seconds > 0 or not args.rate > 0 or args.pairs < 1:
+        print(f"pdq-bench loop: --seconds ({args.seconds}) and --rate ({args.rate}) must be > 0 "
+              f"and --pairs ({args.pairs}) >= 1", file=sys.stderr)
         return 2
     with tempfile.TemporaryDirectory(prefix="pdq-bench-loop-") as tmp:
         try:
             if args.compare_rerun:
-                result = _compare(args, Path(tmp))
+                result = bench_rerun.compare(args, Path(tmp), measure_raw,
+                                             bench_rerun.print_progress)
             elif args.compare_echo:
                 result = _compare_echo(args, Path(tmp))
             else:
@@ -392,7 +331,7 @@ def run(args: argparse.Namespace) -> int:
             return 1
     if args.compare_rerun:
         print(_report(result["off"]) + "\n" + _report(result["on"]))
-        print(_compare_report(result))
+        print(bench_rerun.report(result))
     elif args.compare_echo:
         print(_report(result["echo"]) + "\n" + _report(result["server"]))
         print(_echo_report(result))

@@ -37,6 +37,16 @@ from .unknown_robots import UnknownRobotWatcher
 _log = logging.getLogger("pdqik.server")
 _mono = time.monotonic_ns
 
+#: A tick later than this is counted by what the loop did just before it (``late_ticks``).
+LATE_TICK_NS = 5_000
+#: Thresholds of the whole-run late-tick counts in the stats, us.
+LATE_TICK_THRESHOLDS_US = (2.0, 5.0, 20.0, 100.0, 1000.0)
+# What the loop iteration before a tick did: answered a target, polled and found nothing
+# (a late tick after it means the thread was held off the CPU), waited (slept/spun) for
+# the tick, or ran the previous tick.
+_ANSWER, _POLL, _WAIT, _TICK = range(4)
+LATE_TICK_CAUSES = ("after_answer", "after_empty_poll", "after_wait", "after_tick")
+
 class ServerLoop:
     """Runs the services of one process until request_stop().
 
@@ -56,6 +66,7 @@ class ServerLoop:
         self.services = tuple(services)
         self.options = options
         self.tick_lateness = LatencyWindow(options.window_s)
+        self.tick_lateness_serving = LatencyWindow(options.window_s)
         self.schedule: PeriodicSchedule | None = None
         self._gc = gc_monitor
         self.unknown_robots = unknown_robots
@@ -67,6 +78,7 @@ class ServerLoop:
         self.stopped_ns = 0
         self._gc_at_start = (0, 0)
         self.phase: PhaseKeeper | None = None
+        self.late_ticks = [0] * len(LATE_TICK_CAUSES)
 
     def request_stop(self) -> None:
         """Asks run() to return after the current poll or tick (safe from a signal handler)."""
@@ -96,22 +108,30 @@ class ServerLoop:
         self._busy_until_ns = 0
         record = self.tick_lateness.record_ns
         poll_sleep_s = opts.poll_sleep_s
+        late_ticks, last = self.late_ticks, _WAIT
         while not self._stop:
             now = _mono()
             if now >= sched.next_deadline_ns:
                 lateness = sched.advance(now)
                 record(lateness)
+                if lateness > LATE_TICK_NS:
+                    late_ticks[last] += 1
                 phase.tick(sched, now, lateness)
-                self._tick(now)
+                if self._tick(now):
+                    self.tick_lateness_serving.record_ns(lateness)
+                last = _TICK
                 if max_ticks is not None and sched.ticks >= max_ticks:
                     break
             elif self._poll():
                 phase.arrival(now, sched.next_deadline_ns)
                 self._busy_until_ns = _mono() + opts.busy_hold_ns
+                last = _ANSWER
             elif now >= self._busy_until_ns:
-                self._idle_until(sched.next_deadline_ns)
-            elif poll_sleep_s:
-                time.sleep(poll_sleep_s)
+                last = _ANSWER if self._idle_until(sched.next_deadline_ns) else _WAIT
+            else:
+                last = _POLL
+                if poll_sleep_s:
+                    time.sleep(poll_sleep_s)
         self.stopped_ns = _mono()
 
     def _poll(self) -> bool:
@@ -123,8 +143,9 @@ class ServerLoop:
                 service.recover(exc)
         return got
 
-    def _idle_until(self, deadline_ns: int) -> None:
-        """Sleeps to spin_ns before the deadline, then spins to it polling the queues."""
+    def _idle_until(self, deadline_ns: int) -> bool:
+        """Sleeps to spin_ns before the deadline, then spins to it polling the queues;
+        True when a target was answered on the way (the wait then ends early)."""
         remaining = deadline_ns - _mono() - self.options.spin_ns
         if remaining > 0:
             time.sleep(remaining / 1e9)
@@ -132,9 +153,11 @@ class ServerLoop:
             if self._poll():
                 self.phase.arrival(now, deadline_ns)
                 self._busy_until_ns = _mono() + self.options.busy_hold_ns
-                return
+                return True
+        return False
 
-    def _tick(self, now_ns: int) -> None:
+    def _tick(self, now_ns: int) -> bool:
+        """The tick's work; True when some robot had a fresh target (the loop is serving)."""
         skipped = self.schedule.skipped if self.schedule else 0
         fresh = False
         for service in self.services:
@@ -151,6 +174,7 @@ class ServerLoop:
                 if self._unknown_errors <= 10:
                     _log.exception("pdq-server: answering a target for an unknown robot failed")
         self.tick_lateness.rotate(now_ns)
+        self.tick_lateness_serving.rotate(now_ns)
         if not fresh:
             self._gc.collect_if_idle(now_ns)
         if self._next_log_ns and now_ns >= self._next_log_ns:
@@ -158,6 +182,7 @@ class ServerLoop:
             tick = self.tick_lateness.window()
             for service in self.services:
                 _log.info("%s", service.log_line(now_ns, tick))
+        return fresh
 
     def stats(self) -> dict:
         """Whole-run figures of this loop and its robots (for --stats-json and benchmarks)."""
@@ -170,6 +195,8 @@ class ServerLoop:
                 "counters": _counters_dict(r.counters),
                 "receive_to_publish_us": percentile_dict(r.receive_to_publish.total()),
                 "solve_time_us": percentile_dict(r.solve_time.total()),
+                "histograms": {"receive_to_publish": r.receive_to_publish.total_histogram(),
+                               "solve_time": r.solve_time.total_histogram()},
                 "internal_errors": s.internal_errors,
                 "deadline_us": self.options.deadline_ns / 1000.0,
             }
@@ -180,6 +207,14 @@ class ServerLoop:
             "ticks_skipped": sched.skipped if sched else 0,
             "phase_shifts": sched.phase_shifts if sched else 0,
             "tick_lateness_us": percentile_dict(self.tick_lateness.total()),
+            "ticks_later_than_us": self.tick_lateness.total_over(LATE_TICK_THRESHOLDS_US),
+            "tick_lateness_serving_us": percentile_dict(self.tick_lateness_serving.total()),
+            "serving_ticks_later_than_us":
+                self.tick_lateness_serving.total_over(LATE_TICK_THRESHOLDS_US),
+            "late_ticks": {"threshold_us": LATE_TICK_NS / 1000.0,
+                           **dict(zip(LATE_TICK_CAUSES, self.late_ticks))},
+            "histograms": {"tick_lateness": self.tick_lateness.total_histogram(),
+                           "tick_lateness_serving": self.tick_lateness_serving.total_histogram()},
             "gc": {"collections": self._gc.collections, "total_ms": self._gc.total_ns / 1e6,
                    "collections_in_loop": self._gc.collections - self._gc_at_start[0],
                    "in_loop_ms": (self._gc.total_ns - self._gc_at_start[1]) / 1e6,

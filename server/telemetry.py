@@ -66,6 +66,26 @@ def summarize(counts: np.ndarray, max_ns: int) -> PercentileValues:
     return PercentileValues(p50, p99, p999, max_ns / 1000.0, total)
 
 
+def histogram_percentiles(histograms: list[dict]) -> PercentileValues:
+    """Percentiles (us) of the samples of several runs together, from their sparse
+    histograms (LatencyWindow.total_histogram): pooled counts, not averaged percentiles.
+
+    Raises:
+        TelemetryError: a histogram is malformed (bucket and count lists differ in length,
+            or a bucket index is outside 0..BUCKETS-1).
+    """
+    counts = np.zeros(BUCKETS, dtype=np.int64)
+    max_ns = 0
+    for h in histograms:
+        buckets, n = h.get("bucket", []), h.get("count", [])
+        if len(buckets) != len(n) or any(not 0 <= int(b) < BUCKETS for b in buckets):
+            raise TelemetryError(f"histogram with {len(buckets)} buckets and {len(n)} counts "
+                                 f"(indices 0..{BUCKETS - 1}); pass LatencyWindow.total_histogram()")
+        np.add.at(counts, np.asarray(buckets, dtype=np.int64), np.asarray(n, dtype=np.int64))
+        max_ns = max(max_ns, int(h.get("max_ns", 0)))
+    return summarize(counts, max_ns)
+
+
 class LatencyWindow:
     """One latency metric: a sliding window of ``window_s`` plus whole-run totals.
 
@@ -135,6 +155,28 @@ class LatencyWindow:
     def total(self) -> PercentileValues:
         """Percentiles over every sample since start, us."""
         return summarize(self._retired + self._window, max(self._retired_max, *self._slot_max))
+
+    def total_histogram(self) -> dict:
+        """Every sample since start as a sparse histogram (see histogram_percentiles):
+        ``{"bucket": [index, ...], "count": [n, ...], "max_ns": largest sample}``."""
+        counts = self._retired + self._window
+        nonzero = np.flatnonzero(counts)
+        return {"bucket": nonzero.tolist(), "count": counts[nonzero].tolist(),
+                "max_ns": int(max(self._retired_max, *self._slot_max))}
+
+    def total_over(self, thresholds_us: tuple[float, ...]) -> dict[str, int]:
+        """Samples since start above each threshold, keyed by the threshold in us.
+
+        A count of late ticks is steadier than a p99 that lies at the knee of the
+        distribution. Counted by whole buckets: a sample within 0.8 % of a threshold may
+        fall on either side.
+        """
+        counts = self._retired + self._window
+        out = {}
+        for t in thresholds_us:
+            first = bucket_index(int(t * 1000)) + 1
+            out[f"{t:g}"] = int(counts[first:].sum())
+        return out
 
 
 @dataclass(slots=True)

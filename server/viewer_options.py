@@ -6,6 +6,7 @@ The server's CLI calls ``add_rerun_arguments(parser)`` and, after parsing,
     --rerun off | spawn | connect [URL] | serve | save FILE.rrd
     --rerun-memory-limit 2GiB       (serve: the gRPC server's buffer; spawn: the viewer's)
     --rerun-every N                 (send every Nth frame of each robot; default 1 = all)
+    --rerun-ring-frames 65536       (the ring between loop and logger, all robots together)
     --rerun-bind 127.0.0.1          (serve/spawn: listen address; loopback unless told)
     --rerun-grpc-port 9876 --rerun-web-port 9090
     --rerun-logger-priority idle    (the logger's CPU priority: idle | low | normal)
@@ -54,7 +55,9 @@ class ViewerOptions:
         bind: Listen address of the gRPC and web servers ("serve") and of a spawned viewer.
         grpc_port: gRPC port ("serve", "spawn"), 1..65535.
         web_port: Web viewer HTTP port ("serve"), 1..65535.
-        ring_frames: Frames the shared-memory ring holds (8192 = 8 s at 1 kHz).
+        ring_frames: Frames the shared-memory ring holds, all robots together (65536 = 65 s
+            of one robot at 1 kHz: a logger held off the CPU, or a file writer stalled, for
+            less than that loses nothing; 20 MB for a 3-section robot, touched at start).
         batch_hz: How often the logger sends a batch, Hz.
         samples_per_section: Segments drawn per section arc.
         trail_frames: Achieved tip positions kept in the tip trail.
@@ -77,7 +80,7 @@ class ViewerOptions:
     bind: str = LOOPBACK
     grpc_port: int = 9876
     web_port: int = 9090
-    ring_frames: int = 8192
+    ring_frames: int = 65536
     batch_hz: float = 20.0
     samples_per_section: int = 16
     trail_frames: int = 1000
@@ -162,6 +165,10 @@ def add_rerun_arguments(parser: argparse.ArgumentParser) -> None:
                    help="buffer limit, e.g. 2GiB or 50%% (serve: gRPC server; spawn: viewer)")
     g.add_argument("--rerun-every", type=int, default=d.every, metavar="N",
                    help="send every Nth frame of each robot (default %(default)s: all)")
+    g.add_argument("--rerun-ring-frames", type=int, default=d.ring_frames, metavar="N",
+                   help="frames the shared-memory ring between the loop and the logger holds, "
+                   "all robots together (default %(default)s: 65 s of one robot at 1 kHz); a "
+                   "full ring drops frames and counts them, the loop never waits")
     g.add_argument("--rerun-bind", default=d.bind, metavar="IP",
                    help="listen address for serve/spawn (default %(default)s: this host only; "
                    "0.0.0.0 exposes the stream to the network)")
@@ -191,4 +198,5 @@ def viewer_options_from_args(args: argparse.Namespace) -> ViewerOptions:
                          bind=args.rerun_bind, grpc_port=args.rerun_grpc_port,
                          web_port=args.rerun_web_port,
                          logger_priority=args.rerun_logger_priority,
+                         ring_frames=args.rerun_ring_frames,
                          **extra)

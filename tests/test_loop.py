@@ -52,6 +52,33 @@ def test_ticks_run_on_schedule_and_the_stats_cover_them(setup):
     assert set(stats["robots"]["paper3"]) >= {"counters", "receive_to_publish_us", "solve_time_us"}
 
 
+def test_late_ticks_are_counted_by_what_the_loop_did_before_them(setup):
+    loop, *_ = setup
+    stop = threading.Event()
+
+    def hog_the_gil():  # a pure-Python spinner takes the GIL for up to 5 ms at a time
+        deadline = time.monotonic() + 2.0
+        while not stop.is_set() and time.monotonic() < deadline:
+            pass
+
+    hog = threading.Thread(target=hog_the_gil, daemon=True)
+    hog.start()
+    try:
+        loop.run(max_ticks=200)
+    finally:
+        stop.set()
+        hog.join(timeout=5.0)
+    stats = loop.stats()
+    late = stats["late_ticks"]
+    counted = sum(late[k] for k in ("after_answer", "after_empty_poll", "after_wait", "after_tick"))
+    assert late["threshold_us"] == 5.0
+    assert counted >= stats["ticks_later_than_us"]["5"] > 0  # the hog made ticks late
+    assert counted <= stats["ticks"]
+    assert stats["tick_lateness_serving_us"]["count"] == 0  # no target: no serving tick
+    hist = stats["histograms"]["tick_lateness"]
+    assert sum(hist["count"]) == stats["ticks"] and hist["max_ns"] / 1000.0 == stats["tick_lateness_us"]["max"]
+
+
 def test_queued_targets_are_answered_and_status_is_published_while_running(setup):
     loop, service, publisher, subs = setup
     for seq in range(1, 4):
@@ -65,6 +92,8 @@ def test_queued_targets_are_answered_and_status_is_published_while_running(setup
     assert len(statuses) >= 5 and statuses[-1].received == 3
     # 0.1 s after the last target the robot went stale (holding its configuration).
     assert statuses[-1].state in (WireStatus.OK, WireStatus.STALE)
+    serving = loop.stats()["tick_lateness_serving_us"]["count"]
+    assert 0 < serving < 300  # the ticks while the targets were fresh, not the stale ones
 
 
 def test_request_stop_from_another_thread_ends_the_run_promptly(setup):

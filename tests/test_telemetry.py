@@ -15,6 +15,7 @@ from pdqik.server.telemetry import (
     bucket_index,
     bucket_middle_ns,
     format_log_line,
+    histogram_percentiles,
 )
 
 S = 1_000_000_000
@@ -52,6 +53,40 @@ def test_window_percentiles_match_numpy_within_one_percent_and_max_is_exact():
         assert got == pytest.approx(want, rel=0.01)
     assert p.max_us == samples.max() / 1000.0
     assert p.count == samples.size
+
+
+def test_pooled_histograms_give_the_percentiles_of_all_runs_together():
+    rng = np.random.default_rng(11)
+    runs = [rng.lognormal(mean=m, sigma=0.8, size=5_000).astype(np.int64) for m in (7.0, 9.0, 11.0)]
+    windows = []
+    for samples in runs:
+        w = LatencyWindow(10.0, start_ns=0)
+        for v in samples.tolist():
+            w.record_ns(v)
+        w.rotate(20 * S)  # half of them retired, as at the end of a long run
+        windows.append(w)
+    pooled = histogram_percentiles([w.total_histogram() for w in windows])
+    everything = np.concatenate(runs)
+    ref = np.percentile(everything, [50, 99, 99.9]) / 1000.0
+    for got, want in zip((pooled.p50_us, pooled.p99_us, pooled.p999_us), ref, strict=True):
+        assert got == pytest.approx(want, rel=0.01)
+    assert pooled.count == everything.size and pooled.max_us == everything.max() / 1000.0
+    one = histogram_percentiles([windows[1].total_histogram()])
+    assert one == windows[1].total()
+
+
+def test_counts_over_thresholds_count_whole_buckets_above_each_threshold():
+    w = LatencyWindow(10.0, start_ns=0)
+    for v in (100, 1_500, 2_500, 6_000, 150_000, 2_000_000):
+        w.record_ns(v)
+    assert w.total_over((2.0, 5.0, 100.0, 1000.0)) == {"2": 4, "5": 3, "100": 2, "1000": 1}
+
+
+def test_a_malformed_histogram_is_refused_naming_its_shape():
+    with pytest.raises(TelemetryError, match="2 buckets and 1 counts"):
+        histogram_percentiles([{"bucket": [1, 2], "count": [5], "max_ns": 2}])
+    with pytest.raises(TelemetryError, match="indices 0"):
+        histogram_percentiles([{"bucket": [BUCKETS], "count": [1], "max_ns": 2}])
 
 
 def test_an_empty_window_reports_zeros():

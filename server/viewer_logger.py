@@ -116,7 +116,7 @@ def run_logger(spec: LoggerSpec, conn: Connection, stop) -> None:
     conn.send(("ready", dict(logger.sinks.endpoints)))
     error = None
     try:
-        logger.run(stop, 1.0 / spec.options.batch_hz)
+        logger.run(stop, 1.0 / spec.options.batch_rate_hz)
     except Exception as exc:  # noqa: BLE001
         error = f"{type(exc).__name__}: {exc}"
     finally:

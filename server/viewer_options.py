@@ -26,6 +26,9 @@ MODES = ("off", "spawn", "connect", "serve", "save")
 LOGGER_PRIORITIES = ("idle", "low", "normal")
 DEFAULT_CONNECT_URL = "rerun+http://127.0.0.1:9876/proxy"
 LOOPBACK = "127.0.0.1"
+#: Logger batches per second: a live viewer wants fresh data, a file only wants cheap writes.
+LIVE_BATCH_HZ = 20.0
+SAVE_BATCH_HZ = 2.0
 _MEMORY = re.compile(r"^\d+(\.\d+)?\s*(B|kB|KB|MB|GB|TB|KiB|MiB|GiB|TiB|%)$")
 _URL = re.compile(r"^rerun(\+https?)?://[^/\s]+/proxy$")
 
@@ -58,7 +61,8 @@ class ViewerOptions:
         ring_frames: Frames the shared-memory ring holds, all robots together (65536 = 65 s
             of one robot at 1 kHz: a logger held off the CPU, or a file writer stalled, for
             less than that loses nothing; 20 MB for a 3-section robot, touched at start).
-        batch_hz: How often the logger sends a batch, Hz.
+        batch_hz: How often the logger sends a batch, Hz; None = SAVE_BATCH_HZ for "save"
+            and LIVE_BATCH_HZ for the live modes (see ``batch_rate_hz``).
         samples_per_section: Segments drawn per section arc.
         trail_frames: Achieved tip positions kept in the tip trail.
         startup_timeout_s: How long ``Viewer.start`` waits for the logger to be ready, s.
@@ -81,7 +85,7 @@ class ViewerOptions:
     grpc_port: int = 9876
     web_port: int = 9090
     ring_frames: int = 65536
-    batch_hz: float = 20.0
+    batch_hz: float | None = None
     samples_per_section: int = 16
     trail_frames: int = 1000
     startup_timeout_s: float = 60.0
@@ -114,8 +118,19 @@ class ViewerOptions:
         _check_int("ring_frames", self.ring_frames, 2, 1 << 22)
         _check_int("samples_per_section", self.samples_per_section, 1, 256)
         _check_int("trail_frames", self.trail_frames, 2, 1_000_000)
-        _check_float("batch_hz", self.batch_hz, 0.5, 1000.0)
+        if self.batch_hz is not None:
+            _check_float("batch_hz", self.batch_hz, 0.5, 1000.0)
         _check_float("startup_timeout_s", self.startup_timeout_s, 0.1, 600.0)
+
+    @property
+    def batch_rate_hz(self) -> float:
+        """The logger's batch rate, Hz: ``batch_hz``, or by mode when None. A file has no one
+        watching, so "save" sends 500-frame batches (at 1 kHz): the logger's cost per frame
+        falls with the batch size (2-vCPU machine: 57 us of step() per frame in 50-frame
+        batches, 16 us in 500-frame batches), and the loop's late ticks with it."""
+        if self.batch_hz is not None:
+            return self.batch_hz
+        return SAVE_BATCH_HZ if self.mode == "save" else LIVE_BATCH_HZ
 
     @property
     def enabled(self) -> bool:
@@ -169,6 +184,10 @@ def add_rerun_arguments(parser: argparse.ArgumentParser) -> None:
                    help="frames the shared-memory ring between the loop and the logger holds, "
                    "all robots together (default %(default)s: 65 s of one robot at 1 kHz); a "
                    "full ring drops frames and counts them, the loop never waits")
+    g.add_argument("--rerun-batch-hz", type=float, default=d.batch_hz, metavar="HZ",
+                   help=f"how often the logger sends what the ring holds, Hz (default "
+                   f"{SAVE_BATCH_HZ:g} for save, {LIVE_BATCH_HZ:g} for the live modes); fewer, "
+                   "larger batches cost the logger less CPU per frame")
     g.add_argument("--rerun-bind", default=d.bind, metavar="IP",
                    help="listen address for serve/spawn (default %(default)s: this host only; "
                    "0.0.0.0 exposes the stream to the network)")
@@ -198,5 +217,5 @@ def viewer_options_from_args(args: argparse.Namespace) -> ViewerOptions:
                          bind=args.rerun_bind, grpc_port=args.rerun_grpc_port,
                          web_port=args.rerun_web_port,
                          logger_priority=args.rerun_logger_priority,
-                         ring_frames=args.rerun_ring_frames,
+                         ring_frames=args.rerun_ring_frames, batch_hz=args.rerun_batch_hz,
                          **extra)

@@ -82,6 +82,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "pdq-server --help (default %(default)s)")
     parser.add_argument("--startup-timeout-s", type=float, default=60.0,
                         help="how long to wait for the server's liveliness token, s")
+    parser.add_argument("--plot", type=Path, default=None, metavar="PNG",
+                        help="with --compare-rerun: draw the share of ticks later than x, off "
+                             "against on, to this PNG")
     parser.add_argument("--pairs", type=int, default=1, metavar="N",
                         help="with --compare-rerun: pairs of runs, in alternating order "
                              "(off-on, on-off, ...), pooled (default %(default)s)")
@@ -332,6 +335,8 @@ def run(args: argparse.Namespace) -> int:
     if args.compare_rerun:
         print(_report(result["off"]) + "\n" + _report(result["on"]))
         print(bench_rerun.report(result))
+        if args.plot is not None:
+            print(f"  plot: {bench_rerun.plot_lateness(result, args.plot)}")
     elif args.compare_echo:
         print(_report(result["echo"]) + "\n" + _report(result["server"]))
         print(_echo_report(result))

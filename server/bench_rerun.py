@@ -31,7 +31,7 @@ import numpy as np
 
 from .bench_figures import percentiles, ratio, side_by_side
 from .bench_viewer import rerun_server_args
-from .telemetry import histogram_percentiles
+from .telemetry import histogram_exceedance, histogram_percentiles
 
 #: Issue 6's target for --compare-rerun: Rerun on within this factor of Rerun off.
 RERUN_TOLERANCE = 1.10
@@ -209,6 +209,37 @@ def report(c: dict) -> str:
               "lateness p99 and misses, no frame dropped)")
     lines.append(f"  {target}: " + ("met" if c["met"] else "not met: " + "; ".join(c["fails"])))
     return "\n".join(lines)
+
+
+def plot_lateness(c: dict, path: Path) -> Path:
+    """A PNG of the share of ticks later than x, Rerun off against on, pooled over the pairs
+    (log-log): the whole distribution, where the p99 is one point of it.
+
+    Raises:
+        PlotError: matplotlib is missing.
+    """
+    from .plots import pyplot
+
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(7.0, 4.5))
+    for mode, colour in (("off", "tab:blue"), ("on", "tab:red")):
+        hists = [r[mode]["histograms"]["tick_lateness"] for r in c["runs"]
+                 if "tick_lateness" in r[mode].get("histograms", {})]
+        x, share = histogram_exceedance(hists)
+        ax.step(x, share, where="post", color=colour,
+                label=f"Rerun {mode}: p99 {c[mode]['tick_lateness_us']['p99']:.1f} us")
+    ax.axhline(0.01, color="grey", lw=0.8, ls="--", label="1 % of ticks (p99)")
+    ax.set(xscale="log", yscale="log", xlabel="tick lateness x, us",
+           ylabel="share of ticks at least x late",
+           title=f"pdq-bench loop --compare-rerun: {c['pairs']} pair(s), "
+                 f"{c['off']['rate_hz']:g} Hz")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
 
 
 def print_progress(text: str) -> None:

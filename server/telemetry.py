@@ -86,6 +86,21 @@ def histogram_percentiles(histograms: list[dict]) -> PercentileValues:
     return summarize(counts, max_ns)
 
 
+def histogram_exceedance(histograms: list[dict]) -> tuple[np.ndarray, np.ndarray]:
+    """The share of the pooled samples above each bucket: (values_us, share), for a plot of
+    how many ticks are later than x. Values are bucket middles, shares in (0, 1]."""
+    counts = np.zeros(BUCKETS, dtype=np.int64)
+    for h in histograms:
+        np.add.at(counts, np.asarray(h.get("bucket", []), dtype=np.int64),
+                  np.asarray(h.get("count", []), dtype=np.int64))
+    total = counts.sum()
+    nonzero = np.flatnonzero(counts)
+    if total == 0:
+        return np.empty(0), np.empty(0)
+    at_or_above = np.cumsum(counts[::-1])[::-1][nonzero]
+    return _MIDDLES_NS[nonzero] / 1000.0, at_or_above / total
+
+
 class LatencyWindow:
     """One latency metric: a sliding window of ``window_s`` plus whole-run totals.
 

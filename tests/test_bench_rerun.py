@@ -10,7 +10,7 @@ import sys
 import numpy as np
 import pytest
 
-from pdqik.server.bench_rerun import judge, miss_excess_p_value, pair_order, pool
+from pdqik.server.bench_rerun import judge, miss_excess_p_value, pair_order, plot_lateness, pool
 from pdqik.server.loop import percentile_dict
 from pdqik.server.telemetry import LatencyWindow
 
@@ -111,3 +111,13 @@ def test_two_pairs_run_in_alternating_order_and_pool_into_off_and_on(tmp_path):
     assert result["frames_recorded"] == sum(r["on"]["viewer"]["frames_recorded"] for r in result["runs"])
     assert result["frames_recorded"] + result["frames_dropped"] == result["frames_answered"]
     assert isinstance(result["met"], bool) and isinstance(result["fails"], list)
+
+
+def test_the_lateness_plot_is_a_png_of_both_sides(tmp_path):
+    rng = np.random.default_rng(9)
+    runs = [{"off": _run(rng, 100, 0, 2_000.0)[0], "on": _run(rng, 100, 0, 3_000.0)[0]}
+            for _ in range(2)]
+    c = {"runs": runs, "pairs": 2, "off": pool([r["off"] for r in runs], [[1.0], [2.0]]),
+         "on": pool([r["on"] for r in runs], [[1.0], [2.0]])}
+    png = plot_lateness(c, tmp_path / "plots" / "late.png")
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000

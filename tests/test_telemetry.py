@@ -15,6 +15,7 @@ from pdqik.server.telemetry import (
     bucket_index,
     bucket_middle_ns,
     format_log_line,
+    histogram_exceedance,
     histogram_percentiles,
 )
 
@@ -80,6 +81,16 @@ def test_counts_over_thresholds_count_whole_buckets_above_each_threshold():
     for v in (100, 1_500, 2_500, 6_000, 150_000, 2_000_000):
         w.record_ns(v)
     assert w.total_over((2.0, 5.0, 100.0, 1000.0)) == {"2": 4, "5": 3, "100": 2, "1000": 1}
+
+
+def test_the_exceedance_curve_falls_from_one_to_the_share_of_the_largest_bucket():
+    w = LatencyWindow(10.0, start_ns=0)
+    for v in [100] * 90 + [5_000] * 9 + [200_000]:
+        w.record_ns(v)
+    x, share = histogram_exceedance([w.total_histogram(), w.total_histogram()])
+    assert list(share) == [1.0, pytest.approx(0.1), pytest.approx(0.01)]
+    assert x[0] == 0.1 and x[1] == pytest.approx(5.0, rel=0.01) and x[2] == pytest.approx(200.0, rel=0.01)
+    assert histogram_exceedance([])[0].size == 0
 
 
 def test_a_malformed_histogram_is_refused_naming_its_shape():

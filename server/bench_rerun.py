@@ -229,6 +229,7 @@ def plot_lateness(c: dict, path: Path) -> Path:
         ax.step(x, share, where="post", color=colour,
                 label=f"Rerun {mode}: p99 {c[mode]['tick_lateness_us']['p99']:.1f} us")
     ax.axhline(0.01, color="grey", lw=0.8, ls="--", label="1 % of ticks (p99)")
+    ax.set_xlim(left=0.1)  # below that every tick is "late" by the clock read itself
     ax.set(xscale="log", yscale="log", xlabel="tick lateness x, us",
            ylabel="share of ticks at least x late",
            title=f"pdq-bench loop --compare-rerun: {c['pairs']} pair(s), "

@@ -1,4 +1,4 @@
-"""The logger process: reads the frame ring at ~20 Hz and sends every frame to Rerun in batches.
+"""The logger process: moves every frame from the ring to Rerun in batches (live 10 Hz, file 2 Hz).
 
 It is started by viewer.Viewer with the "spawn" start method through viewer_spec.logger_main
 (a fresh interpreter: no copy of the server's Zenoh session or solver state) and is the only

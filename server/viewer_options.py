@@ -27,7 +27,7 @@ LOGGER_PRIORITIES = ("idle", "low", "normal")
 DEFAULT_CONNECT_URL = "rerun+http://127.0.0.1:9876/proxy"
 LOOPBACK = "127.0.0.1"
 #: Logger batches per second: a live viewer wants fresh data, a file only wants cheap writes.
-LIVE_BATCH_HZ = 20.0
+LIVE_BATCH_HZ = 10.0
 SAVE_BATCH_HZ = 2.0
 _MEMORY = re.compile(r"^\d+(\.\d+)?\s*(B|kB|KB|MB|GB|TB|KiB|MiB|GiB|TiB|%)$")
 _URL = re.compile(r"^rerun(\+https?)?://[^/\s]+/proxy$")

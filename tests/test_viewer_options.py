@@ -78,7 +78,7 @@ def test_a_file_is_written_in_large_batches_and_a_live_viewer_gets_fresh_ones():
     from pdqik.server.viewer_options import LIVE_BATCH_HZ, SAVE_BATCH_HZ
 
     assert ViewerOptions(mode="save", path=Path("a.rrd")).batch_rate_hz == SAVE_BATCH_HZ == 2.0
-    assert ViewerOptions(mode="serve").batch_rate_hz == LIVE_BATCH_HZ == 20.0
+    assert ViewerOptions(mode="serve").batch_rate_hz == LIVE_BATCH_HZ == 10.0
     assert ViewerOptions(mode="save", path=Path("a.rrd"), batch_hz=7.0).batch_rate_hz == 7.0
     with pytest.raises(ViewerError, match="batch_hz"):
         ViewerOptions(mode="serve", batch_hz=0.1)

@@ -207,7 +207,7 @@ class Viewer:
             deadline = time.monotonic() + timeout_s
             self._stop.set()
             closed = self._await_closed(deadline)
-            self._process.join(timeout=max(0.0, deadline - time.monotonic()))
+            self._join(deadline)
             if self._process.is_alive():
                 self._process.kill()
                 self._process.join(timeout=5.0)
@@ -224,6 +224,15 @@ class Viewer:
         if self._conn is not None:
             self._conn.close()
         return stats
+
+    def _join(self, deadline: float) -> None:
+        """Waits for the logger's exit until ``deadline`` in short joins: each ends with a
+        waitpid, so an exit is seen even if a child of the logger held the sentinel pipe."""
+        for _ in range(int(max(0.0, deadline - time.monotonic()) / _POLL_S) + 2):
+            left = deadline - time.monotonic()
+            if left <= 0 or not self._process.is_alive():
+                return
+            self._process.join(timeout=min(_POLL_S, left))
 
     def _await_closed(self, deadline: float) -> dict | None:
         for _ in range(8):  # at most: a late "ready"/"error", then "closed"

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import rerun as rr
 
+from .child_state import started_child_state
 from .viewer_errors import ViewerError
 from .viewer_options import ViewerOptions
 
@@ -93,7 +94,8 @@ def open_sinks(rec: rr.RecordingStream, options: ViewerOptions, default_blueprin
         elif mode == "spawn":
             _spawn_viewer(options)
             rec.set_sinks(rr.GrpcSink(options.grpc_url), default_blueprint=default_blueprint)
-            out.endpoints["grpc_url"] = options.grpc_url
+            out.endpoints.update(grpc_url=options.grpc_url,
+                                 viewer_log=str(spawn_log_path(options)))
         else:
             raise ViewerError(f"viewer mode {mode!r} has no sink; use save, connect, serve or spawn")
     except ViewerError:
@@ -117,10 +119,11 @@ def _check_port_free(host: str, port: int, what: str) -> None:
 def _start_web_viewer(options: ViewerOptions) -> subprocess.Popen:
     """``rerun --serve-web --bind IP`` serving only the page; it connects to our gRPC server."""
     log = tempfile.TemporaryFile()
-    proc = subprocess.Popen(
-        [rerun_executable(), "--serve-web", "--bind", options.bind,
-         "--web-viewer-port", str(options.web_port), options.grpc_url],
-        stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT)
+    with started_child_state():  # SIGTERM must stop it (OpenSinks.close, Viewer's kill)
+        proc = subprocess.Popen(
+            [rerun_executable(), "--serve-web", "--bind", options.bind,
+             "--web-viewer-port", str(options.web_port), options.grpc_url],
+            stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT)
     deadline = time.monotonic() + WEB_START_TIMEOUT_S
     for _ in range(int(WEB_START_TIMEOUT_S / _POLL_S) + 1):
         if proc.poll() is not None:
@@ -138,14 +141,21 @@ def _start_web_viewer(options: ViewerOptions) -> subprocess.Popen:
                       f"{options.web_port} within {WEB_START_TIMEOUT_S:.0f} s")
 
 
+def spawn_log_path(options: ViewerOptions) -> Path:
+    """Where a spawned viewer's own output goes (it outlives the server's terminal)."""
+    return Path(tempfile.gettempdir()) / f"pdqik-rerun-viewer-{options.grpc_port}.log"
+
+
 def _spawn_viewer(options: ViewerOptions) -> None:
-    """A native viewer, detached (it outlives the server), listening on ``bind:grpc_port``."""
+    """A native viewer, detached (it outlives the server), listening on ``bind:grpc_port``:
+    stoppable by SIGTERM/Ctrl-C, holding none of the logger's descriptors (see child_state)."""
     import rerun_bindings
 
-    rerun_bindings.spawn(
-        port=options.grpc_port, memory_limit=options.memory_limit or "75%",
-        executable_path=rerun_executable(), extra_args=["--bind", options.bind],
-        extra_env=[("RERUN_APP_ONLY", "true")])
+    with started_child_state(spawn_log_path(options)):
+        rerun_bindings.spawn(
+            port=options.grpc_port, memory_limit=options.memory_limit or "75%",
+            executable_path=rerun_executable(), extra_args=["--bind", options.bind],
+            extra_env=[("RERUN_APP_ONLY", "true")])
     # spawn() only warns when the viewer never listened (e.g. no DISPLAY): fail here instead,
     # rather than buffer a recording that no viewer will receive.
     if not _listening(options.connect_host, options.grpc_port, SPAWN_CHECK_S):

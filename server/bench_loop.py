@@ -54,6 +54,7 @@ from .bench_loop_client import BenchClient, Received
 from . import bench_rerun
 from .bench_figures import percentiles, side_by_side
 from .clock import PeriodicSchedule, sleep_until, spin_ns_from_us
+from .errors import PdqError
 from .paths import circle
 from .robot import load_robot
 
@@ -284,7 +285,7 @@ def _late_lines(r: dict) -> list[str]:
             + (f"; while serving p99 {serving['p99']:.1f} us (n={serving['count']})"
                if serving.get("count") else ""),
             f"  ticks later than {late['threshold_us']:g} us, after: an answer "
-            f"{late['after_answer']}, an empty poll (thread held off the CPU) "
+            f"{late['after_answer']}, an empty poll (thread held off the CPU or the GIL) "
             f"{late['after_empty_poll']}, a wait {late['after_wait']}, a tick {late['after_tick']}"]
 
 
@@ -320,6 +321,10 @@ def run(args: argparse.Namespace) -> int:
         print(f"pdq-bench loop: --seconds ({args.seconds}) and --rate ({args.rate}) must be > 0 "
               f"and --pairs ({args.pairs}) >= 1", file=sys.stderr)
         return 2
+    if not args.compare_rerun and (args.pairs != 1 or args.plot is not None):
+        print("pdq-bench loop: --pairs and --plot belong to --compare-rerun; add it, or drop "
+              "them", file=sys.stderr)
+        return 2
     with tempfile.TemporaryDirectory(prefix="pdq-bench-loop-") as tmp:
         try:
             if args.compare_rerun:
@@ -335,13 +340,17 @@ def run(args: argparse.Namespace) -> int:
     if args.compare_rerun:
         print(_report(result["off"]) + "\n" + _report(result["on"]))
         print(bench_rerun.report(result))
-        if args.plot is not None:
-            print(f"  plot: {bench_rerun.plot_lateness(result, args.plot)}")
     elif args.compare_echo:
         print(_report(result["echo"]) + "\n" + _report(result["server"]))
         print(_echo_report(result))
     else:
         print(_report(result))
-    if args.json is not None:
+    if args.json is not None:  # before the plot: a plot that fails must not lose the figures
         args.json.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
+    if args.compare_rerun and args.plot is not None:
+        try:
+            print(f"  plot: {bench_rerun.plot_lateness(result, args.plot)}")
+        except (PdqError, OSError) as exc:
+            print(f"pdq-bench loop: no plot: {exc}", file=sys.stderr)
+            return 1
     return 0

@@ -7,15 +7,17 @@ machine during the invocation weighs on both sides alike, and pools them: percen
 from the servers' summed histograms (not averages of percentiles), counts summed.
 
 Why pairs: on the 2-vCPU development VM the tick lateness p99 of one 30 s run lies at
-the knee of its distribution (0.3-1.8 % of the ticks are late by more than 2 us, from
+the knee of its distribution (0.5-4 % of the ticks are later than 2 us in 30 s runs, from
 preemptions by Zenoh's threads, kernel threads and the hypervisor), so it moved by x2-x10
 between runs of the same configuration; a single pair cannot tell a 10 % difference.
 
 The verdict (issue 6's target): Rerun on within RERUN_TOLERANCE of Rerun off for the
-pooled tick-lateness p99 and for the deadline misses, and no frame dropped. Misses are a
-few counts per run, so "within 10 %" is judged as counts: met when on <= 1.1 x off
-(rates per target sent), or when the excess is not significant (one-sided binomial test,
-``miss_excess_p_value`` >= SIGNIFICANCE).
+pooled tick-lateness p99 and for the deadline misses per target sent, and no frame dropped.
+Both ratios are judged on their point estimates. Misses are a few counts per run, so a
+miss ratio over the tolerance is "not met" only when the excess is significant (one-sided
+binomial test, ``miss_excess_p_value`` < SIGNIFICANCE) and "inconclusive" otherwise: the
+counts cannot tell, and more pairs are needed; never "met". An even ``--pairs`` balances a
+linear drift of the machine exactly.
 """
 
 from __future__ import annotations
@@ -29,8 +31,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .bench_figures import percentiles, ratio, side_by_side
+from .bench_figures import cell, percentiles, ratio, side_by_side
 from .bench_viewer import rerun_server_args
+from .loop import percentile_dict
 from .telemetry import histogram_exceedance, histogram_percentiles
 
 #: Issue 6's target for --compare-rerun: Rerun on within this factor of Rerun off.
@@ -54,15 +57,16 @@ def miss_excess_p_value(missed_on: int, sent_on: int, missed_off: int, sent_off:
     given their total. 1.0 when there is no miss (or nothing was sent on a side).
     """
     total = missed_on + missed_off
-    if total == 0 or sent_on <= 0 or sent_off <= 0:
+    if total == 0 or missed_on == 0 or sent_on <= 0 or sent_off <= 0:
         return 1.0
     p = tolerance * sent_on / (tolerance * sent_on + sent_off)
-    return float(sum(math.comb(total, k) * p ** k * (1.0 - p) ** (total - k)
-                     for k in range(missed_on, total + 1)))
+    log_p, log_q = math.log(p), math.log1p(-p)
 
+    def log_term(k: int) -> float:  # in logs: thousands of misses overflow a float otherwise
+        return (math.lgamma(total + 1) - math.lgamma(k + 1) - math.lgamma(total - k + 1)
+                + k * log_p + (total - k) * log_q)
 
-def _percentile_dict(p) -> dict:
-    return {"p50": p.p50_us, "p99": p.p99_us, "p999": p.p999_us, "max": p.max_us, "count": p.count}
+    return min(1.0, float(sum(math.exp(log_term(k)) for k in range(missed_on, total + 1))))
 
 
 def _sum_dicts(dicts: list[dict]) -> dict:
@@ -74,11 +78,13 @@ def _sum_dicts(dicts: list[dict]) -> dict:
     return out
 
 
-def _pooled_percentiles(runs: list[dict], key: str, fallback: str) -> dict:
+def _pooled_percentiles(runs: list[dict], key: str) -> dict:
+    """Percentiles of histogram ``key`` of all runs; None figures when a run has none (the
+    echo process): never one run's figures under a pooled name."""
     hists = [r["histograms"][key] for r in runs if key in r.get("histograms", {})]
     if len(hists) != len(runs):
-        return runs[0][fallback]
-    return _percentile_dict(histogram_percentiles(hists))
+        return {"p50": None, "p99": None, "p999": None, "max": None, "count": 0}
+    return percentile_dict(histogram_percentiles(hists))
 
 
 def pool(runs: list[dict], round_trips_us: list[list[float]]) -> dict:
@@ -89,12 +95,10 @@ def pool(runs: list[dict], round_trips_us: list[list[float]]) -> dict:
     rt = np.concatenate([np.asarray(x, float) for x in round_trips_us]) if round_trips_us else []
     pooled = {
         **first, "seconds": sum(r["seconds"] for r in runs), "runs": len(runs),
-        "tick_lateness_us": _pooled_percentiles(runs, "tick_lateness", "tick_lateness_us"),
-        "tick_lateness_serving_us": _pooled_percentiles(runs, "tick_lateness_serving",
-                                                        "tick_lateness_serving_us"),
-        "receive_to_publish_us": _pooled_percentiles(runs, "receive_to_publish",
-                                                     "receive_to_publish_us"),
-        "solve_time_us": _pooled_percentiles(runs, "solve_time", "solve_time_us"),
+        "tick_lateness_us": _pooled_percentiles(runs, "tick_lateness"),
+        "tick_lateness_serving_us": _pooled_percentiles(runs, "tick_lateness_serving"),
+        "receive_to_publish_us": _pooled_percentiles(runs, "receive_to_publish"),
+        "solve_time_us": _pooled_percentiles(runs, "solve_time"),
         "round_trip_us": percentiles(rt),
         "ticks_later_than_us": _sum_dicts([r["ticks_later_than_us"] for r in runs]),
         "serving_ticks_later_than_us": _sum_dicts([r["serving_ticks_later_than_us"] for r in runs]),
@@ -121,22 +125,26 @@ def _rate_ratio(on: dict, off: dict, key: str) -> float | None:
 
 
 def judge(off: dict, on: dict, frames_dropped: int) -> dict:
-    """The target's verdict: ratios, the misses' binomial p-value, failures (empty = met)."""
+    """The target's verdict: ratios, the misses' p-value, what failed and what the counts
+    cannot tell (``verdict``: "met", "not met" or "inconclusive")."""
     tick = ratio(on["tick_lateness_us"]["p99"], off["tick_lateness_us"]["p99"])
     missed = _rate_ratio(on, off, "missed")
     p_value = miss_excess_p_value(on["targets"]["missed"], on["targets"]["sent"],
                                   off["targets"]["missed"], off["targets"]["sent"])
-    fails = []
+    fails, unresolved = [], []
     if tick is None or tick > RERUN_TOLERANCE:
         fails.append(f"tick lateness p99 x{tick:.2f}" if tick is not None
                      else "tick lateness p99 n/a")
-    if (missed is None or missed > RERUN_TOLERANCE) and p_value < SIGNIFICANCE:
-        fails.append(f"misses {off['targets']['missed']} -> {on['targets']['missed']} "
-                     f"(p = {p_value:.3f})")
+    if missed is None or missed > RERUN_TOLERANCE:
+        text = (f"misses {off['targets']['missed']} -> {on['targets']['missed']} "
+                f"(p = {p_value:.3f})")
+        (fails if p_value < SIGNIFICANCE else unresolved).append(text)
     if frames_dropped:
         fails.append(f"{frames_dropped} frames dropped")
+    verdict = "not met" if fails else "inconclusive" if unresolved else "met"
     return {"ratio_on_off": {"tick_lateness_p99": tick, "missed_per_sent": missed},
-            "miss_excess_p_value": p_value, "fails": fails, "met": not fails}
+            "miss_excess_p_value": p_value, "fails": fails, "inconclusive": unresolved,
+            "verdict": verdict, "met": verdict == "met"}
 
 
 def compare(args: argparse.Namespace, tmp: Path, measure: Measure, progress=None) -> dict:
@@ -163,6 +171,7 @@ def compare(args: argparse.Namespace, tmp: Path, measure: Measure, progress=None
     dropped = sum(r["viewer"].get("frames_dropped", 0) for r in runs["on"])
     return {
         "off": off, "on": on, "pairs": args.pairs, "sequence": sequence,
+        "server_args": list(args.server_arg),
         "runs": [{"off": a, "on": b} for a, b in zip(runs["off"], runs["on"])],
         "frames_recorded": sum(r["viewer"].get("frames_recorded", 0) for r in runs["on"]),
         "frames_dropped": dropped,
@@ -173,10 +182,6 @@ def compare(args: argparse.Namespace, tmp: Path, measure: Measure, progress=None
         "machine": {"cpus": os.cpu_count(), "loadavg_before": list(load_before),
                     "loadavg_after": list(os.getloadavg())},
     }
-
-
-def _fmt(value: float | None, fmt: str) -> str:
-    return fmt.format(value) if value is not None else "n/a"
 
 
 def report(c: dict) -> str:
@@ -201,13 +206,16 @@ def report(c: dict) -> str:
                  f"answered (priming included), {c['frames_dropped']} dropped, .rrd "
                  f"{c['rrd_bytes'] / 1e6:.1f} MB{error}")
     r = c["ratio_on_off"]
-    lines.append(f"  on/off: tick lateness p99 x{_fmt(r['tick_lateness_p99'], '{:.2f}')}, misses "
-                 f"per target sent x{_fmt(r['missed_per_sent'], '{:.2f}')} (binomial p-value of "
+    lines.append(f"  on/off: tick lateness p99 x{cell(r['tick_lateness_p99'], '{:.2f}')}, misses "
+                 f"per target sent x{cell(r['missed_per_sent'], '{:.2f}')} (binomial p-value of "
                  f"an excess over +{100 * (RERUN_TOLERANCE - 1):.0f} %: "
                  f"{c['miss_excess_p_value']:.3f})")
     target = (f"target (Rerun on within {100 * (RERUN_TOLERANCE - 1):.0f} % of off for tick "
               "lateness p99 and misses, no frame dropped)")
-    lines.append(f"  {target}: " + ("met" if c["met"] else "not met: " + "; ".join(c["fails"])))
+    detail = {"met": "", "not met": ": " + "; ".join(c["fails"]),
+              "inconclusive": ": " + "; ".join(c["inconclusive"]) + " is within counting noise; "
+                              "run more pairs"}[c["verdict"]]
+    lines.append(f"  {target}: {c['verdict']}{detail}")
     return "\n".join(lines)
 
 
@@ -226,7 +234,7 @@ def plot_lateness(c: dict, path: Path) -> Path:
         hists = [r[mode]["histograms"]["tick_lateness"] for r in c["runs"]
                  if "tick_lateness" in r[mode].get("histograms", {})]
         x, share = histogram_exceedance(hists)
-        ax.step(x, share, where="post", color=colour,
+        ax.step(x, share, where="pre", color=colour,
                 label=f"Rerun {mode}: p99 {c[mode]['tick_lateness_us']['p99']:.1f} us")
     ax.axhline(0.01, color="grey", lw=0.8, ls="--", label="1 % of ticks (p99)")
     ax.set_xlim(left=0.1)  # below that every tick is "late" by the clock read itself

@@ -43,8 +43,11 @@ def close_on_exec_all() -> None:
 
 @contextlib.contextmanager
 def started_child_state(log_path: Path | None = None) -> Iterator[None]:
-    """Inside: SIGINT/SIGTERM at their defaults, no descriptor above 2 inheritable, and
-    stdout/stderr on ``log_path`` (appended) when given; restored on leaving.
+    """Inside: SIGINT/SIGTERM at their defaults and stdout/stderr on ``log_path`` (appended)
+    when given, both restored on leaving; every descriptor above 2 is made non-inheritable
+    for good (the logger starts nothing that needs one). Meanwhile Ctrl-C would end the
+    logger (a window of the spawn call), and the output of the logger's own threads goes to
+    the log too.
 
     Args:
         log_path: Where a started child's output goes; None = this process's stdout/stderr.
@@ -54,11 +57,14 @@ def started_child_state(log_path: Path | None = None) -> Iterator[None]:
     saved_fds: tuple[int, int] | None = None
     try:
         if log_path is not None:
-            log = os.open(log_path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o600)
-            saved_fds = (os.dup(1), os.dup(2))
-            os.dup2(log, 1)
-            os.dup2(log, 2)
-            os.close(log)
+            log = os.open(log_path, os.O_WRONLY | os.O_CREAT | os.O_APPEND | os.O_NOFOLLOW,
+                          0o600)
+            try:
+                saved_fds = (os.dup(1), os.dup(2))
+                os.dup2(log, 1)
+                os.dup2(log, 2)
+            finally:
+                os.close(log)
         yield
     finally:
         if saved_fds is not None:

@@ -19,6 +19,7 @@ robot), no numpy call: see ``python -m pdqik.server.bench_viewer`` for the figur
 
 from __future__ import annotations
 
+import os
 import struct
 from dataclasses import dataclass
 from multiprocessing import shared_memory
@@ -94,6 +95,25 @@ class FrameLayout:
         return HEADER_BYTES + self.capacity * self.dtype.itemsize
 
 
+def _check_shm_room(layout: FrameLayout, folder: str = "/dev/shm") -> None:
+    """Refuses a ring larger than the free space of ``folder``: shared memory is allocated
+    when touched, and touching a page tmpfs has no room for kills the process (SIGBUS).
+
+    Raises:
+        ViewerError: the ring would not fit.
+    """
+    try:
+        st = os.statvfs(folder)
+    except OSError:
+        return  # no /dev/shm to ask (another platform): let SharedMemory decide
+    free = st.f_bavail * st.f_frsize
+    if layout.segment_bytes > free:
+        raise ViewerError(f"a frame ring of {layout.capacity} frames needs "
+                          f"{layout.segment_bytes / 1e6:.1f} MB of shared memory but {folder} "
+                          f"has {free / 1e6:.1f} MB free; lower --rerun-ring-frames or enlarge "
+                          f"{folder} (docker: --shm-size)")
+
+
 class FrameRing:
     """One shared-memory frame ring; create it in one process and attach to it in another.
 
@@ -115,6 +135,7 @@ class FrameRing:
     @classmethod
     def create(cls, layout: FrameLayout) -> FrameRing:
         """A new zeroed segment for ``layout``; this object owns (and later unlinks) it."""
+        _check_shm_room(layout)
         try:
             shm = shared_memory.SharedMemory(create=True, size=layout.segment_bytes)
         except OSError as exc:

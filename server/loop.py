@@ -42,8 +42,8 @@ LATE_TICK_NS = 5_000
 #: Thresholds of the whole-run late-tick counts in the stats, us.
 LATE_TICK_THRESHOLDS_US = (2.0, 5.0, 20.0, 100.0, 1000.0)
 # What the loop iteration before a tick did: answered a target, polled and found nothing
-# (a late tick after it means the thread was held off the CPU), waited (slept/spun) for
-# the tick, or ran the previous tick.
+# (a late tick after it means the thread was held off the CPU or the GIL), waited
+# (slept/spun) for the tick, or ran the previous tick.
 _ANSWER, _POLL, _WAIT, _TICK = range(4)
 LATE_TICK_CAUSES = ("after_answer", "after_empty_poll", "after_wait", "after_tick")
 

@@ -66,9 +66,8 @@ def summarize(counts: np.ndarray, max_ns: int) -> PercentileValues:
     return PercentileValues(p50, p99, p999, max_ns / 1000.0, total)
 
 
-def histogram_percentiles(histograms: list[dict]) -> PercentileValues:
-    """Percentiles (us) of the samples of several runs together, from their sparse
-    histograms (LatencyWindow.total_histogram): pooled counts, not averaged percentiles.
+def _pooled_counts(histograms: list[dict]) -> tuple[np.ndarray, int]:
+    """Summed bucket counts and the largest maximum of sparse histograms.
 
     Raises:
         TelemetryError: a histogram is malformed (bucket and count lists differ in length,
@@ -83,20 +82,31 @@ def histogram_percentiles(histograms: list[dict]) -> PercentileValues:
                                  f"(indices 0..{BUCKETS - 1}); pass LatencyWindow.total_histogram()")
         np.add.at(counts, np.asarray(buckets, dtype=np.int64), np.asarray(n, dtype=np.int64))
         max_ns = max(max_ns, int(h.get("max_ns", 0)))
-    return summarize(counts, max_ns)
+    return counts, max_ns
+
+
+def histogram_percentiles(histograms: list[dict]) -> PercentileValues:
+    """Percentiles (us) of the samples of several runs together, from their sparse
+    histograms (LatencyWindow.total_histogram): pooled counts, not averaged percentiles.
+
+    Raises:
+        TelemetryError: a histogram is malformed.
+    """
+    return summarize(*_pooled_counts(histograms))
 
 
 def histogram_exceedance(histograms: list[dict]) -> tuple[np.ndarray, np.ndarray]:
-    """The share of the pooled samples above each bucket: (values_us, share), for a plot of
-    how many ticks are later than x. Values are bucket middles, shares in (0, 1]."""
-    counts = np.zeros(BUCKETS, dtype=np.int64)
-    for h in histograms:
-        np.add.at(counts, np.asarray(h.get("bucket", []), dtype=np.int64),
-                  np.asarray(h.get("count", []), dtype=np.int64))
+    """The share of the pooled samples at or above each occupied bucket: (values_us, share),
+    for a plot of how many ticks are at least x late. Values are bucket middles.
+
+    Raises:
+        TelemetryError: a histogram is malformed.
+    """
+    counts, _ = _pooled_counts(histograms)
     total = counts.sum()
-    nonzero = np.flatnonzero(counts)
     if total == 0:
         return np.empty(0), np.empty(0)
+    nonzero = np.flatnonzero(counts)
     at_or_above = np.cumsum(counts[::-1])[::-1][nonzero]
     return _MIDDLES_NS[nonzero] / 1000.0, at_or_above / total
 
@@ -183,8 +193,8 @@ class LatencyWindow:
         """Samples since start above each threshold, keyed by the threshold in us.
 
         A count of late ticks is steadier than a p99 that lies at the knee of the
-        distribution. Counted by whole buckets: a sample within 0.8 % of a threshold may
-        fall on either side.
+        distribution. Counted by whole buckets above the threshold's own bucket: samples up
+        to 0.8 % above a threshold (in its bucket) are not counted.
         """
         counts = self._retired + self._window
         out = {}

@@ -210,7 +210,7 @@ class Viewer:
             self._join(deadline)
             if self._process.is_alive():
                 self._process.kill()
-                self._process.join(timeout=5.0)
+                self._join(time.monotonic() + 5.0)
             if closed is None:
                 self._kill_web_viewer()
         if self._ring is not None:
@@ -226,8 +226,9 @@ class Viewer:
         return stats
 
     def _join(self, deadline: float) -> None:
-        """Waits for the logger's exit until ``deadline`` in short joins: each ends with a
-        waitpid, so an exit is seen even if a child of the logger held the sentinel pipe."""
+        """Waits for the logger's exit until ``deadline`` in short joins, asking is_alive()
+        (a waitpid) between them: the exit is seen even when a child of the logger holds
+        multiprocessing's sentinel pipe open, on which join() alone would wait it out."""
         for _ in range(int(max(0.0, deadline - time.monotonic()) / _POLL_S) + 2):
             left = deadline - time.monotonic()
             if left <= 0 or not self._process.is_alive():

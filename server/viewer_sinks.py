@@ -11,6 +11,7 @@ the web page, and "spawn" passes ``--bind`` to the spawned viewer.
 
 from __future__ import annotations
 
+import os
 import socket
 import subprocess
 import tempfile
@@ -142,8 +143,10 @@ def _start_web_viewer(options: ViewerOptions) -> subprocess.Popen:
 
 
 def spawn_log_path(options: ViewerOptions) -> Path:
-    """Where a spawned viewer's own output goes (it outlives the server's terminal)."""
-    return Path(tempfile.gettempdir()) / f"pdqik-rerun-viewer-{options.grpc_port}.log"
+    """Where a spawned viewer's own output goes (it outlives the server's terminal): one file
+    per user and port in the temporary folder, appended to."""
+    name = f"pdqik-rerun-viewer-{os.getuid()}-{options.grpc_port}.log"
+    return Path(tempfile.gettempdir()) / name
 
 
 def _spawn_viewer(options: ViewerOptions) -> None:

@@ -27,6 +27,9 @@ def test_the_miss_test_is_the_binomial_tail_at_ten_percent_more_misses():
     assert miss_excess_p_value(0, 1000, 5, 1000) == 1.0
     # one more miss with Rerun on is noise, not a 10 % excess
     assert miss_excess_p_value(2, 1000, 1, 1000) > 0.3
+    # thousands of misses: computed in logs, no float overflow; even split = no excess
+    assert 0.9 < miss_excess_p_value(1500, 30_000, 1500, 30_000) <= 1.0
+    assert miss_excess_p_value(2000, 30_000, 1000, 30_000) < 1e-6
 
 
 def _run(rng: np.random.Generator, sent: int, missed: int, scale_ns: float) -> tuple[dict, list]:
@@ -89,7 +92,10 @@ def test_the_verdict_names_each_failure():
     misses = judge(off, many, frames_dropped=0)
     assert misses["fails"][0].startswith("misses 0 -> 12") and misses["miss_excess_p_value"] < 0.05
     one = {**off, "targets": {**off["targets"], "missed": 1}}
-    assert judge(off, one, frames_dropped=0)["met"]  # one miss against none: noise
+    noise = judge(off, one, frames_dropped=0)  # one miss against none: the counts cannot tell
+    assert noise["verdict"] == "inconclusive" and not noise["met"] and not noise["fails"]
+    assert noise["inconclusive"][0].startswith("misses 0 -> 1")
+    assert judge(off, off, frames_dropped=0)["verdict"] == "met"
 
 
 def test_two_pairs_run_in_alternating_order_and_pool_into_off_and_on(tmp_path):
@@ -110,7 +116,15 @@ def test_two_pairs_run_in_alternating_order_and_pool_into_off_and_on(tmp_path):
         assert math.isfinite(result[side]["tick_lateness_us"]["p99"])
     assert result["frames_recorded"] == sum(r["on"]["viewer"]["frames_recorded"] for r in result["runs"])
     assert result["frames_recorded"] + result["frames_dropped"] == result["frames_answered"]
-    assert isinstance(result["met"], bool) and isinstance(result["fails"], list)
+    assert result["verdict"] in ("met", "not met", "inconclusive")
+    assert result["met"] == (result["verdict"] == "met") and isinstance(result["fails"], list)
+    assert result["server_args"] == []
+
+
+def test_pairs_and_plot_without_compare_rerun_are_a_usage_error():
+    done = subprocess.run([sys.executable, "-m", "pdqik.server.bench_cli", "loop", "--pairs", "2"],
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2 and "belong to --compare-rerun" in done.stderr
 
 
 def test_the_lateness_plot_is_a_png_of_both_sides(tmp_path):

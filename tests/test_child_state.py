@@ -13,16 +13,18 @@ from pdqik.server.child_state import started_child_state
 def test_a_child_gets_default_signals_no_extra_descriptors_and_writes_to_the_log(tmp_path):
     r, w = os.pipe()
     os.set_inheritable(w, True)  # as multiprocessing leaves its pipes in a spawned process
-    previous = signal.signal(signal.SIGTERM, signal.SIG_IGN)  # as the logger does
+    previous = {s: signal.signal(s, signal.SIG_IGN) for s in (signal.SIGINT, signal.SIGTERM)}
     log = tmp_path / "child.log"
     try:
         with started_child_state(log):
             subprocess.run(["sh", "-c", "grep SigIgn /proc/self/status; ls /proc/self/fd"],
                            close_fds=False, timeout=10, check=True)
         assert signal.getsignal(signal.SIGTERM) == signal.SIG_IGN  # restored for the logger
+        assert signal.getsignal(signal.SIGINT) == signal.SIG_IGN
         subprocess.run(["sh", "-c", "echo after"], timeout=10, check=True)
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for s, handler in previous.items():
+            signal.signal(s, handler)
         os.close(r)
         os.close(w)
     text = log.read_text()

@@ -168,3 +168,15 @@ def test_cross_process_round_trip():
         if child.is_alive():
             child.kill()
         ring.close()
+
+
+def test_a_ring_larger_than_the_free_shared_memory_is_refused_before_it_is_touched(monkeypatch):
+    import os as os_module
+
+    class SmallShm:  # what os.statvfs says of a docker container's default 64 MB /dev/shm
+        f_bavail, f_frsize = 16_384, 4096
+
+    monkeypatch.setattr(os_module, "statvfs", lambda _path: SmallShm())
+    layout = FrameLayout(1 << 20, 12, 36)  # ~700 MB
+    with pytest.raises(ViewerError, match=r"needs .* MB of shared memory but /dev/shm has 67.1 MB"):
+        FrameRing.create(layout)

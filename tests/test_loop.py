@@ -74,6 +74,8 @@ def test_late_ticks_are_counted_by_what_the_loop_did_before_them(setup):
     assert late["threshold_us"] == 5.0
     assert counted >= stats["ticks_later_than_us"]["5"] > 0  # the hog made ticks late
     assert counted <= stats["ticks"]
+    # no target came: the loop slept and spun to each tick, and the hog held it off after that
+    assert late["after_wait"] > 0 and late["after_answer"] == 0
     assert stats["tick_lateness_serving_us"]["count"] == 0  # no target: no serving tick
     hist = stats["histograms"]["tick_lateness"]
     assert sum(hist["count"]) == stats["ticks"] and hist["max_ns"] / 1000.0 == stats["tick_lateness_us"]["max"]

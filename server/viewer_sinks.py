@@ -21,6 +21,8 @@ from pathlib import Path
 
 import rerun as rr
 
+from pdqik.client.processes import stop_child
+
 from .child_state import started_child_state
 from .viewer_errors import ViewerError
 from .viewer_options import ViewerOptions
@@ -56,14 +58,8 @@ class OpenSinks:
     def close(self) -> None:
         """Stops the web viewer process, if any (bounded wait, then kill)."""
         proc, self.web_viewer = self.web_viewer, None
-        if proc is None or proc.poll() is not None:
-            return
-        proc.terminate()
-        try:
-            proc.wait(timeout=5.0)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=5.0)
+        if proc is not None:
+            stop_child(proc, timeout_s=5.0)
 
 
 def open_sinks(rec: rr.RecordingStream, options: ViewerOptions, default_blueprint) -> OpenSinks:

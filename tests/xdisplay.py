@@ -15,6 +15,8 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 
+from pdqik.client.processes import stop_child
+
 PACKAGES = ("xvfb", "mesa-vulkan-drivers")
 INSTALL_TIMEOUT_S = 900.0
 START_TIMEOUT_S = 15.0
@@ -73,9 +75,4 @@ def virtual_display() -> Iterator[str]:
             time.sleep(0.05)
         yield f":{n}"
     finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=5.0)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=5.0)
+        stop_child(proc, timeout_s=5.0)

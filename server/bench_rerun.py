@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from .bench_figures import cell, percentiles, ratio, side_by_side
-from .bench_viewer import rerun_server_args
+from .bench_viewer import rerun_server_args, viewer_counts
 from .loop import percentile_dict
 from .telemetry import histogram_exceedance, histogram_percentiles
 
@@ -83,7 +83,7 @@ def _pooled_percentiles(runs: list[dict], key: str) -> dict:
     echo process): never one run's figures under a pooled name."""
     hists = [r["histograms"][key] for r in runs if key in r.get("histograms", {})]
     if len(hists) != len(runs):
-        return {"p50": None, "p99": None, "p999": None, "max": None, "count": 0}
+        return percentiles([])
     return percentile_dict(histogram_percentiles(hists))
 
 
@@ -168,17 +168,16 @@ def compare(args: argparse.Namespace, tmp: Path, measure: Measure, progress=None
                          f"{result['targets']['missed']}, dropped "
                          f"{result['viewer'].get('frames_dropped', 0)}")
     off, on = pool(runs["off"], round_trips["off"]), pool(runs["on"], round_trips["on"])
-    dropped = sum(r["viewer"].get("frames_dropped", 0) for r in runs["on"])
+    frames = viewer_counts(on)  # the pooled "on" side holds the summed viewer counts
     return {
         "off": off, "on": on, "pairs": args.pairs, "sequence": sequence,
         "server_args": list(args.server_arg),
         "runs": [{"off": a, "on": b} for a, b in zip(runs["off"], runs["on"])],
-        "frames_recorded": sum(r["viewer"].get("frames_recorded", 0) for r in runs["on"]),
-        "frames_dropped": dropped,
-        "frames_answered": sum(r["server"]["counters"]["answered"] for r in runs["on"]),
+        **frames,
+        "frames_answered": on["server"]["counters"]["answered"],
         "rrd_bytes": rrd_bytes,
         "viewer_error": on["viewer"].get("error"),
-        **judge(off, on, dropped),
+        **judge(off, on, frames["frames_dropped"]),
         "machine": {"cpus": os.cpu_count(), "loadavg_before": list(load_before),
                     "loadavg_after": list(os.getloadavg())},
     }

@@ -177,17 +177,20 @@ class LatencyWindow:
         """Percentiles over the sliding window, us."""
         return summarize(self._window, max(self._slot_max))
 
+    def _totals(self) -> tuple[np.ndarray, int]:
+        """Bucket counts and the largest sample (ns) since start."""
+        return self._retired + self._window, int(max(self._retired_max, *self._slot_max))
+
     def total(self) -> PercentileValues:
         """Percentiles over every sample since start, us."""
-        return summarize(self._retired + self._window, max(self._retired_max, *self._slot_max))
+        return summarize(*self._totals())
 
     def total_histogram(self) -> dict:
         """Every sample since start as a sparse histogram (see histogram_percentiles):
         ``{"bucket": [index, ...], "count": [n, ...], "max_ns": largest sample}``."""
-        counts = self._retired + self._window
+        counts, max_ns = self._totals()
         nonzero = np.flatnonzero(counts)
-        return {"bucket": nonzero.tolist(), "count": counts[nonzero].tolist(),
-                "max_ns": int(max(self._retired_max, *self._slot_max))}
+        return {"bucket": nonzero.tolist(), "count": counts[nonzero].tolist(), "max_ns": max_ns}
 
     def total_over(self, thresholds_us: tuple[float, ...]) -> dict[str, int]:
         """Samples since start above each threshold, keyed by the threshold in us.
@@ -196,7 +199,7 @@ class LatencyWindow:
         distribution. Counted by whole buckets above the threshold's own bucket: samples up
         to 0.8 % above a threshold (in its bucket) are not counted.
         """
-        counts = self._retired + self._window
+        counts, _ = self._totals()
         out = {}
         for t in thresholds_us:
             first = bucket_index(int(t * 1000)) + 1

@@ -2,22 +2,16 @@
 
 from __future__ import annotations
 
-import json
 import math
-import subprocess
-import sys
 
+from bench_process import bench_loop_json
 from pm_qos import device_writable
 
 
 def test_a_short_loop_benchmark_writes_every_figure_and_accounts_for_every_target(tmp_path):
-    out = tmp_path / "loop.json"
-    done = subprocess.run(
-        [sys.executable, "-m", "pdqik.server.bench_cli", "loop", "--seconds", "1", "--rate", "200",
-         "--json", str(out)], capture_output=True, text=True, timeout=180)
-    assert done.returncode == 0, done.stdout + done.stderr
+    done, result = bench_loop_json(tmp_path / "loop.json", "--seconds", "1", "--rate", "200",
+                                   timeout_s=180)
     assert "round trip (client)" in done.stdout and "misses by cause" in done.stdout
-    result = json.loads(out.read_text())
     for key in ("tick_lateness_us", "receive_to_publish_us", "round_trip_us"):
         assert set(result[key]) >= {"p50", "p99", "p999", "max"}, key
         assert result[key]["count"] > 0 and result[key]["p50"] <= result[key]["max"]
@@ -39,13 +33,9 @@ def _finite_figures(result: dict) -> None:
 
 
 def test_compare_rerun_runs_off_then_on_and_counts_the_recorded_frames(tmp_path):
-    out = tmp_path / "compare.json"
-    done = subprocess.run(
-        [sys.executable, "-m", "pdqik.server.bench_cli", "loop", "--compare-rerun", "--seconds", "2",
-         "--rate", "200", "--json", str(out)], capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stdout + done.stderr
+    done, result = bench_loop_json(tmp_path / "compare.json", "--compare-rerun", "--seconds", "2",
+                                   "--rate", "200", timeout_s=300)
     assert "--compare-rerun" in done.stdout and "on/off" in done.stdout
-    result = json.loads(out.read_text())
     assert set(result) >= {"off", "on", "frames_recorded", "frames_dropped"}
     for run in ("off", "on"):
         _finite_figures(result[run])
@@ -57,13 +47,9 @@ def test_compare_rerun_runs_off_then_on_and_counts_the_recorded_frames(tmp_path)
 
 
 def test_compare_echo_measures_the_same_client_against_the_echo_then_the_server(tmp_path):
-    out = tmp_path / "echo.json"
-    done = subprocess.run(
-        [sys.executable, "-m", "pdqik.server.bench_cli", "loop", "--compare-echo", "--seconds", "1",
-         "--rate", "200", "--json", str(out)], capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stdout + done.stderr
+    done, result = bench_loop_json(tmp_path / "echo.json", "--compare-echo", "--seconds", "1",
+                                   "--rate", "200", timeout_s=300)
     assert "--compare-echo" in done.stdout and "server/echo" in done.stdout
-    result = json.loads(out.read_text())
     for run in ("echo", "server"):
         _finite_figures(result[run])
         t = result[run]["targets"]

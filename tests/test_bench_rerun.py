@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import json
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
+from bench_process import bench_loop_json, run_bench_loop
 from pdqik.server.bench_rerun import judge, miss_excess_p_value, pair_order, plot_lateness, pool
 from pdqik.server.loop import percentile_dict
 from pdqik.server.telemetry import LatencyWindow
@@ -99,14 +97,9 @@ def test_the_verdict_names_each_failure():
 
 
 def test_two_pairs_run_in_alternating_order_and_pool_into_off_and_on(tmp_path):
-    out = tmp_path / "pairs.json"
-    done = subprocess.run(
-        [sys.executable, "-m", "pdqik.server.bench_cli", "loop", "--compare-rerun", "--pairs", "2",
-         "--seconds", "1", "--rate", "200", "--json", str(out)],
-        capture_output=True, text=True, timeout=420)
-    assert done.returncode == 0, done.stdout + done.stderr
+    done, result = bench_loop_json(tmp_path / "pairs.json", "--compare-rerun", "--pairs", "2",
+                                   "--seconds", "1", "--rate", "200", timeout_s=420)
     assert "pair 2/2, Rerun off" in done.stderr and "2 pair(s)" in done.stdout
-    result = json.loads(out.read_text())
     assert result["sequence"] == ["off", "on", "on", "off"]
     assert len(result["runs"]) == 2 and result["pairs"] == 2
     for side in ("off", "on"):
@@ -122,8 +115,7 @@ def test_two_pairs_run_in_alternating_order_and_pool_into_off_and_on(tmp_path):
 
 
 def test_pairs_and_plot_without_compare_rerun_are_a_usage_error():
-    done = subprocess.run([sys.executable, "-m", "pdqik.server.bench_cli", "loop", "--pairs", "2"],
-                          capture_output=True, text=True, timeout=60)
+    done = run_bench_loop("--pairs", "2", timeout_s=60)
     assert done.returncode == 2 and "belong to --compare-rerun" in done.stderr
 
 

@@ -1,1 +1,2 @@
-"""Client side (importable without casadi)."""
+"""The client library (`RobotClient`), the haptic client and the load test. Needs only
+eclipse-zenoh, protobuf and numpy: no casadi, no rerun-sdk."""

@@ -29,10 +29,10 @@ from pdqik.proto.status import WireStatus
 from pdqik.proto.transport import TransportOptions, open_from_options
 from pdqik.proto.version import PROTOCOL_VERSION
 
-from .errors import (ClientError, ClientOptionsError, ProtocolMismatchError, RequestTimeoutError,
+from pdqik.client.errors import (ClientError, ClientOptionsError, ProtocolMismatchError, RequestTimeoutError,
                      ServerAbsentError, ServerRejectedError)
-from .solution import RobotDescription, Solution
-from .timing import RoundTripWindow
+from pdqik.client.solution import RobotDescription, Solution
+from pdqik.client.timing import RoundTripWindow
 
 DEFAULT_QUERY_TIMEOUT_S = 1.0
 SEQUENCE_SPAN = 2**40  # sequence numbers one client may use

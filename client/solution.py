@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from pdqik.proto import pdqik_pb2 as pb
 from pdqik.proto.status import WireStatus
 
-from .timing import RoundTrip
+from pdqik.client.timing import RoundTrip
 
 
 @dataclass(frozen=True, slots=True)

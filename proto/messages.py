@@ -142,7 +142,7 @@ def encode_server_status(
         rejected: Targets answered with an ErrorReply since start.
         missed: Solves that missed their deadline since start.
         receive_to_publish: Receive-to-publish latency summary in µs (an object
-            with p50_us, p99_us, p999_us, max_us, count, e.g. PercentileValues).
+            with p50_us, p99_us, p999_us, max_us, count, e.g. pdqik.common.statistics.Percentiles).
         solve_time: Solver time summary in µs, same shape.
         tick_lateness: Solver loop tick lateness summary in µs, same shape.
         rate_hz: Solutions per second over the reporting window.

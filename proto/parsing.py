@@ -14,7 +14,7 @@ from google.protobuf.message import Message
 from pdqik.proto import pdqik_pb2 as pb
 from pdqik.proto.errors import DecodeError, UnsupportedVersionError
 from pdqik.proto.version import PROTOCOL_VERSION, SUPPORTED_PROTOCOL_VERSIONS
-from pdqik.proto.wire import peek_varint_field
+from pdqik.proto.field_scan import peek_varint_field
 
 _M = TypeVar("_M", bound=Message)
 _TARGET_SEQUENCE_FIELD = pb.Target.DESCRIPTOR.fields_by_name["sequence"].number

@@ -42,22 +42,3 @@ class SectionInfoValues:
     cable_count: int
     cable_radius_mm: float
     cable_offset_rad: float = 0.0
-
-
-@dataclass(frozen=True, slots=True)
-class PercentileValues:
-    """One latency summary (wire message Percentiles), all in µs.
-
-    Attributes:
-        p50_us: Median in µs.
-        p99_us: 99th percentile in µs.
-        p999_us: 99.9th percentile in µs.
-        max_us: Maximum in µs.
-        count: Number of samples summarised.
-    """
-
-    p50_us: float
-    p99_us: float
-    p999_us: float
-    max_us: float
-    count: int

@@ -1,1 +1,2 @@
-"""Server side: robot model, kinematics and the compiled PDQ solver."""
+"""The server: the solver core (``core``), the 1 kHz process (``runtime``) and the Rerun
+side (``viewer``)."""

@@ -22,6 +22,6 @@ def robots_dir() -> Path:
 @pytest.fixture(scope="session")
 def paper_robot():
     """The paper's robot: 3 x 55 mm, 100 deg."""
-    from pdqik.server.robot import load_robot
+    from pdqik.server.core.robot import load_robot
 
     return load_robot(ROBOTS / "paper3.toml")

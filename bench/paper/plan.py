@@ -1,0 +1,239 @@
+"""The paper's evaluation as a plan of runs, and its execution (Section III, Tables I-IV, Fig. 3-4).
+
+For every robot of ``sections`` uniform 55 mm sections (100 deg limit, the paper's section):
+
+* the four primitive paths with PDQ (subtraction, Eq. 12) and IJ: Tables I and II, Fig. 4;
+* the circle and the square with PDQ and the division constraint (Eq. 16): Table IV;
+* the complex path with PDQ and IJ: Table III. Its tip z axis points *away from the base origin*
+  (reachable throughout); the paper's wording, pointing *at* (0, 0, L), is run as well, as
+  ``complex_aim_at_L`` with PDQ, and reported with its errors (it leaves the workspace).
+
+Repetitions are interleaved (repetition r of every variant before repetition r + 1), so that a
+slow spell of the shared machine hits all variants of a path alike and their ratio stays fair.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import subprocess
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from pdqik.bench.paper import evaluation as ev
+from pdqik.common import target_paths as paths
+from pdqik.bench.paper.progress import ProgressBar
+from pdqik.server.core.robot import RobotModel, uniform_robot
+from pdqik.bench.paper.density import DensityMap, DensityOptions, feasible_solution_density
+from pdqik.server.core.solver import IkSolver, SolverOptions
+
+COMPLEX = "complex"
+COMPLEX_AIM_AT_L = "complex_aim_at_L"
+PLAN_PATHS = paths.PRIMITIVE_PATH_NAMES + (COMPLEX, COMPLEX_AIM_AT_L)
+DIVISION_PATHS = ("circle", "square")  # Table IV
+PDQ, IJ, DIV = ("pdq", "subtraction"), ("ij", "subtraction"), ("pdq", "division")
+PLOT_POINTS = 1500  # path points kept per path for the plots
+
+
+@dataclass(frozen=True)
+class PaperConfig:
+    """What `pdq-bench paper` runs.
+
+    Attributes:
+        sections: Robots to evaluate, by number of 55 mm sections.
+        step_mm: Path point spacing, mm (the paper: 0.01).
+        evaluation: Repetitions, time cap and feasibility tolerances.
+        aim_at_repetitions: Repetitions of ``complex_aim_at_L`` (its errors repeat exactly).
+        aim_at_sections: Robots on which ``complex_aim_at_L`` runs; None: every robot. Its
+            infeasible steps are slow (the solver retries each through sub-targets).
+        density: Settings of the Fig. 3 map; None skips it.
+        density_sections: Robot of the Fig. 3 map (the paper: 3).
+        label: "full" or "quick", for the report.
+    """
+
+    sections: tuple[int, ...] = tuple(range(3, 13))
+    step_mm: float = 0.01
+    evaluation: ev.EvaluationOptions = field(default_factory=ev.EvaluationOptions)
+    aim_at_repetitions: int = 1
+    aim_at_sections: tuple[int, ...] | None = None
+    density: DensityOptions | None = field(default_factory=DensityOptions)
+    density_sections: int = 3
+    label: str = "full"
+
+
+QUICK = PaperConfig(sections=(3, 4, 5, 6, 7), step_mm=0.5,
+                    evaluation=ev.EvaluationOptions(repetitions=2, time_cap_s=20.0, warmup_steps=50),
+                    aim_at_sections=(3,),
+                    density=DensityOptions(grid_points=17, starts=6, samples=100_000), label="quick")
+
+
+@dataclass(frozen=True)
+class PaperResults:
+    """Everything the report needs.
+
+    Attributes:
+        config: What was run.
+        runs: One record per run (CSV rows).
+        summaries: One per (method, constraint, sections, path).
+        backbones: (sections, path, method, constraint) -> sampled configurations, rad.
+        path_points: (sections, path) -> (<= PLOT_POINTS, 3) path positions, mm.
+        density: The Fig. 3 map, or None.
+        build_seconds: sections -> time to build or load the compiled solver, s.
+        solver_keys: sections -> cache key of the compiled solver (identifies its source code).
+        elapsed_s: Wall-clock time of the whole evaluation, s.
+        machine: Where it ran (platform, CPU count, git revision).
+    """
+
+    config: PaperConfig
+    runs: tuple[ev.RunRecord, ...]
+    summaries: tuple[ev.Summary, ...]
+    backbones: dict
+    path_points: dict
+    density: DensityMap | None
+    build_seconds: dict
+    solver_keys: dict
+    elapsed_s: float
+    machine: dict
+
+
+def variants_for(path_name: str) -> tuple[tuple[str, str], ...]:
+    """(method, constraint) pairs run on a path."""
+    if path_name == COMPLEX_AIM_AT_L:
+        return (PDQ,)
+    if path_name in DIVISION_PATHS:
+        return (PDQ, IJ, DIV)
+    return (PDQ, IJ)
+
+
+def build_path(path_name: str, total_length_mm: float, step_mm: float) -> paths.TargetPath:
+    """The target path of a plan entry (see the module docstring for the two complex paths)."""
+    if path_name == COMPLEX:
+        return paths.complex_path(total_length_mm, step_mm, aim_point_mm=(0.0, 0.0, 0.0),
+                                  point_away_from_aim=True)
+    if path_name == COMPLEX_AIM_AT_L:
+        return paths.complex_path(total_length_mm, step_mm)  # aims at (0, 0, L)
+    return paths.make_path(path_name, total_length_mm, step_mm)
+
+
+def plan_paths(config: PaperConfig, sections: int) -> tuple[str, ...]:
+    """The paths run on the robot of ``sections`` sections."""
+    if config.aim_at_sections is None or sections in config.aim_at_sections:
+        return PLAN_PATHS
+    return tuple(p for p in PLAN_PATHS if p != COMPLEX_AIM_AT_L)
+
+
+def _repetitions(config: PaperConfig, path_name: str) -> int:
+    if path_name == COMPLEX_AIM_AT_L:
+        return min(config.aim_at_repetitions, config.evaluation.repetitions)
+    return config.evaluation.repetitions
+
+
+def planned_steps(config: PaperConfig) -> int:
+    """Solver calls the path runs will make (for the progress bar); builds the paths to count."""
+    total = 0
+    for n in config.sections:
+        for name in plan_paths(config, n):
+            steps = len(build_path(name, uniform_robot(n).total_length_mm, config.step_mm))
+            total += steps * len(variants_for(name)) * _repetitions(config, name)
+    return total
+
+
+def _solvers(robot: RobotModel) -> tuple[dict, float]:
+    begin = time.perf_counter()
+    first = IkSolver(robot, SolverOptions(method="pdq", constraint="subtraction"))
+    solvers = {PDQ: first,
+               IJ: IkSolver(robot, SolverOptions(method="ij"), build=first.build_info),
+               DIV: IkSolver(robot, SolverOptions(method="pdq", constraint="division"),
+                             build=first.build_info)}
+    return solvers, time.perf_counter() - begin
+
+
+def _run_path(solvers: dict, n: int, name: str, path: paths.TargetPath, config: PaperConfig,
+              bar: ProgressBar, store: dict) -> None:
+    """All repetitions of every variant on one path, interleaved; appends to ``store``."""
+    opts = config.evaluation
+    variants = variants_for(name)
+    for variant in variants:
+        ev.warm_up(solvers[variant], path, opts.warmup_steps)
+    runs: dict[tuple, list] = {v: [] for v in variants}
+    capped: set = set()
+    reps = _repetitions(config, name)
+    for rep in range(reps):
+        for variant in variants:
+            if variant in capped:
+                continue  # a run that hit the time cap is not repeated: it is "did not converge"
+            bar.note(f"{n} sections, {name}, {variant[0]}/{variant[1]}, repetition {rep + 1}/{reps}")
+            trace = ev.track_path(solvers[variant], path, opts.time_cap_s)
+            label = ev.RunLabel(variant[0], variant[1], n, name, rep)
+            runs[variant].append(ev.summarise(trace, path, label, opts))
+            if rep == 0:
+                store["backbones"][(n, name) + variant] = ev.backbone_sample(trace, opts.backbone_samples)
+            if not trace.completed:
+                capped.add(variant)
+            bar.advance(len(path) * (reps - rep if not trace.completed else 1))
+    for variant in variants:
+        store["runs"].extend(runs[variant])
+        store["summaries"].append(ev.fold_runs(runs[variant], opts.time_cap_s))
+
+
+def _git_revision() -> str:
+    try:
+        root = Path(__file__).resolve().parents[2]
+        rev = subprocess.run(["git", "-C", str(root), "describe", "--always", "--dirty"],
+                             capture_output=True, text=True, timeout=10)
+        return rev.stdout.strip() or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def machine_info(load_at_start: tuple[float, ...]) -> dict:
+    """Platform, Python, CPU count, git revision and load averages (1 min) of this run."""
+    return {"platform": platform.platform(), "python": platform.python_version(),
+            "processor": platform.processor() or platform.machine(), "cpus": os.cpu_count(),
+            "git": _git_revision(), "numpy": np.__version__,
+            "load_average_start": load_at_start[0], "load_average_end": _load()[0]}
+
+
+def _load() -> tuple[float, ...]:
+    try:
+        return os.getloadavg()
+    except OSError:
+        return (float("nan"),) * 3
+
+
+def run_plan(config: PaperConfig, bar: ProgressBar | None = None) -> PaperResults:
+    """Runs the whole evaluation.
+
+    Args:
+        config: What to run.
+        bar: Progress bar; a disabled one by default.
+    """
+    begin, load_at_start = time.perf_counter(), _load()
+    density_units = (config.density.grid_points ** 2 * config.density.starts
+                     if config.density else 0)
+    bar = bar or ProgressBar(1, enabled=False)
+    bar.total = float(planned_steps(config) + density_units)
+    store: dict = {"runs": [], "summaries": [], "backbones": {}, "path_points": {}}
+    build_seconds, keys = {}, {}
+    for n in config.sections:
+        bar.note(f"{n} sections: building or loading the compiled solver")
+        robot = uniform_robot(n)
+        solvers, build_seconds[n] = _solvers(robot)
+        keys[n] = solvers[PDQ].build_info.key
+        for name in plan_paths(config, n):
+            path = build_path(name, robot.total_length_mm, config.step_mm)
+            keep = np.unique(np.linspace(0, len(path) - 1, PLOT_POINTS).round().astype(int))
+            store["path_points"][(n, name)] = path.positions_mm[keep].copy()
+            _run_path(solvers, n, name, path, config, bar, store)
+    density = None
+    if config.density is not None:
+        bar.note(f"Fig. 3 map: {config.density.grid_points}^2 points x {config.density.starts} starts")
+        density = feasible_solution_density(
+            uniform_robot(config.density_sections), config.density,
+            progress=lambda points: bar.advance(points * config.density.starts, "Fig. 3 map"))
+    return PaperResults(config, tuple(store["runs"]), tuple(store["summaries"]), store["backbones"],
+                        store["path_points"], density, build_seconds, keys,
+                        time.perf_counter() - begin, machine_info(load_at_start))

@@ -1,0 +1,139 @@
+"""`pdq-bench solver`: per-solve timing along the paper's circle, PDQ and IJ side by side.
+
+Each pass resets the solver to the paper's first guess (0.01 rad) and tracks the whole circle
+(radius 12% of L at 90% height, tip along Z0) through the public Python API, timing every call.
+Passes of the methods alternate, so both see the same machine state.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from pdqik.bench.paper.metrics import percentiles_us
+from pdqik.common.target_paths import circle
+from pdqik.server.core.robot import uniform_robot
+from pdqik.server.core.solver import IkSolver, SolverOptions, SolveStatus
+
+DEFAULT_SECTIONS = tuple(range(3, 13))
+
+
+@dataclass(frozen=True)
+class SolverBenchRecord:
+    """One method on one robot, pooled over all passes (times in us, errors in mm / rad)."""
+
+    method: str
+    sections: int
+    steps: int
+    passes: int
+    tol_constraint: float
+    p50_us: float
+    p99_us: float
+    max_us: float
+    hz: float
+    iterations_mean: float
+    converged_fraction: float
+    tip_error_mm_max: float
+    tip_error_mm_mean: float
+    orientation_error_rad_max: float
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Flags of `pdq-bench solver`."""
+    p.add_argument("--sections", type=int, nargs="+", default=list(DEFAULT_SECTIONS), metavar="N",
+                   help="robots to time: N sections of 55 mm, 100 deg (default: 3 to 12)")
+    p.add_argument("--methods", nargs="+", default=["pdq", "ij"], choices=["pdq", "ij"],
+                   help="methods to time in the same run (default: both)")
+    p.add_argument("--step-mm", type=float, default=0.01, help="path step, mm (default: the paper's 0.01)")
+    p.add_argument("--passes", type=int, default=5, help="passes over the circle per method (default: 5)")
+    p.add_argument("--tolerance-sweep", action="store_true",
+                   help="also time PDQ on the first robot with constraint tolerances 1e-8 and 1e-10 mm "
+                        "(what a tighter tolerance costs)")
+    p.add_argument("--json", type=Path, metavar="PATH", help="also write the records as a JSON list to PATH")
+
+
+def _one_pass(solver: IkSolver, poses: np.ndarray, times_ns: np.ndarray, out: np.ndarray) -> float:
+    """Tracks the path once from the first guess; returns the wall time of the pass, s."""
+    solve, clock = solver.solve, time.perf_counter_ns
+    solver.reset()
+    start = time.perf_counter()
+    for k in range(len(poses)):
+        t0 = clock()
+        r = solve(poses[k])
+        times_ns[k] = clock() - t0
+        out[k] = (r.status, r.position_error_mm, r.orientation_error_rad, r.iterations)
+    return time.perf_counter() - start
+
+
+def _bench(configs: list[tuple[str, int, SolverOptions]], step_mm: float, passes: int) -> list[SolverBenchRecord]:
+    """Times every (label, sections, options), alternating their passes."""
+    solvers, paths, data = [], [], []
+    for _, n, opts in configs:
+        robot = uniform_robot(n)
+        solvers.append(IkSolver(robot, opts))
+        paths.append(np.ascontiguousarray(circle(robot.total_length_mm, step_mm).poses()))
+        data.append(([], [], []))
+    total = passes * len(configs)
+    for k in range(passes):
+        for i, solver in enumerate(solvers):
+            times = np.empty(len(paths[i]), dtype=np.int64)
+            out = np.empty((len(paths[i]), 4))
+            wall = _one_pass(solver, paths[i], times, out)
+            data[i][0].append(times)
+            data[i][1].append(out)
+            data[i][2].append(wall)
+            print(f"\r  pass {k * len(configs) + i + 1}/{total}", end="", file=sys.stderr, flush=True)
+    print(file=sys.stderr)
+    return [_record(cfg, paths[i], *data[i], passes) for i, cfg in enumerate(configs)]
+
+
+def _record(cfg, path, times, outs, walls, passes) -> SolverBenchRecord:
+    label, n, opts = cfg
+    t_us = np.concatenate(times) / 1e3
+    o = np.concatenate(outs)
+    pc = percentiles_us(t_us)
+    return SolverBenchRecord(
+        method=label, sections=n, steps=len(path), passes=passes, tol_constraint=opts.tol_constraint,
+        p50_us=pc["p50"], p99_us=pc["p99"], max_us=pc["max"], hz=float(len(path) / np.median(walls)),
+        iterations_mean=float(o[:, 3].mean()), converged_fraction=float(np.mean(o[:, 0] == SolveStatus.OK)),
+        tip_error_mm_max=float(o[:, 1].max()), tip_error_mm_mean=float(o[:, 1].mean()),
+        orientation_error_rad_max=float(o[:, 2].max()))
+
+
+def _print_table(records: list[SolverBenchRecord]) -> None:
+    head = (f"{'method':<8}{'n':>3}{'tol':>7}{'steps':>8}{'p50 us':>9}{'p99 us':>9}{'max us':>9}{'kHz':>8}"
+            f"{'iter':>6}{'conv':>7}{'tip max mm':>12}{'tip mean mm':>12}{'ori max rad':>12}")
+    print(head)
+    for r in records:
+        print(f"{r.method:<8}{r.sections:>3}{r.tol_constraint:>7.0e}{r.steps:>8}{r.p50_us:>9.2f}{r.p99_us:>9.2f}{r.max_us:>9.1f}"
+              f"{r.hz / 1e3:>8.1f}{r.iterations_mean:>6.2f}{r.converged_fraction:>7.3f}"
+              f"{r.tip_error_mm_max:>12.2e}{r.tip_error_mm_mean:>12.2e}{r.orientation_error_rad_max:>12.2e}")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Runs the benchmark; prints the table and writes --json."""
+    if args.step_mm <= 0 or args.passes < 1 or any(n < 1 for n in args.sections):
+        print("pdq-bench solver: --step-mm must be > 0, --passes >= 1, --sections >= 1", file=sys.stderr)
+        return 2
+    records: list[SolverBenchRecord] = []
+    for n in args.sections:
+        configs = [(m, n, SolverOptions(method=m)) for m in args.methods]
+        print(f"{n} sections: building/loading solvers, then {args.passes} passes each", file=sys.stderr)
+        records += _bench(configs, args.step_mm, args.passes)
+    if args.tolerance_sweep:
+        n = args.sections[0]
+        # method stays "pdq": the records tell the tolerances apart by tol_constraint
+        configs = [("pdq", n, SolverOptions(tol_constraint=t)) for t in (1e-6, 1e-8, 1e-10)]
+        records += _bench(configs, args.step_mm, args.passes)
+    _print_table(records)
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps([asdict(r) for r in records], indent=2))
+        print(f"wrote {args.json}", file=sys.stderr)
+    return 0

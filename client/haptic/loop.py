@@ -1,0 +1,150 @@
+"""The haptic-device loop: read the device, publish the target, take the newest solution,
+compute the force, write it to the device — on its own fixed-rate schedule (default 1 kHz).
+
+`pdq-haptic` is the entry point (see cli module haptic_cli); this module holds the loop.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pdqik.common.clock import DEFAULT_SPIN_US, PeriodicSchedule  # no casadi behind this import
+
+from pdqik.client.connection import RobotClient
+from pdqik.client.haptic.devices import HapticDevice
+from pdqik.client.haptic.force import ZERO_N, SpringLaw
+from pdqik.client.timing import tail_percentiles_us
+
+_NS = 1_000_000_000
+
+
+@dataclass(frozen=True)
+class HapticSettings:
+    """Loop settings.
+
+    Attributes:
+        rate_hz: Loop rate, Hz.
+        seconds: Stop after this long, s (None: when the device finishes, or on Ctrl-C).
+        spring: The force law.
+        spin_us: Busy-wait before each deadline, us.
+        line_every_s: Live line period on stderr, s (0: none).
+        drain_s: After the last tick, wait this long for outstanding solutions, s.
+    """
+
+    rate_hz: float = 1000.0
+    seconds: float | None = None
+    spring: SpringLaw = field(default_factory=SpringLaw)
+    spin_us: float = DEFAULT_SPIN_US
+    line_every_s: float = 1.0
+    drain_s: float = 0.2
+
+
+@dataclass(frozen=True)
+class HapticSummary:
+    """What one run measured (times us, forces N)."""
+
+    ticks: int
+    duration_s: float
+    rate_hz: float
+    sent: int
+    answered: int
+    superseded: int
+    lost: int
+    answered_fraction: float
+    deadline_missed: int
+    not_ok: int
+    round_trip_us: dict
+    tick_lateness_us: dict
+    force_max_n: float
+    force_mean_n: float
+    zero_force_ticks: int
+    stale_ticks: int
+    server_absent_ticks: int
+
+
+class HapticLoop:
+    """Runs a device against a robot client."""
+
+    def __init__(self, client: RobotClient, device: HapticDevice, settings: HapticSettings) -> None:
+        self.client, self.device, self.settings = client, device, settings
+        self.forces: list[float] = []
+        self.lateness_ns: list[int] = []
+        self.stale = self.absent = 0
+        self._stopped = False
+
+    def stop(self) -> None:
+        """Ends the loop at the next tick (safe from a signal handler)."""
+        self._stopped = True
+
+    def run(self) -> HapticSummary:
+        """Runs until the device finishes, seconds elapse, or stop(); zero force on the way out."""
+        s = self.settings
+        sched = PeriodicSchedule(s.rate_hz)
+        spin_ns = int(s.spin_us * 1e3)
+        start = sched.next_deadline_ns
+        next_line = start + int(s.line_every_s * _NS) if s.line_every_s > 0 else None
+        try:
+            while not self._stopped:
+                self.lateness_ns.append(sched.wait(spin_ns, yield_gil=True))
+                now = time.monotonic_ns()
+                t_s = (now - start) / _NS
+                if s.seconds is not None and t_s >= s.seconds:
+                    break
+                if not self._tick(t_s, now):
+                    break
+                if next_line is not None and now >= next_line:
+                    next_line += int(s.line_every_s * _NS)
+                    print("\r" + self.live_line(t_s), end="", file=sys.stderr, flush=True)
+        finally:
+            self.device.write_force(ZERO_N)
+        if next_line is not None:
+            print(file=sys.stderr)
+        time.sleep(s.drain_s)
+        return self.summary((time.monotonic_ns() - start) / _NS)
+
+    def _tick(self, t_s: float, now_ns: int) -> bool:
+        pose = self.device.read_pose(t_s)
+        if pose is None:
+            return False
+        self.client.send_target(pose)
+        force = ZERO_N
+        present = self.client.server_present
+        sol = self.client.latest_solution()
+        if sol is None or not present:
+            self.absent += not present
+        else:
+            age_s = (now_ns - sol.round_trip.client_receive_ns) / _NS
+            self.stale += age_s > self.settings.spring.stale_after_s
+            force = self.settings.spring.force_n(pose.position_mm, sol.tip_position_mm, age_s, present)
+        self.device.write_force(force)
+        self.forces.append((force[0] ** 2 + force[1] ** 2 + force[2] ** 2) ** 0.5)
+        return True
+
+    def live_line(self, t_s: float) -> str:
+        """One compact status line: rate, round trip p50/p99, misses, force."""
+        rt = self.client.round_trips.percentiles_us()
+        sol = self.client.latest_solution()
+        miss = self.client.deadline_missed
+        f = self.forces[-1] if self.forces else 0.0
+        where = "server absent" if not self.client.server_present else f"err {sol.position_error_mm:.2e} mm" if sol else "waiting"
+        return (f"t {t_s:6.1f} s  {len(self.forces) / max(t_s, 1e-9):7.1f} Hz  rt p50 {rt['p50']:6.0f} us "
+                f"p99 {rt['p99']:6.0f} us  missed {miss}  force {f:5.2f} N  {where}   ")
+
+    def summary(self, duration_s: float) -> HapticSummary:
+        """The run's figures."""
+        acc = self.client.accounting()
+        pc = tail_percentiles_us(np.array(self.lateness_ns, dtype=float) / 1e3)
+        forces = np.array(self.forces) if self.forces else np.zeros(1)
+        ticks = len(self.forces)
+        return HapticSummary(
+            ticks=ticks, duration_s=duration_s, rate_hz=ticks / duration_s if duration_s > 0 else 0.0,
+            sent=acc["sent"], answered=acc["answered"], superseded=acc["superseded"], lost=acc["lost"],
+            answered_fraction=acc["answered"] / acc["sent"] if acc["sent"] else 0.0,
+            deadline_missed=self.client.deadline_missed, not_ok=self.client.not_ok,
+            round_trip_us=self.client.round_trips.percentiles_us(), tick_lateness_us=pc,
+            force_max_n=float(forces.max()), force_mean_n=float(forces.mean()),
+            zero_force_ticks=int(np.sum(forces == 0.0)), stale_ticks=self.stale, server_absent_ticks=self.absent)

@@ -1,0 +1,1 @@
+"""`pdq-loadtest`: K paced clients against N robots with closed accounting."""

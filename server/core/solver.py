@@ -1,0 +1,347 @@
+"""The PDQ inverse-kinematics solver (section II-B/C of Wild et al.) and the IJ baseline, both
+compiled: Python only fills preallocated buffers and makes one ctypes call per target.
+
+    robot = load_robot("robots/paper3.toml")
+    solver = IkSolver(robot)                 # builds or loads the compiled solver
+    result = solver.solve(Pose((19.8, 0.0, 148.5)))
+    result.status, result.theta_rad, result.position_error_mm
+
+Each solve is warm-started from the previous solution (the first from 0.01 rad for every angle)
+and its cost keeps the new configuration close to that previous one (Eq. 9-11).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import struct
+from dataclasses import dataclass
+from enum import IntEnum
+from typing import Sequence
+
+import numpy as np
+
+from pdqik.proto.pose import Pose
+
+from pdqik.server.core.codegen import BuildInfo, build_library
+from pdqik.server.core.errors import InvalidConfigurationError, InvalidPoseError, SolverBuildError, SolverOptionsError
+from pdqik.server.core.layout import OUTPUT_EXTRA, OUTPUT_OFFSET, PARAMETERS, STATE_EXTRA, expected_layout
+from pdqik.server.core.robot import RobotModel
+
+INITIAL_GUESS_RAD = 0.01  # the paper's first guess for every angle
+METHODS = ("pdq", "ij")
+CONSTRAINTS = ("subtraction", "division")
+_MODE = {("pdq", "subtraction"): 0, ("pdq", "division"): 1, ("ij", "subtraction"): 2, ("ij", "division"): 2}
+
+
+class SolveStatus(IntEnum):
+    """Outcome of one solve (mirrored on the wire by the server)."""
+
+    OK = 0  # converged within the tolerances
+    AT_BOUND = 1  # best configuration with a bending limit active: the limits keep the target out of reach
+    UNREACHABLE = 2  # best configuration within the limits; no step reduces the residual further
+    NOT_CONVERGED = 3  # the iteration cap was reached first
+    INVALID_NUMBER = 4  # target had NaN or inf (public API: raised as InvalidPoseError)
+    INVALID_QUATERNION = 5  # quaternion norm outside tolerance (public API: raised)
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """Solver settings; defaults are the paper's (optimality 5e-5, step 5e-4, constraint 1e-6).
+
+    Attributes:
+        method: "pdq" (Eq. 9-12) or "ij" (pseudo-inverse Jacobian on the pose error).
+        constraint: "subtraction" (Eq. 12) or "division" (Eq. 15-16); PDQ only.
+        tol_constraint: Largest constraint residual accepted, mm: the rows are the vector parts of
+            the dual part (half the position error, mm) and of the real part scaled by the robot
+            length L (about half the rotation error times L, mm); IJ uses the same units.
+        tol_step_rad: Converged when the next step is at most this long (max norm), rad.
+        tol_optimality: Converged when |W p| (the projected cost gradient) is at most this.
+        max_iterations: SQP steps per target before NOT_CONVERGED.
+        weight_theta: Cost weight of (delta theta)^2 (Eq. 11: 0.5).
+        weight_phi: Cost weight of (delta phi)^2 (Eq. 11: 1.0).
+        max_step_rad: Longest step per iteration, rad: keeps far first targets from overshooting.
+        quaternion_norm_tolerance: | |q| - 1 | allowed before a target is rejected; within it q is normalised.
+        regularisation: Relative damping of the KKT system, raised automatically when singular.
+        max_backtracks: Halvings of a step that does not reduce the merit before giving up.
+        continuation_steps: When a target is not reached from the warm start (a jump rather than a
+            path), it is approached again through this many sub-targets on the straight path from
+            the warm start's tip pose; 0 or 1 turns this fallback off.
+        max_evaluations: Budget of model evaluations per solve, continuation included, which bounds
+            its time (a line search may overrun it by max_backtracks + 2); 0 = no budget. When it
+            is spent the best point so far is returned as NOT_CONVERGED.
+    """
+
+    method: str = "pdq"
+    constraint: str = "subtraction"
+    tol_constraint: float = 1e-6
+    tol_step_rad: float = 5e-4
+    tol_optimality: float = 5e-5
+    max_iterations: int = 100
+    weight_theta: float = 0.5
+    weight_phi: float = 1.0
+    max_step_rad: float = 0.5
+    quaternion_norm_tolerance: float = 1e-3
+    regularisation: float = 1e-12
+    max_backtracks: int = 12
+    continuation_steps: int = 16
+    max_evaluations: int = 0
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise SolverOptionsError(f"method = {self.method!r}, allowed {METHODS}")
+        if self.constraint not in CONSTRAINTS:
+            raise SolverOptionsError(f"constraint = {self.constraint!r}, allowed {CONSTRAINTS}")
+        for name in ("tol_constraint", "tol_step_rad", "tol_optimality", "weight_theta", "weight_phi",
+                     "max_step_rad", "quaternion_norm_tolerance"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (0.0 < v < math.inf):
+                raise SolverOptionsError(f"{name} = {v!r}, allowed a finite number > 0")
+        if not isinstance(self.regularisation, (int, float)) or not 0.0 <= self.regularisation < 1.0:
+            raise SolverOptionsError(f"regularisation = {self.regularisation!r}, allowed [0, 1)")
+        for name, high in (("max_iterations", 100_000), ("max_backtracks", 60), ("continuation_steps", 1000),
+                           ("max_evaluations", 10_000_000)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= high:
+                raise SolverOptionsError(f"{name} = {v!r}, allowed an integer in [0, {high}]")
+
+    def as_params(self) -> list[float]:
+        """The C driver's parameter vector, in the order of layout.PARAMETERS."""
+        values = {name: getattr(self, name) for name in PARAMETERS if name != "mode"}
+        values["mode"] = _MODE[(self.method, self.constraint)]
+        return [float(values[name]) for name in PARAMETERS]
+
+
+# Offsets of the output row after the configuration (layout.OUTPUT_FIELDS).
+_Q, _TIP = OUTPUT_OFFSET["tip_dq"], OUTPUT_OFFSET["tip_position_mm"]
+_RES, _POS, _ORI = OUTPUT_OFFSET["residual"], OUTPUT_OFFSET["position_error_mm"], OUTPUT_OFFSET["orientation_error_rad"]
+_ITER, _EVALS, _MASK = OUTPUT_OFFSET["iterations"], OUTPUT_OFFSET["evaluations"], OUTPUT_OFFSET["at_bound_mask"]
+
+
+@dataclass(frozen=True, slots=True)
+class IkResult:
+    """The configuration found for one target and how good it is.
+
+    It holds the solver's output buffer as one immutable tuple and reads the named values from it
+    on access, so that building a result costs well under a microsecond on the hot path.
+
+    Attributes:
+        status: SolveStatus.OK when converged; otherwise the best configuration within the limits.
+        values: The raw output row (layout.OUTPUT_FIELDS); use the properties below.
+    """
+
+    status: SolveStatus
+    values: tuple[float, ...]
+
+    @property
+    def _nx(self) -> int:
+        return len(self.values) - OUTPUT_EXTRA
+
+    @property
+    def theta_rad(self) -> tuple[float, ...]:
+        """Bending angle per section, base to tip, rad (|theta_i| <= its bending limit)."""
+        return self.values[0:self._nx:2]
+
+    @property
+    def phi_rad(self) -> tuple[float, ...]:
+        """Bending-plane angle per section, rad, in (-pi, pi]."""
+        return self.values[1:self._nx:2]
+
+    def configuration(self) -> tuple[float, ...]:
+        """Flat (theta_1, phi_1, ..., theta_n, phi_n), rad."""
+        return self.values[0:self._nx]
+
+    @property
+    def tip_dq(self) -> tuple[float, ...]:
+        """Achieved tip dual quaternion (8)."""
+        return self.values[self._nx + _Q:self._nx + _Q + 8]
+
+    @property
+    def tip_position_mm(self) -> tuple[float, float, float]:
+        """Achieved tip position, mm."""
+        return self.values[self._nx + _TIP:self._nx + _TIP + 3]  # type: ignore[return-value]
+
+    @property
+    def tip_orientation_wxyz(self) -> tuple[float, float, float, float]:
+        """Achieved tip orientation, unit quaternion (w, x, y, z)."""
+        return self.values[self._nx + _Q:self._nx + _Q + 4]  # type: ignore[return-value]
+
+    @property
+    def residual(self) -> float:
+        """Largest constraint residual at the solution (units: see SolverOptions.tol_constraint)."""
+        return self.values[self._nx + _RES]
+
+    @property
+    def position_error_mm(self) -> float:
+        """Distance from the achieved to the target tip position, mm."""
+        return self.values[self._nx + _POS]
+
+    @property
+    def orientation_error_rad(self) -> float:
+        """Angle of the rotation from the achieved to the target orientation, rad."""
+        return self.values[self._nx + _ORI]
+
+    @property
+    def iterations(self) -> int:
+        """SQP steps taken."""
+        return int(self.values[self._nx + _ITER])
+
+    @property
+    def evaluations(self) -> int:
+        """Model evaluations (each: pose, constraints and Jacobian)."""
+        return int(self.values[self._nx + _EVALS])
+
+    @property
+    def at_bound_mask(self) -> int:
+        """Bit i set when section i ends at its bending limit."""
+        return int(self.values[self._nx + _MASK])
+
+    @property
+    def converged(self) -> bool:
+        """True when status is OK."""
+        return self.status == SolveStatus.OK
+
+    def __repr__(self) -> str:
+        return (f"IkResult(status={self.status.name}, theta_rad={self.theta_rad}, phi_rad={self.phi_rad}, "
+                f"position_error_mm={self.position_error_mm:.3g}, "
+                f"orientation_error_rad={self.orientation_error_rad:.3g}, residual={self.residual:.3g}, "
+                f"iterations={self.iterations}, at_bound_mask={self.at_bound_mask})")
+
+
+_STATUS = tuple(SolveStatus)
+
+
+class IkSolver:
+    """A compiled PDQ (or IJ) solver for one robot, warm-started from its previous solution.
+
+    Not thread-safe: give each thread its own solver (they may share the compiled library).
+
+    Args:
+        robot: The robot model.
+        options: Solver settings; SolverOptions() gives the paper's.
+        build: A library already built for this robot (normally left None: built or loaded here).
+    """
+
+    def __init__(self, robot: RobotModel, options: SolverOptions | None = None,
+                 build: BuildInfo | None = None) -> None:
+        self.robot = robot
+        self.options = options or SolverOptions()
+        self.build_info = build or build_library(robot)
+        self._lib = ctypes.CDLL(str(self.build_info.library_path))
+        n = robot.n_sections
+        self._nx = 2 * n
+        layout = (ctypes.c_long * 10)()
+        self._lib.pdq_layout(layout)
+        expected = expected_layout(n)
+        if list(layout) != expected:
+            raise SolverBuildError(f"compiled solver layout {list(layout)} does not match {expected}; "
+                                   "delete the solver cache folder and start again")
+        self._params = (ctypes.c_double * len(PARAMETERS))(*self.options.as_params())
+        self._target = (ctypes.c_double * 7)()
+        self._target_view = np.frombuffer(self._target, dtype=np.float64)
+        self._pack = struct.Struct("7d").pack_into  # the cheapest way from Python floats into the buffer
+        self._state = (ctypes.c_double * (self._nx + STATE_EXTRA))()
+        self._out = (ctypes.c_double * (self._nx + OUTPUT_EXTRA))()
+        self._unpack = struct.Struct(f"{self._nx + OUTPUT_EXTRA}d").unpack_from
+        fn = self._lib.pdq_solve
+        fn.argtypes = [ctypes.c_void_p] * 4
+        fn.restype = ctypes.c_int
+        self._call = fn
+        self._args = tuple(ctypes.addressof(b) for b in (self._params, self._target, self._state, self._out))
+        self._fk = self._lib.pdq_forward
+        self._fk.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+        self.reset()
+
+    # -- state -----------------------------------------------------------------------------------
+    def reset(self, configuration: Sequence[float] | None = None) -> None:
+        """Sets the warm start: the given configuration, or the paper's 0.01 rad for every angle.
+
+        Raises:
+            InvalidConfigurationError: wrong length, non-finite, or theta beyond its bending limit.
+        """
+        if configuration is None:
+            x = np.full(self._nx, INITIAL_GUESS_RAD)
+        else:
+            x = np.asarray(configuration, dtype=float).reshape(-1)
+            if x.shape != (self._nx,) or not np.all(np.isfinite(x)):
+                raise InvalidConfigurationError(
+                    f"configuration must be {self._nx} finite values (theta_1, phi_1, ...), got {x.tolist()}")
+            for i, limit in enumerate(self.robot.max_bending_rad()):
+                if abs(x[2 * i]) > limit:
+                    raise InvalidConfigurationError(
+                        f"theta_{i + 1} = {x[2 * i]:.6g} rad is outside [-{limit:.6g}, {limit:.6g}] rad")
+        self._state[0:self._nx] = x.tolist()
+        self._state[self._nx:self._nx + 8] = self.forward_dq(x).tolist()
+
+    @property
+    def configuration(self) -> tuple[float, ...]:
+        """The warm start (the last solution), flat (theta_1, phi_1, ...), rad."""
+        return tuple(self._state[0:self._nx])
+
+    def forward_dq(self, configuration: Sequence[float]) -> np.ndarray:
+        """Tip dual quaternion (8,) of a configuration, through the compiled model."""
+        x = (ctypes.c_double * self._nx)(*[float(v) for v in configuration])
+        q = (ctypes.c_double * 8)()
+        self._fk(ctypes.addressof(x), ctypes.addressof(q))
+        return np.array(q[:])
+
+    # -- solving ---------------------------------------------------------------------------------
+    def solve(self, target: Pose | Sequence[float] | np.ndarray) -> IkResult:
+        """Solves for one target pose, warm-started from the previous solution.
+
+        Args:
+            target: A Pose, or 7 numbers (x_mm, y_mm, z_mm, w, qx, qy, qz).
+
+        Raises:
+            InvalidPoseError: wrong shape, NaN/inf, or a quaternion norm outside 1 +/- tolerance.
+        """
+        status = self.solve_raw(target)
+        if status >= SolveStatus.INVALID_NUMBER:
+            raise self._invalid(status)
+        return self.result_of(status)
+
+    def result_of(self, status: int) -> IkResult:
+        """The IkResult of the last solve_raw, which returned ``status`` (a valid SolveStatus),
+        read from the output buffer (valid until the next solve of this solver)."""
+        return IkResult(_STATUS[status], self._unpack(self._out))
+
+    def solve_raw(self, target: Pose | Sequence[float] | np.ndarray) -> int:
+        """Solves into the preallocated output buffer and returns the status code (no exception
+        for a non-finite target: INVALID_NUMBER / INVALID_QUATERNION come back as codes).
+
+        Raises:
+            InvalidPoseError: the target does not have the shape of a pose.
+        """
+        try:
+            if type(target) is Pose:
+                p, o = target.position_mm, target.orientation_wxyz
+                if len(p) != 3 or len(o) != 4:
+                    raise ValueError
+                self._pack(self._target, 0, *p, *o)
+            elif type(target) is np.ndarray:
+                if target.shape != (7,):
+                    raise ValueError
+                self._target_view[:] = target
+            else:
+                values = tuple(target)
+                if len(values) != 7:
+                    raise ValueError
+                self._pack(self._target, 0, *values)
+        except (TypeError, ValueError, struct.error):
+            raise InvalidPoseError(
+                f"target must be a Pose or 7 numbers (x_mm, y_mm, z_mm, w, qx, qy, qz), got {target!r}") from None
+        return self._call(*self._args)
+
+    def raw_output(self) -> "ctypes.Array[ctypes.c_double]":
+        """The output buffer of the last solve_raw (layout.OUTPUT_FIELDS after the configuration)."""
+        return self._out
+
+    def _invalid(self, status: int) -> InvalidPoseError:
+        t = list(self._target)
+        if status == SolveStatus.INVALID_NUMBER:
+            return InvalidPoseError(f"target {t} has a NaN or infinite component; send finite numbers "
+                                      "(x_mm, y_mm, z_mm, w, qx, qy, qz)")
+        norm = math.sqrt(sum(v * v for v in t[3:7]))
+        tol = self.options.quaternion_norm_tolerance
+        return InvalidPoseError(f"target orientation {t[3:7]} has norm {norm:.6g}, outside 1 +/- {tol:g}; "
+                                  "send a unit quaternion (w, x, y, z)")

@@ -1,0 +1,152 @@
+"""The compiled codec of the two hot wire messages: Target in, Solution out (csrc/pdq_wire.c).
+
+Python protobuf cost 20-35 us per answered target on this machine (parse and validate the
+Target, gather the result, fill and serialize the Solution); the compiled codec does the
+same in a few microseconds, ctypes calls included. The Python decoder in proto/codec.py
+stays the authority: the compiled one only accepts (the canonical, valid Targets every
+client sends); whatever it does not accept is handed to the Python decoder, which accepts
+what protobuf accepts and names what is wrong. tests/test_wire_codec.py checks both
+against each other and against the generated protobuf classes.
+
+Not thread-safe: one codec per robot, used from the loop's thread.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import math
+import platform
+import struct
+from collections.abc import Sequence
+from importlib import resources
+
+from pdqik.proto.codec import QUATERNION_NORM_TOLERANCE, DecodedTarget
+from pdqik.proto.pose import Pose
+from pdqik.proto.version import PROTOCOL_VERSION
+
+from pdqik.server.core.codegen import CFLAGS, BuildInfo, c_compiler, compile_cached
+from pdqik.server.core.layout import c_defines
+from pdqik.server.core.robot import RobotModel
+
+#: No fused multiply-add: the decoder must normalise a quaternion to the same bits as Python.
+WIRE_CFLAGS = (*CFLAGS, "-ffp-contract=off")
+_SOURCE = "pdq_wire.c"
+_HEADER = struct.Struct("<Qqqqqqdd")  # pdqw_header
+_TARGET = struct.Struct("<Qq7d")  # pdqw_target
+_I64, _F64, _U64 = ctypes.c_int64, ctypes.c_double, ctypes.c_uint64
+_P = ctypes.c_void_p
+
+
+class _Robot(ctypes.Structure):
+    _fields_ = [("robot_id", ctypes.c_char_p), ("robot_id_len", _I64), ("n_sections", _I64),
+                ("cable_count", ctypes.POINTER(_I64)), ("radius_mm", ctypes.POINTER(_F64)),
+                ("cable_cos", ctypes.POINTER(_F64)), ("cable_sin", ctypes.POINTER(_F64)),
+                ("quat_tol", _F64), ("protocol_version", ctypes.c_uint32)]
+
+
+def wire_sources() -> dict[str, str]:
+    """The codec's files by name: pdq_wire.c and the solver's output layout it reads
+    (pdq_layout.h, written from pdqik.server.core.layout)."""
+    text = resources.files("pdqik.server.runtime").joinpath("csrc", _SOURCE).read_text(encoding="utf-8")
+    return {"pdq_layout.h": c_defines(), _SOURCE: text}
+
+
+def build_wire_library(force: bool = False) -> BuildInfo:
+    """The compiled codec (one library for every robot), compiled once and cached on disk."""
+    cc = c_compiler()
+    parts = [*wire_sources().values(), cc, " ".join(WIRE_CFLAGS), platform.machine()]
+    key = hashlib.sha256("\n".join(parts).encode()).hexdigest()[:20]
+    return compile_cached(f"pdq_wire_{key}.so", key, wire_sources, cc=cc, flags=WIRE_CFLAGS, force=force)
+
+
+def _bind(lib: ctypes.CDLL, name: str, argtypes: list, restype) -> ctypes._CFuncPtr:
+    fn = getattr(lib, name)
+    fn.argtypes, fn.restype = argtypes, restype
+    return fn
+
+
+class WireCodec:
+    """Decodes Targets and encodes Solutions for one robot in compiled code.
+
+    Args:
+        robot: The robot served (its id and tendon layout).
+        quaternion_tolerance: Allowed | |q| - 1 | of a target quaternion (the Python
+            decoder's QUATERNION_NORM_TOLERANCE unless told otherwise).
+    """
+
+    def __init__(self, robot: RobotModel,
+                 quaternion_tolerance: float = QUATERNION_NORM_TOLERANCE) -> None:
+        self.build_info = build_wire_library()
+        lib = ctypes.CDLL(str(self.build_info.library_path))
+        self._robot_id = robot.robot_id
+        self._id_bytes = robot.robot_id.encode("utf-8")
+        angles = [a for s in robot.sections for a in s.tendons.cable_angles_rad()]
+        # Kept as attributes: the C struct only points at them.
+        self._counts = (_I64 * robot.n_sections)(*(s.tendons.count for s in robot.sections))
+        self._radii = (_F64 * robot.n_sections)(*(s.tendons.radius_mm for s in robot.sections))
+        self._cos = (_F64 * max(1, len(angles)))(*(math.cos(a) for a in angles))
+        self._sin = (_F64 * max(1, len(angles)))(*(math.sin(a) for a in angles))
+        self._robot = _Robot(self._id_bytes, len(self._id_bytes), robot.n_sections, self._counts,
+                             self._radii, self._cos, self._sin, quaternion_tolerance,
+                             PROTOCOL_VERSION)
+        self._decode = _bind(lib, "pdqw_decode_target", [_P, ctypes.c_char_p, _I64, _P], ctypes.c_int)
+        self._encode = _bind(lib, "pdqw_encode_solution",
+                             [_P, _P, _P, _P, _I64, ctypes.c_char_p, _I64, _P, _I64], _I64)
+        self._capacity = _bind(lib, "pdqw_solution_capacity", [_P, _I64, _I64], _I64)
+        self._robot_ptr = ctypes.addressof(self._robot)
+        self._target = ctypes.create_string_buffer(_TARGET.size)
+        self._target_ptr = ctypes.addressof(self._target)
+        self._header = ctypes.create_string_buffer(_HEADER.size)
+        self._header_ptr = ctypes.addressof(self._header)
+        self._superseded = (_U64 * 64)()
+        self._buf_size = 0
+        self._grow(self._capacity(self._robot_ptr, 0, 0))
+
+    def _grow(self, size: int) -> None:
+        self._buf_size = max(size, 2 * self._buf_size)
+        self._buf = ctypes.create_string_buffer(self._buf_size)
+        self._buf_ptr = ctypes.addressof(self._buf)
+
+    def decode_target(self, data: bytes) -> DecodedTarget | None:
+        """The validated Target when the compiled decoder accepts ``data``, else None (then
+        proto.codec.decode_target decides: it accepts it or names what is wrong)."""
+        if self._decode(self._robot_ptr, data, len(data), self._target_ptr):
+            return None
+        seq, stamp, x, y, z, w, qx, qy, qz = _TARGET.unpack_from(self._target)
+        return DecodedTarget(self._robot_id, seq, stamp, Pose((x, y, z), (w, qx, qy, qz)),
+                             PROTOCOL_VERSION)
+
+    def encode_solution(self, output: ctypes.Array, target: DecodedTarget, receive_ns: int,
+                        send_ns: int, status: int, solve_status: int, solve_time_us: float,
+                        deadline_us: float, superseded: Sequence[int] = (),
+                        message: str = "") -> bytes:
+        """The serialized Solution answering ``target`` from a solver's output buffer.
+
+        Args:
+            output: IkSolver.raw_output() after its solve (configuration, tip, errors).
+            target: The target answered (sequence and client time are echoed).
+            receive_ns: When the target was taken in, server monotonic ns.
+            send_ns: The send stamp, server monotonic ns.
+            status: The wire status for the client.
+            solve_status: The solver's own outcome, as a wire status.
+            solve_time_us: Solver wall time, us.
+            deadline_us: The target's time budget, us.
+            superseded: Sequences of the older targets skipped for this one.
+            message: Detail when status is not OK.
+        """
+        _HEADER.pack_into(self._header, 0, target.sequence, target.client_send_time_ns,
+                          receive_ns, send_ns, status, solve_status, solve_time_us, deadline_us)
+        n_sup = len(superseded)
+        if n_sup:
+            if n_sup > len(self._superseded):
+                self._superseded = (_U64 * (2 * n_sup))()
+            self._superseded[:n_sup] = superseded
+        text = message.encode("utf-8") if message else b""
+        size = self._encode(self._robot_ptr, self._header_ptr, output, self._superseded, n_sup,
+                            text, len(text), self._buf_ptr, self._buf_size)
+        if size < 0:  # a long superseded list or message: grow once and write again
+            self._grow(self._capacity(self._robot_ptr, n_sup, len(text)))
+            size = self._encode(self._robot_ptr, self._header_ptr, output, self._superseded,
+                                n_sup, text, len(text), self._buf_ptr, self._buf_size)
+        return ctypes.string_at(self._buf_ptr, size)

@@ -1,0 +1,354 @@
+"""A single-producer single-consumer ring of fixed-size frame records in shared memory.
+
+The server loop writes one record per answered target (a *frame*); the viewer's logger
+process reads every record written since its last read as one numpy batch. The loop never
+waits: when the reader has fallen a whole ring behind, ``FrameWriter.write`` drops the
+frame, counts it in the shared header and returns False.
+
+Layout of the segment: a 192-byte header, then ``capacity`` records of
+``frame_dtype(max_sections, max_cables)``. The producer alone writes ``head`` and
+``dropped``, the consumer alone ``tail`` and ``done``, each in its own 64-byte line so
+that the two processes do not share a cache line they both write. A record is published
+by writing its ``stamp`` (its sequence number + 1) and then ``head``; x86-64 keeps stores
+in order, and the reader still checks every stamp and stops at the first one not yet
+written, so a record is never read half-written.
+
+Writing costs one ``struct.pack_into`` of the whole record (a Struct precompiled per
+robot), no numpy call: see ``python -m pdqik.bench.viewer`` for the figures.
+"""
+
+from __future__ import annotations
+
+import os
+import struct
+from collections.abc import Sequence
+from dataclasses import dataclass
+from multiprocessing import shared_memory
+from typing import NamedTuple
+
+import numpy as np
+
+from pdqik.server.core.robot import MAX_CABLES_PER_SECTION, MAX_SECTIONS
+from pdqik.server.viewer.errors import ViewerError
+
+MAGIC = 0x676E6972_6B716470  # b"pdqkring" little-endian
+VERSION = 1
+HEADER_BYTES = 192
+MAX_CAPACITY = 1 << 22  # frames; 4 M frames of a 32-section robot is ~3 GiB, far past any use
+MAX_CABLES = MAX_SECTIONS * MAX_CABLES_PER_SECTION
+POSE_VALUES = 7  # x, y, z (mm), qw, qx, qy, qz
+
+_I64 = struct.Struct("<q")
+_HEADER = struct.Struct("<6q")  # magic, version, capacity, max_sections, max_cables, record bytes
+_OFF_HEAD, _OFF_DROPPED = 64, 72  # producer's line
+_OFF_TAIL, _OFF_DONE = 128, 136  # consumer's line
+_INT_FIELDS = ("tick", "clock_ns", "robot", "status", "deadline_missed")
+_FLOAT_FIELDS = ("solve_us", "receive_to_publish_us", "tip_error_mm", "orientation_error_rad")
+
+
+class Frame(NamedTuple):
+    """One answer as the viewer shows it (a NamedTuple: the loop builds one per answer).
+
+    Attributes:
+        tick: Server tick sequence.
+        clock_ns: Server clock (monotonic) at the frame, ns.
+        status: WireStatus code of the answer.
+        deadline_missed: True when the answer missed its deadline.
+        solve_us: Solve time, us.
+        receive_to_publish_us: Receipt of the target to return of the publish, us.
+        tip_error_mm: Achieved-to-target tip distance, mm.
+        orientation_error_rad: Achieved-to-target rotation angle, rad.
+        config: Flat (theta_1, phi_1, ..., theta_n, phi_n), rad, exactly 2n values.
+        target_pose: (x, y, z mm, qw, qx, qy, qz).
+        achieved_pose: (x, y, z mm, qw, qx, qy, qz).
+        cables_mm: Every cable's displacement, mm, section by section; None lets the logger
+            compute them from ``config`` with the robot's tendon model.
+    """
+
+    tick: int
+    clock_ns: int
+    status: int
+    deadline_missed: bool
+    solve_us: float
+    receive_to_publish_us: float
+    tip_error_mm: float
+    orientation_error_rad: float
+    config: Sequence[float]
+    target_pose: Sequence[float]
+    achieved_pose: Sequence[float]
+    cables_mm: Sequence[float] | None = None
+
+
+def frame_dtype(max_sections: int, max_cables: int) -> np.dtype:
+    """The record of one frame (packed, little-endian, no padding).
+
+    Fields: ``stamp`` (publication mark), ``tick`` (server tick sequence), ``clock_ns``
+    (server monotonic clock, ns), ``robot`` (index in the viewer's robot list), ``status``
+    (WireStatus code), ``deadline_missed`` (0/1), ``solve_us``, ``receive_to_publish_us``,
+    ``tip_error_mm``, ``orientation_error_rad``, ``config`` (max_sections x (theta, phi),
+    rad), ``target_pose`` and ``achieved_pose`` (x, y, z mm, qw, qx, qy, qz) and
+    ``cables_mm`` (max_cables, mm; NaN when the loop did not pass them).
+    """
+    fields = [("stamp", "<i8")] + [(f, "<i8") for f in _INT_FIELDS]
+    fields += [(f, "<f8") for f in _FLOAT_FIELDS]
+    fields += [("config", "<f8", (max_sections, 2)), ("target_pose", "<f8", (POSE_VALUES,)),
+               ("achieved_pose", "<f8", (POSE_VALUES,)), ("cables_mm", "<f8", (max_cables,))]
+    return np.dtype(fields)
+
+
+@dataclass(frozen=True, slots=True)
+class FrameLayout:
+    """The shape of a ring: how many frames it holds and how large one frame is.
+
+    Attributes:
+        capacity: Frames the ring holds, 2..MAX_CAPACITY.
+        max_sections: Sections of the largest robot recorded, 1..MAX_SECTIONS.
+        max_cables: Cables of the robot with the most cables, 0..MAX_CABLES.
+    """
+
+    capacity: int
+    max_sections: int
+    max_cables: int
+
+    def __post_init__(self) -> None:
+        for name, value, low, high in (("capacity", self.capacity, 2, MAX_CAPACITY),
+                                       ("max_sections", self.max_sections, 1, MAX_SECTIONS),
+                                       ("max_cables", self.max_cables, 0, MAX_CABLES)):
+            if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+                raise ViewerError(f"frame ring {name} = {value!r}, allowed an integer in "
+                                  f"[{low}, {high}]; pass a value in that range")
+
+    @property
+    def dtype(self) -> np.dtype:
+        """The record dtype (see frame_dtype)."""
+        return frame_dtype(self.max_sections, self.max_cables)
+
+    @property
+    def segment_bytes(self) -> int:
+        """Size of the shared-memory segment, bytes."""
+        return HEADER_BYTES + self.capacity * self.dtype.itemsize
+
+
+def _check_shm_room(layout: FrameLayout, folder: str = "/dev/shm") -> None:
+    """Refuses a ring larger than the free space of ``folder``: shared memory is allocated
+    when touched, and touching a page tmpfs has no room for kills the process (SIGBUS).
+
+    Raises:
+        ViewerError: the ring would not fit.
+    """
+    try:
+        st = os.statvfs(folder)
+    except OSError:
+        return  # no /dev/shm to ask (another platform): let SharedMemory decide
+    free = st.f_bavail * st.f_frsize
+    if layout.segment_bytes > free:
+        raise ViewerError(f"a frame ring of {layout.capacity} frames needs "
+                          f"{layout.segment_bytes / 1e6:.1f} MB of shared memory but {folder} "
+                          f"has {free / 1e6:.1f} MB free; lower --rerun-ring-frames or enlarge "
+                          f"{folder} (docker: --shm-size)")
+
+
+class FrameRing:
+    """One shared-memory frame ring; create it in one process and attach to it in another.
+
+    Use ``create`` (the owner, which unlinks the segment in ``close``) or ``attach``.
+    The producer side is ``writer``; the consumer side is ``read`` and ``mark_done``.
+    """
+
+    def __init__(self, shm: shared_memory.SharedMemory, layout: FrameLayout, owner: bool) -> None:
+        self._shm = shm
+        self.layout = layout
+        self._owner = owner
+        self._buf = shm.buf
+        self._records = np.ndarray((layout.capacity,), layout.dtype, buffer=shm.buf,
+                                   offset=HEADER_BYTES)
+        self._head = _I64.unpack_from(self._buf, _OFF_HEAD)[0]
+        self._dropped = _I64.unpack_from(self._buf, _OFF_DROPPED)[0]
+        self._tail = _I64.unpack_from(self._buf, _OFF_TAIL)[0]
+
+    @classmethod
+    def create(cls, layout: FrameLayout) -> FrameRing:
+        """A new zeroed segment for ``layout``; this object owns (and later unlinks) it."""
+        _check_shm_room(layout)
+        try:
+            shm = shared_memory.SharedMemory(create=True, size=layout.segment_bytes)
+        except OSError as exc:
+            raise ViewerError(f"cannot create a {layout.segment_bytes}-byte shared-memory frame "
+                              f"ring: {exc}; lower the ring capacity ({layout.capacity} frames) "
+                              "or free /dev/shm") from exc
+        # Touch every page now: the loop's first pass over the ring must not take page faults.
+        zeros = np.ndarray((layout.segment_bytes,), np.uint8, buffer=shm.buf)
+        zeros.fill(0)
+        del zeros
+        _HEADER.pack_into(shm.buf, 0, MAGIC, VERSION, layout.capacity, layout.max_sections,
+                          layout.max_cables, layout.dtype.itemsize)
+        return cls(shm, layout, owner=True)
+
+    @classmethod
+    def attach(cls, name: str) -> FrameRing:
+        """Attaches to the segment ``name`` created by ``FrameRing.create`` in another process."""
+        try:
+            shm = shared_memory.SharedMemory(name=name)
+        except OSError as exc:
+            raise ViewerError(f"cannot attach to frame ring {name!r}: {exc}; pass the name of a "
+                              "ring created by FrameRing.create that is still open") from exc
+        magic, version, capacity, sections, cables, record = _HEADER.unpack_from(shm.buf, 0)
+        if magic != MAGIC or version != VERSION:
+            shm.close()
+            raise ViewerError(f"shared-memory segment {name!r} is not a version-{VERSION} frame "
+                              f"ring (magic {magic:#x}, version {version}); pass a ring's name")
+        layout = FrameLayout(capacity, sections, cables)
+        if record != layout.dtype.itemsize:
+            shm.close()
+            raise ViewerError(f"frame ring {name!r} has {record}-byte records, this code expects "
+                              f"{layout.dtype.itemsize}; run both processes from one install")
+        return cls(shm, layout, owner=False)
+
+    @property
+    def name(self) -> str:
+        """The segment's name, for ``attach`` in the other process."""
+        return self._shm.name
+
+    # -- counters, readable from both sides ------------------------------------------------
+    @property
+    def frames_written(self) -> int:
+        """Frames published by the producer so far."""
+        return _I64.unpack_from(self._buf, _OFF_HEAD)[0]
+
+    @property
+    def frames_dropped(self) -> int:
+        """Frames the producer dropped because the ring was full."""
+        return _I64.unpack_from(self._buf, _OFF_DROPPED)[0]
+
+    @property
+    def frames_read(self) -> int:
+        """Frames the consumer has taken out of the ring."""
+        return _I64.unpack_from(self._buf, _OFF_TAIL)[0]
+
+    @property
+    def frames_done(self) -> int:
+        """Frames the consumer has finished with (for the viewer: sent to Rerun)."""
+        return _I64.unpack_from(self._buf, _OFF_DONE)[0]
+
+    # -- producer ----------------------------------------------------------------------------
+    def writer(self, robot_index: int, n_sections: int, n_cables: int) -> FrameWriter:
+        """The producer's writer for one robot (all writers of a ring: one thread only).
+
+        Args:
+            robot_index: Stored in every frame's ``robot`` field, 0..2**31-1.
+            n_sections: The robot's sections, 1..layout.max_sections.
+            n_cables: The robot's cables (all sections), 0..layout.max_cables.
+        """
+        return FrameWriter(self, robot_index, n_sections, n_cables)
+
+    # -- consumer ----------------------------------------------------------------------------
+    def read(self, max_frames: int | None = None) -> np.ndarray:
+        """Takes every frame published since the last read (at most ``max_frames``), oldest first.
+
+        Returns a copy (the producer may reuse the slots at once); empty when nothing is new.
+        """
+        tail = self._tail
+        n = _I64.unpack_from(self._buf, _OFF_HEAD)[0] - tail
+        if max_frames is not None:
+            n = min(n, max_frames)
+        if n <= 0:
+            return self._records[:0].copy()
+        cap = self.layout.capacity
+        start = tail % cap
+        if start + n <= cap:
+            out = self._records[start:start + n].copy()
+        else:
+            out = np.concatenate((self._records[start:], self._records[:start + n - cap]))
+        unpublished = np.flatnonzero(out["stamp"] != np.arange(tail + 1, tail + n + 1))
+        if unpublished.size:
+            out = out[:unpublished[0]]
+        self._tail = tail + len(out)
+        _I64.pack_into(self._buf, _OFF_TAIL, self._tail)
+        return out
+
+    def mark_done(self, frames: int) -> None:
+        """Adds ``frames`` to the consumer's done counter (after it has handled them)."""
+        _I64.pack_into(self._buf, _OFF_DONE, self.frames_done + frames)
+
+    def close(self) -> None:
+        """Detaches from the segment; the owner also unlinks it. Idempotent."""
+        if self._shm is None:
+            return
+        self._records = None
+        self._buf = None
+        shm, self._shm = self._shm, None
+        shm.close()
+        if self._owner:
+            try:
+                shm.unlink()
+            except FileNotFoundError:
+                pass
+
+    def __enter__(self) -> FrameRing:
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        self.close()
+
+
+class FrameWriter:
+    """Writes one robot's frames into a ring; never blocks, never waits, never raises when full."""
+
+    __slots__ = ("_ring", "_robot", "_struct", "_nan_cables", "_n_config", "_n_cables")
+
+    def __init__(self, ring: FrameRing, robot_index: int, n_sections: int, n_cables: int) -> None:
+        lay = ring.layout
+        if not 0 <= robot_index < 2 ** 31:
+            raise ViewerError(f"robot_index = {robot_index}, allowed 0..{2 ** 31 - 1}")
+        if not 1 <= n_sections <= lay.max_sections or not 0 <= n_cables <= lay.max_cables:
+            raise ViewerError(
+                f"robot {robot_index} has {n_sections} sections and {n_cables} cables; this ring "
+                f"holds 1..{lay.max_sections} sections and 0..{lay.max_cables} cables: create "
+                "the ring with a layout for the largest robot")
+        self._ring = ring
+        self._robot = robot_index
+        self._n_config, self._n_cables = 2 * n_sections, n_cables
+        pad_config = 16 * (lay.max_sections - n_sections)
+        pad_cables = 8 * (lay.max_cables - n_cables)
+        # The stamp (first field) is written separately, after everything else.
+        self._struct = struct.Struct(f"<5q4d{2 * n_sections}d{pad_config}x{2 * POSE_VALUES}d"
+                                     f"{n_cables}d{pad_cables}x")
+        self._nan_cables = (float("nan"),) * n_cables
+
+    def write(self, frame: Frame) -> bool:
+        """Publishes one frame; returns False (and counts a drop) when the ring is full.
+
+        Raises:
+            ViewerError: a sequence has the wrong length or a value is not a number.
+        """
+        ring = self._ring
+        buf = ring._buf
+        head = ring._head
+        if head - _I64.unpack_from(buf, _OFF_TAIL)[0] >= ring.layout.capacity:
+            ring._dropped += 1
+            _I64.pack_into(buf, _OFF_DROPPED, ring._dropped)
+            return False
+        off = HEADER_BYTES + (head % ring.layout.capacity) * ring._records.itemsize
+        (tick, clock_ns, status, missed, solve_us, r2p_us, tip_err, ori_err, config, target_pose,
+         achieved_pose, cables_mm) = frame
+        try:
+            self._struct.pack_into(
+                buf, off + 8, tick, clock_ns, self._robot, status, missed, solve_us, r2p_us, tip_err,
+                ori_err, *config, *target_pose, *achieved_pose,
+                *(self._nan_cables if cables_mm is None else cables_mm))
+        except struct.error as exc:
+            raise self._shape_error(config, target_pose, achieved_pose, cables_mm) from exc
+        head += 1
+        _I64.pack_into(buf, off, head)
+        _I64.pack_into(buf, _OFF_HEAD, head)
+        ring._head = head
+        return True
+
+    def _shape_error(self, config, target_pose, achieved_pose, cables_mm) -> ViewerError:
+        got = (len(config), len(target_pose), len(achieved_pose),
+               self._n_cables if cables_mm is None else len(cables_mm))
+        want = (self._n_config, POSE_VALUES, POSE_VALUES, self._n_cables)
+        return ViewerError(
+            f"frame of robot {self._robot}: got (config, target_pose, achieved_pose, cables_mm) "
+            f"lengths {got}, expected {want}, and numbers only; pass 2 values per section, "
+            "7-value poses (x, y, z mm, qw, qx, qy, qz) and one displacement per cable (mm)")

@@ -1,9 +1,0 @@
-"""The viewer pipeline's exception (frame ring, logger process, Rerun sinks, viewer options)."""
-
-from __future__ import annotations
-
-from .errors import PdqError
-
-
-class ViewerError(PdqError):
-    """A viewer setting is out of range, the frame ring is misused, or the logger process failed."""

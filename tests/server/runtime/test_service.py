@@ -1,0 +1,246 @@
+"""One robot's service over real Zenoh sessions on loopback, driven poll by poll from the test."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+import zenoh
+
+from loopback import connecting_session, drain, free_port, listening_session, wait_for
+from pdqik.proto import pdqik_pb2 as pb
+from pdqik.proto.codec import (
+    decode_error_reply,
+    decode_robot_info,
+    decode_server_status,
+    decode_solution,
+    encode_target,
+)
+from pdqik.proto.pose import Pose
+from pdqik.proto.status import WireStatus
+from pdqik.server.core import kinematics as kin
+from pdqik.server.runtime.gc_monitor import GcMonitor
+from pdqik.server.runtime.options import ServerOptions
+from pdqik.server.runtime.service import RobotService
+from pdqik.server.runtime.telemetry import LatencyWindow
+
+NEAR = Pose((19.8, 0.0, 148.5))
+
+
+@dataclass
+class Rig:
+    service: RobotService
+    client: zenoh.Session
+    target: zenoh.Publisher
+    solutions: zenoh.Subscriber
+    errors: zenoh.Subscriber
+    status: zenoh.Subscriber
+
+    def send(self, seq, pose=NEAR):
+        self.target.put(encode_target("paper3", seq, pose, client_send_time_ns=seq))
+
+    def poll_until_taken(self, timeout_s=5.0):
+        assert wait_for(self.service.poll, timeout_s), "the service never received the target"
+
+    def solution(self):
+        sample = wait_for(self.solutions.try_recv, 5.0)
+        assert sample is not None, "no solution arrived"
+        return decode_solution(sample.payload.to_bytes())
+
+    def error(self):
+        sample = wait_for(self.errors.try_recv, 5.0)
+        assert sample is not None, "no error reply arrived"
+        return decode_error_reply(sample.payload.to_bytes())
+
+
+def _rig(paper_robot, **options):
+    port = free_port()
+    server, client = listening_session(port), connecting_session(port)
+    opts = ServerOptions(warmup_solves=5, **options)
+    service = RobotService(server, paper_robot, opts, GcMonitor())
+    service.warm_up()
+    keys = service.keys
+    fifo = zenoh.handlers.FifoChannel
+    rig = Rig(service, client, client.declare_publisher(keys.target),
+              client.declare_subscriber(keys.solution, fifo(1024)),
+              client.declare_subscriber(keys.error, fifo(1024)),
+              client.declare_subscriber(keys.status, fifo(64)))
+    assert wait_for(lambda: rig.target.matching_status.matching, 5.0), "no route to the service"
+    for publisher in (service._pub_solution, service._pub_error, service._pub_status):
+        assert wait_for(lambda: publisher.matching_status.matching, 5.0), "no route back"
+    return rig, server
+
+
+@pytest.fixture
+def rig(paper_robot):
+    rig, server = _rig(paper_robot)
+    yield rig
+    rig.client.close()
+    server.close()
+
+
+def test_a_target_over_zenoh_is_answered_with_a_configuration_that_reaches_it(paper_robot, rig):
+    rig.send(1)
+    rig.poll_until_taken()
+    sol = rig.solution()
+    assert sol.sequence == 1 and sol.status == WireStatus.OK
+    config = [v for s in sol.sections for v in (s.theta_rad, s.phi_rad)]
+    position, _ = kin.tip_pose(paper_robot, config)
+    assert np.linalg.norm(position - np.array(NEAR.position_mm)) < 1e-5
+    assert len(sol.sections[0].cable_displacement_mm) == 3
+    c = rig.service.responder.counters()
+    assert (c.received, c.answered) == (1, 1)
+
+
+def test_targets_queued_before_a_poll_are_superseded_by_the_newest(paper_robot):
+    # A drain budget of 0.1 s: a loaded machine must not split the three into two polls.
+    rig, server = _rig(paper_robot, drain_budget_us=100_000.0)
+    try:
+        for seq in (1, 2, 3):
+            rig.send(seq)
+        time.sleep(0.2)  # let all three reach the queue before the one poll
+        rig.poll_until_taken()
+        sol = rig.solution()
+        assert sol.sequence == 3 and list(sol.superseded_sequences) == [1, 2]
+        assert drain(rig.solutions, 0.1) == []
+    finally:
+        rig.client.close()
+        server.close()
+
+
+def test_undecodable_bytes_over_zenoh_get_an_error_reply(rig):
+    rig.target.put(b"\x08\x01\x1a")  # truncated: field 3 (sequence) without its value
+    rig.poll_until_taken()
+    err = rig.error()
+    assert err.status == WireStatus.DECODE_ERROR and "not a valid pdqik.v1.Target" in err.message
+    assert rig.service.responder.counters().rejected == 1
+
+
+def _query(rig, key, payload=None):
+    querier = rig.client.declare_querier(key, timeout=5.0)
+    assert wait_for(lambda: querier.matching_status.matching, 5.0), f"no queryable on {key}"
+    replies = querier.get(payload=payload)
+    assert wait_for(rig.service.serve_queries, 5.0), "the query never reached the service"
+    reply = wait_for(replies.try_recv, 5.0)
+    assert reply is not None, "no reply"
+    return reply
+
+
+def test_info_query_returns_the_robot_geometry(paper_robot, rig):
+    info = decode_robot_info(_query(rig, rig.service.keys.info).ok.payload.to_bytes())
+    assert info.robot_id == "paper3" and info.key_prefix == "pdq"
+    assert [s.length_mm for s in info.sections] == [55.0, 55.0, 55.0]
+    assert info.sections[1].cable_offset_rad == pytest.approx(math.radians(40.0))
+    assert rig.service.responder.counters().queries == 1
+
+
+def test_solve_query_answers_without_moving_the_streams_warm_start(rig):
+    before = rig.service.solver.configuration
+    payload = encode_target("paper3", 77, NEAR, 5)
+    sol = decode_solution(_query(rig, rig.service.keys.solve, payload).ok.payload.to_bytes())
+    assert sol.sequence == 77 and sol.status == WireStatus.OK and sol.position_error_mm < 1e-5
+    assert rig.service.solver.configuration == before
+    assert rig.service.responder.counters().answered == 0  # queries are not stream answers
+
+
+def test_solve_query_with_a_bad_payload_gets_reply_err(rig):
+    bad = pb.Target(protocol_version=1, robot_id="paper3", sequence=3, qw=0.0).SerializeToString()
+    reply = _query(rig, rig.service.keys.solve, bad)
+    assert reply.ok is None
+    err = decode_error_reply(reply.err.payload.to_bytes())
+    assert err.status == WireStatus.INVALID_TARGET and err.sequence == 3
+    empty = _query(rig, rig.service.keys.solve)
+    assert decode_error_reply(empty.err.payload.to_bytes()).status == WireStatus.DECODE_ERROR
+
+
+def test_status_reports_stale_before_any_target_then_ok_with_the_counters(rig):
+    service, tick = rig.service, LatencyWindow(1.0)
+    tick.record_ns(20_000)
+    now = time.monotonic_ns()
+    service.on_tick(now + 10**9, tick, ticks_skipped=2)
+    first = decode_server_status(wait_for(rig.status.try_recv, 5.0).payload.to_bytes())
+    assert first.state == WireStatus.STALE and "no target received yet" in first.message
+    assert first.tick_lateness.max_us == 20.0 and first.ticks_skipped == 2
+    assert first.deadline_us == 1000.0 and first.stale_after_ms == 100.0
+    rig.send(1)
+    rig.poll_until_taken()
+    service.on_tick(time.monotonic_ns() + 2 * 10**9, tick, ticks_skipped=2)  # status due again
+    late = decode_server_status(wait_for(rig.status.try_recv, 5.0).payload.to_bytes())
+    assert late.received == 1 and late.answered == 1 and late.last_sequence == 1
+    assert late.receive_to_publish.count == 1 and late.solve_time.count == 1
+
+
+def test_no_target_for_longer_than_the_stale_time_is_stale_holding_the_configuration(paper_robot):
+    rig, server = _rig(paper_robot, stale_ms=50.0)
+    try:
+        rig.send(4)
+        rig.poll_until_taken()
+        held = rig.service.solver.configuration
+        assert rig.service.state(time.monotonic_ns())[0] == WireStatus.OK
+        state, message = rig.service.state(time.monotonic_ns() + 60_000_000)
+        assert state == WireStatus.STALE and "holding the configuration of sequence 4" in message
+        assert rig.service.solver.configuration == held
+    finally:
+        rig.client.close()
+        server.close()
+
+
+def test_a_tiny_budget_flags_solutions_and_counts_the_misses(paper_robot):
+    rig, server = _rig(paper_robot, deadline_us=1.0)
+    try:
+        for seq in (1, 2, 3):
+            rig.send(seq)
+            rig.poll_until_taken()
+            sol = rig.solution()
+            assert sol.status == WireStatus.DEADLINE_MISSED and sol.deadline_us == 1.0
+            assert sol.solve_status == WireStatus.OK and "deadline" in sol.message
+        c = rig.service.responder.counters()
+        assert c.missed == 3 and c.missed_gc + c.missed_solver + c.missed_scheduling == 3
+    finally:
+        rig.client.close()
+        server.close()
+
+
+def test_liveliness_token_appears_and_disappears(rig):
+    alive = rig.client.liveliness().declare_subscriber(
+        rig.service.keys.alive, zenoh.handlers.FifoChannel(16), history=True)
+    rig.service.declare_alive()
+    put = wait_for(alive.try_recv, 5.0)
+    assert put is not None and put.kind == zenoh.SampleKind.PUT
+    assert str(put.key_expr) == "pdq/paper3/alive"
+    rig.service.withdraw()
+    gone = wait_for(alive.try_recv, 5.0)
+    assert gone is not None and gone.kind == zenoh.SampleKind.DELETE
+
+
+def test_recover_answers_the_pending_target_with_internal_error(rig):
+    rig.service.responder.take(encode_target("paper3", 12, NEAR, 0), time.monotonic_ns())
+    rig.service.recover(RuntimeError("boom"))
+    err = rig.error()
+    assert err.status == WireStatus.INTERNAL_ERROR and err.sequence == 12 and "boom" in err.message
+    assert rig.service.internal_errors == 1
+
+
+def test_the_streamed_solver_gets_an_evaluation_budget_within_half_the_deadline():
+    from pdqik.server.core.robot import uniform_robot
+    from pdqik.server.runtime.service import MIN_EVAL_BUDGET, evaluation_budget
+    from pdqik.server.core.solver import IkSolver
+
+    solver = IkSolver(uniform_robot(3))
+    short, long = evaluation_budget(solver, 100_000), evaluation_budget(solver, 10_000_000)
+    assert MIN_EVAL_BUDGET <= short <= long
+    assert long > 10 * MIN_EVAL_BUDGET  # a 10 ms budget holds far more than the minimum
+
+
+def test_a_robot_is_stale_before_its_first_target_and_after_the_stale_time():
+    from pdqik.server.runtime.service import robot_state
+
+    ms = 1_000_000
+    assert robot_state(5 * ms, 0, 0, 100 * ms) == (WireStatus.STALE, "no target received yet")
+    assert robot_state(150 * ms, 100 * ms, 7, 100 * ms) == (WireStatus.OK, "")
+    state, why = robot_state(201 * ms, 100 * ms, 7, 100 * ms)
+    assert state == WireStatus.STALE
+    assert why == "no target for 101 ms (stale after 100 ms); holding the configuration of sequence 7"

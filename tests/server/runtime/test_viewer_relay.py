@@ -1,0 +1,123 @@
+"""The server loop feeding the live viewer, in this process: one frame per answered target,
+stamped with the loop's tick and the Solution's send time; no Rerun in the loop's process."""
+
+from __future__ import annotations
+
+from pdqik.server.viewer.frame_ring import Frame
+
+import subprocess
+import sys
+import textwrap
+import threading
+import time
+
+import numpy as np
+import pytest
+import zenoh
+
+from loopback import connecting_session, drain, free_port, listening_session, wait_for
+from pdqik.proto.codec import decode_solution, encode_target
+from pdqik.proto.pose import Pose
+from pdqik.server.runtime.gc_monitor import GcMonitor
+from pdqik.server.runtime.loop import ServerLoop
+from pdqik.server.core.robot import uniform_robot
+from pdqik.server.runtime.options import ServerOptions
+from pdqik.server.runtime.service import RobotService
+from pdqik.server.viewer.viewer import Viewer
+from pdqik.server.viewer.errors import ViewerError
+from pdqik.server.runtime.viewer_relay import attach_viewer
+from pdqik.server.viewer.options import ViewerOptions
+
+from rrd_reading import Recording
+
+TARGETS = 20
+GAP_S = 0.015  # between two targets: each is answered on its own, ticks apart
+
+
+@pytest.fixture
+def served(paper_robot):
+    port = free_port()
+    server, client = listening_session(port), connecting_session(port)
+    options = ServerOptions(warmup_solves=5, log_every_s=0.0)
+    gc_monitor = GcMonitor()
+    service = RobotService(server, paper_robot, options, gc_monitor)
+    service.warm_up()
+    solutions = client.declare_subscriber(service.keys.solution, zenoh.handlers.FifoChannel(4096))
+    publisher = client.declare_publisher(service.keys.target)
+    assert wait_for(lambda: publisher.matching_status.matching, 5.0)
+    assert wait_for(lambda: service._pub_solution.matching_status.matching, 5.0)
+    yield ServerLoop([service], options, gc_monitor), service, publisher, solutions
+    client.close()
+    server.close()
+
+
+def _send_paced(publisher) -> None:
+    """TARGETS targets GAP_S apart, then one bad payload and a pair sent back to back."""
+    for seq in range(1, TARGETS + 1):
+        publisher.put(encode_target("paper3", seq, Pose((19.8, 0.1 * seq, 148.5)), seq))
+        time.sleep(GAP_S)
+    publisher.put(b"\xff")  # rejected: an ErrorReply, no frame
+    for seq in (TARGETS + 1, TARGETS + 2):  # the first is likely superseded: no frame for it
+        publisher.put(encode_target("paper3", seq, Pose((19.8, 0.0, 148.5)), seq))
+
+
+def test_every_answered_target_is_one_frame_at_the_loops_tick(served, tmp_path):
+    loop, service, publisher, solutions = served
+    rrd = tmp_path / "feed.rrd"
+    viewer = Viewer.start([service.robot], ViewerOptions(mode="save", path=rrd))
+    try:
+        assert attach_viewer(viewer, [service], loop) == 1
+        sender = threading.Thread(target=_send_paced, args=(publisher,), daemon=True)
+        sender.start()
+        loop.run(max_ticks=round(1000 * (TARGETS * GAP_S + 0.3)))
+        sender.join(timeout=5.0)
+    finally:
+        stats = viewer.close()
+    answers = [decode_solution(s.payload.to_bytes()) for s in drain(solutions, 1.0)]
+    counters = service.responder.counters()
+    assert counters.rejected == 1 and counters.answered == len(answers) >= TARGETS
+    assert stats["frames_recorded"] == counters.answered and stats["frames_dropped"] == 0
+    col = Recording(rrd).column("/robots/paper3/timing/solve_us", "Scalars:scalars")
+    assert col.times_ns.tolist() == [s.server_send_time_ns for s in answers]
+    assert [v[0] for v in col.values] == [s.solve_time_us for s in answers]
+    ticks = col.ticks
+    # Paced targets are answered ticks apart (the first may come before the first tick, 0).
+    assert 0 <= ticks[0] and ticks[-1] <= loop.tick and np.all(np.diff(ticks[:TARGETS]) > 0)
+    target = Recording(rrd).column("/robots/paper3/target", "Transform3D:translation")
+    np.testing.assert_allclose(target.values[4][0], (19.8, 0.5, 148.5))
+
+
+def test_attach_checks_the_robots_and_does_nothing_when_off(served, tmp_path):
+    loop, service, *_ = served
+    assert attach_viewer(Viewer.start([service.robot], ViewerOptions()), [service], loop) == 0
+    assert service.responder.on_answer is None
+    options = ViewerOptions(mode="save", path=tmp_path / "other.rrd")
+    with Viewer.start([uniform_robot(2)], options) as other:
+        with pytest.raises(ViewerError, match=r"started for robots \['uniform2'\], the loop "
+                                              r"serves \['paper3'\]"):
+            attach_viewer(other, [service], loop)
+    assert service.responder.on_answer is None
+
+
+def test_the_recording_process_never_imports_rerun(tmp_path):
+    script = tmp_path / "record.py"
+    script.write_text(textwrap.dedent(f"""
+        import sys
+        import pdqik.server.runtime.app
+        from pdqik.server.core.robot import uniform_robot
+        from pdqik.server.viewer.frame_ring import Frame
+        from pdqik.server.viewer.viewer import Viewer
+        from pdqik.server.viewer.options import ViewerOptions
+
+        if __name__ == "__main__":
+            pose = (10.0, 0.0, 100.0, 1.0, 0.0, 0.0, 0.0)
+            options = ViewerOptions(mode="save", path={str(tmp_path / 'r.rrd')!r})
+            with Viewer.start([uniform_robot(2)], options) as viewer:
+                ok = viewer.record(0, Frame(1, 1000, 0, False, 1.0, 2.0, 0.0, 0.0, [0.1] * 4, pose, pose))
+                stats = viewer.close()
+            print(ok, stats["frames_recorded"], "rerun" in sys.modules)
+    """))
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["True", "1", "False"]

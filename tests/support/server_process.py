@@ -1,0 +1,48 @@
+"""A pdq-server child process on a free loopback port, for client-side tests."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+from loopback import endpoint, free_port
+
+from pdqik.common.processes import stop_child
+from pdqik.proto.transport import TransportOptions
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+class ServerProcess:
+    """Starts `python -m pdqik.server.runtime.app` serving the given robot files; always killed on close."""
+
+    def __init__(self, tmp: Path, robots: list[str], *extra: str, port: int | None = None) -> None:
+        self.port = port or free_port()
+        self.endpoint = endpoint(self.port)
+        self.log_path = tmp / f"server-{self.port}.log"
+        args = [sys.executable, "-m", "pdqik.server.runtime.app", "--listen", self.endpoint, "--log-every-s", "0", *extra]
+        for name in robots:
+            args += ["--robot", str(REPO / "robots" / name)]
+        self._log = open(self.log_path, "wb")
+        self.proc = subprocess.Popen(args, stdout=self._log, stderr=subprocess.STDOUT)
+
+    def transport(self) -> TransportOptions:
+        """Client-side Zenoh options that reach this server."""
+        return TransportOptions(role="client", mode="client", connect=(self.endpoint,))
+
+    def log(self) -> str:
+        """What the server printed so far."""
+        return self.log_path.read_text(errors="replace")
+
+    def stop(self, timeout_s: float = 10.0) -> int:
+        """SIGTERM, then kill after timeout_s; returns the exit code."""
+        code = stop_child(self.proc, timeout_s)
+        self._log.close()
+        return code
+
+    def __enter__(self) -> "ServerProcess":
+        return self
+
+    def __exit__(self, *_exc) -> None:
+        self.stop()

@@ -1,0 +1,122 @@
+"""RobotClient against a real server on loopback: stream, queries, presence, errors."""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+
+import pytest
+from loopback import free_port, wait_for
+from server_process import ServerProcess
+
+from pdqik.client.connection import ClientOptions, RobotClient
+from pdqik.client.errors import ClientOptionsError, RequestTimeoutError, ServerAbsentError, ServerRejectedError
+from pdqik.proto import pdqik_pb2 as pb
+from pdqik.proto.errors import InvalidTargetError
+from pdqik.proto.pose import Pose
+from pdqik.proto.version import PROTOCOL_VERSION
+from pdqik.proto.status import WireStatus
+from pdqik.proto.transport import TransportOptions
+from pdqik.server.core import kinematics as kin
+
+pytestmark = pytest.mark.system
+
+STARTUP_S = 90.0  # a cold solver cache compiles first
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    with ServerProcess(tmp_path_factory.mktemp("client"), ["paper3.toml"]) as proc:
+        yield proc
+
+
+@pytest.fixture
+def client(server):
+    with RobotClient(ClientOptions("paper3", transport=server.transport())) as c:
+        c.wait_for_server(STARTUP_S)
+        yield c
+
+
+def test_streamed_targets_come_back_as_solutions_that_reach_them(client, paper_robot):
+    sent = [client.send_target(Pose((19.8 * math.cos(a), 19.8 * math.sin(a), 148.5)))
+            for a in (0.0, 0.001, 0.002)]
+    assert wait_for(lambda: client.latest_solution() and client.latest_solution().sequence == sent[-1], 5.0)
+    sol = client.latest_solution()
+    assert sol.status == WireStatus.OK
+    pos, _ = kin.tip_pose(paper_robot, [v for pair in zip(sol.theta_rad, sol.phi_rad) for v in pair])
+    assert math.dist(pos, sol.tip_position_mm) < 1e-9
+    assert sol.position_error_mm < 1e-4
+    assert len(sol.cable_displacement_mm) == 3 and all(len(row) == 3 for row in sol.cable_displacement_mm)
+    assert sol.round_trip.round_trip_us > 0 and sol.round_trip.server_time_us >= 0
+
+
+def test_accounting_closes_after_a_short_stream(client):
+    for k in range(200):
+        client.send_target(Pose((10.0 + 0.01 * k, 0.0, 150.0)))
+        time.sleep(0.001)
+    wait_for(lambda: client.accounting()["lost"] == 0, 3.0)
+    acc = client.accounting()
+    assert acc["sent"] == 200
+    assert acc["sent"] == acc["answered"] + acc["superseded"] + acc["lost"]
+    assert acc["lost"] == 0
+
+
+def test_solve_and_info_queries(client):
+    info = client.info()
+    assert info.robot_id == "paper3" and info.total_length_mm == pytest.approx(165.0)
+    assert [s.length_mm for s in info.sections] == [55.0, 55.0, 55.0]
+    sol = client.solve(Pose((5.0, 5.0, 160.0)), timeout_s=5.0)
+    assert sol.status == WireStatus.OK and sol.position_error_mm < 1e-4
+
+
+def test_a_malformed_target_is_refused_before_it_is_sent(client):
+    with pytest.raises(InvalidTargetError, match=r"has norm 2; allowed is 1"):
+        client.solve(Pose((0.0, 0.0, 150.0), (2.0, 0.0, 0.0, 0.0)), timeout_s=5.0)
+
+
+def test_a_query_the_server_rejects_raises_with_its_status_and_reason(client):
+    bad = pb.Target(protocol_version=PROTOCOL_VERSION, robot_id="paper3", sequence=77, z_mm=150.0, qw=2.0)
+    with pytest.raises(ServerRejectedError, match=r"server rejected the request") as info:
+        client._query(client.keys.solve, bad.SerializeToString(), 5.0)
+    assert info.value.status == WireStatus.INVALID_TARGET and info.value.sequence == 77
+
+
+def test_status_reports_arrive(client):
+    assert wait_for(client.latest_status, 3.0)
+    assert client.latest_status().robot_id == "paper3"
+
+
+def test_presence_events_follow_the_server_coming_and_going(tmp_path):
+    port = free_port()
+    events: list[bool] = []
+    seen = threading.Event()
+
+    def on_presence(present: bool) -> None:
+        events.append(present)
+        seen.set()
+
+    opts = ClientOptions("paper3", transport=TransportOptions(role="client", connect=(f"tcp/127.0.0.1:{port}",)))
+    with RobotClient(opts, on_presence=on_presence) as c:
+        assert not c.server_present
+        with ServerProcess(tmp_path, ["paper3.toml"], port=port):
+            c.wait_for_server(STARTUP_S)
+            assert c.server_present and events[-1] is True
+        assert wait_for(lambda: not c.server_present, 5.0)
+        assert events[-1] is False
+
+
+def test_no_server_is_a_named_error(tmp_path):
+    opts = ClientOptions("paper3", transport=TransportOptions(role="client", connect=(f"tcp/127.0.0.1:{free_port()}",)))
+    with RobotClient(opts) as c:
+        with pytest.raises(ServerAbsentError, match=r"no server serves robot 'paper3'"):
+            c.wait_for_server(0.2)
+        with pytest.raises(RequestTimeoutError, match=r"no reply on 'pdq/paper3/info'"):
+            c.info(timeout_s=0.2)
+
+
+def test_bad_client_options_are_named_errors():
+    with pytest.raises(ClientOptionsError, match=r"open_timeout_s = -1"):
+        ClientOptions("paper3", open_timeout_s=-1)
+    with pytest.raises(ClientOptionsError, match=r"sequence_base = -5"):
+        ClientOptions("paper3", sequence_base=-5)

@@ -1,0 +1,73 @@
+"""pdq-haptic's loop against a real server on loopback."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from server_process import ServerProcess
+
+from pdqik.client.connection import ClientOptions, RobotClient
+from pdqik.client.haptic.devices import NullDevice, PathDevice
+from pdqik.client.haptic.loop import HapticLoop, HapticSettings
+from pdqik.client.haptic.cli import main as haptic_main
+from pdqik.proto.pose import Pose
+
+pytestmark = pytest.mark.system
+
+STARTUP_S = 90.0
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    with ServerProcess(tmp_path_factory.mktemp("haptic"), ["paper3.toml"]) as proc:
+        yield proc
+
+
+def test_two_seconds_on_the_path_back_end_answer_at_least_95_percent_of_ticks(server):
+    with RobotClient(ClientOptions("paper3", transport=server.transport())) as client:
+        client.wait_for_server(STARTUP_S)
+        device = PathDevice.paper_path("circle", 165.0, rate_hz=1000.0, speed_mm_s=10.0)
+        summary = HapticLoop(client, device, HapticSettings(seconds=2.0, line_every_s=0.0)).run()
+    assert 1900 <= summary.ticks <= 2001
+    assert summary.sent == summary.answered + summary.superseded + summary.lost
+    assert summary.answered_fraction >= 0.95, summary
+    assert summary.force_max_n < 0.1  # the circle is reachable: the spring stays slack
+
+
+def test_an_unreachable_command_is_felt_as_a_pull_back_towards_the_workspace(server):
+    with RobotClient(ClientOptions("paper3", transport=server.transport())) as client:
+        client.wait_for_server(STARTUP_S)
+        device = NullDevice(Pose((0.0, 0.0, 200.0)))  # 35 mm above the straight tip: out of reach
+        loop = HapticLoop(client, device, HapticSettings(seconds=0.5, line_every_s=0.0))
+        summary = loop.run()
+    assert summary.force_max_n == pytest.approx(3.0)  # saturated at the default limit
+    assert device.last_force_n == (0.0, 0.0, 0.0)  # zero on the way out
+
+
+def test_the_force_goes_to_zero_when_the_server_disappears(tmp_path):
+    proc = ServerProcess(tmp_path, ["paper3.toml"])
+    try:
+        with RobotClient(ClientOptions("paper3", transport=proc.transport())) as client:
+            client.wait_for_server(STARTUP_S)
+            device = NullDevice(Pose((0.0, 0.0, 200.0)))
+            loop = HapticLoop(client, device, HapticSettings(seconds=0.3, line_every_s=0.0))
+            assert loop.run().force_max_n > 0.0
+            assert loop.forces[-1] > 0.0
+            proc.stop()
+            tail = HapticLoop(client, device, HapticSettings(seconds=0.3, line_every_s=0.0))
+            tail.run()
+            assert max(tail.forces) == 0.0
+            assert tail.absent + tail.stale > 0
+    finally:
+        proc.stop()
+
+
+def test_the_command_line_runs_and_writes_its_summary(server, tmp_path, capsys):
+    out = tmp_path / "haptic.json"
+    code = haptic_main(["--connect", server.endpoint, "--mode", "client", "--seconds", "0.5", "--quiet",
+                        "--json", str(out)])
+    assert code == 0
+    data = json.loads(out.read_text())
+    assert data["sent"] == data["answered"] + data["superseded"] + data["lost"]
+    assert "round trip p50" in capsys.readouterr().out

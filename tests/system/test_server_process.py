@@ -1,0 +1,366 @@
+"""pdq-server as a real process on loopback: tracking, bad input, bursts, queries, several robots,
+deadline misses, liveliness and shutdown on SIGTERM/SIGINT."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import zenoh
+
+from loopback import connecting_session, drain, endpoint, free_port, wait_for
+from pdqik.proto import pdqik_pb2 as pb
+from pdqik.proto.codec import (
+    decode_error_reply,
+    decode_robot_info,
+    decode_server_status,
+    decode_solution,
+    encode_target,
+)
+from pdqik.proto.keys import RobotKeys, alive_wildcard
+from pdqik.proto.pose import Pose
+from pdqik.proto.status import WireStatus
+from pdqik.server.core import kinematics as kin
+from pdqik.server.core.dual_quaternion import rotation_angle_rad
+from pdqik.common.target_paths import circle
+from pdqik.server.core.tendons import cable_displacements_mm
+from rrd_reading import Recording
+
+pytestmark = pytest.mark.system
+
+REPO = Path(__file__).resolve().parents[2]
+STARTUP_S = 90.0  # a cold solver cache compiles C code first
+FIFO = zenoh.handlers.FifoChannel
+
+
+class Server:
+    """A pdq-server child process and a client session connected to it."""
+
+    def __init__(self, tmp: Path, robots: list[str], *extra: str, group: bool = False) -> None:
+        """``group``: the server leads a process group of its own, so that a test can signal
+        it together with its children, as Ctrl-C in a terminal does."""
+        self.port = free_port()
+        self.log_path = tmp / f"server-{self.port}.log"
+        self.stats_path = tmp / f"stats-{self.port}.json"
+        args = [sys.executable, "-m", "pdqik.server.runtime.app", "--listen", endpoint(self.port),
+                "--stats-json", str(self.stats_path), "--log-every-s", "1", *extra]
+        for name in robots:
+            args += ["--robot", str(REPO / "robots" / name)]
+        self._log = open(self.log_path, "wb")
+        self.proc = subprocess.Popen(args, stdout=self._log, stderr=subprocess.STDOUT,
+                                     start_new_session=group)
+        self.group = group
+        self.client = connecting_session(self.port)
+        self.alive = self.client.liveliness().declare_subscriber(
+            alive_wildcard(), FIFO(64), history=True)
+
+    def log(self) -> str:
+        return self.log_path.read_text(errors="replace")
+
+    def wait_alive(self, count: int) -> set[str]:
+        seen: set[str] = set()
+        deadline = time.monotonic() + STARTUP_S
+        while len(seen) < count and time.monotonic() < deadline and self.proc.poll() is None:
+            sample = self.alive.try_recv()
+            if sample is None:
+                time.sleep(0.01)
+            elif sample.kind == zenoh.SampleKind.PUT:
+                seen.add(str(sample.key_expr))
+        assert len(seen) == count, f"server not alive:\n{self.log()}"
+        return seen
+
+    def close(self) -> None:
+        try:
+            self.client.close()
+        except zenoh.ZError:
+            pass  # a session that cannot flush to a dead peer; the process is killed anyway
+        if self.proc.poll() is None:
+            self.proc.kill()
+        self.proc.wait(timeout=10)
+        if self.group:  # a viewer logger left behind by a failed test
+            try:
+                os.killpg(self.proc.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        self._log.close()
+
+
+class Robot:
+    """Client-side handles for one robot's keys."""
+
+    def __init__(self, server: Server, robot_id: str) -> None:
+        self.id = robot_id
+        self.keys = RobotKeys.for_robot(robot_id)
+        s = server.client
+        self.pub = s.declare_publisher(self.keys.target, congestion_control=zenoh.CongestionControl.BLOCK)
+        self.solutions = s.declare_subscriber(self.keys.solution, FIFO(1 << 16))
+        self.errors = s.declare_subscriber(self.keys.error, FIFO(1 << 16))
+        self.status = s.declare_subscriber(self.keys.status, FIFO(1 << 10))
+        self.session = s
+        assert wait_for(lambda: self.pub.matching_status.matching, 10.0)
+        time.sleep(0.05)  # let the server learn of our subscribers too
+
+    def send(self, seq: int, pose: Pose) -> None:
+        self.pub.put(encode_target(self.id, seq, pose, client_send_time_ns=time.monotonic_ns()))
+
+    def solution(self, timeout_s: float = 5.0):
+        sample = wait_for(self.solutions.try_recv, timeout_s, interval_s=0.0002)
+        assert sample is not None, "no solution"
+        return decode_solution(sample.payload.to_bytes())
+
+    def error(self, timeout_s: float = 5.0):
+        sample = wait_for(self.errors.try_recv, timeout_s)
+        assert sample is not None, "no error reply"
+        return decode_error_reply(sample.payload.to_bytes())
+
+    def latest_status(self, timeout_s: float = 5.0):
+        samples = drain(self.status, timeout_s)
+        assert samples, "no status"
+        return decode_server_status(samples[-1].payload.to_bytes())
+
+    def query(self, key: str, payload: bytes | None = None):
+        replies = self.session.get(key, payload=payload, timeout=10.0)
+        reply = wait_for(replies.try_recv, 10.0)
+        assert reply is not None, f"no reply on {key}"
+        return reply
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    srv = Server(tmp_path_factory.mktemp("server"), ["paper3.toml", "uniform4.toml"],
+                 "--stale-ms", "300", "--status-hz", "20")
+    try:
+        srv.alive_keys = srv.wait_alive(2)
+        yield srv
+        srv.proc.send_signal(signal.SIGINT)
+        srv.proc.wait(timeout=10)
+        assert srv.proc.returncode == 0, srv.log()
+    finally:
+        srv.close()
+
+
+@pytest.fixture(scope="module")
+def paper(server):
+    return Robot(server, "paper3")
+
+
+def test_both_robots_announce_liveliness_under_their_own_prefix(server):
+    assert server.alive_keys == {"pdq/paper3/alive", "pdq/uniform4/alive"}
+    log = server.log()
+    assert "serving paper3 under pdq/paper3/*" in log and "serving uniform4 under pdq/uniform4/*" in log
+
+
+def test_tracks_the_papers_circle_checked_with_our_forward_kinematics(paper_robot, paper):
+    path = circle(paper_robot.total_length_mm, step_mm=0.5)
+    poses = path.poses()[::2]
+    for seq, row in enumerate(poses, start=1):
+        paper.send(seq, Pose(tuple(row[:3]), tuple(row[3:])))
+        sol = paper.solution()
+        assert sol.sequence == seq and sol.status == WireStatus.OK, sol.message
+        config = [v for s in sol.sections for v in (s.theta_rad, s.phi_rad)]
+        position, quat = kin.tip_pose(paper_robot, config)
+        assert np.linalg.norm(position - row[:3]) < 1e-4
+        assert rotation_angle_rad(quat, row[3:]) < 1e-5
+        assert np.linalg.norm(position - [sol.x_mm, sol.y_mm, sol.z_mm]) < 1e-6
+        cables = cable_displacements_mm(paper_robot, config)
+        got = [list(s.cable_displacement_mm) for s in sol.sections]
+        np.testing.assert_allclose(np.concatenate(got), np.concatenate(cables), atol=1e-9)
+    assert len(poses) > 50
+
+
+def _raw(robot_id="paper3", **fields):
+    base = dict(protocol_version=1, robot_id=robot_id, sequence=900, x_mm=19.8, z_mm=148.5, qw=1.0)
+    base.update(fields)
+    return pb.Target(**base).SerializeToString()
+
+
+@pytest.mark.parametrize("payload, status", [
+    (b"\x00garbage\xff", WireStatus.DECODE_ERROR),
+    (_raw(protocol_version=7), WireStatus.UNSUPPORTED_VERSION),
+    (_raw(y_mm=math.nan), WireStatus.INVALID_TARGET),
+    (_raw(x_mm=-math.inf), WireStatus.INVALID_TARGET),
+    (_raw(qw=0.5), WireStatus.INVALID_TARGET),
+    (_raw(robot_id="ghost"), WireStatus.UNKNOWN_ROBOT),
+], ids=["undecodable", "version", "nan", "inf", "quaternion", "unknown-robot"])
+def test_bad_input_gets_a_status_and_a_message(paper, payload, status):
+    paper.pub.put(payload)
+    err = paper.error()
+    assert err.status == status and len(err.message) > 30, err
+
+
+def test_a_target_for_a_robot_served_nowhere_is_answered_unknown_robot(server):
+    ghost = Robot(server, "ghost")  # the server's wildcard subscriber matches this key
+    ghost.send(77, Pose((0.0, 0.0, 100.0)))
+    err = ghost.error()
+    assert err.status == WireStatus.UNKNOWN_ROBOT and err.sequence == 77
+    assert "'ghost'" in err.message and "paper3" in err.message and "uniform4" in err.message
+    assert wait_for(lambda: ghost.solutions.try_recv(), 0.3) is None
+
+
+def test_a_robot_served_by_another_server_gets_no_unknown_robot_reply(server):
+    token = server.client.liveliness().declare_token(RobotKeys.for_robot("elsewhere").alive)
+    try:
+        other = Robot(server, "elsewhere")
+        time.sleep(0.3)  # the server learns of the token at its next ticks
+        other.send(5, Pose((0.0, 0.0, 100.0)))
+        assert wait_for(other.errors.try_recv, 0.5) is None
+    finally:
+        token.undeclare()
+    time.sleep(0.2)  # the token's end reaches the server
+    other.send(6, Pose((0.0, 0.0, 100.0)))  # token gone: nobody serves it any more
+    assert other.error().status == WireStatus.UNKNOWN_ROBOT
+
+
+def test_a_nearly_unit_quaternion_is_normalised_and_a_far_target_is_unreachable(paper):
+    paper.pub.put(_raw(sequence=901, qw=1.0008))
+    assert paper.solution().status == WireStatus.OK
+    paper.send(902, Pose((0.0, 400.0, 0.0)))
+    sol = paper.solution()
+    assert sol.status == WireStatus.UNREACHABLE and "mm beyond the robot's reach" in sol.message
+    paper.send(903, Pose((19.8, 0.0, 148.5)))  # back to the workspace for the next tests
+    paper.solution()
+
+
+def test_a_burst_of_10000_targets_is_accounted_for_and_the_server_keeps_its_rate(paper):
+    drain(paper.status)
+    first = 10_000
+    t0 = time.monotonic()
+    for seq in range(first, first + 10_000):
+        paper.pub.put(encode_target("paper3", seq, Pose((19.8, 0.0, 148.5)), 0))
+    sent_s = time.monotonic() - t0
+    answered, superseded = set(), set()
+    deadline = time.monotonic() + 60.0
+    while len(answered | superseded) < 10_000 and time.monotonic() < deadline:
+        sample = paper.solutions.try_recv()
+        if sample is None:
+            time.sleep(0.001)
+            continue
+        sol = decode_solution(sample.payload.to_bytes())
+        answered.add(sol.sequence)
+        superseded.update(sol.superseded_sequences)
+    assert answered | superseded == set(range(first, first + 10_000)), (
+        f"{10_000 - len(answered | superseded)} unaccounted (sent in {sent_s:.3f} s)")
+    assert not answered & superseded
+    paper.send(first + 10_000, Pose((19.8, 0.0, 148.5)))
+    assert paper.solution(timeout_s=2.0).sequence == first + 10_000
+    time.sleep(0.5)
+    statuses = drain(paper.status, 1.0)
+    assert len(statuses) >= 5  # 20 Hz reports kept coming through the burst
+    last = decode_server_status(statuses[-1].payload.to_bytes())
+    assert last.superseded >= len(superseded)
+
+
+def test_info_and_solve_queries(paper_robot, paper, server):
+    info = decode_robot_info(paper.query(paper.keys.info).ok.payload.to_bytes())
+    assert info.robot_id == "paper3" and len(info.sections) == 3
+    assert info.total_length_mm == pytest.approx(paper_robot.total_length_mm)
+    other = decode_robot_info(paper.query(RobotKeys.for_robot("uniform4").info).ok.payload.to_bytes())
+    assert other.robot_id == "uniform4" and len(other.sections) == 4
+    target = encode_target("paper3", 5000, Pose((0.0, 19.8, 148.5)), 0)
+    sol = decode_solution(paper.query(paper.keys.solve, target).ok.payload.to_bytes())
+    assert sol.sequence == 5000 and sol.status == WireStatus.OK and sol.position_error_mm < 1e-5
+    bad = paper.query(paper.keys.solve, _raw(sequence=5001, qz=0.7))
+    assert decode_error_reply(bad.err.payload.to_bytes()).status == WireStatus.INVALID_TARGET
+
+
+def test_each_robot_has_its_own_counters(server, paper):
+    other = Robot(server, "uniform4")
+    other.send(1, Pose((0.0, 0.0, 210.0)))
+    assert other.solution().status == WireStatus.OK
+    theirs = wait_for(lambda: (s := other.latest_status()).received >= 1 and s, 5.0)
+    mine = paper.latest_status()
+    assert theirs and theirs.robot_id == "uniform4" and (theirs.received, theirs.answered) == (1, 1)
+    assert mine.robot_id == "paper3" and mine.received > 10_000
+
+
+def test_a_tiny_budget_flags_misses_and_sigterm_stops_within_a_second(tmp_path):
+    srv = Server(tmp_path, ["paper3.toml"], "--deadline-us", "1", "--status-hz", "50")
+    try:
+        srv.wait_alive(1)
+        robot = Robot(srv, "paper3")
+        for seq in range(1, 6):
+            robot.send(seq, Pose((19.8, 0.0, 148.5)))
+            sol = robot.solution()
+            assert sol.status == WireStatus.DEADLINE_MISSED and "deadline" in sol.message
+        status = wait_for(lambda: (s := robot.latest_status()).missed >= 5 and s, 5.0)
+        assert status and status.missed_gc + status.missed_solver + status.missed_scheduling == 5
+        drain(srv.alive)
+        t0 = time.monotonic()
+        srv.proc.send_signal(signal.SIGTERM)
+        srv.proc.wait(timeout=5)
+        assert time.monotonic() - t0 < 1.0, srv.log()
+        assert srv.proc.returncode == 0, srv.log()
+        gone = wait_for(srv.alive.try_recv, 5.0)
+        assert gone is not None and gone.kind == zenoh.SampleKind.DELETE
+        stats = json.loads(srv.stats_path.read_text())
+        assert stats["robots"]["paper3"]["counters"]["missed"] == 5
+    finally:
+        srv.close()
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--robot", "robots/paper3.toml", "--robot", "robots/paper3.toml"], "robot id 'paper3' is in both"),
+    (["--robot", "robots/paper3.toml", "--rate", "0"], "rate_hz = 0.0; allowed"),
+    (["--robot", "robots/missing.toml"], "cannot read robot file"),
+    (["--robot", "robots/paper3.toml", "--rerun", "save", "run.txt"], "needs a file ending in .rrd"),
+    (["--robot", "robots/paper3.toml", "--rerun", "save", "pyproject.toml/run.rrd"],
+     "viewer logger (mode 'save') did not start"),
+])
+def test_bad_start_up_arguments_exit_with_code_1_and_say_why(args, message):
+    done = subprocess.run([sys.executable, "-m", "pdqik.server.runtime.app", "--listen",
+                           endpoint(free_port()), *args], cwd=REPO, capture_output=True,
+                          text=True, timeout=60)
+    assert done.returncode == 1 and message in done.stderr, done.stderr
+
+
+def test_rerun_save_records_one_frame_per_answered_target_with_the_reported_values(tmp_path,
+                                                                                   paper_robot):
+    rrd = tmp_path / "run.rrd"
+    srv = Server(tmp_path, ["paper3.toml"], "--rerun", "save", str(rrd), group=True)
+    try:
+        srv.wait_alive(1)
+        robot = Robot(srv, "paper3")
+        path = circle(paper_robot.total_length_mm, step_mm=0.5)
+        poses = path.poses()[:200]
+        solutions = []
+        for seq, row in enumerate(poses, start=1):  # one at a time: none is superseded
+            robot.send(seq, Pose(tuple(row[:3]), tuple(row[3:])))
+            solutions.append(robot.solution())
+        assert [s.sequence for s in solutions] == list(range(1, len(poses) + 1))
+        os.killpg(srv.proc.pid, signal.SIGINT)  # Ctrl-C: the viewer's logger gets it too
+        srv.proc.wait(timeout=10)
+        assert srv.proc.returncode == 0, srv.log()
+        stats = json.loads(srv.stats_path.read_text())
+    finally:
+        srv.close()
+    answered = stats["robots"]["paper3"]["counters"]["answered"]
+    assert answered == len(poses) == 200  # the warm-up's answers are neither counted nor recorded
+    viewer = stats["viewer"]
+    assert viewer["mode"] == "save" and viewer["error"] is None, viewer
+    assert viewer["logger_priority"] in ("SCHED_IDLE", "nice 19")
+    assert viewer["frames_recorded"] == answered and viewer["frames_dropped"] == 0
+    rec = Recording(rrd)
+    backbone = rec.column("/robots/paper3/backbone", "LineStrips3D:strips")
+    assert len(backbone.values) == answered
+    solve = rec.column("/robots/paper3/timing/solve_us", "Scalars:scalars")
+    assert [v[0] for v in solve.values] == [s.solve_time_us for s in solutions]
+    assert solve.times_ns.tolist() == [s.server_send_time_ns for s in solutions]
+    assert np.all(np.diff(solve.ticks) >= 0)
+    status = rec.column("/robots/paper3/health/status", "Scalars:scalars")
+    assert [v[0] for v in status.values] == [float(s.status) for s in solutions]
+    tip_error = rec.column("/robots/paper3/error/tip_mm", "Scalars:scalars")
+    assert [v[0] for v in tip_error.values] == [s.position_error_mm for s in solutions]
+    last = solutions[-1]
+    config = [v for sec in last.sections for v in (sec.theta_rad, sec.phi_rad)]
+    strips = np.array(backbone.values[-1])
+    assert strips.shape[0] == paper_robot.n_sections
+    np.testing.assert_allclose(strips[-1, -1], [last.x_mm, last.y_mm, last.z_mm], atol=1e-3)
+    np.testing.assert_allclose(strips[-1, -1], kin.tip_pose(paper_robot, config)[0], atol=1e-3)

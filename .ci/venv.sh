@@ -9,9 +9,14 @@ if [ ! -x "$VENV/bin/python" ]; then
   python3 -m venv "$VENV"
 fi
 if [ ! -f "$STAMP" ] || [ "$REPO/pyproject.toml" -nt "$STAMP" ]; then
-  echo "installing pdqik and its dependencies into $VENV" >&2
-  "$VENV/bin/python" -m pip install --quiet --upgrade pip "setuptools>=77" wheel
-  "$VENV/bin/python" -m pip install --quiet -e "$REPO[test]"
+  echo "installing pdqik and its dependencies into $VENV (log: $VENV/install.log)" >&2
+  # pip's and setuptools' chatter goes to the log; on a failure the log's end is shown
+  if ! { "$VENV/bin/python" -m pip install --upgrade pip "setuptools>=77" wheel &&
+         "$VENV/bin/python" -m pip install -e "$REPO[test]"; } >"$VENV/install.log" 2>&1; then
+    tail -n 40 "$VENV/install.log" >&2
+    echo "installing pdqik failed; the whole log is $VENV/install.log" >&2
+    exit 1
+  fi
   touch "$STAMP"
 fi
 export RERUN_ANALYTICS=off  # keep Rerun's telemetry off on every run we start

@@ -33,8 +33,9 @@ def _module(name: str):
 
 def build_parser(argv: list[str]) -> argparse.ArgumentParser:
     """The parser; only the chosen sub-command's module is imported (to keep --help fast)."""
-    parser = argparse.ArgumentParser(prog="pdq-bench", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog="pdq-bench", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     add_version_argument(parser)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     chosen = next((a for a in argv if a in COMMANDS), None)

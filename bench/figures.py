@@ -12,8 +12,13 @@ def percentiles(samples_us: list[float] | np.ndarray) -> dict:
     if a.size == 0:
         return {"p50": None, "p99": None, "p999": None, "max": None, "count": 0}
     p50, p99, p999 = np.percentile(a, [50.0, 99.0, 99.9])
-    return {"p50": float(p50), "p99": float(p99), "p999": float(p999), "max": float(a.max()),
-            "count": int(a.size)}
+    return {
+        "p50": float(p50),
+        "p99": float(p99),
+        "p999": float(p999),
+        "max": float(a.max()),
+        "count": int(a.size),
+    }
 
 
 def ratio(on: float | None, off: float | None) -> float | None:
@@ -25,10 +30,12 @@ def ratio(on: float | None, off: float | None) -> float | None:
     return on / off
 
 
-_COMPARE_ROWS = (("tick lateness", "tick_lateness_us", ("p50", "p99", "p999", "max")),
-                 ("receive-to-publish", "receive_to_publish_us", ("p50", "p99", "p999", "max")),
-                 ("round trip", "round_trip_us", ("p50", "p99", "p999", "max")),
-                 ("solve time", "solve_time_us", ("p50", "p99")))
+_COMPARE_ROWS = (
+    ("tick lateness", "tick_lateness_us", ("p50", "p99", "p999", "max")),
+    ("receive-to-publish", "receive_to_publish_us", ("p50", "p99", "p999", "max")),
+    ("round trip", "round_trip_us", ("p50", "p99", "p999", "max")),
+    ("solve time", "solve_time_us", ("p50", "p99")),
+)
 
 
 def cell(value: float | None, fmt: str = "{:10.1f}") -> str:
@@ -43,8 +50,12 @@ def side_by_side(a: dict, b: dict, names: tuple[str, str]) -> list[str]:
             x, y = a[key][q], b[key][q]
             name = f"{label} {q.replace('p999', 'p99.9')} us"
             lines.append(f"  {name:<28}{cell(x)}{cell(y)}{cell(ratio(y, x), '{:14.2f}')}")
-    for label, key in (("deadline misses", "missed"), ("superseded", "superseded"),
-                       ("lost", "lost"), ("answered", "answered")):
+    for label, key in (
+        ("deadline misses", "missed"),
+        ("superseded", "superseded"),
+        ("lost", "lost"),
+        ("answered", "answered"),
+    ):
         x, y = a["targets"][key], b["targets"][key]
         lines.append(f"  {label:<28}{x:10d}{y:10d}{cell(ratio(y, x), '{:14.2f}')}")
     return lines

@@ -45,18 +45,16 @@ from pathlib import Path
 
 import numpy as np
 
+from pdqik.bench import rerun as bench_rerun
+from pdqik.bench.errors import BenchError
+from pdqik.bench.figures import percentiles, side_by_side
+from pdqik.bench.loop_client import BenchClient, Received
+from pdqik.common.clock import PeriodicSchedule, sleep_until, spin_ns_from_us
+from pdqik.common.processes import free_loopback_port, stop_child
+from pdqik.common.target_paths import circle
 from pdqik.proto.pose import Pose
 from pdqik.proto.status import WireStatus
-
-from pdqik.common.processes import free_loopback_port, stop_child
-
-from pdqik.bench.loop_client import BenchClient, Received
-from pdqik.bench import rerun as bench_rerun
-from pdqik.bench.figures import percentiles, side_by_side
-from pdqik.common.clock import PeriodicSchedule, sleep_until, spin_ns_from_us
-from pdqik.bench.errors import BenchError
 from pdqik.server.core.errors import ServerError
-from pdqik.common.target_paths import circle
 from pdqik.server.core.robot import load_robot
 
 DEFAULT_ROBOT = Path(__file__).resolve().parents[1] / "robots" / "paper3.toml"
@@ -71,33 +69,66 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", type=Path, default=None, metavar="PATH", help="write the results here")
     parser.add_argument("--robot", type=Path, default=DEFAULT_ROBOT, metavar="FILE", help="robot file")
     parser.add_argument("--lap-s", type=float, default=4.0, help="time for one lap of the circle, s")
-    parser.add_argument("--client-spin-us", type=float, default=100.0,
-                        help="busy-wait of the client before each send, us")
-    parser.add_argument("--client-wait", choices=("callback", "thread", "poll"), default="callback",
-                        help="client stamps its replies in Zenoh's receive callback, in a thread "
-                             "blocked in recv(), or busy-polls after each send until its reply "
-                             "(or the next send) (default %(default)s)")
-    parser.add_argument("--server-arg", action="append", default=[], metavar="ARG",
-                        help="extra pdq-server argument, repeatable (e.g. --server-arg=--cpu=1)")
-    parser.add_argument("--idle-latency-us", default="0", metavar="US|off",
-                        help="the PM QoS request of the server (and of the echo process), see "
-                             "pdq-server --help (default %(default)s)")
-    parser.add_argument("--startup-timeout-s", type=float, default=60.0,
-                        help="how long to wait for the server's liveliness token, s")
-    parser.add_argument("--plot", type=Path, default=None, metavar="PNG",
-                        help="with --compare-rerun: draw the share of ticks later than x, off "
-                             "against on, to this PNG")
-    parser.add_argument("--pairs", type=int, default=1, metavar="N",
-                        help="with --compare-rerun: pairs of runs, in alternating order "
-                             "(off-on, on-off, ...), pooled (default %(default)s)")
+    parser.add_argument(
+        "--client-spin-us", type=float, default=100.0, help="busy-wait of the client before each send, us"
+    )
+    parser.add_argument(
+        "--client-wait",
+        choices=("callback", "thread", "poll"),
+        default="callback",
+        help="client stamps its replies in Zenoh's receive callback, in a thread "
+        "blocked in recv(), or busy-polls after each send until its reply "
+        "(or the next send) (default %(default)s)",
+    )
+    parser.add_argument(
+        "--server-arg",
+        action="append",
+        default=[],
+        metavar="ARG",
+        help="extra pdq-server argument, repeatable (e.g. --server-arg=--cpu=1)",
+    )
+    parser.add_argument(
+        "--idle-latency-us",
+        default="0",
+        metavar="US|off",
+        help="the PM QoS request of the server (and of the echo process), see "
+        "pdq-server --help (default %(default)s)",
+    )
+    parser.add_argument(
+        "--startup-timeout-s",
+        type=float,
+        default=60.0,
+        help="how long to wait for the server's liveliness token, s",
+    )
+    parser.add_argument(
+        "--plot",
+        type=Path,
+        default=None,
+        metavar="PNG",
+        help="with --compare-rerun: draw the share of ticks later than x, off against on, to this PNG",
+    )
+    parser.add_argument(
+        "--pairs",
+        type=int,
+        default=1,
+        metavar="N",
+        help="with --compare-rerun: pairs of runs, in alternating order "
+        "(off-on, on-off, ...), pooled (default %(default)s)",
+    )
     mode = parser.add_mutually_exclusive_group()
-    mode.add_argument("--compare-rerun", action="store_true",
-                      help="run with Rerun off and on (every frame saved to an .rrd in a "
-                           "temporary folder), --pairs times each, and compare")
-    mode.add_argument("--compare-echo", action="store_true",
-                      help="run twice, first against an echo process (the same hot path "
-                           "without solver or loop: the transport floor), then against "
-                           "pdq-server, and compare")
+    mode.add_argument(
+        "--compare-rerun",
+        action="store_true",
+        help="run with Rerun off and on (every frame saved to an .rrd in a "
+        "temporary folder), --pairs times each, and compare",
+    )
+    mode.add_argument(
+        "--compare-echo",
+        action="store_true",
+        help="run twice, first against an echo process (the same hot path "
+        "without solver or loop: the transport floor), then against "
+        "pdq-server, and compare",
+    )
 
 
 def _circle_poses(robot_file: Path, rate_hz: float, lap_s: float) -> list[Pose]:
@@ -108,8 +139,9 @@ def _circle_poses(robot_file: Path, rate_hz: float, lap_s: float) -> list[Pose]:
     return [Pose(tuple(r[:3]), tuple(r[3:])) for r in path.poses()[:-1]]
 
 
-def _stream(client: BenchClient, poses: list[Pose], args: argparse.Namespace,
-            first_sequence: int) -> dict[int, int]:
+def _stream(
+    client: BenchClient, poses: list[Pose], args: argparse.Namespace, first_sequence: int
+) -> dict[int, int]:
     """Sends targets on absolute deadlines for args.seconds; returns sequence -> send ns."""
     spin_ns = spin_ns_from_us(args.client_spin_us)
     schedule = PeriodicSchedule(args.rate)
@@ -137,7 +169,9 @@ def _prime(client: BenchClient, poses: list[Pose]) -> None:
 
 
 def _account(received: Received, sent: dict[int, int]) -> tuple[dict, list[float]]:
-    answered, superseded, missed = set(), set(), 0
+    answered: set[int] = set()
+    superseded: set[int] = set()
+    missed = 0
     round_trip_us: list[float] = []
     for stamp, sol in received.solutions:
         if sol.sequence not in sent:
@@ -149,21 +183,46 @@ def _account(received: Received, sent: dict[int, int]) -> tuple[dict, list[float
             missed += 1
     rejected = {e.sequence for e in received.errors if e.HasField("sequence") and e.sequence in sent}
     accounted = answered | superseded | rejected
-    targets = {"sent": len(sent), "answered": len(answered), "superseded": len(superseded - answered),
-               "rejected": len(rejected), "lost": len(sent) - len(accounted), "missed": missed,
-               "undecodable_replies": received.undecodable}
+    targets = {
+        "sent": len(sent),
+        "answered": len(answered),
+        "superseded": len(superseded - answered),
+        "rejected": len(rejected),
+        "lost": len(sent) - len(accounted),
+        "missed": missed,
+        "undecodable_replies": received.undecodable,
+    }
     return targets, round_trip_us
 
 
-def _start_server(args: argparse.Namespace, port: int, stats: Path, log,
-                  extra: list[str], echo: bool = False) -> subprocess.Popen:
-    common = ["--robot", str(args.robot), "--listen", f"tcp/127.0.0.1:{port}",
-              "--stats-json", str(stats), "--idle-latency-us", str(args.idle_latency_us)]
+def _start_server(
+    args: argparse.Namespace, port: int, stats: Path, log, extra: list[str], echo: bool = False
+) -> subprocess.Popen:
+    common = [
+        "--robot",
+        str(args.robot),
+        "--listen",
+        f"tcp/127.0.0.1:{port}",
+        "--stats-json",
+        str(stats),
+        "--idle-latency-us",
+        str(args.idle_latency_us),
+    ]
     if echo:
         cmd = [sys.executable, "-m", "pdqik.bench.echo", *common]
     else:
-        cmd = [sys.executable, "-m", "pdqik.server.runtime.app", *common, "--rate", f"{args.rate:g}",
-               "--log-every-s", "0", *args.server_arg, *extra]
+        cmd = [
+            sys.executable,
+            "-m",
+            "pdqik.server.runtime.app",
+            *common,
+            "--rate",
+            f"{args.rate:g}",
+            "--log-every-s",
+            "0",
+            *args.server_arg,
+            *extra,
+        ]
     return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT)
 
 
@@ -179,8 +238,9 @@ def _measure(args: argparse.Namespace, tmp: Path, echo: bool = False) -> dict:
     return measure_raw(args, tmp, [], echo)[0]
 
 
-def measure_raw(args: argparse.Namespace, tmp: Path, server_extra: Sequence[str] = (),
-                echo: bool = False) -> tuple[dict, list[float]]:
+def measure_raw(
+    args: argparse.Namespace, tmp: Path, server_extra: Sequence[str] = (), echo: bool = False
+) -> tuple[dict, list[float]]:
     """One run: server (with ``server_extra`` flags; the echo process when ``echo``),
     priming, the paced stream; returns the figures and the round-trip samples, us."""
     port, stats_path, log_path = free_loopback_port(), tmp / "server-stats.json", tmp / "server.log"
@@ -191,8 +251,7 @@ def measure_raw(args: argparse.Namespace, tmp: Path, server_extra: Sequence[str]
         proc = _start_server(args, port, stats_path, log, list(server_extra), echo)
         client = None
         try:
-            client = BenchClient(robot_id, f"tcp/127.0.0.1:{port}",
-                                 receive=args.client_wait)
+            client = BenchClient(robot_id, f"tcp/127.0.0.1:{port}", receive=args.client_wait)
             if not client.wait_alive(args.startup_timeout_s, lambda: proc.poll() is None):
                 raise RuntimeError("the server did not declare its liveliness token")
             _prime(client, poses)
@@ -209,7 +268,9 @@ def measure_raw(args: argparse.Namespace, tmp: Path, server_extra: Sequence[str]
     robot_stats = stats["robots"][robot_id]
     histograms = {**stats.get("histograms", {}), **robot_stats.get("histograms", {})}
     return {
-        "seconds": args.seconds, "rate_hz": args.rate, "robot": robot_id,
+        "seconds": args.seconds,
+        "rate_hz": args.rate,
+        "robot": robot_id,
         "tick_lateness_us": stats["tick_lateness_us"],
         "ticks_later_than_us": stats.get("ticks_later_than_us", {}),
         "tick_lateness_serving_us": stats.get("tick_lateness_serving_us", {}),
@@ -219,18 +280,28 @@ def measure_raw(args: argparse.Namespace, tmp: Path, server_extra: Sequence[str]
         "round_trip_us": percentiles(round_trip_us),
         "solve_time_us": robot_stats["solve_time_us"],
         "targets": targets,
-        "misses_by_cause": {"gc": robot_stats["counters"]["missed_gc"],
-                            "solver": robot_stats["counters"]["missed_solver"],
-                            "scheduling": robot_stats["counters"]["missed_scheduling"]},
-        "server": {"counters": robot_stats["counters"], "ticks": stats["ticks"],
-                   "ticks_skipped": stats["ticks_skipped"], "phase_shifts": stats["phase_shifts"],
-                   "gc": stats["gc"],
-                   "realtime": stats["realtime"], "exit_code": proc.returncode,
-                   "stop_s": stop_s},
+        "misses_by_cause": {
+            "gc": robot_stats["counters"]["missed_gc"],
+            "solver": robot_stats["counters"]["missed_solver"],
+            "scheduling": robot_stats["counters"]["missed_scheduling"],
+        },
+        "server": {
+            "counters": robot_stats["counters"],
+            "ticks": stats["ticks"],
+            "ticks_skipped": stats["ticks_skipped"],
+            "phase_shifts": stats["phase_shifts"],
+            "gc": stats["gc"],
+            "realtime": stats["realtime"],
+            "exit_code": proc.returncode,
+            "stop_s": stop_s,
+        },
         "viewer": stats.get("viewer") or {},
         "idle_latency": stats.get("idle_latency") or {},
-        "machine": {"cpus": os.cpu_count(), "loadavg_before": list(load_before),
-                    "loadavg_after": list(os.getloadavg())},
+        "machine": {
+            "cpus": os.cpu_count(),
+            "loadavg_before": list(load_before),
+            "loadavg_after": list(os.getloadavg()),
+        },
         "histograms": histograms,
     }, round_trip_us
 
@@ -238,8 +309,10 @@ def measure_raw(args: argparse.Namespace, tmp: Path, server_extra: Sequence[str]
 def _row(name: str, p: dict) -> str:
     if not p.get("count"):
         return f"  {name:<22} no samples"
-    return (f"  {name:<22} p50 {p['p50']:8.1f}  p99 {p['p99']:8.1f}  p99.9 {p['p999']:8.1f}  "
-            f"max {p['max']:9.1f}  (n={p['count']})")
+    return (
+        f"  {name:<22} p50 {p['p50']:8.1f}  p99 {p['p99']:8.1f}  p99.9 {p['p999']:8.1f}  "
+        f"max {p['max']:9.1f}  (n={p['count']})"
+    )
 
 
 def _idle_text(idle: dict) -> str:
@@ -253,27 +326,30 @@ def _idle_text(idle: dict) -> str:
 def _report(r: dict) -> str:
     t, c, srv = r["targets"], r["server"]["counters"], r["server"]
     miss_pct = 100.0 * t["missed"] / t["sent"] if t["sent"] else 0.0
-    return "\n".join([
-        f"pdq-bench loop: {r['robot']} at {r['rate_hz']:g} Hz for {r['seconds']:g} s "
-        f"(load avg before {r['machine']['loadavg_before'][0]:.2f}, after "
-        f"{r['machine']['loadavg_after'][0]:.2f}, {r['machine']['cpus']} CPUs; "
-        f"{_idle_text(r['idle_latency'])})",
-        "  latency, us",
-        _row("tick lateness", r["tick_lateness_us"]),
-        _row("receive-to-publish", r["receive_to_publish_us"]),
-        _row("round trip (client)", r["round_trip_us"]),
-        _row("solve time", r["solve_time_us"]),
-        f"  targets: sent {t['sent']}, answered {t['answered']}, superseded {t['superseded']}, "
-        f"rejected {t['rejected']}, lost {t['lost']}, missed {t['missed']} ({miss_pct:.3f} %)",
-        f"  server: received {c['received']}, answered {c['answered']}, superseded "
-        f"{c['superseded']}, rejected {c['rejected']} (priming targets included)",
-        f"  server misses by cause: gc {c['missed_gc']}, solver {c['missed_solver']}, "
-        f"scheduling {c['missed_scheduling']}; ticks {srv['ticks']}, skipped "
-        f"{srv['ticks_skipped']}, phase shifts {srv['phase_shifts']}; gc runs in the loop {srv['gc']['collections_in_loop']} "
-        f"({srv['gc']['in_loop_ms']:.2f} ms); server stopped in {srv['stop_s']:.2f} s "
-        f"(exit {srv['exit_code']})",
-        *_late_lines(r),
-    ])
+    return "\n".join(
+        [
+            f"pdq-bench loop: {r['robot']} at {r['rate_hz']:g} Hz for {r['seconds']:g} s "
+            f"(load avg before {r['machine']['loadavg_before'][0]:.2f}, after "
+            f"{r['machine']['loadavg_after'][0]:.2f}, {r['machine']['cpus']} CPUs; "
+            f"{_idle_text(r['idle_latency'])})",
+            "  latency, us",
+            _row("tick lateness", r["tick_lateness_us"]),
+            _row("receive-to-publish", r["receive_to_publish_us"]),
+            _row("round trip (client)", r["round_trip_us"]),
+            _row("solve time", r["solve_time_us"]),
+            f"  targets: sent {t['sent']}, answered {t['answered']}, superseded {t['superseded']}, "
+            f"rejected {t['rejected']}, lost {t['lost']}, missed {t['missed']} ({miss_pct:.3f} %)",
+            f"  server: received {c['received']}, answered {c['answered']}, superseded "
+            f"{c['superseded']}, rejected {c['rejected']} (priming targets included)",
+            f"  server misses by cause: gc {c['missed_gc']}, solver {c['missed_solver']}, "
+            f"scheduling {c['missed_scheduling']}; ticks {srv['ticks']}, skipped "
+            f"{srv['ticks_skipped']}, phase shifts {srv['phase_shifts']}; "
+            f"gc runs in the loop {srv['gc']['collections_in_loop']} "
+            f"({srv['gc']['in_loop_ms']:.2f} ms); server stopped in {srv['stop_s']:.2f} s "
+            f"(exit {srv['exit_code']})",
+            *_late_lines(r),
+        ]
+    )
 
 
 def _late_lines(r: dict) -> list[str]:
@@ -282,12 +358,18 @@ def _late_lines(r: dict) -> list[str]:
     if not over or not late:
         return []
     serving = r.get("tick_lateness_serving_us") or {}
-    return ["  ticks later than: " + ", ".join(f"{t} us {n}" for t, n in over.items())
-            + (f"; while serving p99 {serving['p99']:.1f} us (n={serving['count']})"
-               if serving.get("count") else ""),
-            f"  ticks later than {late['threshold_us']:g} us, after: an answer "
-            f"{late['after_answer']}, an empty poll (thread held off the CPU or the GIL) "
-            f"{late['after_empty_poll']}, a wait {late['after_wait']}, a tick {late['after_tick']}"]
+    return [
+        "  ticks later than: "
+        + ", ".join(f"{t} us {n}" for t, n in over.items())
+        + (
+            f"; while serving p99 {serving['p99']:.1f} us (n={serving['count']})"
+            if serving.get("count")
+            else ""
+        ),
+        f"  ticks later than {late['threshold_us']:g} us, after: an answer "
+        f"{late['after_answer']}, an empty poll (thread held off the CPU or the GIL) "
+        f"{late['after_empty_poll']}, a wait {late['after_wait']}, a tick {late['after_tick']}",
+    ]
 
 
 def _compare_echo(args: argparse.Namespace, tmp: Path) -> dict:
@@ -298,39 +380,53 @@ def _compare_echo(args: argparse.Namespace, tmp: Path) -> dict:
     echo = _measure(args, tmp / "echo", echo=True)
     server = _measure(args, tmp / "server")
     added = {q: server["round_trip_us"][q] - echo["round_trip_us"][q] for q in ("p50", "p99")}
-    return {"echo": echo, "server": server, "round_trip_added_by_server_us": added,
-            "machine": {"cpus": os.cpu_count(), "loadavg_before": list(load_before),
-                        "loadavg_after": list(os.getloadavg())}}
+    return {
+        "echo": echo,
+        "server": server,
+        "round_trip_added_by_server_us": added,
+        "machine": {
+            "cpus": os.cpu_count(),
+            "loadavg_before": list(load_before),
+            "loadavg_after": list(os.getloadavg()),
+        },
+    }
 
 
 def _echo_report(c: dict) -> str:
     echo, server, m, added = c["echo"], c["server"], c["machine"], c["round_trip_added_by_server_us"]
-    return "\n".join([
-        f"pdq-bench loop --compare-echo: {echo['robot']} at {echo['rate_hz']:g} Hz, "
-        f"{echo['seconds']:g} s each, the echo process (no solver, no loop) then pdq-server "
-        f"(load avg before {m['loadavg_before'][0]:.2f}, after {m['loadavg_after'][0]:.2f}, "
-        f"{m['cpus']} CPUs)",
-        *side_by_side(echo, server, ("echo", "server")),
-        f"  the server adds {added['p50']:.1f} us to the round trip at p50 and "
-        f"{added['p99']:.1f} us at p99; the echo's round trip is the floor of this machine"])
+    return "\n".join(
+        [
+            f"pdq-bench loop --compare-echo: {echo['robot']} at {echo['rate_hz']:g} Hz, "
+            f"{echo['seconds']:g} s each, the echo process (no solver, no loop) then pdq-server "
+            f"(load avg before {m['loadavg_before'][0]:.2f}, after {m['loadavg_after'][0]:.2f}, "
+            f"{m['cpus']} CPUs)",
+            *side_by_side(echo, server, ("echo", "server")),
+            f"  the server adds {added['p50']:.1f} us to the round trip at p50 and "
+            f"{added['p99']:.1f} us at p99; the echo's round trip is the floor of this machine",
+        ]
+    )
 
 
 def run(args: argparse.Namespace) -> int:
     """Runs the benchmark (once, or off and on with --compare-rerun); returns 0, or 1 when it
     could not measure."""
     if not args.seconds > 0 or not args.rate > 0 or args.pairs < 1:
-        print(f"pdq-bench loop: --seconds ({args.seconds}) and --rate ({args.rate}) must be > 0 "
-              f"and --pairs ({args.pairs}) >= 1", file=sys.stderr)
+        print(
+            f"pdq-bench loop: --seconds ({args.seconds}) and --rate ({args.rate}) must be > 0 "
+            f"and --pairs ({args.pairs}) >= 1",
+            file=sys.stderr,
+        )
         return 2
     if not args.compare_rerun and (args.pairs != 1 or args.plot is not None):
-        print("pdq-bench loop: --pairs and --plot belong to --compare-rerun; add it, or drop "
-              "them", file=sys.stderr)
+        print(
+            "pdq-bench loop: --pairs and --plot belong to --compare-rerun; add it, or drop them",
+            file=sys.stderr,
+        )
         return 2
     with tempfile.TemporaryDirectory(prefix="pdq-bench-loop-") as tmp:
         try:
             if args.compare_rerun:
-                result = bench_rerun.compare(args, Path(tmp), measure_raw,
-                                             bench_rerun.print_progress)
+                result = bench_rerun.compare(args, Path(tmp), measure_raw, bench_rerun.print_progress)
             elif args.compare_echo:
                 result = _compare_echo(args, Path(tmp))
             else:

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 
 import zenoh
 
+from pdqik.bench.errors import BenchError
 from pdqik.proto.codec import decode_error_reply, decode_solution, encode_target
 from pdqik.proto.keys import RobotKeys
 from pdqik.proto.pose import Pose
@@ -57,38 +58,45 @@ class BenchClient:
             busy-waits for its replies).
     """
 
-    def __init__(self, robot_id: str, connect: str, prefix: str = "pdq",
-                 receive: str = "callback") -> None:
+    def __init__(self, robot_id: str, connect: str, prefix: str = "pdq", receive: str = "callback") -> None:
         if receive not in RECEIVE_MODES:
             raise ValueError(f"receive mode {receive!r} is not one of {RECEIVE_MODES}")
         self.keys = RobotKeys.for_robot(robot_id, prefix)
         self.robot_id = robot_id
         self.session = open_from_options(TransportOptions(role="client", connect=(connect,)))
         self._alive = self.session.liveliness().declare_subscriber(
-            self.keys.alive, zenoh.handlers.FifoChannel(16), history=True)
+            self.keys.alive, zenoh.handlers.FifoChannel(16), history=True
+        )
         self._raw: list[tuple[int, bytes]] = []
         self._callback = receive == "callback"
+        # one of the two: the stamping callback's subscriber, or the channel the caller reads
+        self._stamping: zenoh.Subscriber[None] | None = None
+        self._solutions: zenoh.Subscriber[zenoh.Handler[zenoh.Sample]] | None = None
         if self._callback:
             store = self._raw.append
 
             def stamp(sample: zenoh.Sample) -> None:
                 store((_mono(), sample.payload.to_bytes()))
 
-            self._solutions = self.session.declare_subscriber(self.keys.solution, stamp)
+            self._stamping = self.session.declare_subscriber(self.keys.solution, stamp)
         else:
             self._solutions = self.session.declare_subscriber(
-                self.keys.solution, zenoh.handlers.FifoChannel(_REPLY_CAPACITY))
+                self.keys.solution, zenoh.handlers.FifoChannel(_REPLY_CAPACITY)
+            )
         self._errors = self.session.declare_subscriber(
-            self.keys.error, zenoh.handlers.FifoChannel(_REPLY_CAPACITY))
+            self.keys.error, zenoh.handlers.FifoChannel(_REPLY_CAPACITY)
+        )
         # BLOCK: a benchmark must not lose its own targets in a starved transmit queue.
         self._publisher = self.session.declare_publisher(
-            self.keys.target, express=True, congestion_control=zenoh.CongestionControl.BLOCK)
+            self.keys.target, express=True, congestion_control=zenoh.CongestionControl.BLOCK
+        )
         self._thread: threading.Thread | None = None
         if receive == "thread":
             self._thread = threading.Thread(target=self._receive, name="bench-rx", daemon=True)
             self._thread.start()
 
     def _receive(self) -> None:
+        assert self._solutions is not None  # the thread is started in mode "thread" only
         recv, store = self._solutions.recv, self._raw.append
         while True:
             try:
@@ -98,7 +106,13 @@ class BenchClient:
             store((_mono(), sample.payload.to_bytes()))
 
     def poll_replies(self, count: int, until_ns: int) -> None:
-        """Busy-polls until ``count`` solutions arrived in total or ``until_ns`` (monotonic) passed."""
+        """Busy-polls until ``count`` solutions arrived in total or ``until_ns`` (monotonic) passed.
+
+        Raises:
+            BenchError: the client stamps its replies in a callback (mode "callback").
+        """
+        if self._solutions is None:
+            raise BenchError('poll_replies reads the reply channel: create the client with receive="poll"')
         try_recv, store, raw = self._solutions.try_recv, self._raw.append, self._raw
         while len(raw) < count:
             sample = try_recv()

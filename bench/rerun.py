@@ -49,8 +49,9 @@ def pair_order(index: int) -> tuple[str, str]:
     return MODES if index % 2 == 0 else MODES[::-1]
 
 
-def miss_excess_p_value(missed_on: int, sent_on: int, missed_off: int, sent_off: int,
-                        tolerance: float = RERUN_TOLERANCE) -> float:
+def miss_excess_p_value(
+    missed_on: int, sent_on: int, missed_off: int, sent_off: int, tolerance: float = RERUN_TOLERANCE
+) -> float:
     """P(at least ``missed_on`` of the misses fall on the Rerun-on side) if its miss rate were
     exactly ``tolerance`` times that of Rerun off: the one-sided binomial test of the misses
     given their total. 1.0 when there is no miss (or nothing was sent on a side).
@@ -62,8 +63,13 @@ def miss_excess_p_value(missed_on: int, sent_on: int, missed_off: int, sent_off:
     log_p, log_q = math.log(p), math.log1p(-p)
 
     def log_term(k: int) -> float:  # in logs: thousands of misses overflow a float otherwise
-        return (math.lgamma(total + 1) - math.lgamma(k + 1) - math.lgamma(total - k + 1)
-                + k * log_p + (total - k) * log_q)
+        return (
+            math.lgamma(total + 1)
+            - math.lgamma(k + 1)
+            - math.lgamma(total - k + 1)
+            + k * log_p
+            + (total - k) * log_q
+        )
 
     return min(1.0, float(sum(math.exp(log_term(k)) for k in range(missed_on, total + 1))))
 
@@ -91,9 +97,13 @@ def pool(runs: list[dict], round_trips_us: list[list[float]]) -> dict:
     if len(runs) == 1:
         return runs[0]
     first, srv = runs[0], [r["server"] for r in runs]
-    rt = np.concatenate([np.asarray(x, float) for x in round_trips_us]) if round_trips_us else []
+    rt: np.ndarray | list[float] = (
+        np.concatenate([np.asarray(x, float) for x in round_trips_us]) if round_trips_us else []
+    )
     pooled = {
-        **first, "seconds": sum(r["seconds"] for r in runs), "runs": len(runs),
+        **first,
+        "seconds": sum(r["seconds"] for r in runs),
+        "runs": len(runs),
         "tick_lateness_us": _pooled_percentiles(runs, "tick_lateness"),
         "tick_lateness_serving_us": _pooled_percentiles(runs, "tick_lateness_serving"),
         "receive_to_publish_us": _pooled_percentiles(runs, "receive_to_publish"),
@@ -101,17 +111,23 @@ def pool(runs: list[dict], round_trips_us: list[list[float]]) -> dict:
         "round_trip_us": percentiles(rt),
         "ticks_later_than_us": _sum_dicts([r["ticks_later_than_us"] for r in runs]),
         "serving_ticks_later_than_us": _sum_dicts([r["serving_ticks_later_than_us"] for r in runs]),
-        "late_ticks": {**_sum_dicts([r["late_ticks"] for r in runs]),
-                       "threshold_us": first["late_ticks"]["threshold_us"]},
+        "late_ticks": {
+            **_sum_dicts([r["late_ticks"] for r in runs]),
+            "threshold_us": first["late_ticks"]["threshold_us"],
+        },
         "targets": _sum_dicts([r["targets"] for r in runs]),
         "misses_by_cause": _sum_dicts([r["misses_by_cause"] for r in runs]),
-        "server": {**_sum_dicts(srv), "counters": _sum_dicts([s["counters"] for s in srv]),
-                   "gc": _sum_dicts([s["gc"] for s in srv]),
-                   "exit_code": max(s["exit_code"] for s in srv),
-                   "stop_s": max(s["stop_s"] for s in srv)},
-        "viewer": {**_sum_dicts([r["viewer"] for r in runs]),
-                   "error": next((r["viewer"].get("error") for r in runs
-                                  if r["viewer"].get("error")), None)},
+        "server": {
+            **_sum_dicts(srv),
+            "counters": _sum_dicts([s["counters"] for s in srv]),
+            "gc": _sum_dicts([s["gc"] for s in srv]),
+            "exit_code": max(s["exit_code"] for s in srv),
+            "stop_s": max(s["stop_s"] for s in srv),
+        },
+        "viewer": {
+            **_sum_dicts([r["viewer"] for r in runs]),
+            "error": next((r["viewer"].get("error") for r in runs if r["viewer"].get("error")), None),
+        },
         "machine": {**first["machine"], "loadavg_after": runs[-1]["machine"]["loadavg_after"]},
     }
     pooled.pop("histograms", None)
@@ -128,22 +144,27 @@ def judge(off: dict, on: dict, frames_dropped: int) -> dict:
     cannot tell (``verdict``: "met", "not met" or "inconclusive")."""
     tick = ratio(on["tick_lateness_us"]["p99"], off["tick_lateness_us"]["p99"])
     missed = _rate_ratio(on, off, "missed")
-    p_value = miss_excess_p_value(on["targets"]["missed"], on["targets"]["sent"],
-                                  off["targets"]["missed"], off["targets"]["sent"])
-    fails, unresolved = [], []
+    p_value = miss_excess_p_value(
+        on["targets"]["missed"], on["targets"]["sent"], off["targets"]["missed"], off["targets"]["sent"]
+    )
+    fails: list[str] = []
+    unresolved: list[str] = []
     if tick is None or tick > RERUN_TOLERANCE:
-        fails.append(f"tick lateness p99 x{tick:.2f}" if tick is not None
-                     else "tick lateness p99 n/a")
+        fails.append(f"tick lateness p99 x{tick:.2f}" if tick is not None else "tick lateness p99 n/a")
     if missed is None or missed > RERUN_TOLERANCE:
-        text = (f"misses {off['targets']['missed']} -> {on['targets']['missed']} "
-                f"(p = {p_value:.3f})")
+        text = f"misses {off['targets']['missed']} -> {on['targets']['missed']} (p = {p_value:.3f})"
         (fails if p_value < SIGNIFICANCE else unresolved).append(text)
     if frames_dropped:
         fails.append(f"{frames_dropped} frames dropped")
     verdict = "not met" if fails else "inconclusive" if unresolved else "met"
-    return {"ratio_on_off": {"tick_lateness_p99": tick, "missed_per_sent": missed},
-            "miss_excess_p_value": p_value, "fails": fails, "inconclusive": unresolved,
-            "verdict": verdict, "met": verdict == "met"}
+    return {
+        "ratio_on_off": {"tick_lateness_p99": tick, "missed_per_sent": missed},
+        "miss_excess_p_value": p_value,
+        "fails": fails,
+        "inconclusive": unresolved,
+        "verdict": verdict,
+        "met": verdict == "met",
+    }
 
 
 def compare(args: argparse.Namespace, tmp: Path, measure: Measure, progress=None) -> dict:
@@ -162,57 +183,80 @@ def compare(args: argparse.Namespace, tmp: Path, measure: Measure, progress=None
             runs[mode].append(result)
             round_trips[mode].append(rt)
             if progress is not None:
-                progress(f"pair {i + 1}/{args.pairs}, Rerun {mode}: tick lateness p99 "
-                         f"{result['tick_lateness_us']['p99']:.1f} us, missed "
-                         f"{result['targets']['missed']}, dropped "
-                         f"{result['viewer'].get('frames_dropped', 0)}")
+                progress(
+                    f"pair {i + 1}/{args.pairs}, Rerun {mode}: tick lateness p99 "
+                    f"{result['tick_lateness_us']['p99']:.1f} us, missed "
+                    f"{result['targets']['missed']}, dropped "
+                    f"{result['viewer'].get('frames_dropped', 0)}"
+                )
     off, on = pool(runs["off"], round_trips["off"]), pool(runs["on"], round_trips["on"])
     frames = viewer_counts(on)  # the pooled "on" side holds the summed viewer counts
     return {
-        "off": off, "on": on, "pairs": args.pairs, "sequence": sequence,
+        "off": off,
+        "on": on,
+        "pairs": args.pairs,
+        "sequence": sequence,
         "server_args": list(args.server_arg),
-        "runs": [{"off": a, "on": b} for a, b in zip(runs["off"], runs["on"])],
+        "runs": [{"off": a, "on": b} for a, b in zip(runs["off"], runs["on"], strict=False)],
         **frames,
         "frames_answered": on["server"]["counters"]["answered"],
         "rrd_bytes": rrd_bytes,
         "viewer_error": on["viewer"].get("error"),
         **judge(off, on, frames["frames_dropped"]),
-        "machine": {"cpus": os.cpu_count(), "loadavg_before": list(load_before),
-                    "loadavg_after": list(os.getloadavg())},
+        "machine": {
+            "cpus": os.cpu_count(),
+            "loadavg_before": list(load_before),
+            "loadavg_after": list(os.getloadavg()),
+        },
     }
 
 
 def report(c: dict) -> str:
     """The comparison as text: the pooled figures side by side, each pair, the verdict."""
     off, on, m = c["off"], c["on"], c["machine"]
-    lines = [f"pdq-bench loop --compare-rerun: {off['robot']} at {off['rate_hz']:g} Hz, "
-             f"{c['pairs']} pair(s) of {c['runs'][0]['off']['seconds']:g} s runs in alternating "
-             f"order, Rerun off / on (every frame saved to an .rrd); pooled figures (load avg "
-             f"before {m['loadavg_before'][0]:.2f}, after {m['loadavg_after'][0]:.2f}, "
-             f"{m['cpus']} CPUs)", *side_by_side(off, on, ("off", "on"))]
-    for key, label in (("ticks_later_than_us", "ticks later than"),
-                       ("serving_ticks_later_than_us", "  of them while serving")):
+    lines = [
+        f"pdq-bench loop --compare-rerun: {off['robot']} at {off['rate_hz']:g} Hz, "
+        f"{c['pairs']} pair(s) of {c['runs'][0]['off']['seconds']:g} s runs in alternating "
+        f"order, Rerun off / on (every frame saved to an .rrd); pooled figures (load avg "
+        f"before {m['loadavg_before'][0]:.2f}, after {m['loadavg_after'][0]:.2f}, "
+        f"{m['cpus']} CPUs)",
+        *side_by_side(off, on, ("off", "on")),
+    ]
+    for key, label in (
+        ("ticks_later_than_us", "ticks later than"),
+        ("serving_ticks_later_than_us", "  of them while serving"),
+    ):
         cells = ", ".join(f">{t} us {off[key][t]}/{on[key][t]}" for t in off[key])
         lines.append(f"  {label} (off/on): {cells}")
     for i, run in enumerate(c["runs"], 1):
         a, b = run["off"], run["on"]
-        lines.append(f"  pair {i}: tick lateness p99 {a['tick_lateness_us']['p99']:.1f} / "
-                     f"{b['tick_lateness_us']['p99']:.1f} us, missed {a['targets']['missed']} / "
-                     f"{b['targets']['missed']}, frames dropped {b['viewer'].get('frames_dropped', 0)}")
+        lines.append(
+            f"  pair {i}: tick lateness p99 {a['tick_lateness_us']['p99']:.1f} / "
+            f"{b['tick_lateness_us']['p99']:.1f} us, missed {a['targets']['missed']} / "
+            f"{b['targets']['missed']}, frames dropped {b['viewer'].get('frames_dropped', 0)}"
+        )
     error = f"; viewer error: {c['viewer_error']}" if c["viewer_error"] else ""
-    lines.append(f"  viewer (on): {c['frames_recorded']} frames recorded of {c['frames_answered']} "
-                 f"answered (priming included), {c['frames_dropped']} dropped, .rrd "
-                 f"{c['rrd_bytes'] / 1e6:.1f} MB{error}")
+    lines.append(
+        f"  viewer (on): {c['frames_recorded']} frames recorded of {c['frames_answered']} "
+        f"answered (priming included), {c['frames_dropped']} dropped, .rrd "
+        f"{c['rrd_bytes'] / 1e6:.1f} MB{error}"
+    )
     r = c["ratio_on_off"]
-    lines.append(f"  on/off: tick lateness p99 x{cell(r['tick_lateness_p99'], '{:.2f}')}, misses "
-                 f"per target sent x{cell(r['missed_per_sent'], '{:.2f}')} (binomial p-value of "
-                 f"an excess over +{100 * (RERUN_TOLERANCE - 1):.0f} %: "
-                 f"{c['miss_excess_p_value']:.3f})")
-    target = (f"target (Rerun on within {100 * (RERUN_TOLERANCE - 1):.0f} % of off for tick "
-              "lateness p99 and misses, no frame dropped)")
-    detail = {"met": "", "not met": ": " + "; ".join(c["fails"]),
-              "inconclusive": ": " + "; ".join(c["inconclusive"]) + " is within counting noise; "
-                              "run more pairs"}[c["verdict"]]
+    lines.append(
+        f"  on/off: tick lateness p99 x{cell(r['tick_lateness_p99'], '{:.2f}')}, misses "
+        f"per target sent x{cell(r['missed_per_sent'], '{:.2f}')} (binomial p-value of "
+        f"an excess over +{100 * (RERUN_TOLERANCE - 1):.0f} %: "
+        f"{c['miss_excess_p_value']:.3f})"
+    )
+    target = (
+        f"target (Rerun on within {100 * (RERUN_TOLERANCE - 1):.0f} % of off for tick "
+        "lateness p99 and misses, no frame dropped)"
+    )
+    detail = {
+        "met": "",
+        "not met": ": " + "; ".join(c["fails"]),
+        "inconclusive": ": " + "; ".join(c["inconclusive"]) + " is within counting noise; run more pairs",
+    }[c["verdict"]]
     lines.append(f"  {target}: {c['verdict']}{detail}")
     return "\n".join(lines)
 
@@ -229,17 +273,28 @@ def plot_lateness(c: dict, path: Path) -> Path:
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(7.0, 4.5))
     for mode, colour in (("off", "tab:blue"), ("on", "tab:red")):
-        hists = [r[mode]["histograms"]["tick_lateness"] for r in c["runs"]
-                 if "tick_lateness" in r[mode].get("histograms", {})]
+        hists = [
+            r[mode]["histograms"]["tick_lateness"]
+            for r in c["runs"]
+            if "tick_lateness" in r[mode].get("histograms", {})
+        ]
         x, share = histogram_exceedance(hists)
-        ax.step(x, share, where="pre", color=colour,
-                label=f"Rerun {mode}: p99 {c[mode]['tick_lateness_us']['p99']:.1f} us")
+        ax.step(
+            x,
+            share,
+            where="pre",
+            color=colour,
+            label=f"Rerun {mode}: p99 {c[mode]['tick_lateness_us']['p99']:.1f} us",
+        )
     ax.axhline(0.01, color="grey", lw=0.8, ls="--", label="1 % of ticks (p99)")
     ax.set_xlim(left=0.1)  # below that every tick is "late" by the clock read itself
-    ax.set(xscale="log", yscale="log", xlabel="tick lateness x, us",
-           ylabel="share of ticks at least x late",
-           title=f"pdq-bench loop --compare-rerun: {c['pairs']} pair(s), "
-                 f"{c['off']['rate_hz']:g} Hz")
+    ax.set(
+        xscale="log",
+        yscale="log",
+        xlabel="tick lateness x, us",
+        ylabel="share of ticks at least x late",
+        title=f"pdq-bench loop --compare-rerun: {c['pairs']} pair(s), {c['off']['rate_hz']:g} Hz",
+    )
     ax.grid(True, which="both", alpha=0.3)
     ax.legend()
     fig.tight_layout()

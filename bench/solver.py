@@ -46,15 +46,29 @@ class SolverBenchRecord:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Flags of `pdq-bench solver`."""
-    p.add_argument("--sections", type=int, nargs="+", default=list(DEFAULT_SECTIONS), metavar="N",
-                   help="robots to time: N sections of 55 mm, 100 deg (default: 3 to 12)")
-    p.add_argument("--methods", nargs="+", default=["pdq", "ij"], choices=["pdq", "ij"],
-                   help="methods to time in the same run (default: both)")
+    p.add_argument(
+        "--sections",
+        type=int,
+        nargs="+",
+        default=list(DEFAULT_SECTIONS),
+        metavar="N",
+        help="robots to time: N sections of 55 mm, 100 deg (default: 3 to 12)",
+    )
+    p.add_argument(
+        "--methods",
+        nargs="+",
+        default=["pdq", "ij"],
+        choices=["pdq", "ij"],
+        help="methods to time in the same run (default: both)",
+    )
     p.add_argument("--step-mm", type=float, default=0.01, help="path step, mm (default: the paper's 0.01)")
     p.add_argument("--passes", type=int, default=5, help="passes over the circle per method (default: 5)")
-    p.add_argument("--tolerance-sweep", action="store_true",
-                   help="also time PDQ on the first robot with constraint tolerances 1e-8 and 1e-10 mm "
-                        "(what a tighter tolerance costs)")
+    p.add_argument(
+        "--tolerance-sweep",
+        action="store_true",
+        help="also time PDQ on the first robot with constraint tolerances 1e-8 and 1e-10 mm "
+        "(what a tighter tolerance costs)",
+    )
     p.add_argument("--json", type=Path, metavar="PATH", help="also write the records as a JSON list to PATH")
 
 
@@ -71,9 +85,13 @@ def _one_pass(solver: IkSolver, poses: np.ndarray, times_ns: np.ndarray, out: np
     return time.perf_counter() - start
 
 
-def _bench(configs: list[tuple[str, int, SolverOptions]], step_mm: float, passes: int) -> list[SolverBenchRecord]:
+def _bench(
+    configs: list[tuple[str, int, SolverOptions]], step_mm: float, passes: int
+) -> list[SolverBenchRecord]:
     """Times every (label, sections, options), alternating their passes."""
-    solvers, paths, data = [], [], []
+    solvers: list[IkSolver] = []
+    paths: list[np.ndarray] = []
+    data: list[tuple[list[np.ndarray], list[np.ndarray], list[float]]] = []  # times, outputs, walls
     for _, n, opts in configs:
         robot = uniform_robot(n)
         solvers.append(IkSolver(robot, opts))
@@ -99,21 +117,35 @@ def _record(cfg, path, times, outs, walls, passes) -> SolverBenchRecord:
     o = np.concatenate(outs)
     pc = percentiles_us(t_us)
     return SolverBenchRecord(
-        method=label, sections=n, steps=len(path), passes=passes, tol_constraint=opts.tol_constraint,
-        p50_us=pc["p50"], p99_us=pc["p99"], max_us=pc["max"], hz=float(len(path) / np.median(walls)),
-        iterations_mean=float(o[:, 3].mean()), converged_fraction=float(np.mean(o[:, 0] == SolveStatus.OK)),
-        tip_error_mm_max=float(o[:, 1].max()), tip_error_mm_mean=float(o[:, 1].mean()),
-        orientation_error_rad_max=float(o[:, 2].max()))
+        method=label,
+        sections=n,
+        steps=len(path),
+        passes=passes,
+        tol_constraint=opts.tol_constraint,
+        p50_us=pc["p50"],
+        p99_us=pc["p99"],
+        max_us=pc["max"],
+        hz=float(len(path) / np.median(walls)),
+        iterations_mean=float(o[:, 3].mean()),
+        converged_fraction=float(np.mean(o[:, 0] == SolveStatus.OK)),
+        tip_error_mm_max=float(o[:, 1].max()),
+        tip_error_mm_mean=float(o[:, 1].mean()),
+        orientation_error_rad_max=float(o[:, 2].max()),
+    )
 
 
 def _print_table(records: list[SolverBenchRecord]) -> None:
-    head = (f"{'method':<8}{'n':>3}{'tol':>7}{'steps':>8}{'p50 us':>9}{'p99 us':>9}{'max us':>9}{'kHz':>8}"
-            f"{'iter':>6}{'conv':>7}{'tip max mm':>12}{'tip mean mm':>12}{'ori max rad':>12}")
+    head = (
+        f"{'method':<8}{'n':>3}{'tol':>7}{'steps':>8}{'p50 us':>9}{'p99 us':>9}{'max us':>9}{'kHz':>8}"
+        f"{'iter':>6}{'conv':>7}{'tip max mm':>12}{'tip mean mm':>12}{'ori max rad':>12}"
+    )
     print(head)
     for r in records:
-        print(f"{r.method:<8}{r.sections:>3}{r.tol_constraint:>7.0e}{r.steps:>8}{r.p50_us:>9.2f}{r.p99_us:>9.2f}{r.max_us:>9.1f}"
-              f"{r.hz / 1e3:>8.1f}{r.iterations_mean:>6.2f}{r.converged_fraction:>7.3f}"
-              f"{r.tip_error_mm_max:>12.2e}{r.tip_error_mm_mean:>12.2e}{r.orientation_error_rad_max:>12.2e}")
+        print(
+            f"{r.method:<8}{r.sections:>3}{r.tol_constraint:>7.0e}{r.steps:>8}{r.p50_us:>9.2f}{r.p99_us:>9.2f}{r.max_us:>9.1f}"
+            f"{r.hz / 1e3:>8.1f}{r.iterations_mean:>6.2f}{r.converged_fraction:>7.3f}"
+            f"{r.tip_error_mm_max:>12.2e}{r.tip_error_mm_mean:>12.2e}{r.orientation_error_rad_max:>12.2e}"
+        )
 
 
 def run(args: argparse.Namespace) -> int:

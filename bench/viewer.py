@@ -25,11 +25,11 @@ from pathlib import Path
 
 import numpy as np
 
-from pdqik.server.viewer.frame_ring import FrameLayout, FrameRing
 from pdqik.server.core.robot import RobotModel, uniform_robot
-from pdqik.server.viewer.viewer import Viewer, cable_count
+from pdqik.server.viewer.frame_ring import Frame, FrameLayout, FrameRing
 from pdqik.server.viewer.options import ViewerOptions
 from pdqik.server.viewer.spec import LoggerSpec
+from pdqik.server.viewer.viewer import Viewer, cable_count
 
 WRITES = 100_000
 LOGGER_FRAMES = 5_000
@@ -54,8 +54,12 @@ def _config(robot: RobotModel, i: int) -> list[float]:
 
 
 def _pct(samples_ns: np.ndarray) -> dict:
-    return {"p50_ns": float(np.percentile(samples_ns, 50)), "p99_ns": float(np.percentile(samples_ns, 99)),
-            "max_ns": float(samples_ns.max()), "n": int(samples_ns.size)}
+    return {
+        "p50_ns": float(np.percentile(samples_ns, 50)),
+        "p99_ns": float(np.percentile(samples_ns, 99)),
+        "max_ns": float(samples_ns.max()),
+        "n": int(samples_ns.size),
+    }
 
 
 def measure_ring_writes(robot: RobotModel, writes: int = WRITES) -> dict:
@@ -74,8 +78,9 @@ def measure_ring_writes(robot: RobotModel, writes: int = WRITES) -> dict:
     return _pct(out)
 
 
-def measure_logger_throughput(robot: RobotModel, frames: int = LOGGER_FRAMES,
-                              batch: int = LOGGER_BATCH) -> dict:
+def measure_logger_throughput(
+    robot: RobotModel, frames: int = LOGGER_FRAMES, batch: int = LOGGER_BATCH
+) -> dict:
     """Frames/s the logger's batch path (ring read, geometry, send_columns) sends to a file."""
     # Imported here: the other measurements (and pdq-bench loop, which uses this module's
     # helpers) keep Rerun out of their process.
@@ -83,27 +88,49 @@ def measure_logger_throughput(robot: RobotModel, frames: int = LOGGER_FRAMES,
 
     layout = FrameLayout(2 * batch, robot.n_sections, cable_count(robot))
     with tempfile.TemporaryDirectory() as tmp, FrameRing.create(layout) as ring:
-        options = ViewerOptions(mode="save", path=Path(tmp) / "throughput.rrd")
+        path = Path(tmp) / "throughput.rrd"
+        options = ViewerOptions(mode="save", path=path)
         logger = FrameLogger(LoggerSpec(ring.name, (robot,), options), ring)
         w = ring.writer(0, robot.n_sections, cable_count(robot))
         busy_s = 0.0
         for start in range(0, frames, batch):
             for i in range(start, min(frames, start + batch)):
-                w.write(Frame(i, 1_000_000 * i, 0, False, 40.0, 90.0, 0.01, 0.001, _config(robot, i),
-                        _POSE, _POSE, None))
+                w.write(
+                    Frame(
+                        i,
+                        1_000_000 * i,
+                        0,
+                        False,
+                        40.0,
+                        90.0,
+                        0.01,
+                        0.001,
+                        _config(robot, i),
+                        _POSE,
+                        _POSE,
+                        None,
+                    )
+                )
             t0 = time.perf_counter()
             logger.step()
             busy_s += time.perf_counter() - t0
         t0 = time.perf_counter()
         logger.close()
         busy_s += time.perf_counter() - t0
-        size = options.path.stat().st_size
-    return {"sections": robot.n_sections, "frames": frames, "batch": batch,
-            "frames_per_s": frames / busy_s, "busy_s": busy_s, "rrd_bytes_per_frame": size / frames}
+        size = path.stat().st_size
+    return {
+        "sections": robot.n_sections,
+        "frames": frames,
+        "batch": batch,
+        "frames_per_s": frames / busy_s,
+        "busy_s": busy_s,
+        "rrd_bytes_per_frame": size / frames,
+    }
 
 
-def run_paced(robot: RobotModel, path: Path | None, seconds: float = 5.0, rate_hz: float = 1000.0,
-              every: int = 1) -> dict:
+def run_paced(
+    robot: RobotModel, path: Path | None, seconds: float = 5.0, rate_hz: float = 1000.0, every: int = 1
+) -> dict:
     """Feeds a Viewer in mode "save" (``path``; None = mode "off") at ``rate_hz`` for ``seconds``.
 
     The pacing sleeps to 300 us before each deadline and spins the rest, like the server loop.
@@ -130,25 +157,37 @@ def run_paced(robot: RobotModel, path: Path | None, seconds: float = 5.0, rate_h
             cost[i] = clock() - now
             config = _config(robot, i + 1)  # outside the timed call, as the solver's output is
         stats = viewer.close()
-    return {"sections": robot.n_sections, "rate_hz": rate_hz, "seconds": seconds,
-            "mode": options.mode,
-            "frames_offered": n, "frames_recorded": stats["frames_recorded"],
-            "frames_dropped": stats["frames_dropped"], "record_cost": _pct(cost),
-            "lateness": _pct(late), "error": stats["error"]}
+    return {
+        "sections": robot.n_sections,
+        "rate_hz": rate_hz,
+        "seconds": seconds,
+        "mode": options.mode,
+        "frames_offered": n,
+        "frames_recorded": stats["frames_recorded"],
+        "frames_dropped": stats["frames_dropped"],
+        "record_cost": _pct(cost),
+        "lateness": _pct(late),
+        "error": stats["error"],
+    }
 
 
 def _print_paced(r: dict) -> None:
-    print(f"paced {r['rate_hz']:g} Hz x {r['seconds']:g} s, {r['sections']:2d} sections, "
-          f"viewer {r['mode']:4s}: recorded {r['frames_recorded']}/{r['frames_offered']}, dropped "
-          f"{r['frames_dropped']}, record() p50 {r['record_cost']['p50_ns'] / 1000:.2f} us "
-          f"p99 {r['record_cost']['p99_ns'] / 1000:.2f} us, lateness p50 "
-          f"{r['lateness']['p50_ns'] / 1000:.0f} us p99 {r['lateness']['p99_ns'] / 1000:.0f} us")
+    print(
+        f"paced {r['rate_hz']:g} Hz x {r['seconds']:g} s, {r['sections']:2d} sections, "
+        f"viewer {r['mode']:4s}: recorded {r['frames_recorded']}/{r['frames_offered']}, dropped "
+        f"{r['frames_dropped']}, record() p50 {r['record_cost']['p50_ns'] / 1000:.2f} us "
+        f"p99 {r['record_cost']['p99_ns'] / 1000:.2f} us, lateness p50 "
+        f"{r['lateness']['p50_ns'] / 1000:.0f} us p99 {r['lateness']['p99_ns'] / 1000:.0f} us"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
     """Runs the three measurements and prints them."""
-    p = argparse.ArgumentParser(prog="python -m pdqik.bench.viewer", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(
+        prog="python -m pdqik.bench.viewer",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("--seconds", type=float, default=5.0, help="paced run length, s")
     p.add_argument("--rate", type=float, default=1000.0, help="paced run frame rate, Hz")
     p.add_argument("--json", type=Path, default=None, metavar="PATH", help="write the results here")
@@ -157,18 +196,23 @@ def main(argv: list[str] | None = None) -> int:
     result: dict = {"ring_write": {}, "logger": {}, "paced": {}}
     for robot in robots:
         w = result["ring_write"][robot.n_sections] = measure_ring_writes(robot)
-        print(f"ring write, {robot.n_sections:2d} sections: p50 {w['p50_ns'] / 1000:.2f} us, "
-              f"p99 {w['p99_ns'] / 1000:.2f} us, max {w['max_ns'] / 1000:.1f} us ({w['n']} writes)")
+        print(
+            f"ring write, {robot.n_sections:2d} sections: p50 {w['p50_ns'] / 1000:.2f} us, "
+            f"p99 {w['p99_ns'] / 1000:.2f} us, max {w['max_ns'] / 1000:.1f} us ({w['n']} writes)"
+        )
     for robot in robots:
         t = result["logger"][robot.n_sections] = measure_logger_throughput(robot)
-        print(f"logger, {robot.n_sections:2d} sections: {t['frames_per_s']:.0f} frames/s "
-              f"({t['rrd_bytes_per_frame']:.0f} B/frame in the .rrd)")
+        print(
+            f"logger, {robot.n_sections:2d} sections: {t['frames_per_s']:.0f} frames/s "
+            f"({t['rrd_bytes_per_frame']:.0f} B/frame in the .rrd)"
+        )
     with tempfile.TemporaryDirectory() as tmp:
         for robot in robots:
             for mode in ("off", "save"):
                 path = Path(tmp) / f"paced{robot.n_sections}.rrd" if mode == "save" else None
                 r = result["paced"][f"{robot.n_sections}_{mode}"] = run_paced(
-                    robot, path, args.seconds, args.rate)
+                    robot, path, args.seconds, args.rate
+                )
                 _print_paced(r)
     if args.json:
         args.json.write_text(json.dumps(result, indent=2))

@@ -16,9 +16,20 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import cast
 
 import zenoh
 
+from pdqik.client.errors import (
+    ClientError,
+    ClientOptionsError,
+    ProtocolMismatchError,
+    RequestTimeoutError,
+    ServerAbsentError,
+    ServerRejectedError,
+)
+from pdqik.client.solution import RobotDescription, Solution
+from pdqik.client.timing import RoundTripWindow
 from pdqik.proto import pdqik_pb2 as pb
 from pdqik.proto.codec import decode_error_reply, encode_target
 from pdqik.proto.errors import ProtocolError
@@ -28,11 +39,6 @@ from pdqik.proto.pose import Pose
 from pdqik.proto.status import WireStatus
 from pdqik.proto.transport import TransportOptions, open_from_options
 from pdqik.proto.version import PROTOCOL_VERSION
-
-from pdqik.client.errors import (ClientError, ClientOptionsError, ProtocolMismatchError, RequestTimeoutError,
-                     ServerAbsentError, ServerRejectedError)
-from pdqik.client.solution import RobotDescription, Solution
-from pdqik.client.timing import RoundTripWindow
 
 DEFAULT_QUERY_TIMEOUT_S = 1.0
 SEQUENCE_SPAN = 2**40  # sequence numbers one client may use
@@ -72,10 +78,15 @@ class ClientOptions:
 class RobotClient:
     """Streams targets to one robot and receives its solutions, status and presence."""
 
-    def __init__(self, options: ClientOptions, *, session: zenoh.Session | None = None,
-                 on_solution: Callable[[Solution], None] | None = None,
-                 on_presence: Callable[[bool], None] | None = None,
-                 on_status: Callable[[pb.ServerStatus], None] | None = None) -> None:
+    def __init__(
+        self,
+        options: ClientOptions,
+        *,
+        session: zenoh.Session | None = None,
+        on_solution: Callable[[Solution], None] | None = None,
+        on_presence: Callable[[bool], None] | None = None,
+        on_status: Callable[[pb.ServerStatus], None] | None = None,
+    ) -> None:
         self.options = options
         self.keys = RobotKeys.for_robot(options.robot_id, options.prefix)
         self._own_session = session is None
@@ -95,7 +106,8 @@ class RobotClient:
         self.deadline_missed = 0  # solutions flagged DEADLINE_MISSED
         self.not_ok = 0  # solutions with any status other than OK
         self._publisher = self._session.declare_publisher(
-            self.keys.target, congestion_control=zenoh.CongestionControl.DROP, express=True)
+            self.keys.target, congestion_control=zenoh.CongestionControl.DROP, express=True
+        )
         self._subs = [
             self._session.declare_subscriber(self.keys.solution, self._solution_cb),
             self._session.declare_subscriber(self.keys.error, self._error_cb),
@@ -104,12 +116,12 @@ class RobotClient:
         ]
 
     @classmethod
-    def connect(cls, robot_id: str, transport: TransportOptions | None = None, **kwargs) -> "RobotClient":
+    def connect(cls, robot_id: str, transport: TransportOptions | None = None, **kwargs) -> RobotClient:
         """Opens a session with the shared config helper's options and returns the client."""
         opts = ClientOptions(robot_id=robot_id, transport=transport or TransportOptions(role="client"))
         return cls(opts, **kwargs)
 
-    def __enter__(self) -> "RobotClient":
+    def __enter__(self) -> RobotClient:
         return self
 
     def __exit__(self, *_exc) -> None:
@@ -120,8 +132,9 @@ class RobotClient:
         if self._own_session:
             self._session.close()
         else:
-            for entity in (*self._subs, self._publisher):
-                entity.undeclare()
+            for sub in self._subs:
+                sub.undeclare()
+            self._publisher.undeclare()
 
     # -- the stream ------------------------------------------------------------------------------
     def send_target(self, pose: Pose, sequence: int | None = None) -> int:
@@ -148,8 +161,12 @@ class RobotClient:
         sent = self._sequence - self.options.sequence_base
         answered = len(self.answered)
         superseded = len(self.superseded - self.answered)
-        return {"sent": sent, "answered": answered, "superseded": superseded,
-                "lost": sent - answered - superseded}
+        return {
+            "sent": sent,
+            "answered": answered,
+            "superseded": superseded,
+            "lost": sent - answered - superseded,
+        }
 
     def latest_status(self) -> pb.ServerStatus | None:
         """The newest server health report, or None."""
@@ -172,12 +189,14 @@ class RobotClient:
         """
         deadline = time.monotonic() + timeout_s
         if not self._present.wait(timeout_s):
-            raise ServerAbsentError(f"no server serves robot {self.options.robot_id!r} (no token on "
-                                    f"{self.keys.alive!r} within {timeout_s:g} s); start pdq-server "
-                                    "with this robot, or check --connect")
+            raise ServerAbsentError(
+                f"no server serves robot {self.options.robot_id!r} (no token on "
+                f"{self.keys.alive!r} within {timeout_s:g} s); start pdq-server "
+                "with this robot, or check --connect"
+            )
         # the token can arrive before the server's target subscriber is known here: targets put
         # before that would be dropped, so wait (bounded) until the publisher has a match
-        while not self._publisher.matching_status.matching and time.monotonic() < deadline:
+        while not _matching(self._publisher) and time.monotonic() < deadline:
             time.sleep(0.002)
 
     # -- one-shot queries --------------------------------------------------------------------------
@@ -203,18 +222,23 @@ class RobotClient:
         """
         msg = _decode(decode_robot_info, self._query(self.keys.info, None, timeout_s), "RobotInfo")
         if msg.protocol_version != PROTOCOL_VERSION:
-            raise ProtocolMismatchError(f"server speaks protocol version {msg.protocol_version}, this client "
-                                        f"{PROTOCOL_VERSION}; upgrade the older side")
+            raise ProtocolMismatchError(
+                f"server speaks protocol version {msg.protocol_version}, this client "
+                f"{PROTOCOL_VERSION}; upgrade the older side"
+            )
         return RobotDescription.from_message(msg)
 
     def _query(self, key: str, payload: bytes | None, timeout_s: float) -> bytes:
         for reply in self._session.get(key, payload=payload, timeout=timeout_s):
-            if reply.ok is not None:
-                return reply.ok.payload.to_bytes()
-            err = _decode(decode_error_reply, reply.err.payload.to_bytes(), "ErrorReply")
+            result = reply.result  # a Sample, or the ReplyError the queryable answered with
+            if isinstance(result, zenoh.Sample):
+                return result.payload.to_bytes()
+            err = _decode(decode_error_reply, result.payload.to_bytes(), "ErrorReply")
             raise _rejected(err)
-        raise RequestTimeoutError(f"no reply on {key!r} within {timeout_s:g} s; is the server running "
-                                  f"(server_present={self.server_present})?")
+        raise RequestTimeoutError(
+            f"no reply on {key!r} within {timeout_s:g} s; is the server running "
+            f"(server_present={self.server_present})?"
+        )
 
     # -- callbacks (Zenoh threads) -----------------------------------------------------------------
     def _solution_cb(self, sample: zenoh.Sample) -> None:
@@ -234,7 +258,9 @@ class RobotClient:
         self.answered.add(msg.sequence)
         self.deadline_missed += msg.status == WireStatus.DEADLINE_MISSED
         self.not_ok += msg.status != WireStatus.OK
-        self.round_trips.add(solution.round_trip)
+        trip = solution.round_trip
+        assert trip is not None  # from_message was given the receive time
+        self.round_trips.add(trip)
         self._latest = solution
         if self._on_solution is not None:
             self._on_solution(solution)
@@ -264,6 +290,12 @@ class RobotClient:
             self._on_presence(present)
 
 
+def _matching(publisher: zenoh.Publisher) -> bool:
+    """True when a subscriber matches ``publisher``. zenoh's stub types ``matching_status`` as a
+    bool; it returns a MatchingStatus, whose ``matching`` is that bool."""
+    return cast(zenoh.MatchingStatus, publisher.matching_status).matching
+
+
 def _decode(fn, data: bytes, what: str):
     try:
         return fn(data)
@@ -273,5 +305,6 @@ def _decode(fn, data: bytes, what: str):
 
 def _rejected(err: pb.ErrorReply) -> ServerRejectedError:
     seq = err.sequence if err.HasField("sequence") else None
-    return ServerRejectedError(f"server rejected the request (status {err.status}): {err.message}",
-                               status=err.status, sequence=seq)
+    return ServerRejectedError(
+        f"server rejected the request (status {err.status}): {err.message}", status=err.status, sequence=seq
+    )

@@ -4,10 +4,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from pdqik.client.timing import RoundTrip
 from pdqik.proto import pdqik_pb2 as pb
 from pdqik.proto.status import WireStatus
-
-from pdqik.client.timing import RoundTrip
 
 
 @dataclass(frozen=True, slots=True)
@@ -49,21 +48,35 @@ class Solution:
     round_trip: RoundTrip | None
 
     @staticmethod
-    def from_message(msg: pb.Solution, client_receive_ns: int | None = None) -> "Solution":
+    def from_message(msg: pb.Solution, client_receive_ns: int | None = None) -> Solution:
         """Builds the view of a decoded Solution; client_receive_ns (client clock) adds the round trip."""
         trip = None
         if client_receive_ns is not None:
-            trip = RoundTrip(msg.sequence, msg.client_send_time_ns, msg.server_receive_time_ns,
-                             msg.server_send_time_ns, client_receive_ns)
+            trip = RoundTrip(
+                msg.sequence,
+                msg.client_send_time_ns,
+                msg.server_receive_time_ns,
+                msg.server_send_time_ns,
+                client_receive_ns,
+            )
         sections = msg.sections
         return Solution(
-            sequence=msg.sequence, status=_status(msg.status), solve_status=_status(msg.solve_status),
-            theta_rad=tuple(s.theta_rad for s in sections), phi_rad=tuple(s.phi_rad for s in sections),
+            sequence=msg.sequence,
+            status=_status(msg.status),
+            solve_status=_status(msg.solve_status),
+            theta_rad=tuple(s.theta_rad for s in sections),
+            phi_rad=tuple(s.phi_rad for s in sections),
             cable_displacement_mm=tuple(tuple(s.cable_displacement_mm) for s in sections),
-            tip_position_mm=(msg.x_mm, msg.y_mm, msg.z_mm), tip_orientation_wxyz=(msg.qw, msg.qx, msg.qy, msg.qz),
-            position_error_mm=msg.position_error_mm, orientation_error_rad=msg.orientation_error_rad,
-            iterations=msg.iterations, solve_time_us=msg.solve_time_us,
-            superseded_sequences=tuple(msg.superseded_sequences), message=msg.message, round_trip=trip)
+            tip_position_mm=(msg.x_mm, msg.y_mm, msg.z_mm),
+            tip_orientation_wxyz=(msg.qw, msg.qx, msg.qy, msg.qz),
+            position_error_mm=msg.position_error_mm,
+            orientation_error_rad=msg.orientation_error_rad,
+            iterations=msg.iterations,
+            solve_time_us=msg.solve_time_us,
+            superseded_sequences=tuple(msg.superseded_sequences),
+            message=msg.message,
+            round_trip=trip,
+        )
 
 
 @dataclass(frozen=True, slots=True)
@@ -89,13 +102,21 @@ class RobotDescription:
     sections: tuple[SectionDescription, ...]
 
     @staticmethod
-    def from_message(msg: pb.RobotInfo) -> "RobotDescription":
+    def from_message(msg: pb.RobotInfo) -> RobotDescription:
         """Builds the view of a decoded RobotInfo."""
         return RobotDescription(
-            robot_id=msg.robot_id, name=msg.name, protocol_version=msg.protocol_version,
-            total_length_mm=msg.total_length_mm, key_prefix=msg.key_prefix,
-            sections=tuple(SectionDescription(s.length_mm, s.max_bending_rad, s.cable_count, s.cable_radius_mm,
-                                              s.cable_offset_rad) for s in msg.sections))
+            robot_id=msg.robot_id,
+            name=msg.name,
+            protocol_version=msg.protocol_version,
+            total_length_mm=msg.total_length_mm,
+            key_prefix=msg.key_prefix,
+            sections=tuple(
+                SectionDescription(
+                    s.length_mm, s.max_bending_rad, s.cable_count, s.cable_radius_mm, s.cable_offset_rad
+                )
+                for s in msg.sections
+            ),
+        )
 
 
 def _status(value: int) -> WireStatus:

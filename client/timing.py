@@ -58,7 +58,9 @@ class RoundTrip:
     @property
     def clock_offset_ns(self) -> float:
         """Server clock minus client clock estimated from this exchange, ns."""
-        return ((self.server_receive_ns - self.client_send_ns) + (self.server_send_ns - self.client_receive_ns)) / 2
+        return (
+            (self.server_receive_ns - self.client_send_ns) + (self.server_send_ns - self.client_receive_ns)
+        ) / 2
 
 
 def tail_percentiles_us(values_us) -> dict[str, float]:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import cast
 
 from pdqik.proto import pdqik_pb2 as pb
 from pdqik.proto.errors import InvalidTargetError, ProtocolError, UnknownRobotError
@@ -25,21 +26,27 @@ from pdqik.proto.messages import (  # re-exported: codec is the one import calle
     encode_solution,
 )
 from pdqik.proto.parsing import check_version, decode_checked, parse_message, peek_sequence
-from pdqik.proto.pose import Pose
+from pdqik.proto.pose import QUATERNION_NORM_TOLERANCE, Pose
 from pdqik.proto.status import WireStatus
 from pdqik.proto.version import PROTOCOL_VERSION
 
 __all__ = [
-    "QUATERNION_NORM_TOLERANCE", "DecodedTarget", "decode_error_reply", "decode_robot_info",
-    "decode_server_status", "decode_solution", "decode_target", "encode_error_reply",
-    "encode_robot_info", "encode_server_status", "encode_solution", "encode_target",
-    "error_reply_for", "peek_sequence",
+    "QUATERNION_NORM_TOLERANCE",
+    "DecodedTarget",
+    "decode_error_reply",
+    "decode_robot_info",
+    "decode_server_status",
+    "decode_solution",
+    "decode_target",
+    "encode_error_reply",
+    "encode_robot_info",
+    "encode_server_status",
+    "encode_solution",
+    "encode_target",
+    "error_reply_for",
+    "peek_sequence",
 ]
 
-#: Allowed deviation of a Target quaternion's norm from 1; within it the decoder
-#: renormalises (clients round-trip through float32 or fixed point), outside it
-#: the target is rejected because the client's orientation source is broken.
-QUATERNION_NORM_TOLERANCE = 1e-3
 
 _POSE_FIELDS = ("x_mm", "y_mm", "z_mm", "qw", "qx", "qy", "qz")
 
@@ -119,9 +126,17 @@ def encode_target(robot_id: str, sequence: int, pose: Pose, client_send_time_ns:
     (x, y, z), (qw, qx, qy, qz) = pose.position_mm, pose.orientation_wxyz
     _check_pose_values((x, y, z, qw, qx, qy, qz), sequence)
     return pb.Target(
-        protocol_version=PROTOCOL_VERSION, robot_id=robot_id, sequence=sequence,
+        protocol_version=PROTOCOL_VERSION,
+        robot_id=robot_id,
+        sequence=sequence,
         client_send_time_ns=client_send_time_ns,
-        x_mm=x, y_mm=y, z_mm=z, qw=qw, qx=qx, qy=qy, qz=qz,
+        x_mm=x,
+        y_mm=y,
+        z_mm=z,
+        qw=qw,
+        qx=qx,
+        qy=qy,
+        qz=qz,
     ).SerializeToString()
 
 
@@ -160,14 +175,15 @@ def decode_target(data: bytes, *, expected_robot_id: str | None = None) -> Decod
     if norm != 1.0:
         w, qx, qy, qz = w / norm, qx / norm, qy / norm, qz / norm
     return DecodedTarget(
-        msg.robot_id, seq, msg.client_send_time_ns, Pose((x, y, z), (w, qx, qy, qz)),
+        msg.robot_id,
+        seq,
+        msg.client_send_time_ns,
+        Pose((x, y, z), (w, qx, qy, qz)),
         msg.protocol_version,
     )
 
 
-def encode_error_reply(
-    robot_id: str, status: WireStatus, message: str, sequence: int | None = None
-) -> bytes:
+def encode_error_reply(robot_id: str, status: WireStatus, message: str, sequence: int | None = None) -> bytes:
     """Serializes an ErrorReply; ``sequence`` None leaves the field absent.
 
     Args:
@@ -180,7 +196,10 @@ def encode_error_reply(
         The serialized ErrorReply.
     """
     reply = pb.ErrorReply(
-        protocol_version=PROTOCOL_VERSION, robot_id=robot_id, status=int(status), message=message
+        protocol_version=PROTOCOL_VERSION,
+        robot_id=robot_id,
+        status=cast("pb.Status", int(status)),  # the wire enum is an int; the stub wants pb.Status
+        message=message,
     )
     if sequence is not None:
         reply.sequence = sequence

@@ -158,7 +158,7 @@ def robot_id_from_key(key_expr: str, prefix: str = DEFAULT_PREFIX) -> str:
             robot chunk is not a valid robot id.
     """
     head = f"{validate_prefix(prefix)}/"
-    rest = key_expr[len(head):] if key_expr.startswith(head) else ""
+    rest = key_expr[len(head) :] if key_expr.startswith(head) else ""
     robot_id, slash, leaf = rest.partition("/")
     if not slash or not leaf or "/" in leaf:
         raise InvalidRobotIdError(

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Iterable
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 from pdqik.proto import pdqik_pb2 as pb
 from pdqik.proto.parsing import decode_checked
@@ -33,7 +33,8 @@ def _section_states(sections: Iterable[Any]) -> list[pb.SectionState]:
     """SectionState messages from objects with theta_rad, phi_rad, cable_displacement_mm."""
     return [
         pb.SectionState(
-            theta_rad=s.theta_rad, phi_rad=s.phi_rad,
+            theta_rad=s.theta_rad,
+            phi_rad=s.phi_rad,
             cable_displacement_mm=[float(c) for c in s.cable_displacement_mm],
         )
         for s in sections
@@ -82,14 +83,22 @@ def encode_solution(
     """
     sent_ns = time.monotonic_ns() if server_send_time_ns is None else server_send_time_ns
     return pb.Solution(
-        protocol_version=PROTOCOL_VERSION, robot_id=target.robot_id,
-        sequence=target.sequence, client_send_time_ns=target.client_send_time_ns,
+        protocol_version=PROTOCOL_VERSION,
+        robot_id=target.robot_id,
+        sequence=target.sequence,
+        client_send_time_ns=target.client_send_time_ns,
         server_receive_time_ns=server_receive_time_ns,
         server_send_time_ns=sent_ns,
-        status=int(status), solve_status=int(solve_status), sections=_section_states(sections),
-        position_error_mm=position_error_mm, orientation_error_rad=orientation_error_rad,
-        iterations=iterations, solve_time_us=solve_time_us, deadline_us=deadline_us,
-        superseded_sequences=superseded_sequences, message=message,
+        status=cast("pb.Status", int(status)),  # the wire enum is an int; the stub wants pb.Status
+        solve_status=cast("pb.Status", int(solve_status)),
+        sections=_section_states(sections),
+        position_error_mm=position_error_mm,
+        orientation_error_rad=orientation_error_rad,
+        iterations=iterations,
+        solve_time_us=solve_time_us,
+        deadline_us=deadline_us,
+        superseded_sequences=superseded_sequences,
+        message=message,
         **_pose_fields(achieved_pose),
     ).SerializeToString()
 
@@ -99,8 +108,11 @@ def _percentiles(values: Any | None) -> pb.Percentiles | None:
     if values is None:
         return None
     return pb.Percentiles(
-        p50_us=values.p50_us, p99_us=values.p99_us, p999_us=values.p999_us,
-        max_us=values.max_us, count=values.count,
+        p50_us=values.p50_us,
+        p99_us=values.p99_us,
+        p999_us=values.p999_us,
+        max_us=values.max_us,
+        count=values.count,
     )
 
 
@@ -160,20 +172,33 @@ def encode_server_status(
         The serialized ServerStatus.
     """
     return pb.ServerStatus(
-        protocol_version=PROTOCOL_VERSION, robot_id=robot_id, server_time_ns=server_time_ns,
-        uptime_s=uptime_s, state=int(state), received=received, answered=answered,
-        superseded=superseded, rejected=rejected, missed=missed,
-        receive_to_publish=_percentiles(receive_to_publish), solve_time=_percentiles(solve_time),
-        tick_lateness=_percentiles(tick_lateness), rate_hz=rate_hz,
-        last_sequence=last_sequence, message=message, missed_gc=missed_gc,
-        missed_solver=missed_solver, missed_scheduling=missed_scheduling, queries=queries,
-        ticks_skipped=ticks_skipped, deadline_us=deadline_us, stale_after_ms=stale_after_ms,
+        protocol_version=PROTOCOL_VERSION,
+        robot_id=robot_id,
+        server_time_ns=server_time_ns,
+        uptime_s=uptime_s,
+        state=cast("pb.Status", int(state)),  # the wire enum is an int; the stub wants pb.Status
+        received=received,
+        answered=answered,
+        superseded=superseded,
+        rejected=rejected,
+        missed=missed,
+        receive_to_publish=_percentiles(receive_to_publish),
+        solve_time=_percentiles(solve_time),
+        tick_lateness=_percentiles(tick_lateness),
+        rate_hz=rate_hz,
+        last_sequence=last_sequence,
+        message=message,
+        missed_gc=missed_gc,
+        missed_solver=missed_solver,
+        missed_scheduling=missed_scheduling,
+        queries=queries,
+        ticks_skipped=ticks_skipped,
+        deadline_us=deadline_us,
+        stale_after_ms=stale_after_ms,
     ).SerializeToString()
 
 
-def encode_robot_info(
-    *, robot_id: str, name: str, sections: Iterable[Any], key_prefix: str
-) -> bytes:
+def encode_robot_info(*, robot_id: str, name: str, sections: Iterable[Any], key_prefix: str) -> bytes:
     """Serializes RobotInfo; total_length_mm is the sum of the section lengths.
 
     Args:
@@ -189,15 +214,21 @@ def encode_robot_info(
     """
     infos = [
         pb.SectionInfo(
-            length_mm=s.length_mm, max_bending_rad=s.max_bending_rad,
-            cable_count=s.cable_count, cable_radius_mm=s.cable_radius_mm,
+            length_mm=s.length_mm,
+            max_bending_rad=s.max_bending_rad,
+            cable_count=s.cable_count,
+            cable_radius_mm=s.cable_radius_mm,
             cable_offset_rad=s.cable_offset_rad,
         )
         for s in sections
     ]
     return pb.RobotInfo(
-        protocol_version=PROTOCOL_VERSION, robot_id=robot_id, name=name, sections=infos,
-        total_length_mm=sum(s.length_mm for s in infos), key_prefix=key_prefix,
+        protocol_version=PROTOCOL_VERSION,
+        robot_id=robot_id,
+        name=name,
+        sections=infos,
+        total_length_mm=sum(s.length_mm for s in infos),
+        key_prefix=key_prefix,
     ).SerializeToString()
 
 
@@ -214,4 +245,3 @@ def decode_server_status(data: bytes) -> pb.ServerStatus:
 def decode_robot_info(data: bytes) -> pb.RobotInfo:
     """Decodes a RobotInfo. Raises DecodeError or UnsupportedVersionError."""
     return decode_checked(pb.RobotInfo, data)
-

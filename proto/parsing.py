@@ -13,10 +13,12 @@ from google.protobuf.message import Message
 
 from pdqik.proto import pdqik_pb2 as pb
 from pdqik.proto.errors import DecodeError, UnsupportedVersionError
-from pdqik.proto.version import PROTOCOL_VERSION, SUPPORTED_PROTOCOL_VERSIONS
 from pdqik.proto.field_scan import peek_varint_field
+from pdqik.proto.version import PROTOCOL_VERSION, SUPPORTED_PROTOCOL_VERSIONS
 
 _M = TypeVar("_M", bound=Message)
+#: The messages that carry a protocol_version field (the ones decode_checked takes).
+_Versioned = TypeVar("_Versioned", pb.Target, pb.Solution, pb.ServerStatus, pb.RobotInfo, pb.ErrorReply)
 _TARGET_SEQUENCE_FIELD = pb.Target.DESCRIPTOR.fields_by_name["sequence"].number
 
 
@@ -56,7 +58,7 @@ def check_version(version: int, name: str, sequence: int | None = None) -> None:
     )
 
 
-def decode_checked(cls: type[_M], data: bytes) -> _M:
+def decode_checked(cls: type[_Versioned], data: bytes) -> _Versioned:
     """Parses ``data`` as ``cls`` and checks its protocol_version."""
     msg = parse_message(cls, data)
     check_version(msg.protocol_version, cls.DESCRIPTOR.name)

@@ -4,8 +4,9 @@ A session is configured in three layers, later ones winning:
 
 1. defaults for this project: peer mode, multicast scouting off (a haptic loop
    on loopback must not depend on, or be disturbed by, multicast traffic), a
-   deeper transmit queue (TX_QUEUE_DATA_BATCHES), and a loopback endpoint (a server listens on ``tcp/127.0.0.1:7447``, a client
-   connects there) so that nothing binds every interface unless asked;
+   deeper transmit queue (TX_QUEUE_DATA_BATCHES), and a loopback endpoint (a server
+   listens on ``tcp/127.0.0.1:7447``, a client connects there) so that nothing binds
+   every interface unless asked;
 2. an optional Zenoh JSON5 configuration file (``--zenoh-config``), which
    replaces the default endpoints when it names its own;
 3. the command-line overrides ``--mode``, ``--listen``, ``--connect`` and
@@ -74,39 +75,62 @@ class TransportOptions:
 
     def __post_init__(self) -> None:
         if self.role not in ROLES:
-            raise TransportError(f"role {self.role!r} is not one of {ROLES}; pass 'server' "
-                                 f"for a process that others connect to, else 'client'")
+            raise TransportError(
+                f"role {self.role!r} is not one of {ROLES}; pass 'server' "
+                f"for a process that others connect to, else 'client'"
+            )
         if self.mode is not None and self.mode not in MODES:
-            raise TransportError(f"Zenoh mode {self.mode!r} is not one of {MODES}; "
-                                 f"use 'peer' unless you run a Zenoh router")
+            raise TransportError(
+                f"Zenoh mode {self.mode!r} is not one of {MODES}; use 'peer' unless you run a Zenoh router"
+            )
         for endpoint in (*self.listen, *self.connect):
             if not isinstance(endpoint, str) or "/" not in endpoint:
                 raise TransportError(
                     f"endpoint {endpoint!r} is not a Zenoh locator; write it as "
-                    f"<protocol>/<address>:<port>, e.g. {DEFAULT_ENDPOINT!r}")
+                    f"<protocol>/<address>:<port>, e.g. {DEFAULT_ENDPOINT!r}"
+                )
 
 
 def add_zenoh_arguments(parser: argparse.ArgumentParser) -> None:
     """Adds --zenoh-config, --mode, --listen, --connect and --multicast-scouting."""
     group = parser.add_argument_group("Zenoh")
-    group.add_argument("--zenoh-config", type=Path, default=None, metavar="FILE",
-                       help="Zenoh JSON5 configuration file (the flags below override it)")
-    group.add_argument("--mode", choices=MODES, default=None,
-                       help="Zenoh session mode (default: the file's, else peer)")
-    group.add_argument("--listen", action="append", default=[], metavar="ENDPOINT",
-                       help="endpoint to listen on, repeatable (server default: "
-                            f"{DEFAULT_ENDPOINT}, loopback only)")
-    group.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
-                       help=f"endpoint to connect to, repeatable (client default: {DEFAULT_ENDPOINT})")
-    group.add_argument("--multicast-scouting", action="store_true",
-                       help="enable Zenoh multicast scouting (off by default)")
+    group.add_argument(
+        "--zenoh-config",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="Zenoh JSON5 configuration file (the flags below override it)",
+    )
+    group.add_argument(
+        "--mode", choices=MODES, default=None, help="Zenoh session mode (default: the file's, else peer)"
+    )
+    group.add_argument(
+        "--listen",
+        action="append",
+        default=[],
+        metavar="ENDPOINT",
+        help=f"endpoint to listen on, repeatable (server default: {DEFAULT_ENDPOINT}, loopback only)",
+    )
+    group.add_argument(
+        "--connect",
+        action="append",
+        default=[],
+        metavar="ENDPOINT",
+        help=f"endpoint to connect to, repeatable (client default: {DEFAULT_ENDPOINT})",
+    )
+    group.add_argument(
+        "--multicast-scouting", action="store_true", help="enable Zenoh multicast scouting (off by default)"
+    )
 
 
 def options_from_args(args: argparse.Namespace, role: str) -> TransportOptions:
     """TransportOptions from the arguments added by add_zenoh_arguments."""
     return TransportOptions(
-        role=role, config_file=args.zenoh_config, mode=args.mode,
-        listen=tuple(args.listen), connect=tuple(args.connect),
+        role=role,
+        config_file=args.zenoh_config,
+        mode=args.mode,
+        listen=tuple(args.listen),
+        connect=tuple(args.connect),
         multicast_scouting=bool(args.multicast_scouting),
     )
 
@@ -115,19 +139,25 @@ def _insert(config: zenoh.Config, key: str, value: object) -> None:
     try:
         config.insert_json5(key, json.dumps(value))
     except zenoh.ZError as exc:
-        raise TransportError(f"Zenoh rejected {key} = {value!r}: {exc}; check the value "
-                             f"against the Zenoh configuration reference") from None
+        raise TransportError(
+            f"Zenoh rejected {key} = {value!r}: {exc}; check the value "
+            f"against the Zenoh configuration reference"
+        ) from None
 
 
 def _load_file(path: Path) -> zenoh.Config:
     if not path.is_file():
-        raise TransportError(f"Zenoh configuration file {str(path)!r} does not exist; "
-                             f"pass the path of a JSON5 file or leave --zenoh-config out")
+        raise TransportError(
+            f"Zenoh configuration file {str(path)!r} does not exist; "
+            f"pass the path of a JSON5 file or leave --zenoh-config out"
+        )
     try:
         return zenoh.Config.from_file(str(path))
     except zenoh.ZError as exc:
-        raise TransportError(f"Zenoh configuration file {str(path)!r} is not valid: {exc}; "
-                             f"fix the JSON5 (see the Zenoh DEFAULT_CONFIG.json5)") from None
+        raise TransportError(
+            f"Zenoh configuration file {str(path)!r} is not valid: {exc}; "
+            f"fix the JSON5 (see the Zenoh DEFAULT_CONFIG.json5)"
+        ) from None
 
 
 def _has_endpoints(config: zenoh.Config, key: str) -> bool:
@@ -146,7 +176,7 @@ def zenoh_config(options: TransportOptions) -> zenoh.Config:
         TransportError: unreadable/invalid file or a value Zenoh rejects.
     """
     from_file = options.config_file is not None
-    config = _load_file(options.config_file) if from_file else zenoh.Config()
+    config = _load_file(options.config_file) if options.config_file is not None else zenoh.Config()
     if options.mode is not None or not from_file:
         _insert(config, "mode", options.mode or "peer")
     _insert(config, "scouting/multicast/enabled", options.multicast_scouting)
@@ -170,7 +200,9 @@ def zenoh_config(options: TransportOptions) -> zenoh.Config:
 
 
 def open_session(
-    config: zenoh.Config, *, timeout_s: float = DEFAULT_OPEN_TIMEOUT_S,
+    config: zenoh.Config,
+    *,
+    timeout_s: float = DEFAULT_OPEN_TIMEOUT_S,
     describe: Sequence[str] = (),
 ) -> zenoh.Session:
     """Opens a session, retrying until ``timeout_s`` while nothing listens yet.
@@ -204,8 +236,9 @@ def open_session(
             time.sleep(_RETRY_INTERVAL_S)
 
 
-def open_from_options(options: TransportOptions, *,
-                      timeout_s: float = DEFAULT_OPEN_TIMEOUT_S) -> zenoh.Session:
+def open_from_options(
+    options: TransportOptions, *, timeout_s: float = DEFAULT_OPEN_TIMEOUT_S
+) -> zenoh.Session:
     """zenoh_config then open_session, naming the endpoints in any error."""
     endpoints = (*options.listen, *options.connect) or (DEFAULT_ENDPOINT,)
     return open_session(zenoh_config(options), timeout_s=timeout_s, describe=endpoints)

@@ -27,8 +27,9 @@ def _package_dirs() -> dict[str, Path]:
 
 def _module_name(path: Path, dirs: dict[str, Path]) -> str:
     # the deepest mapped folder holding the file names its package (proto/common is pdqik.common)
-    name, folder = max(((n, d) for n, d in dirs.items() if path.is_relative_to(d)),
-                       key=lambda item: len(item[1].parts))
+    name, folder = max(
+        ((n, d) for n, d in dirs.items() if path.is_relative_to(d)), key=lambda item: len(item[1].parts)
+    )
     rest = path.relative_to(folder).with_suffix("").parts
     if rest and rest[-1] == "__init__":
         rest = rest[:-1]
@@ -76,8 +77,9 @@ def _in(name: str, *packages: str) -> bool:
     return any(name == p or name.startswith(p + ".") for p in packages)
 
 
-def _violations(scope: tuple[str, ...], forbidden: tuple[str, ...],
-                allowed_inside: tuple[str, ...] = ()) -> list[str]:
+def _violations(
+    scope: tuple[str, ...], forbidden: tuple[str, ...], allowed_inside: tuple[str, ...] = ()
+) -> list[str]:
     bad = []
     for m in MODULES:
         if not _in(m.name, *scope) or _in(m.name, *allowed_inside):
@@ -93,29 +95,65 @@ def test_every_folder_of_the_mapping_holds_modules():
 
 
 def test_the_solver_core_imports_no_zenoh_no_rerun_and_nothing_of_the_process_or_the_clients():
-    assert _violations(("pdqik.server.core",),
-                       ("zenoh", "rerun", "pdqik.server.runtime", "pdqik.server.viewer", "pdqik.client",
-                        "pdqik.bench", "pdqik.proto.transport", "pdqik.proto.codec")) == []
+    assert (
+        _violations(
+            ("pdqik.server.core",),
+            (
+                "zenoh",
+                "rerun",
+                "pdqik.server.runtime",
+                "pdqik.server.viewer",
+                "pdqik.client",
+                "pdqik.bench",
+                "pdqik.proto.transport",
+                "pdqik.proto.codec",
+            ),
+        )
+        == []
+    )
 
 
 def test_the_contract_imports_nothing_of_the_server_the_clients_or_the_benchmarks():
-    assert _violations(("pdqik.proto",), ("pdqik.server", "pdqik.client", "pdqik.bench", "casadi",
-                                          "rerun", "matplotlib")) == []
+    assert (
+        _violations(
+            ("pdqik.proto",), ("pdqik.server", "pdqik.client", "pdqik.bench", "casadi", "rerun", "matplotlib")
+        )
+        == []
+    )
 
 
 def test_the_common_helpers_need_only_numpy_and_themselves():
-    assert _violations(("pdqik.common",), ("pdqik.proto", "pdqik.server", "pdqik.client", "pdqik.bench",
-                                           "zenoh", "casadi", "rerun", "matplotlib")) == []
+    assert (
+        _violations(
+            ("pdqik.common",),
+            (
+                "pdqik.proto",
+                "pdqik.server",
+                "pdqik.client",
+                "pdqik.bench",
+                "zenoh",
+                "casadi",
+                "rerun",
+                "matplotlib",
+            ),
+        )
+        == []
+    )
 
 
 def test_the_clients_import_nothing_of_the_server_or_the_solver():
-    assert _violations(("pdqik.client",), ("pdqik.server", "pdqik.bench", "casadi", "rerun",
-                                           "matplotlib")) == []
+    assert (
+        _violations(("pdqik.client",), ("pdqik.server", "pdqik.bench", "casadi", "rerun", "matplotlib")) == []
+    )
 
 
 def test_the_viewer_imports_nothing_of_the_loop():
-    assert _violations(("pdqik.server.viewer",), ("pdqik.server.runtime", "pdqik.client", "pdqik.bench",
-                                                  "zenoh")) == []
+    assert (
+        _violations(
+            ("pdqik.server.viewer",), ("pdqik.server.runtime", "pdqik.client", "pdqik.bench", "zenoh")
+        )
+        == []
+    )
 
 
 def test_nothing_imports_the_benchmarks():
@@ -129,10 +167,18 @@ def test_the_common_helpers_are_imported_under_one_name_only():
 
 @pytest.mark.parametrize("heavy", ["casadi", "rerun", "matplotlib"])
 def test_every_client_module_imports_in_a_fresh_interpreter_without_heavy_packages(heavy):
-    names = [m.name for m in MODULES if _in(m.name, "pdqik.client", "pdqik.proto", "pdqik.common")
-             and not m.name.endswith(".generate")]
-    code = ("import sys\n" + "".join(f"import {n}\n" for n in names)
-            + f"print(sorted(m for m in sys.modules if m == {heavy!r} or m.startswith({heavy!r} + '.')))\n")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=False)
+    names = [
+        m.name
+        for m in MODULES
+        if _in(m.name, "pdqik.client", "pdqik.proto", "pdqik.common") and not m.name.endswith(".generate")
+    ]
+    code = (
+        "import sys\n"
+        + "".join(f"import {n}\n" for n in names)
+        + f"print(sorted(m for m in sys.modules if m == {heavy!r} or m.startswith({heavy!r} + '.')))\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=False
+    )
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "[]", f"{heavy} was imported: {out.stdout}"

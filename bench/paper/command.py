@@ -15,12 +15,12 @@ import sys
 from pathlib import Path
 
 from pdqik.bench.errors import BenchError, BenchOptionsError
+from pdqik.bench.paper.density import DensityOptions
 from pdqik.bench.paper.evaluation import EvaluationOptions
 from pdqik.bench.paper.plan import QUICK, PaperConfig, run_plan
 from pdqik.bench.paper.progress import ProgressBar
 from pdqik.bench.paper.report import REPORT_NAME, write_report
 from pdqik.bench.paper.text import target_rows
-from pdqik.bench.paper.density import DensityOptions
 
 DEFAULT_OUT = "paper-report"
 
@@ -30,28 +30,65 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.description = __doc__
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
     add = parser.add_argument
-    add("--quick", action="store_true",
+    add(
+        "--quick",
+        action="store_true",
         help="coarse run that finishes in under a minute: 0.5 mm steps, 2 repetitions, 3-7 "
-             "sections, the complex path aimed at (0, 0, L) on 3 sections only, a small Fig. 3 "
-             "map (default: the paper's 0.01 mm, 20 repetitions, 3-12 sections)")
-    add("--out", type=Path, default=Path(DEFAULT_OUT), metavar="DIR",
-        help=f"report folder, created if missing (default: ./{DEFAULT_OUT})")
-    add("--sections", type=int, nargs="+", metavar="N",
-        help="robots to evaluate, by number of 55 mm sections, 1-32 (default: 3-12; quick: 3-7)")
-    add("--step-mm", type=float, metavar="MM",
-        help="spacing of the path points, mm (default 0.01, the paper's; quick 0.5)")
-    add("--repetitions", type=int, metavar="R",
-        help="runs per method and path (default 20, the paper's; quick 2)")
-    add("--time-cap-s", type=float, metavar="S",
+        "sections, the complex path aimed at (0, 0, L) on 3 sections only, a small Fig. 3 "
+        "map (default: the paper's 0.01 mm, 20 repetitions, 3-12 sections)",
+    )
+    add(
+        "--out",
+        type=Path,
+        default=Path(DEFAULT_OUT),
+        metavar="DIR",
+        help=f"report folder, created if missing (default: ./{DEFAULT_OUT})",
+    )
+    add(
+        "--sections",
+        type=int,
+        nargs="+",
+        metavar="N",
+        help="robots to evaluate, by number of 55 mm sections, 1-32 (default: 3-12; quick: 3-7)",
+    )
+    add(
+        "--step-mm",
+        type=float,
+        metavar="MM",
+        help="spacing of the path points, mm (default 0.01, the paper's; quick 0.5)",
+    )
+    add(
+        "--repetitions",
+        type=int,
+        metavar="R",
+        help="runs per method and path (default 20, the paper's; quick 2)",
+    )
+    add(
+        "--time-cap-s",
+        type=float,
+        metavar="S",
         help="wall-clock limit of one run, s; a run past it is reported as 'did not converge' "
-             "(default 600; quick 20)")
-    add("--aim-at-repetitions", type=int, metavar="R",
+        "(default 600; quick 20)",
+    )
+    add(
+        "--aim-at-repetitions",
+        type=int,
+        metavar="R",
         help="runs of the complex path aimed at (0, 0, L), the paper's wording, which leaves the "
-             "workspace; its errors repeat exactly (default 1)")
-    add("--density-grid", type=int, metavar="G",
-        help="Fig. 3 map: grid points per axis (default 41; quick 17)")
-    add("--density-starts", type=int, metavar="K",
-        help="Fig. 3 map: random starts per grid point (default 32; quick 6)")
+        "workspace; its errors repeat exactly (default 1)",
+    )
+    add(
+        "--density-grid",
+        type=int,
+        metavar="G",
+        help="Fig. 3 map: grid points per axis (default 41; quick 17)",
+    )
+    add(
+        "--density-starts",
+        type=int,
+        metavar="K",
+        help="Fig. 3 map: random starts per grid point (default 32; quick 6)",
+    )
     add("--no-density", action="store_true", help="skip the Fig. 3 map")
     add("--seed", type=int, default=0, help="seed of the Fig. 3 random starts (default 0)")
     add("--no-plots", action="store_true", help="write no PNG plots (no matplotlib needed)")
@@ -59,8 +96,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _evaluation(base: EvaluationOptions, args: argparse.Namespace) -> EvaluationOptions:
-    changes = {k: v for k, v in (("repetitions", args.repetitions),
-                                  ("time_cap_s", args.time_cap_s)) if v is not None}
+    changes = {
+        k: v for k, v in (("repetitions", args.repetitions), ("time_cap_s", args.time_cap_s)) if v is not None
+    }
     return dataclasses.replace(base, **changes)
 
 
@@ -68,8 +106,11 @@ def _density(base: DensityOptions | None, args: argparse.Namespace) -> DensityOp
     if args.no_density:
         return None
     base = base or DensityOptions()
-    changes = {k: v for k, v in (("grid_points", args.density_grid), ("starts", args.density_starts),
-                                  ("seed", args.seed)) if v is not None}
+    changes = {
+        k: v
+        for k, v in (("grid_points", args.density_grid), ("starts", args.density_starts), ("seed", args.seed))
+        if v is not None
+    }
     return dataclasses.replace(base, **changes)
 
 
@@ -84,14 +125,16 @@ def config_from_args(args: argparse.Namespace) -> PaperConfig:
         raise BenchOptionsError(f"--sections {args.sections}: every value must be in 1..32")
     if args.step_mm is not None and not 0.001 <= args.step_mm <= 10.0:
         raise BenchOptionsError(f"--step-mm {args.step_mm}: allowed 0.001..10 mm (the paper: 0.01)")
-    changes = {"evaluation": _evaluation(base.evaluation, args), "density": _density(base.density, args)}
-    if args.sections is not None:
-        changes["sections"] = tuple(dict.fromkeys(args.sections))
-    if args.step_mm is not None:
-        changes["step_mm"] = args.step_mm
-    if args.aim_at_repetitions is not None:
-        changes["aim_at_repetitions"] = args.aim_at_repetitions
-    return dataclasses.replace(base, **changes)
+    return dataclasses.replace(
+        base,
+        evaluation=_evaluation(base.evaluation, args),
+        density=_density(base.density, args),
+        sections=base.sections if args.sections is None else tuple(dict.fromkeys(args.sections)),
+        step_mm=base.step_mm if args.step_mm is None else args.step_mm,
+        aim_at_repetitions=(
+            base.aim_at_repetitions if args.aim_at_repetitions is None else args.aim_at_repetitions
+        ),
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -105,8 +148,10 @@ def run(args: argparse.Namespace) -> int:
     except (BenchError, OSError) as exc:
         print(f"pdq-bench paper: {exc}", file=sys.stderr)
         return 2
-    print(f"pdq-bench paper ({config.label}): {results.elapsed_s:.1f} s; report in "
-          f"{args.out / REPORT_NAME} ({len(written)} files)")
+    print(
+        f"pdq-bench paper ({config.label}): {results.elapsed_s:.1f} s; report in "
+        f"{args.out / REPORT_NAME} ({len(written)} files)"
+    )
     for target, measured, met in target_rows(results):
         print(f"  {target}: {measured} [{met}]")
     return 0

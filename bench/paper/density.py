@@ -36,8 +36,7 @@ import numpy as np
 from pdqik.bench.errors import DensityError
 from pdqik.common.target_paths import HEIGHT_FRACTION
 from pdqik.server.core.robot import RobotModel
-from pdqik.server.core.solver import IkSolver, SolveStatus, SolverOptions
-
+from pdqik.server.core.solver import IkSolver, SolverOptions, SolveStatus
 
 
 @dataclass(frozen=True)
@@ -65,17 +64,25 @@ class DensityOptions:
     band_fraction: float = 0.01
 
     def __post_init__(self) -> None:
-        for name, low, high in (("grid_points", 3, 401), ("starts", 1, 1024),
-                                ("max_iterations", 1, 100_000), ("samples", 1, 100_000_000)):
+        for name, low, high in (
+            ("grid_points", 3, 401),
+            ("starts", 1, 1024),
+            ("max_iterations", 1, 100_000),
+            ("samples", 1, 100_000_000),
+        ):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
-                raise DensityError(f"{name} = {value!r}, allowed an integer in [{low}, {high}]; "
-                                   "the defaults (41 points, 32 starts) take about a minute.")
-        for name, high in (("extent_fraction", 2.0), ("distinct_rad", 1.0), ("band_fraction", 0.5)):
+                raise DensityError(
+                    f"{name} = {value!r}, allowed an integer in [{low}, {high}]; "
+                    "the defaults (41 points, 32 starts) take about a minute."
+                )
+        for name, top in (("extent_fraction", 2.0), ("distinct_rad", 1.0), ("band_fraction", 0.5)):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value <= high:
-                raise DensityError(f"{name} = {value!r}, allowed a number in (0, {high}]; "
-                                   "pass a fraction of the robot length L (or rad for distinct_rad).")
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value <= top:
+                raise DensityError(
+                    f"{name} = {value!r}, allowed a number in (0, {top}]; "
+                    "pass a fraction of the robot length L (or rad for distinct_rad)."
+                )
 
 
 @dataclass(frozen=True)
@@ -145,8 +152,9 @@ def _random_starts(rng: np.random.Generator, robot: RobotModel, count: int) -> n
     return starts
 
 
-def feasible_solution_density(robot: RobotModel, options: DensityOptions | None = None,
-                              progress: Callable[[int], None] | None = None) -> DensityMap:
+def feasible_solution_density(
+    robot: RobotModel, options: DensityOptions | None = None, progress: Callable[[int], None] | None = None
+) -> DensityMap:
     """Computes the Fig. 3 map for ``robot`` (see the module docstring for the definition).
 
     Args:
@@ -171,8 +179,18 @@ def feasible_solution_density(robot: RobotModel, options: DensityOptions | None 
         if progress is not None:
             progress(opts.grid_points)
     sampled, position_reach = configuration_density(robot, axis, opts)
-    return DensityMap(axis, axis.copy(), z, counts, sampled, opts.starts, robot.n_sections,
-                      reach_radius_mm(robot, opts), position_reach, time.perf_counter() - begin)
+    return DensityMap(
+        axis,
+        axis.copy(),
+        z,
+        counts,
+        sampled,
+        opts.starts,
+        robot.n_sections,
+        reach_radius_mm(robot, opts),
+        position_reach,
+        time.perf_counter() - begin,
+    )
 
 
 def tip_positions_mm(robot: RobotModel, configs: np.ndarray) -> np.ndarray:
@@ -195,15 +213,19 @@ def tip_positions_mm(robot: RobotModel, configs: np.ndarray) -> np.ndarray:
         u = np.column_stack([-sp, cp, np.zeros(count)])
         cross = np.zeros((count, 3, 3))
         cross[:, 0, 2], cross[:, 1, 2], cross[:, 2, 0], cross[:, 2, 1] = cp, sp, -cp, -sp
-        section = (ct[:, None, None] * np.eye(3) + st[:, None, None] * cross
-                   + (1.0 - ct)[:, None, None] * u[:, :, None] * u[:, None, :])
+        section = (
+            ct[:, None, None] * np.eye(3)
+            + st[:, None, None] * cross
+            + (1.0 - ct)[:, None, None] * u[:, :, None] * u[:, None, :]
+        )
         tip = tip + np.einsum("nij,nj->ni", rot, chord)
         rot = np.einsum("nij,njk->nik", rot, section)
     return tip
 
 
-def configuration_density(robot: RobotModel, axis_mm: np.ndarray, options: DensityOptions,
-                          chunk: int = 250_000) -> tuple[np.ndarray, float]:
+def configuration_density(
+    robot: RobotModel, axis_mm: np.ndarray, options: DensityOptions, chunk: int = 250_000
+) -> tuple[np.ndarray, float]:
     """Sampled configurations whose tip falls in each grid cell of the slab at 0.9 L.
 
     Cells are centred on ``axis_mm`` (uniform spacing) and indexed [y, x]; see the module
@@ -231,8 +253,7 @@ def configuration_density(robot: RobotModel, axis_mm: np.ndarray, options: Densi
     return hist, reach
 
 
-def reach_radius_mm(robot: RobotModel, options: DensityOptions | None = None,
-                    bisections: int = 24) -> float:
+def reach_radius_mm(robot: RobotModel, options: DensityOptions | None = None, bisections: int = 24) -> float:
     """Workspace radius at z = 0.9 L with the tip along Z0, mm, by bisection along +X.
 
     The workspace at fixed height and orientation is a disc (turning every phi by the same angle

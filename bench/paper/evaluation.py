@@ -20,8 +20,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from pdqik.bench.paper import metrics
 from pdqik.bench.errors import EvaluationError
+from pdqik.bench.paper import metrics
 from pdqik.common.target_paths import TargetPath
 from pdqik.server.core.layout import OUTPUT_OFFSET
 from pdqik.server.core.solver import INITIAL_GUESS_RAD, IkSolver
@@ -29,7 +29,6 @@ from pdqik.server.core.solver import INITIAL_GUESS_RAD, IkSolver
 # offsets after the nx angles in the solver's output buffer
 _OUT_Q, _OUT_TIP, _OUT_ITER = (OUTPUT_OFFSET[k] for k in ("tip_dq", "tip_position_mm", "iterations"))
 STATUS_NAMES = ("ok", "at_bound", "unreachable", "not_converged", "invalid")
-
 
 
 def _check_positive(name: str, value: object, hint: str) -> None:
@@ -61,16 +60,22 @@ class EvaluationOptions:
     backbone_samples: int = 8
 
     def __post_init__(self) -> None:
-        for name, low, high in (("repetitions", 1, 10_000), ("warmup_steps", 0, 1_000_000),
-                                ("backbone_samples", 0, 1_000)):
+        for name, low, high in (
+            ("repetitions", 1, 10_000),
+            ("warmup_steps", 0, 1_000_000),
+            ("backbone_samples", 0, 1_000),
+        ):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
-                raise EvaluationError(f"{name} = {value!r}, allowed an integer in [{low}, {high}]. "
-                                      "The paper repeats every path 20 times.")
+                raise EvaluationError(
+                    f"{name} = {value!r}, allowed an integer in [{low}, {high}]. "
+                    "The paper repeats every path 20 times."
+                )
         _check_positive("time_cap_s", self.time_cap_s, "Pass the per-run limit in s, e.g. 600.")
         _check_positive("feasible_tip_mm", self.feasible_tip_mm, "Pass a tolerance in mm, e.g. 1e-3.")
-        _check_positive("feasible_orientation_rad", self.feasible_orientation_rad,
-                        "Pass a tolerance in rad, e.g. 1e-5.")
+        _check_positive(
+            "feasible_orientation_rad", self.feasible_orientation_rad, "Pass a tolerance in rad, e.g. 1e-5."
+        )
 
 
 @dataclass(frozen=True)
@@ -107,7 +112,7 @@ def track_path(solver: IkSolver, path: TargetPath, time_cap_s: float) -> PathTra
     """
     poses = path.poses()
     count = poses.shape[0]
-    view = np.frombuffer(solver.raw_output(), dtype=np.float64)  # live view of the C buffer
+    view = np.frombuffer(memoryview(solver.raw_output()), dtype=np.float64)  # live view of the C buffer
     outputs = np.empty((count, view.shape[0]))
     status = np.empty(count, dtype=np.int64)
     step_ns = np.empty(count, dtype=np.int64)
@@ -131,8 +136,9 @@ def track_path(solver: IkSolver, path: TargetPath, time_cap_s: float) -> PathTra
     finally:
         if paused:
             gc.enable()
-    return PathTrace(outputs[:done], status[:done], step_ns[:done], wall_s, done == count,
-                     2 * solver.robot.n_sections)
+    return PathTrace(
+        outputs[:done], status[:done], step_ns[:done], wall_s, done == count, 2 * solver.robot.n_sections
+    )
 
 
 @dataclass(frozen=True)
@@ -199,8 +205,7 @@ def _smoothness(theta: np.ndarray, phi: np.ndarray) -> tuple[float, float]:
     """SBS (Eq. 14) from the first guess, and along the path only (NaN below two steps)."""
     start = np.full(theta.shape[1], INITIAL_GUESS_RAD)
     sbs = metrics.sequential_backbone_smoothness(theta, phi, start, start)
-    along = (metrics.sequential_backbone_smoothness(theta, phi) if theta.shape[0] >= 2
-             else math.nan)
+    along = metrics.sequential_backbone_smoothness(theta, phi) if theta.shape[0] >= 2 else math.nan
     return sbs, along
 
 
@@ -208,12 +213,14 @@ def _errors(trace: PathTrace, path: TargetPath) -> tuple[np.ndarray, np.ndarray,
     """Finite-output mask (K,), tip errors (F,) mm and |pitch, yaw, roll| (F, 3) rad of the
     F finite steps, against the desired path (not the solver's own error fields)."""
     out, k, nx = trace.outputs, trace.outputs.shape[0], trace.angles
-    finite = np.all(np.isfinite(out[:, :nx + _OUT_TIP + 3]), axis=1)
+    finite = np.all(np.isfinite(out[:, : nx + _OUT_TIP + 3]), axis=1)
     if not finite.any():
         return finite, np.empty(0), np.empty((0, 3))
     good = out[finite]
-    tip = metrics.tip_error_mm(good[:, nx + _OUT_TIP:nx + _OUT_TIP + 3], path.positions_mm[:k][finite])
-    ori = metrics.orientation_error_rad(good[:, nx + _OUT_Q:nx + _OUT_Q + 4], path.orientations_wxyz[:k][finite])
+    tip = metrics.tip_error_mm(good[:, nx + _OUT_TIP : nx + _OUT_TIP + 3], path.positions_mm[:k][finite])
+    ori = metrics.orientation_error_rad(
+        good[:, nx + _OUT_Q : nx + _OUT_Q + 4], path.orientations_wxyz[:k][finite]
+    )
     return finite, tip, ori
 
 
@@ -225,8 +232,7 @@ def _max(values: np.ndarray) -> float:
     return float(np.max(values)) if values.size else math.nan
 
 
-def summarise(trace: PathTrace, path: TargetPath, label: RunLabel,
-              options: EvaluationOptions) -> RunRecord:
+def summarise(trace: PathTrace, path: TargetPath, label: RunLabel, options: EvaluationOptions) -> RunRecord:
     """Computes the paper's metrics of one run against the desired path.
 
     A step whose output is not finite counts as infeasible and is left out of the means.
@@ -234,26 +240,53 @@ def summarise(trace: PathTrace, path: TargetPath, label: RunLabel,
     out, k, nx = trace.outputs, trace.outputs.shape[0], trace.angles
     finite, tip, ori = _errors(trace, path)
     feasible = np.zeros(k, dtype=bool)
-    feasible[finite] = ((tip <= options.feasible_tip_mm)
-                        & (ori.max(axis=1, initial=0.0) <= options.feasible_orientation_rad))
+    feasible[finite] = (tip <= options.feasible_tip_mm) & (
+        ori.max(axis=1, initial=0.0) <= options.feasible_orientation_rad
+    )
     bad = np.flatnonzero(~feasible)
     sbs = along = math.nan
     if finite.any():
         sbs, along = _smoothness(out[finite, 0:nx:2], out[finite, 1:nx:2])
-    times = metrics.percentiles_us(trace.step_ns * 1e-3) if k else {"p50": math.nan,
-                                                                     "p99": math.nan, "max": math.nan}
-    counts = dict(zip(("status_ok", "status_at_bound", "status_unreachable",
-                       "status_not_converged", "status_invalid"), _status_counts(trace.status)))
+    times = (
+        metrics.percentiles_us(trace.step_ns * 1e-3)
+        if k
+        else {"p50": math.nan, "p99": math.nan, "max": math.nan}
+    )
+    counts = dict(
+        zip(
+            ("status_ok", "status_at_bound", "status_unreachable", "status_not_converged", "status_invalid"),
+            _status_counts(trace.status),
+            strict=False,
+        )
+    )
     return RunRecord(
-        method=label.method, constraint=label.constraint, sections=label.sections, path=label.path,
-        repetition=label.repetition, steps=len(path), steps_solved=k, completed=trace.completed,
-        converged=bool(trace.completed and bad.size == 0), infeasible_steps=int(bad.size),
-        first_infeasible_step=int(bad[0]) if bad.size else -1, **counts, seconds=trace.wall_s,
+        method=label.method,
+        constraint=label.constraint,
+        sections=label.sections,
+        path=label.path,
+        repetition=label.repetition,
+        steps=len(path),
+        steps_solved=k,
+        completed=trace.completed,
+        converged=bool(trace.completed and bad.size == 0),
+        infeasible_steps=int(bad.size),
+        first_infeasible_step=int(bad[0]) if bad.size else -1,
+        **counts,
+        seconds=trace.wall_s,
         frequency_hz=metrics.frequency_hz(k, trace.wall_s) if k and trace.wall_s > 0 else math.nan,
-        step_us_p50=times["p50"], step_us_p99=times["p99"], step_us_max=times["max"],
-        tip_error_mm_mean=_mean(tip), tip_error_mm_max=_max(tip), pitch_rad=_mean(ori[:, 0]),
-        yaw_rad=_mean(ori[:, 1]), roll_rad=_mean(ori[:, 2]), orientation_rad_max=_max(ori),
-        sbs=sbs, sbs_along_path=along, iterations_mean=_mean(out[:, nx + _OUT_ITER]))
+        step_us_p50=times["p50"],
+        step_us_p99=times["p99"],
+        step_us_max=times["max"],
+        tip_error_mm_mean=_mean(tip),
+        tip_error_mm_max=_max(tip),
+        pitch_rad=_mean(ori[:, 0]),
+        yaw_rad=_mean(ori[:, 1]),
+        roll_rad=_mean(ori[:, 2]),
+        orientation_rad_max=_max(ori),
+        sbs=sbs,
+        sbs_along_path=along,
+        iterations_mean=_mean(out[:, nx + _OUT_ITER]),
+    )
 
 
 def backbone_sample(trace: PathTrace, count: int) -> np.ndarray:
@@ -317,8 +350,10 @@ def _outcome(runs: list[RunRecord], time_cap_s: float) -> str:
     capped = [r for r in runs if not r.completed]
     if capped:
         r = capped[0]
-        return (f"did not converge: time cap of {time_cap_s:g} s reached after {r.steps_solved} "
-                f"of {r.steps} steps")
+        return (
+            f"did not converge: time cap of {time_cap_s:g} s reached after {r.steps_solved} "
+            f"of {r.steps} steps"
+        )
     worst = max(runs, key=lambda r: r.infeasible_steps)
     if worst.infeasible_steps:
         return f"did not converge: {worst.infeasible_steps} of {worst.steps} steps infeasible"
@@ -336,8 +371,11 @@ def fold_runs(runs: list[RunRecord], time_cap_s: float) -> Summary:
     keys = {(r.method, r.constraint, r.sections, r.path) for r in runs}
     if len(keys) != 1:
         raise EvaluationError(f"fold_runs got runs of {sorted(keys)}; pass one group at a time.")
-    col = {name: np.array([getattr(r, name) for r in runs], dtype=float)
-           for name in RunRecord.field_names() if name not in ("method", "constraint", "path")}
+    col = {
+        name: np.array([getattr(r, name) for r in runs], dtype=float)
+        for name in RunRecord.field_names()
+        if name not in ("method", "constraint", "path")
+    }
 
     def agg(name: str, fn) -> float:
         values = col[name][np.isfinite(col[name])]
@@ -345,19 +383,33 @@ def fold_runs(runs: list[RunRecord], time_cap_s: float) -> Summary:
 
     first = runs[0]
     return Summary(
-        method=first.method, constraint=first.constraint, sections=first.sections, path=first.path,
-        repetitions=len(runs), steps=first.steps, completed=all(r.completed for r in runs),
+        method=first.method,
+        constraint=first.constraint,
+        sections=first.sections,
+        path=first.path,
+        repetitions=len(runs),
+        steps=first.steps,
+        completed=all(r.completed for r in runs),
         converged=all(r.converged for r in runs),
         infeasible_steps=max(r.infeasible_steps for r in runs),
-        first_infeasible_step=min((r.first_infeasible_step for r in runs if r.first_infeasible_step >= 0),
-                                  default=-1),
+        first_infeasible_step=min(
+            (r.first_infeasible_step for r in runs if r.first_infeasible_step >= 0), default=-1
+        ),
         outcome=_outcome(runs, time_cap_s),
-        seconds_total=agg("seconds", np.sum), frequency_hz=agg("frequency_hz", np.median),
-        frequency_hz_min=agg("frequency_hz", np.min), frequency_hz_max=agg("frequency_hz", np.max),
-        step_us_p50=agg("step_us_p50", np.median), step_us_p99=agg("step_us_p99", np.median),
-        step_us_max=agg("step_us_max", np.max), tip_error_mm_mean=agg("tip_error_mm_mean", np.mean),
-        tip_error_mm_max=agg("tip_error_mm_max", np.max), pitch_rad=agg("pitch_rad", np.mean),
-        yaw_rad=agg("yaw_rad", np.mean), roll_rad=agg("roll_rad", np.mean),
-        orientation_rad_max=agg("orientation_rad_max", np.max), sbs=agg("sbs", np.mean),
+        seconds_total=agg("seconds", np.sum),
+        frequency_hz=agg("frequency_hz", np.median),
+        frequency_hz_min=agg("frequency_hz", np.min),
+        frequency_hz_max=agg("frequency_hz", np.max),
+        step_us_p50=agg("step_us_p50", np.median),
+        step_us_p99=agg("step_us_p99", np.median),
+        step_us_max=agg("step_us_max", np.max),
+        tip_error_mm_mean=agg("tip_error_mm_mean", np.mean),
+        tip_error_mm_max=agg("tip_error_mm_max", np.max),
+        pitch_rad=agg("pitch_rad", np.mean),
+        yaw_rad=agg("yaw_rad", np.mean),
+        roll_rad=agg("roll_rad", np.mean),
+        orientation_rad_max=agg("orientation_rad_max", np.max),
+        sbs=agg("sbs", np.mean),
         sbs_along_path=agg("sbs_along_path", np.mean),
-        iterations_mean=agg("iterations_mean", np.mean))
+        iterations_mean=agg("iterations_mean", np.mean),
+    )

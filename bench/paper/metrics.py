@@ -18,8 +18,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pdqik.bench.errors import MetricsError
 
+from pdqik.bench.errors import MetricsError
 
 
 def _rows(name: str, value: np.ndarray, width: int) -> np.ndarray:
@@ -28,8 +28,10 @@ def _rows(name: str, value: np.ndarray, width: int) -> np.ndarray:
     if arr.ndim == 1:
         arr = arr[None, :]
     if arr.ndim != 2 or arr.shape[1] != width or arr.shape[0] == 0:
-        raise MetricsError(f"{name} must have shape (P, {width}) with P >= 1; got "
-                           f"{np.shape(value)}. Pass one row per path step.")
+        raise MetricsError(
+            f"{name} must have shape (P, {width}) with P >= 1; got "
+            f"{np.shape(value)}. Pass one row per path step."
+        )
     if not np.all(np.isfinite(arr)):
         raise MetricsError(f"{name} contains NaN or inf; check the solver output.")
     return arr
@@ -37,8 +39,10 @@ def _rows(name: str, value: np.ndarray, width: int) -> np.ndarray:
 
 def _same_shape(name_a: str, a: np.ndarray, name_b: str, b: np.ndarray) -> None:
     if a.shape != b.shape:
-        raise MetricsError(f"{name_a} has shape {a.shape} but {name_b} has {b.shape}; "
-                           "pass the same number of path steps to both.")
+        raise MetricsError(
+            f"{name_a} has shape {a.shape} but {name_b} has {b.shape}; "
+            "pass the same number of path steps to both."
+        )
 
 
 def wrap_angle_rad(a: float | np.ndarray) -> float | np.ndarray:
@@ -76,8 +80,9 @@ def _unit_quaternions(name: str, value: np.ndarray) -> np.ndarray:
     quat = _rows(name, value, 4)
     norm = np.linalg.norm(quat, axis=1)
     if np.any(norm < 1e-12):
-        raise MetricsError(f"{name} has a zero quaternion at row {int(np.argmin(norm))}; "
-                           "pass unit quaternions (w, x, y, z).")
+        raise MetricsError(
+            f"{name} has a zero quaternion at row {int(np.argmin(norm))}; pass unit quaternions (w, x, y, z)."
+        )
     return quat / norm[:, None]
 
 
@@ -113,24 +118,30 @@ def orientation_error_rad(achieved_wxyz: np.ndarray, desired_wxyz: np.ndarray) -
     return np.abs(np.column_stack([pitch, yaw, roll]))
 
 
-def _prepend_start(theta: np.ndarray, phi: np.ndarray, theta0: np.ndarray | None,
-                   phi0: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+def _prepend_start(
+    theta: np.ndarray, phi: np.ndarray, theta0: np.ndarray | None, phi0: np.ndarray | None
+) -> tuple[np.ndarray, np.ndarray]:
     """Put the initial configuration (if given) in front of the (P, n) angle rows."""
     if (theta0 is None) != (phi0 is None):
         raise MetricsError("give both theta0_rad and phi0_rad, or neither.")
-    if theta0 is None:
+    if theta0 is None or phi0 is None:  # both None (the check above)
         return theta, phi
     start_t = np.asarray(theta0, dtype=np.float64).reshape(1, -1)
     start_p = np.asarray(phi0, dtype=np.float64).reshape(1, -1)
     if start_t.shape[1] != theta.shape[1] or start_p.shape[1] != theta.shape[1]:
-        raise MetricsError(f"theta0_rad/phi0_rad need {theta.shape[1]} entries (one per "
-                           f"section); got {np.size(theta0)} and {np.size(phi0)}.")
+        raise MetricsError(
+            f"theta0_rad/phi0_rad need {theta.shape[1]} entries (one per "
+            f"section); got {np.size(theta0)} and {np.size(phi0)}."
+        )
     return np.vstack([start_t, theta]), np.vstack([start_p, phi])
 
 
-def sequential_backbone_smoothness(theta_rad: np.ndarray, phi_rad: np.ndarray,
-                                   theta0_rad: np.ndarray | None = None,
-                                   phi0_rad: np.ndarray | None = None) -> float:
+def sequential_backbone_smoothness(
+    theta_rad: np.ndarray,
+    phi_rad: np.ndarray,
+    theta0_rad: np.ndarray | None = None,
+    phi0_rad: np.ndarray | None = None,
+) -> float:
     """Sequential backbone smoothness, Eq. 14 of the paper.
 
     ``SBS = 1/(n K) sum_k sum_i (|dtheta_i(k)| + |dphi_i(k)|)`` where
@@ -151,13 +162,16 @@ def sequential_backbone_smoothness(theta_rad: np.ndarray, phi_rad: np.ndarray,
     theta = np.asarray(theta_rad, dtype=np.float64)
     phi = np.asarray(phi_rad, dtype=np.float64)
     if theta.ndim != 2 or theta.size == 0:
-        raise MetricsError(f"theta_rad must have shape (P, n) with P, n >= 1; got "
-                           f"{theta.shape}. Pass one row per path step.")
+        raise MetricsError(
+            f"theta_rad must have shape (P, n) with P, n >= 1; got {theta.shape}. Pass one row per path step."
+        )
     _same_shape("theta_rad", theta, "phi_rad", phi)
     theta, phi = _prepend_start(theta, phi, theta0_rad, phi0_rad)
     if theta.shape[0] < 2:
-        raise MetricsError("one path step and no initial configuration give no differences; "
-                           "pass theta0_rad and phi0_rad or at least two steps.")
+        raise MetricsError(
+            "one path step and no initial configuration give no differences; "
+            "pass theta0_rad and phi0_rad or at least two steps."
+        )
     if not (np.all(np.isfinite(theta)) and np.all(np.isfinite(phi))):
         raise MetricsError("theta/phi contain NaN or inf; check the solver output.")
     d_theta = np.abs(np.diff(theta, axis=0))
@@ -176,15 +190,17 @@ def frequency_hz(steps: int, seconds: float) -> float:
         Frequency, Hz.
     """
     if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
-        raise MetricsError(f"steps must be an integer >= 1; got {steps!r}. "
-                           "Pass the number of path steps solved.")
+        raise MetricsError(
+            f"steps must be an integer >= 1; got {steps!r}. Pass the number of path steps solved."
+        )
     # Only real numbers: a string such as "1" is a caller bug, not a duration.
-    numeric = isinstance(seconds, (int, float, np.integer, np.floating)) and not isinstance(
-        seconds, bool)
+    numeric = isinstance(seconds, (int, float, np.integer, np.floating)) and not isinstance(seconds, bool)
     duration = float(seconds) if numeric else math.nan
     if not math.isfinite(duration) or duration <= 0.0:
-        raise MetricsError(f"seconds must be finite and > 0; got {seconds!r}. "
-                           "Pass the wall-clock time for all steps, in seconds.")
+        raise MetricsError(
+            f"seconds must be finite and > 0; got {seconds!r}. "
+            "Pass the wall-clock time for all steps, in seconds."
+        )
     return int(steps) / duration
 
 
@@ -210,8 +226,14 @@ def percentiles_us(samples_us: np.ndarray, *, unit: str = "us") -> dict[str, flo
     if data.size == 0:
         raise MetricsError("samples_us is empty; pass at least one latency sample.")
     if not np.all(np.isfinite(data)) or np.any(data < 0.0):
-        raise MetricsError("samples_us must be finite and >= 0; a negative or NaN latency "
-                           "means the timer was read wrongly.")
+        raise MetricsError(
+            "samples_us must be finite and >= 0; a negative or NaN latency means the timer was read wrongly."
+        )
     p50, p99, p999 = np.percentile(data, [50.0, 99.0, 99.9])
-    return {"p50": float(p50), "p99": float(p99), "p999": float(p999),
-            "max": float(data.max()), "mean": float(data.mean())}
+    return {
+        "p50": float(p50),
+        "p99": float(p99),
+        "p999": float(p999),
+        "max": float(data.max()),
+        "mean": float(data.mean()),
+    }

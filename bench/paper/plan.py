@@ -24,15 +24,15 @@ from pathlib import Path
 import numpy as np
 
 from pdqik.bench.paper import evaluation as ev
-from pdqik.common import target_paths as paths
-from pdqik.bench.paper.progress import ProgressBar
-from pdqik.server.core.robot import RobotModel, uniform_robot
 from pdqik.bench.paper.density import DensityMap, DensityOptions, feasible_solution_density
+from pdqik.bench.paper.progress import ProgressBar
+from pdqik.common import target_paths as paths
+from pdqik.server.core.robot import RobotModel, uniform_robot
 from pdqik.server.core.solver import IkSolver, SolverOptions
 
 COMPLEX = "complex"
 COMPLEX_AIM_AT_L = "complex_aim_at_L"
-PLAN_PATHS = paths.PRIMITIVE_PATH_NAMES + (COMPLEX, COMPLEX_AIM_AT_L)
+PLAN_PATHS = (*paths.PRIMITIVE_PATH_NAMES, COMPLEX, COMPLEX_AIM_AT_L)
 DIVISION_PATHS = ("circle", "square")  # Table IV
 PDQ, IJ, DIV = ("pdq", "subtraction"), ("ij", "subtraction"), ("pdq", "division")
 PLOT_POINTS = 1500  # path points kept per path for the plots
@@ -64,10 +64,14 @@ class PaperConfig:
     label: str = "full"
 
 
-QUICK = PaperConfig(sections=(3, 4, 5, 6, 7), step_mm=0.5,
-                    evaluation=ev.EvaluationOptions(repetitions=2, time_cap_s=20.0, warmup_steps=50),
-                    aim_at_sections=(3,),
-                    density=DensityOptions(grid_points=17, starts=6, samples=100_000), label="quick")
+QUICK = PaperConfig(
+    sections=(3, 4, 5, 6, 7),
+    step_mm=0.5,
+    evaluation=ev.EvaluationOptions(repetitions=2, time_cap_s=20.0, warmup_steps=50),
+    aim_at_sections=(3,),
+    density=DensityOptions(grid_points=17, starts=6, samples=100_000),
+    label="quick",
+)
 
 
 @dataclass(frozen=True)
@@ -111,8 +115,9 @@ def variants_for(path_name: str) -> tuple[tuple[str, str], ...]:
 def build_path(path_name: str, total_length_mm: float, step_mm: float) -> paths.TargetPath:
     """The target path of a plan entry (see the module docstring for the two complex paths)."""
     if path_name == COMPLEX:
-        return paths.complex_path(total_length_mm, step_mm, aim_point_mm=(0.0, 0.0, 0.0),
-                                  point_away_from_aim=True)
+        return paths.complex_path(
+            total_length_mm, step_mm, aim_point_mm=(0.0, 0.0, 0.0), point_away_from_aim=True
+        )
     if path_name == COMPLEX_AIM_AT_L:
         return paths.complex_path(total_length_mm, step_mm)  # aims at (0, 0, L)
     return paths.make_path(path_name, total_length_mm, step_mm)
@@ -144,15 +149,24 @@ def planned_steps(config: PaperConfig) -> int:
 def _solvers(robot: RobotModel) -> tuple[dict, float]:
     begin = time.perf_counter()
     first = IkSolver(robot, SolverOptions(method="pdq", constraint="subtraction"))
-    solvers = {PDQ: first,
-               IJ: IkSolver(robot, SolverOptions(method="ij"), build=first.build_info),
-               DIV: IkSolver(robot, SolverOptions(method="pdq", constraint="division"),
-                             build=first.build_info)}
+    solvers = {
+        PDQ: first,
+        IJ: IkSolver(robot, SolverOptions(method="ij"), build=first.build_info),
+        DIV: IkSolver(robot, SolverOptions(method="pdq", constraint="division"), build=first.build_info),
+    }
     return solvers, time.perf_counter() - begin
 
 
-def _run_path(solvers: dict, n: int, name: str, path: paths.TargetPath, config: PaperConfig,
-              bar: ProgressBar, store: dict) -> None:
+def _run_path(
+    solvers: dict,
+    n: int,
+    name: str,
+    path: paths.TargetPath,
+    *,
+    config: PaperConfig,
+    bar: ProgressBar,
+    store: dict,
+) -> None:
     """All repetitions of every variant on one path, interleaved; appends to ``store``."""
     opts = config.evaluation
     variants = variants_for(name)
@@ -170,7 +184,7 @@ def _run_path(solvers: dict, n: int, name: str, path: paths.TargetPath, config: 
             label = ev.RunLabel(variant[0], variant[1], n, name, rep)
             runs[variant].append(ev.summarise(trace, path, label, opts))
             if rep == 0:
-                store["backbones"][(n, name) + variant] = ev.backbone_sample(trace, opts.backbone_samples)
+                store["backbones"][(n, name, *variant)] = ev.backbone_sample(trace, opts.backbone_samples)
             if not trace.completed:
                 capped.add(variant)
             bar.advance(len(path) * (reps - rep if not trace.completed else 1))
@@ -182,8 +196,13 @@ def _run_path(solvers: dict, n: int, name: str, path: paths.TargetPath, config: 
 def _git_revision() -> str:
     try:
         root = Path(__file__).resolve().parents[2]
-        rev = subprocess.run(["git", "-C", str(root), "describe", "--always", "--dirty"],
-                             capture_output=True, text=True, timeout=10)
+        rev = subprocess.run(
+            ["git", "-C", str(root), "describe", "--always", "--dirty"],
+            check=False,
+            capture_output=True,
+            text=True,
+            timeout=10,
+        )
         return rev.stdout.strip() or "unknown"
     except (OSError, subprocess.SubprocessError):
         return "unknown"
@@ -191,10 +210,16 @@ def _git_revision() -> str:
 
 def machine_info(load_at_start: tuple[float, ...]) -> dict:
     """Platform, Python, CPU count, git revision and load averages (1 min) of this run."""
-    return {"platform": platform.platform(), "python": platform.python_version(),
-            "processor": platform.processor() or platform.machine(), "cpus": os.cpu_count(),
-            "git": _git_revision(), "numpy": np.__version__,
-            "load_average_start": load_at_start[0], "load_average_end": _load()[0]}
+    return {
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "processor": platform.processor() or platform.machine(),
+        "cpus": os.cpu_count(),
+        "git": _git_revision(),
+        "numpy": np.__version__,
+        "load_average_start": load_at_start[0],
+        "load_average_end": _load()[0],
+    }
 
 
 def _load() -> tuple[float, ...]:
@@ -212,8 +237,7 @@ def run_plan(config: PaperConfig, bar: ProgressBar | None = None) -> PaperResult
         bar: Progress bar; a disabled one by default.
     """
     begin, load_at_start = time.perf_counter(), _load()
-    density_units = (config.density.grid_points ** 2 * config.density.starts
-                     if config.density else 0)
+    density_units = config.density.grid_points**2 * config.density.starts if config.density else 0
     bar = bar or ProgressBar(1, enabled=False)
     bar.total = float(planned_steps(config) + density_units)
     store: dict = {"runs": [], "summaries": [], "backbones": {}, "path_points": {}}
@@ -227,13 +251,25 @@ def run_plan(config: PaperConfig, bar: ProgressBar | None = None) -> PaperResult
             path = build_path(name, robot.total_length_mm, config.step_mm)
             keep = np.unique(np.linspace(0, len(path) - 1, PLOT_POINTS).round().astype(int))
             store["path_points"][(n, name)] = path.positions_mm[keep].copy()
-            _run_path(solvers, n, name, path, config, bar, store)
+            _run_path(solvers, n, name, path, config=config, bar=bar, store=store)
     density = None
-    if config.density is not None:
-        bar.note(f"Fig. 3 map: {config.density.grid_points}^2 points x {config.density.starts} starts")
+    map_options = config.density
+    if map_options is not None:
+        bar.note(f"Fig. 3 map: {map_options.grid_points}^2 points x {map_options.starts} starts")
         density = feasible_solution_density(
-            uniform_robot(config.density_sections), config.density,
-            progress=lambda points: bar.advance(points * config.density.starts, "Fig. 3 map"))
-    return PaperResults(config, tuple(store["runs"]), tuple(store["summaries"]), store["backbones"],
-                        store["path_points"], density, build_seconds, keys,
-                        time.perf_counter() - begin, machine_info(load_at_start))
+            uniform_robot(config.density_sections),
+            map_options,
+            progress=lambda points: bar.advance(points * map_options.starts, "Fig. 3 map"),
+        )
+    return PaperResults(
+        config,
+        tuple(store["runs"]),
+        tuple(store["summaries"]),
+        store["backbones"],
+        store["path_points"],
+        density,
+        build_seconds,
+        keys,
+        time.perf_counter() - begin,
+        machine_info(load_at_start),
+    )

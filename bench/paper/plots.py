@@ -8,17 +8,28 @@ from pathlib import Path
 
 import numpy as np
 
-from pdqik.common import target_paths as paths
 from pdqik.bench.errors import PlotError
-from pdqik.server.core.kinematics import backbone_points
 from pdqik.bench.paper.plan import COMPLEX, IJ, PDQ, PLAN_PATHS, PaperResults, build_path
 from pdqik.bench.paper.tables import find
+from pdqik.common import target_paths as paths
+from pdqik.server.core.kinematics import backbone_points
 from pdqik.server.core.robot import uniform_robot
 
 PRIMITIVE_COLOUR, COMPLEX_COLOUR = "tab:orange", "black"  # as in the paper's Fig. 3
-_SECTION_COLOURS = ("tab:blue", "tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink",
-                    "tab:gray", "tab:olive", "tab:cyan", "navy", "darkgreen", "maroon")
-
+_SECTION_COLOURS = (
+    "tab:blue",
+    "tab:green",
+    "tab:red",
+    "tab:purple",
+    "tab:brown",
+    "tab:pink",
+    "tab:gray",
+    "tab:olive",
+    "tab:cyan",
+    "navy",
+    "darkgreen",
+    "maroon",
+)
 
 
 def pyplot():
@@ -33,8 +44,10 @@ def pyplot():
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
     except ImportError as exc:
-        raise PlotError("matplotlib is not installed, so the PNG plots cannot be drawn; install it "
-                        "with pip install 'matplotlib>=3.8', or pass --no-plots") from exc
+        raise PlotError(
+            "matplotlib is not installed, so the PNG plots cannot be drawn; install it "
+            "with pip install 'matplotlib>=3.8', or pass --no-plots"
+        ) from exc
     return plt
 
 
@@ -57,7 +70,7 @@ def plot_paths_3d(results: PaperResults, out_dir: Path, sections: int = 3) -> Pa
             continue
         colour = PRIMITIVE_COLOUR if name in paths.PRIMITIVE_PATH_NAMES else COMPLEX_COLOUR
         ax.plot(points[:, 0], points[:, 1], points[:, 2], color=colour, lw=1.6)
-        configs = results.backbones.get((sections, name) + PDQ)
+        configs = results.backbones.get((sections, name, *PDQ))
         if configs is not None:
             _draw_backbones(ax, robot, configs)
         summary = find(results, sections, name, PDQ)
@@ -69,8 +82,10 @@ def plot_paths_3d(results: PaperResults, out_dir: Path, sections: int = 3) -> Pa
         ax.set_xlabel("x / mm")
         ax.set_ylabel("y / mm")
         ax.set_zlabel("z / mm")
-    fig.suptitle(f"Target paths ({sections} x 55 mm sections) with PDQ backbones sampled along "
-                 "each run (colour = section, base to tip)")
+    fig.suptitle(
+        f"Target paths ({sections} x 55 mm sections) with PDQ backbones sampled along "
+        "each run (colour = section, base to tip)"
+    )
     fig.tight_layout()
     target = out_dir / f"paths_3d_{sections}_sections.png"
     fig.savefig(target, dpi=110)
@@ -95,11 +110,24 @@ def _bars(ax, results: PaperResults, sections: int, field: str, log: bool) -> No
             value = getattr(s, field)
             value = value if math.isfinite(value) and value > 0 else np.nan
             shown.append(value)
-            ax.bar(x[i] + offset, value, width=0.38, color=colour,
-                   hatch=None if s.converged else "//", edgecolor="white" if s.converged else "black")
+            ax.bar(
+                x[i] + offset,
+                value,
+                width=0.38,
+                color=colour,
+                hatch=None if s.converged else "//",
+                edgecolor="white" if s.converged else "black",
+            )
             if not s.converged:
-                ax.annotate("DNC", (x[i] + offset, 0.0), xycoords=("data", "axes fraction"),
-                            rotation=90, fontsize=7, ha="center", va="bottom")
+                ax.annotate(
+                    "DNC",
+                    (x[i] + offset, 0.0),
+                    xycoords=("data", "axes fraction"),
+                    rotation=90,
+                    fontsize=7,
+                    ha="center",
+                    va="bottom",
+                )
     ax.set_xticks(x, [n.replace("_", " ") for n in names], fontsize=8)
     finite = [v for v in shown if math.isfinite(v)]
     if log and finite:
@@ -119,8 +147,11 @@ def plot_fig4(results: PaperResults, out_dir: Path, sections: tuple[int, ...], n
         _bars(axes[1, col], results, n, "tip_error_mm_mean", log=True)
         axes[0, col].set_title(f"{letter}1: {n} sections, frequency / Hz", fontsize=9)
         axes[1, col].set_title(f"{letter}2: {n} sections, mean tip error / mm", fontsize=9)
-    handles = [plt.Rectangle((0, 0), 1, 1, color="tab:blue"), plt.Rectangle((0, 0), 1, 1, color="tab:red"),
-               plt.Rectangle((0, 0), 1, 1, facecolor="white", edgecolor="black", hatch="//")]
+    handles = [
+        plt.Rectangle((0, 0), 1, 1, color="tab:blue"),
+        plt.Rectangle((0, 0), 1, 1, color="tab:red"),
+        plt.Rectangle((0, 0), 1, 1, facecolor="white", edgecolor="black", hatch="//"),
+    ]
     fig.legend(handles, ["PDQ", "IJ", "did not converge (DNC)"], loc="upper right", fontsize=8)
     fig.suptitle("PDQ vs IJ (same run): median frequency over repetitions and mean tip error")
     fig.tight_layout(rect=(0, 0, 0.93, 0.95))
@@ -132,7 +163,7 @@ def plot_fig4(results: PaperResults, out_dir: Path, sections: tuple[int, ...], n
 
 def _overlay_paths(ax, sections: int) -> None:
     length = uniform_robot(sections).total_length_mm
-    for name in paths.PRIMITIVE_PATH_NAMES + (COMPLEX,):
+    for name in (*paths.PRIMITIVE_PATH_NAMES, COMPLEX):
         xyz = build_path(name, length, 0.25).positions_mm
         colour = PRIMITIVE_COLOUR if name != COMPLEX else COMPLEX_COLOUR
         ax.plot(xyz[:, 0], xyz[:, 1], color=colour, lw=0.9)
@@ -140,10 +171,18 @@ def _overlay_paths(ax, sections: int) -> None:
 
 def _reach_circles(ax, density) -> None:
     angle = np.linspace(0.0, 2.0 * math.pi, 361)
-    for radius, style, label in ((density.pose_reach_mm, "--", "reach, tip along Z0"),
-                                 (density.position_reach_mm, ":", "reach, orientation free")):
-        ax.plot(radius * np.cos(angle), radius * np.sin(angle), style, color="white", lw=1.0,
-                label=f"{label}: {radius:.1f} mm")
+    for radius, style, label in (
+        (density.pose_reach_mm, "--", "reach, tip along Z0"),
+        (density.position_reach_mm, ":", "reach, orientation free"),
+    ):
+        ax.plot(
+            radius * np.cos(angle),
+            radius * np.sin(angle),
+            style,
+            color="white",
+            lw=1.0,
+            label=f"{label}: {radius:.1f} mm",
+        )
 
 
 def plot_density(results: PaperResults, out_dir: Path) -> Path | None:
@@ -154,13 +193,24 @@ def plot_density(results: PaperResults, out_dir: Path) -> Path | None:
     plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(13, 5.8))
     half = 0.5 * density.spacing_mm()
-    extent = (density.x_mm[0] - half, density.x_mm[-1] + half, density.y_mm[0] - half,
-              density.y_mm[-1] + half)
-    panels = ((density.counts, f"distinct feasible solutions, tip along Z0\n"
-               f"({density.starts} random starts per point)"),
-              (density.configurations, "sampled configurations with the tip in the slab "
-               "0.9 L +- 1 % L\n(position only, orientation free)"))
-    for ax, (data, title) in zip(axes, panels):
+    extent = (
+        density.x_mm[0] - half,
+        density.x_mm[-1] + half,
+        density.y_mm[0] - half,
+        density.y_mm[-1] + half,
+    )
+    panels = (
+        (
+            density.counts,
+            f"distinct feasible solutions, tip along Z0\n({density.starts} random starts per point)",
+        ),
+        (
+            density.configurations,
+            "sampled configurations with the tip in the slab "
+            "0.9 L +- 1 % L\n(position only, orientation free)",
+        ),
+    )
+    for ax, (data, title) in zip(axes, panels, strict=False):
         image = ax.imshow(data, origin="lower", extent=extent, cmap="viridis", interpolation="nearest")
         fig.colorbar(image, ax=ax, shrink=0.85)
         _overlay_paths(ax, density.sections)
@@ -170,8 +220,10 @@ def plot_density(results: PaperResults, out_dir: Path) -> Path | None:
         ax.set_ylabel("y / mm")
         ax.set_aspect("equal")
         ax.legend(loc="lower left", fontsize=7, framealpha=0.6)
-    fig.suptitle(f"Feasible solutions over the X-Y plane at z = 0.9 L = {density.z_mm:.1f} mm "
-                 f"({density.sections} sections); primitive paths orange, complex path black")
+    fig.suptitle(
+        f"Feasible solutions over the X-Y plane at z = 0.9 L = {density.z_mm:.1f} mm "
+        f"({density.sections} sections); primitive paths orange, complex path black"
+    )
     fig.tight_layout()
     target = out_dir / "fig3_density.png"
     fig.savefig(target, dpi=110)

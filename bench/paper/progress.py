@@ -3,6 +3,7 @@ every few percent (or at least every 30 s) when stderr is a file or a pipe."""
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from typing import TextIO
@@ -52,10 +53,12 @@ class ProgressBar:
         fraction = self.done / self.total
         elapsed = time.monotonic() - self.start
         eta = elapsed * (1.0 - fraction) / fraction if fraction > 1e-6 else float("nan")
-        filled = int(round(_BAR_WIDTH * fraction))
-        eta_text = _clock(eta) if eta == eta else "?"
-        return (f"[{'#' * filled}{'.' * (_BAR_WIDTH - filled)}] {100 * fraction:5.1f}%  "
-                f"elapsed {_clock(elapsed)}  left ~{eta_text}  {label}")
+        filled = round(_BAR_WIDTH * fraction)
+        eta_text = _clock(eta) if math.isfinite(eta) else "?"
+        return (
+            f"[{'#' * filled}{'.' * (_BAR_WIDTH - filled)}] {100 * fraction:5.1f}%  "
+            f"elapsed {_clock(elapsed)}  left ~{eta_text}  {label}"
+        )
 
     def _draw(self, label: str) -> None:
         if self.tty:

@@ -100,8 +100,7 @@ FIG4_STATEMENTS = (
 FIG4_SIX_SECTION_PDQ_MEAN_TIP_ERROR_MM = 0.04
 FIG4_SIX_SECTION_PDQ_MEAN_FREQUENCY_HZ = 850.0
 FIG4_PDQ_MAX_MEAN_TIP_ERROR_MM = 0.08  # square path, 5 and 6 sections
-FIG4_IJ_DID_NOT_CONVERGE = ((5, "circle"), (6, "circle"), (6, "square"), (6, "spiral"),
-                            (6, "dual_loop"))
+FIG4_IJ_DID_NOT_CONVERGE = ((5, "circle"), (6, "circle"), (6, "square"), (6, "spiral"), (6, "dual_loop"))
 PAPER_PDQ_IJ_FREQUENCY_RATIO = TABLE_I[MEAN].frequency_hz / TABLE_II[MEAN].frequency_hz
 
 # The hardware and software of the paper's timings (Section III), for the report.

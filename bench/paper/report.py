@@ -34,9 +34,12 @@ def _finite_or_none(value):
 def _paper_row(summary) -> dict | None:
     if summary.sections != ref.PAPER_SECTIONS:
         return None
-    if summary.path in (COMPLEX, COMPLEX_AIM_AT_L) and summary.method == "pdq" \
-            and summary.constraint == "subtraction":
-        row = ref.TABLE_III["complex"]
+    if (
+        summary.path in (COMPLEX, COMPLEX_AIM_AT_L)
+        and summary.method == "pdq"
+        and summary.constraint == "subtraction"
+    ):
+        row: ref.PaperRow | None = ref.TABLE_III["complex"]
     else:
         row = ref.table_for(summary.method, summary.constraint).get(summary.path)
     return asdict(row) if row else None
@@ -55,7 +58,9 @@ def result_records(results: PaperResults) -> list[dict]:
 def write_csv(results: PaperResults, target: Path) -> None:
     """runs.csv: every run, columns in RunRecord order."""
     with target.open("w", newline="", encoding="utf-8") as handle:
-        writer = csv.DictWriter(handle, fieldnames=list(results.runs[0].field_names()) if results.runs else [])
+        writer = csv.DictWriter(
+            handle, fieldnames=list(results.runs[0].field_names()) if results.runs else []
+        )
         writer.writeheader()
         for run in results.runs:
             writer.writerow(asdict(run))
@@ -64,18 +69,27 @@ def write_csv(results: PaperResults, target: Path) -> None:
 def run_info(results: PaperResults) -> dict:
     """run_info.json: what was run, where, how long it took, and the Fig. 3 map."""
     config = asdict(results.config)
-    info = {"config": config, "machine": results.machine, "elapsed_s": results.elapsed_s,
-            "solver_build_or_load_s": {str(k): v for k, v in results.build_seconds.items()},
-            "solver_keys": {str(k): v for k, v in results.solver_keys.items()}}
+    info = {
+        "config": config,
+        "machine": results.machine,
+        "elapsed_s": results.elapsed_s,
+        "solver_build_or_load_s": {str(k): v for k, v in results.build_seconds.items()},
+        "solver_keys": {str(k): v for k, v in results.solver_keys.items()},
+    }
     density = results.density
     if density is not None:
         info["fig3_density"] = {
-            "sections": density.sections, "z_mm": density.z_mm, "starts": density.starts,
-            "x_mm": density.x_mm.tolist(), "y_mm": density.y_mm.tolist(),
+            "sections": density.sections,
+            "z_mm": density.z_mm,
+            "starts": density.starts,
+            "x_mm": density.x_mm.tolist(),
+            "y_mm": density.y_mm.tolist(),
             "distinct_feasible_solutions": density.counts.tolist(),
             "sampled_configurations": density.configurations.tolist(),
-            "pose_reach_mm": density.pose_reach_mm, "position_reach_mm": density.position_reach_mm,
-            "seconds": density.seconds}
+            "pose_reach_mm": density.pose_reach_mm,
+            "position_reach_mm": density.position_reach_mm,
+            "seconds": density.seconds,
+        }
     return info
 
 
@@ -84,39 +98,60 @@ def _paper_tables(results: PaperResults) -> list[str]:
     if n not in results.config.sections:
         return ["(The 3-section robot was not run, so Tables I-IV have no rows of ours.)"]
     return [
-        "## Table I: three sections, PDQ (subtraction, Eq. 12)", "",
-        rt.paper_table(results, PDQ, ref.TABLE_I), "",
-        "## Table II: three sections, pseudo-inverse Jacobian (IJ)", "",
-        rt.paper_table(results, IJ, ref.TABLE_II), "",
-        "## Table III: three sections, PDQ on the complex path", "",
+        "## Table I: three sections, PDQ (subtraction, Eq. 12)",
+        "",
+        rt.paper_table(results, PDQ, ref.TABLE_I),
+        "",
+        "## Table II: three sections, pseudo-inverse Jacobian (IJ)",
+        "",
+        rt.paper_table(results, IJ, ref.TABLE_II),
+        "",
+        "## Table III: three sections, PDQ on the complex path",
+        "",
         f"`{COMPLEX}` is the report's complex path (tip z axis pointing away from the base "
         f"origin); `{COMPLEX_AIM_AT_L}` follows the paper's wording (pointing at (0, 0, L)); both "
-        "are compared with the paper's single row. See *Choices*.", "",
-        rt.complex_table(results), "",
-        "## Table IV: three sections, PDQ subtraction (Eq. 12) vs division (Eq. 16)", "",
+        "are compared with the paper's single row. See *Choices*.",
+        "",
+        rt.complex_table(results),
+        "",
+        "## Table IV: three sections, PDQ subtraction (Eq. 12) vs division (Eq. 16)",
+        "",
         "Frequency change = (division - subtraction) / subtraction, both from the same run "
-        "(repetitions interleaved).", "",
-        rt.division_table(results), "",
+        "(repetitions interleaved).",
+        "",
+        rt.division_table(results),
+        "",
     ]
 
 
 def _fig4_section(results: PaperResults) -> list[str]:
-    lines = ["## Fig. 4 data: PDQ vs IJ per robot and path (same run)", "",
-             "The paper's Fig. 4 bar heights are not given in its text, so no paper value is "
-             "printed per bar; only the figure's stated facts are, below. `paper PDQ/IJ` is from "
-             "Tables I and II. Frequency: median over repetitions; p99: median over repetitions "
-             "of each run's 99th-percentile solve time.", "",
-             rt.pdq_vs_ij_table(results), "", "What the paper's text states about Fig. 4:", ""]
+    lines = [
+        "## Fig. 4 data: PDQ vs IJ per robot and path (same run)",
+        "",
+        "The paper's Fig. 4 bar heights are not given in its text, so no paper value is "
+        "printed per bar; only the figure's stated facts are, below. `paper PDQ/IJ` is from "
+        "Tables I and II. Frequency: median over repetitions; p99: median over repetitions "
+        "of each run's 99th-percentile solve time.",
+        "",
+        rt.pdq_vs_ij_table(results),
+        "",
+        "What the paper's text states about Fig. 4:",
+        "",
+    ]
     lines += [f"- {s}" for s in ref.FIG4_STATEMENTS]
     lines += ["", rt.fig4_statements_table(results), ""]
     return lines
 
 
 def _per_robot_sections(results: PaperResults) -> list[str]:
-    lines = ["## Every figure, per robot (Tables I-IV layout for 3 to 12 sections)", "",
-             "The paper stops at 6 sections (Fig. 4); rows for more sections extend it. Hz: "
-             "Eq. 13 per run, median (and minimum) over runs; p50/p99: medians over runs of "
-             "each run's per-step percentile; max: the slowest step of all runs.", ""]
+    lines = [
+        "## Every figure, per robot (Tables I-IV layout for 3 to 12 sections)",
+        "",
+        "The paper stops at 6 sections (Fig. 4); rows for more sections extend it. Hz: "
+        "Eq. 13 per run, median (and minimum) over runs; p50/p99: medians over runs of "
+        "each run's per-step percentile; max: the slowest step of all runs.",
+        "",
+    ]
     for n in results.config.sections:
         lines += [f"### {n} sections ({n} x 55 mm, L = {55 * n} mm)", "", rt.detail_table(results, n), ""]
     return lines
@@ -150,12 +185,13 @@ def write_report(results: PaperResults, out_dir: Path, plots: bool = True) -> li
 
         plot_files = plot_all(results, out_dir)
         written += plot_files
-    for name, text in ((REPORT_NAME, markdown(results, plot_files)),
-                       (JSON_NAME, json.dumps(result_records(results), indent=1)),
-                       (INFO_NAME, json.dumps(run_info(results), indent=1, default=str))):
+    for name, text in (
+        (REPORT_NAME, markdown(results, plot_files)),
+        (JSON_NAME, json.dumps(result_records(results), indent=1)),
+        (INFO_NAME, json.dumps(run_info(results), indent=1, default=str)),
+    ):
         (out_dir / name).write_text(text, encoding="utf-8")
         written.append(out_dir / name)
     write_csv(results, out_dir / CSV_NAME)
     written.append(out_dir / CSV_NAME)
     return written
-

@@ -47,7 +47,7 @@ def table(headers: Sequence[str], rows: Iterable[Sequence[str]]) -> str:
 def find(results: PaperResults, sections: int, path: str, variant: tuple[str, str]) -> Summary | None:
     """The summary of one (sections, path, method, constraint), or None when not run."""
     for s in results.summaries:
-        if (s.sections, s.path, s.method, s.constraint) == (sections, path) + variant:
+        if (s.sections, s.path, s.method, s.constraint) == (sections, path, *variant):
             return s
     return None
 
@@ -71,8 +71,12 @@ def triple(label: Sequence[str], ours: dict[str, float], paper: ref.PaperRow | N
     return rows
 
 
-def paper_table(results: PaperResults, variant: tuple[str, str], paper: dict[str, ref.PaperRow],
-                sections: int = ref.PAPER_SECTIONS) -> str:
+def paper_table(
+    results: PaperResults,
+    variant: tuple[str, str],
+    paper: dict[str, ref.PaperRow],
+    sections: int = ref.PAPER_SECTIONS,
+) -> str:
     """Table I (PDQ) or II (IJ): the four primitive paths and their mean, beside the paper."""
     rows, found = [], []
     for path in ref.PAPER_PATH_ORDER:
@@ -101,28 +105,44 @@ def _change_percent(sub: Summary, div: Summary) -> float:
 
 def division_table(results: PaperResults, sections: int = ref.PAPER_SECTIONS) -> str:
     """Table IV: subtraction (Eq. 12) vs division (Eq. 16), same run, beside the paper."""
-    headers = ["Path", "Constraint", "Source", "Frequency / Hz", "Frequency change / %",
-               *METRIC_HEADERS[1:]]
+    headers = ["Path", "Constraint", "Source", "Frequency / Hz", "Frequency change / %", *METRIC_HEADERS[1:]]
     rows = []
     for path in ("circle", "square"):
         sub, div = find(results, sections, path, PDQ), find(results, sections, path, DIV)
         if sub is None or div is None:
             continue
         paper_on = sections == ref.PAPER_SECTIONS
-        for name, summary, change in (("subtraction", sub, None), ("division", div, _change_percent(sub, div))):
+        for name, summary, change in (
+            ("subtraction", sub, None),
+            ("division", div, _change_percent(sub, div)),
+        ):
             paper = ref.TABLE_IV[name].get(path) if paper_on else None
-            paper_change = ref.TABLE_IV_FREQUENCY_CHANGE_PERCENT.get(path) if paper_on and change is not None else None
+            paper_change = (
+                ref.TABLE_IV_FREQUENCY_CHANGE_PERCENT.get(path) if paper_on and change is not None else None
+            )
             for source_row in triple([path, name], values_of(summary), paper):
                 source = source_row[2]
                 cell = {OURS: fmt(change), PAPER: fmt(paper_change), RATIO: DASH}[source]
-                rows.append(source_row[:4] + [cell] + source_row[4:])
+                rows.append([*source_row[:4], cell, *source_row[4:]])
     return table(headers, rows)
 
 
 def pdq_vs_ij_table(results: PaperResults) -> str:
     """Fig. 4's data and beyond: PDQ and IJ frequency and tip error per robot and path, same run."""
-    headers = ["Sections", "Path", "PDQ Hz", "IJ Hz", "PDQ/IJ", "paper PDQ/IJ", "PDQ p99 / us",
-               "IJ p99 / us", "PDQ tip / mm", "IJ tip / mm", "PDQ outcome", "IJ outcome"]
+    headers = [
+        "Sections",
+        "Path",
+        "PDQ Hz",
+        "IJ Hz",
+        "PDQ/IJ",
+        "paper PDQ/IJ",
+        "PDQ p99 / us",
+        "IJ p99 / us",
+        "PDQ tip / mm",
+        "IJ tip / mm",
+        "PDQ outcome",
+        "IJ outcome",
+    ]
     rows = []
     for n in results.config.sections:
         for path in PLAN_PATHS:
@@ -132,10 +152,22 @@ def pdq_vs_ij_table(results: PaperResults) -> str:
             paper = None
             if n == ref.PAPER_SECTIONS and path in ref.TABLE_I:
                 paper = ref.TABLE_I[path].frequency_hz / ref.TABLE_II[path].frequency_hz
-            rows.append([str(n), path, fmt(pdq.frequency_hz, True), fmt(ij.frequency_hz, True),
-                         fmt(ratio(pdq.frequency_hz, ij.frequency_hz)), fmt(paper),
-                         fmt(pdq.step_us_p99), fmt(ij.step_us_p99), fmt(pdq.tip_error_mm_mean),
-                         fmt(ij.tip_error_mm_mean), pdq.outcome, ij.outcome])
+            rows.append(
+                [
+                    str(n),
+                    path,
+                    fmt(pdq.frequency_hz, True),
+                    fmt(ij.frequency_hz, True),
+                    fmt(ratio(pdq.frequency_hz, ij.frequency_hz)),
+                    fmt(paper),
+                    fmt(pdq.step_us_p99),
+                    fmt(ij.step_us_p99),
+                    fmt(pdq.tip_error_mm_mean),
+                    fmt(ij.tip_error_mm_mean),
+                    pdq.outcome,
+                    ij.outcome,
+                ]
+            )
     return table(headers, rows)
 
 
@@ -151,38 +183,87 @@ def fig4_statements_table(results: PaperResults) -> str:
     if six:
         tip = sum(s.tip_error_mm_mean for s in six) / len(six)
         freq = sum(s.frequency_hz for s in six) / len(six)
-        rows.append(["6 sections, PDQ mean tip error / mm (4 primitive paths)", fmt(tip),
-                     fmt(ref.FIG4_SIX_SECTION_PDQ_MEAN_TIP_ERROR_MM),
-                     fmt(ratio(tip, ref.FIG4_SIX_SECTION_PDQ_MEAN_TIP_ERROR_MM))])
-        rows.append(["6 sections, PDQ mean frequency / Hz (4 primitive paths)", fmt(freq, True),
-                     fmt(ref.FIG4_SIX_SECTION_PDQ_MEAN_FREQUENCY_HZ, True),
-                     fmt(ratio(freq, ref.FIG4_SIX_SECTION_PDQ_MEAN_FREQUENCY_HZ))])
-    squares = [find(results, n, "square", PDQ) for n in (5, 6)]
-    squares = [s for s in squares if s is not None]
+        rows.append(
+            [
+                "6 sections, PDQ mean tip error / mm (4 primitive paths)",
+                fmt(tip),
+                fmt(ref.FIG4_SIX_SECTION_PDQ_MEAN_TIP_ERROR_MM),
+                fmt(ratio(tip, ref.FIG4_SIX_SECTION_PDQ_MEAN_TIP_ERROR_MM)),
+            ]
+        )
+        rows.append(
+            [
+                "6 sections, PDQ mean frequency / Hz (4 primitive paths)",
+                fmt(freq, True),
+                fmt(ref.FIG4_SIX_SECTION_PDQ_MEAN_FREQUENCY_HZ, True),
+                fmt(ratio(freq, ref.FIG4_SIX_SECTION_PDQ_MEAN_FREQUENCY_HZ)),
+            ]
+        )
+    found = [find(results, n, "square", PDQ) for n in (5, 6)]
+    squares = [s for s in found if s is not None]
     if squares:
         worst = max(s.tip_error_mm_mean for s in squares)
-        rows.append(["5-6 sections, PDQ square path mean tip error / mm (paper: the largest)",
-                     fmt(worst), fmt(ref.FIG4_PDQ_MAX_MEAN_TIP_ERROR_MM),
-                     fmt(ratio(worst, ref.FIG4_PDQ_MAX_MEAN_TIP_ERROR_MM))])
+        rows.append(
+            [
+                "5-6 sections, PDQ square path mean tip error / mm (paper: the largest)",
+                fmt(worst),
+                fmt(ref.FIG4_PDQ_MAX_MEAN_TIP_ERROR_MM),
+                fmt(ratio(worst, ref.FIG4_PDQ_MAX_MEAN_TIP_ERROR_MM)),
+            ]
+        )
     return table(["Statement", OURS, PAPER, RATIO], rows)
 
 
 def detail_table(results: PaperResults, sections: int) -> str:
     """Every measured figure of one robot: the complete Tables I-IV layout for any section count."""
-    headers = ["Path", "Method", "Constraint", "Hz (median)", "Hz (min)", "p50 / us", "p99 / us",
-               "max / us", "Tip mean / mm", "Tip max / mm", "Pitch / rad", "Yaw / rad",
-               "Roll / rad", "Orient. max / rad", "SBS", "SBS along path", "Iterations", "Runs",
-               "Outcome"]
+    headers = [
+        "Path",
+        "Method",
+        "Constraint",
+        "Hz (median)",
+        "Hz (min)",
+        "p50 / us",
+        "p99 / us",
+        "max / us",
+        "Tip mean / mm",
+        "Tip max / mm",
+        "Pitch / rad",
+        "Yaw / rad",
+        "Roll / rad",
+        "Orient. max / rad",
+        "SBS",
+        "SBS along path",
+        "Iterations",
+        "Runs",
+        "Outcome",
+    ]
     rows = []
     for path in PLAN_PATHS:
         for variant in (PDQ, IJ, DIV):
             s = find(results, sections, path, variant)
             if s is None:
                 continue
-            rows.append([path, s.method, s.constraint, fmt(s.frequency_hz, True),
-                         fmt(s.frequency_hz_min, True), fmt(s.step_us_p50), fmt(s.step_us_p99),
-                         fmt(s.step_us_max), fmt(s.tip_error_mm_mean), fmt(s.tip_error_mm_max),
-                         fmt(s.pitch_rad), fmt(s.yaw_rad), fmt(s.roll_rad),
-                         fmt(s.orientation_rad_max), fmt(s.sbs), fmt(s.sbs_along_path),
-                         fmt(s.iterations_mean), str(s.repetitions), s.outcome])
+            rows.append(
+                [
+                    path,
+                    s.method,
+                    s.constraint,
+                    fmt(s.frequency_hz, True),
+                    fmt(s.frequency_hz_min, True),
+                    fmt(s.step_us_p50),
+                    fmt(s.step_us_p99),
+                    fmt(s.step_us_max),
+                    fmt(s.tip_error_mm_mean),
+                    fmt(s.tip_error_mm_max),
+                    fmt(s.pitch_rad),
+                    fmt(s.yaw_rad),
+                    fmt(s.roll_rad),
+                    fmt(s.orientation_rad_max),
+                    fmt(s.sbs),
+                    fmt(s.sbs_along_path),
+                    fmt(s.iterations_mean),
+                    str(s.repetitions),
+                    s.outcome,
+                ]
+            )
     return table(headers, rows)

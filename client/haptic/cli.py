@@ -16,41 +16,72 @@ import sys
 from dataclasses import asdict
 from pathlib import Path
 
-from pdqik.proto.pose import Pose
-from pdqik.proto.transport import add_zenoh_arguments, options_from_args
-
 from pdqik.client.connection import ClientOptions, RobotClient
-from pdqik.client.haptic.devices import BACKENDS, HapticDevice, NullDevice, PathDevice, ReplayDevice, SpaceMouseDevice
 from pdqik.client.errors import ClientError
+from pdqik.client.haptic.devices import (
+    BACKENDS,
+    HapticDevice,
+    NullDevice,
+    PathDevice,
+    ReplayDevice,
+    SpaceMouseDevice,
+)
 from pdqik.client.haptic.force import SpringLaw
 from pdqik.client.haptic.loop import HapticLoop, HapticSettings, HapticSummary
 from pdqik.common.cli import add_version_argument
+from pdqik.proto.pose import Pose
+from pdqik.proto.transport import add_zenoh_arguments, options_from_args
 
 
 def build_parser() -> argparse.ArgumentParser:
     """Flags of `pdq-haptic`."""
-    p = argparse.ArgumentParser(prog="pdq-haptic", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(
+        prog="pdq-haptic", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     add_version_argument(p)
     p.add_argument("--robot-id", default="paper3", help="robot to steer (default: paper3)")
-    p.add_argument("--device", choices=BACKENDS, default="path",
-                   help="device back-end: path plays a paper path, replay a file, spacemouse a 3Dconnexion "
-                        "SpaceMouse (optional extra), null holds the straight tip (default: path)")
-    p.add_argument("--path", default="circle", help="paper path for --device path: circle, square, spiral, "
-                   "dual_loop or complex (default: circle)")
-    p.add_argument("--speed-mm-s", type=float, default=10.0,
-                   help="tip speed along the path, mm/s (default 10: the paper's 0.01 mm step at 1 kHz)")
-    p.add_argument("--loop-path", action="store_true", help="replay the path until --seconds (default: one pass)")
-    p.add_argument("--replay", type=Path, help="CSV or JSON Lines file for --device replay (fields t_s, x_mm, "
-                   "y_mm, z_mm, qw, qx, qy, qz)")
+    p.add_argument(
+        "--device",
+        choices=BACKENDS,
+        default="path",
+        help="device back-end: path plays a paper path, replay a file, spacemouse a 3Dconnexion "
+        "SpaceMouse (optional extra), null holds the straight tip (default: path)",
+    )
+    p.add_argument(
+        "--path",
+        default="circle",
+        help="paper path for --device path: circle, square, spiral, dual_loop or complex (default: circle)",
+    )
+    p.add_argument(
+        "--speed-mm-s",
+        type=float,
+        default=10.0,
+        help="tip speed along the path, mm/s (default 10: the paper's 0.01 mm step at 1 kHz)",
+    )
+    p.add_argument(
+        "--loop-path", action="store_true", help="replay the path until --seconds (default: one pass)"
+    )
+    p.add_argument(
+        "--replay",
+        type=Path,
+        help="CSV or JSON Lines file for --device replay (fields t_s, x_mm, y_mm, z_mm, qw, qx, qy, qz)",
+    )
     p.add_argument("--rate", type=float, default=1000.0, help="device loop rate, Hz (default: 1000)")
     p.add_argument("--seconds", type=float, help="stop after this many seconds (default: end of the path)")
     p.add_argument("--stiffness", type=float, default=0.2, help="spring stiffness, N/mm (default: 0.2)")
     p.add_argument("--max-force", type=float, default=3.0, help="force saturation, N (default: 3)")
-    p.add_argument("--stale-ms", type=float, default=50.0,
-                   help="no fresh solution for this long: zero force, ms (default: 50)")
-    p.add_argument("--server-timeout", type=float, default=10.0,
-                   help="how long to wait for the server to appear, s (default: 10)")
+    p.add_argument(
+        "--stale-ms",
+        type=float,
+        default=50.0,
+        help="no fresh solution for this long: zero force, ms (default: 50)",
+    )
+    p.add_argument(
+        "--server-timeout",
+        type=float,
+        default=10.0,
+        help="how long to wait for the server to appear, s (default: 10)",
+    )
     p.add_argument("--quiet", action="store_true", help="no live line")
     p.add_argument("--json", type=Path, metavar="PATH", help="write the summary as JSON to PATH")
     add_zenoh_arguments(p)
@@ -75,21 +106,31 @@ def make_device(args: argparse.Namespace, client: RobotClient) -> HapticDevice:
 def print_summary(s: HapticSummary) -> None:
     """The summary at exit."""
     rt = s.round_trip_us
-    print(f"{s.ticks} ticks in {s.duration_s:.2f} s ({s.rate_hz:.1f} Hz): sent {s.sent}, answered {s.answered} "
-          f"({100 * s.answered_fraction:.2f}%), superseded {s.superseded}, lost {s.lost}, deadline missed "
-          f"{s.deadline_missed}")
-    print(f"round trip p50 {rt['p50']:.0f} us, p99 {rt['p99']:.0f} us, p99.9 {rt['p999']:.0f} us, "
-          f"max {rt['max']:.0f} us; tick lateness p99 {s.tick_lateness_us['p99']:.0f} us")
-    print(f"force max {s.force_max_n:.3f} N, mean {s.force_mean_n:.3f} N; zero-force ticks {s.zero_force_ticks} "
-          f"(stale {s.stale_ticks}, server absent {s.server_absent_ticks})")
+    print(
+        f"{s.ticks} ticks in {s.duration_s:.2f} s ({s.rate_hz:.1f} Hz): sent {s.sent}, answered {s.answered} "
+        f"({100 * s.answered_fraction:.2f}%), superseded {s.superseded}, lost {s.lost}, deadline missed "
+        f"{s.deadline_missed}"
+    )
+    print(
+        f"round trip p50 {rt['p50']:.0f} us, p99 {rt['p99']:.0f} us, p99.9 {rt['p999']:.0f} us, "
+        f"max {rt['max']:.0f} us; tick lateness p99 {s.tick_lateness_us['p99']:.0f} us"
+    )
+    print(
+        f"force max {s.force_max_n:.3f} N, mean {s.force_mean_n:.3f} N; "
+        f"zero-force ticks {s.zero_force_ticks} "
+        f"(stale {s.stale_ticks}, server absent {s.server_absent_ticks})"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of `pdq-haptic`."""
     args = build_parser().parse_args(argv)
-    settings = HapticSettings(rate_hz=args.rate, seconds=args.seconds,
-                              spring=SpringLaw(args.stiffness, args.max_force, args.stale_ms / 1e3),
-                              line_every_s=0.0 if args.quiet else 1.0)
+    settings = HapticSettings(
+        rate_hz=args.rate,
+        seconds=args.seconds,
+        spring=SpringLaw(args.stiffness, args.max_force, args.stale_ms / 1e3),
+        line_every_s=0.0 if args.quiet else 1.0,
+    )
     options = ClientOptions(robot_id=args.robot_id, transport=options_from_args(args, role="client"))
     try:
         with RobotClient(options) as client:

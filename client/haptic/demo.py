@@ -20,12 +20,12 @@ from pathlib import Path
 
 from pdqik.client.connection import ClientOptions, RobotClient
 from pdqik.client.errors import ClientError, ServerAbsentError
+from pdqik.client.haptic.cli import print_summary
 from pdqik.client.haptic.devices import PathDevice
 from pdqik.client.haptic.loop import HapticLoop, HapticSettings, HapticSummary
-from pdqik.client.haptic.cli import print_summary
+from pdqik.common.cli import add_version_argument
 from pdqik.common.processes import free_loopback_port, stop_child
 from pdqik.proto.transport import TransportOptions
-from pdqik.common.cli import add_version_argument
 
 REPO = Path(__file__).resolve().parents[2]
 DEFAULT_ROBOT = REPO / "robots" / "paper3.toml"
@@ -34,17 +34,30 @@ STARTUP_S = 120.0  # a cold cache compiles the solver first
 
 def build_parser() -> argparse.ArgumentParser:
     """Flags of `pdq-demo`."""
-    p = argparse.ArgumentParser(prog="pdq-demo", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(
+        prog="pdq-demo", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     add_version_argument(p)
-    p.add_argument("--robot", type=Path, default=DEFAULT_ROBOT, help="robot file (default: robots/paper3.toml)")
-    p.add_argument("--path", default="circle", help="paper path to play: circle, square, spiral, dual_loop, "
-                   "complex (default: circle)")
-    p.add_argument("--speed-mm-s", type=float, default=10.0, help="tip speed, mm/s (default 10: 0.01 mm per tick)")
+    p.add_argument(
+        "--robot", type=Path, default=DEFAULT_ROBOT, help="robot file (default: robots/paper3.toml)"
+    )
+    p.add_argument(
+        "--path",
+        default="circle",
+        help="paper path to play: circle, square, spiral, dual_loop, complex (default: circle)",
+    )
+    p.add_argument(
+        "--speed-mm-s", type=float, default=10.0, help="tip speed, mm/s (default 10: 0.01 mm per tick)"
+    )
     p.add_argument("--seconds", type=float, help="stop after this long, s (default: one pass of the path)")
-    p.add_argument("--rerun", nargs="+", default=None, metavar="MODE",
-                   help="viewer: off | spawn | serve | connect [URL] | save FILE (default: save "
-                        "out/demo.rrd); serve binds 127.0.0.1 and prints the browser URL")
+    p.add_argument(
+        "--rerun",
+        nargs="+",
+        default=None,
+        metavar="MODE",
+        help="viewer: off | spawn | serve | connect [URL] | save FILE (default: save "
+        "out/demo.rrd); serve binds 127.0.0.1 and prints the browser URL",
+    )
     p.add_argument("--json", type=Path, metavar="PATH", help="write the client summary and server stats here")
     return p
 
@@ -53,8 +66,22 @@ def _server_command(args: argparse.Namespace, endpoint: str, stats: Path, extra:
     rerun = args.rerun or ["save", str(REPO / "out" / "demo.rrd")]
     if rerun[0] == "save":
         Path(rerun[1]).parent.mkdir(parents=True, exist_ok=True)
-    return [sys.executable, "-m", "pdqik.server.runtime.app", "--robot", str(args.robot), "--listen", endpoint,
-            "--stats-json", str(stats), "--log-every-s", "5", "--rerun", *rerun, *extra]
+    return [
+        sys.executable,
+        "-m",
+        "pdqik.server.runtime.app",
+        "--robot",
+        str(args.robot),
+        "--listen",
+        endpoint,
+        "--stats-json",
+        str(stats),
+        "--log-every-s",
+        "5",
+        "--rerun",
+        *rerun,
+        *extra,
+    ]
 
 
 def _stop(proc: subprocess.Popen) -> int:
@@ -64,8 +91,8 @@ def _stop(proc: subprocess.Popen) -> int:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of `pdq-demo`."""
     argv = sys.argv[1:] if argv is None else argv
-    extra = argv[argv.index("--") + 1:] if "--" in argv else []
-    args = build_parser().parse_args(argv[:argv.index("--")] if "--" in argv else argv)
+    extra = argv[argv.index("--") + 1 :] if "--" in argv else []
+    args = build_parser().parse_args(argv[: argv.index("--")] if "--" in argv else argv)
     try:
         robot_id = _robot_id(args.robot)
     except DemoError as exc:
@@ -103,8 +130,10 @@ def _robot_id(path: Path) -> str:
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise DemoError(f"cannot read robot file {str(path)!r}: {exc}; pass --robot robots/paper3.toml "
-                        "or another robot file") from None
+        raise DemoError(
+            f"cannot read robot file {str(path)!r}: {exc}; pass --robot robots/paper3.toml "
+            "or another robot file"
+        ) from None
     robot_id = data.get("id")
     if not isinstance(robot_id, str) or not robot_id:
         raise DemoError(f"robot file {str(path)!r} has no string field 'id'; see README, Robot files")
@@ -115,7 +144,9 @@ def _wait_for_server(client: RobotClient, server: subprocess.Popen) -> None:
     deadline = time.monotonic() + STARTUP_S
     while time.monotonic() < deadline:
         if server.poll() is not None:
-            raise DemoError(f"pdq-server exited with code {server.returncode} before serving (see its output above)")
+            raise DemoError(
+                f"pdq-server exited with code {server.returncode} before serving (see its output above)"
+            )
         try:
             client.wait_for_server(0.5)
             return
@@ -124,10 +155,14 @@ def _wait_for_server(client: RobotClient, server: subprocess.Popen) -> None:
     raise DemoError(f"pdq-server did not serve within {STARTUP_S:g} s")
 
 
-def _run_client(args: argparse.Namespace, robot_id: str, endpoint: str, server: subprocess.Popen) -> HapticSummary:
+def _run_client(
+    args: argparse.Namespace, robot_id: str, endpoint: str, server: subprocess.Popen
+) -> HapticSummary:
     # peer mode: the session opens at once and keeps connecting in the background, so a server
     # that dies during start-up is noticed here instead of in a retry loop
-    opts = ClientOptions(robot_id, transport=TransportOptions(role="client", mode="peer", connect=(endpoint,)))
+    opts = ClientOptions(
+        robot_id, transport=TransportOptions(role="client", mode="peer", connect=(endpoint,))
+    )
     with RobotClient(opts) as client:
         _wait_for_server(client, server)
         length_mm = client.info().total_length_mm  # from the server: the robot file is its to read
@@ -135,7 +170,9 @@ def _run_client(args: argparse.Namespace, robot_id: str, endpoint: str, server: 
         loop = HapticLoop(client, device, HapticSettings(seconds=args.seconds))
         previous = signal.signal(signal.SIGINT, lambda *_: loop.stop())
         try:
-            print(f"playing the {args.path} ({len(device)} ticks at 1 kHz) on robot {robot_id}", file=sys.stderr)
+            print(
+                f"playing the {args.path} ({len(device)} ticks at 1 kHz) on robot {robot_id}", file=sys.stderr
+            )
             return loop.run()
         finally:
             signal.signal(signal.SIGINT, previous)
@@ -144,7 +181,10 @@ def _run_client(args: argparse.Namespace, robot_id: str, endpoint: str, server: 
 def _print_server(stats: dict, args: argparse.Namespace) -> None:
     viewer = stats.get("viewer") or {}
     if viewer:
-        print(f"viewer: {viewer.get('frames_recorded', 0)} frames recorded, {viewer.get('frames_dropped', 0)} dropped")
+        print(
+            f"viewer: {viewer.get('frames_recorded', 0)} frames recorded, "
+            f"{viewer.get('frames_dropped', 0)} dropped"
+        )
     rerun = args.rerun or ["save", str(REPO / "out" / "demo.rrd")]
     if rerun[0] == "save":
         print(f"recording: {rerun[1]}  (open it with: .venv/bin/rerun {rerun[1]})")

@@ -18,9 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from pdqik.proto.pose import Pose
-
 from pdqik.client.errors import ClientError, ClientOptionsError
+from pdqik.proto.pose import Pose
 
 BACKENDS = ("path", "replay", "spacemouse", "null")
 REPLAY_FIELDS = ("t_s", "x_mm", "y_mm", "z_mm", "qw", "qx", "qy", "qz")
@@ -43,8 +42,8 @@ class HapticDevice(ABC):
         """Renders the force, N (base frame). Devices without actuators ignore it."""
         self.last_force_n = force_n
 
-    def close(self) -> None:
-        """Releases the device."""
+    def close(self) -> None:  # noqa: B027 - a device that holds nothing needs no close
+        """Releases the device (nothing by default)."""
 
 
 class NullDevice(HapticDevice):
@@ -70,8 +69,9 @@ class PathDevice(HapticDevice):
         self._poses, self._rate, self._loop = np.ascontiguousarray(poses), rate_hz, loop
 
     @classmethod
-    def paper_path(cls, name: str, total_length_mm: float, rate_hz: float, speed_mm_s: float,
-                   loop: bool = False) -> "PathDevice":
+    def paper_path(
+        cls, name: str, total_length_mm: float, rate_hz: float, speed_mm_s: float, loop: bool = False
+    ) -> PathDevice:
         """One of the paper's paths for a robot of total length L, played at speed_mm_s."""
         from pdqik.common.target_paths import make_path  # numpy only: no casadi on the client side
 
@@ -99,7 +99,9 @@ class ReplayDevice(HapticDevice):
         rows = _read_replay(path)
         self._t = np.array([r[0] for r in rows])
         if np.any(np.diff(self._t) < 0):
-            raise DeviceError(f"{path}: t_s must not decrease (row {int(np.argmax(np.diff(self._t) < 0)) + 2})")
+            raise DeviceError(
+                f"{path}: t_s must not decrease (row {int(np.argmax(np.diff(self._t) < 0)) + 2})"
+            )
         self._poses = [Pose.from_sequence(r[1:]) for r in rows]
 
     def read_pose(self, t_s: float) -> Pose | None:
@@ -123,8 +125,9 @@ def _read_replay(path: Path) -> list[list[float]]:
         try:
             row = [float(rec[f]) for f in REPLAY_FIELDS]
         except (KeyError, TypeError, ValueError):
-            raise DeviceError(f"{path}: record {i + 1} needs the numeric fields {', '.join(REPLAY_FIELDS)}, "
-                              f"got {rec!r}") from None
+            raise DeviceError(
+                f"{path}: record {i + 1} needs the numeric fields {', '.join(REPLAY_FIELDS)}, got {rec!r}"
+            ) from None
         if not all(math.isfinite(v) for v in row):
             raise DeviceError(f"{path}: record {i + 1} has a non-finite value: {row}")
         rows.append(row)
@@ -146,11 +149,14 @@ class SpaceMouseDevice(HapticDevice):
         try:
             import pyspacemouse  # optional extra
         except ImportError:
-            raise DeviceError("the spacemouse back-end needs the optional package pyspacemouse: "
-                              "pip install 'pdqik[spacemouse]'") from None
+            raise DeviceError(
+                "the spacemouse back-end needs the optional package pyspacemouse: "
+                "pip install 'pdqik[spacemouse]'"
+            ) from None
         if not pyspacemouse.open():
-            raise DeviceError("no SpaceMouse found (pyspacemouse.open() failed); plug it in or pick another "
-                              "--device")
+            raise DeviceError(
+                "no SpaceMouse found (pyspacemouse.open() failed); plug it in or pick another --device"
+            )
         self._mouse = pyspacemouse
         self._pos = np.array(start.position_mm, dtype=float)
         self._origin = self._pos.copy()

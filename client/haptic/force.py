@@ -31,13 +31,21 @@ class SpringLaw:
     stale_after_s: float = 0.05
 
     def __post_init__(self) -> None:
-        for name, value in (("stiffness_n_per_mm", self.stiffness_n_per_mm), ("max_force_n", self.max_force_n),
-                            ("stale_after_s", self.stale_after_s)):
+        for name, value in (
+            ("stiffness_n_per_mm", self.stiffness_n_per_mm),
+            ("max_force_n", self.max_force_n),
+            ("stale_after_s", self.stale_after_s),
+        ):
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
                 raise ClientOptionsError(f"{name} = {value!r}, allowed a finite number >= 0")
 
-    def force_n(self, commanded_mm: tuple[float, float, float], reached_mm: tuple[float, float, float],
-                solution_age_s: float, server_present: bool = True) -> tuple[float, float, float]:
+    def force_n(
+        self,
+        commanded_mm: tuple[float, float, float],
+        reached_mm: tuple[float, float, float],
+        solution_age_s: float,
+        server_present: bool = True,
+    ) -> tuple[float, float, float]:
         """The force on the hand, N, base frame: k (reached - commanded), saturated; zero when stale.
 
         Args:
@@ -49,7 +57,7 @@ class SpringLaw:
         if not server_present or not solution_age_s <= self.stale_after_s:
             return ZERO_N
         k = self.stiffness_n_per_mm
-        f = [k * (r - c) for r, c in zip(reached_mm, commanded_mm)]
+        f = [k * (r - c) for r, c in zip(reached_mm, commanded_mm, strict=False)]
         norm = math.sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2])
         if norm > self.max_force_n:
             scale = self.max_force_n / norm

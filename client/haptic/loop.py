@@ -12,12 +12,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pdqik.common.clock import DEFAULT_SPIN_US, PeriodicSchedule  # no casadi behind this import
-
 from pdqik.client.connection import RobotClient
 from pdqik.client.haptic.devices import HapticDevice
 from pdqik.client.haptic.force import ZERO_N, SpringLaw
 from pdqik.client.timing import tail_percentiles_us
+from pdqik.common.clock import DEFAULT_SPIN_US, PeriodicSchedule  # no casadi behind this import
 
 _NS = 1_000_000_000
 
@@ -117,7 +116,9 @@ class HapticLoop:
         if sol is None or not present:
             self.absent += not present
         else:
-            age_s = (now_ns - sol.round_trip.client_receive_ns) / _NS
+            trip = sol.round_trip
+            assert trip is not None  # RobotClient keeps only solutions it stamped on receipt
+            age_s = (now_ns - trip.client_receive_ns) / _NS
             self.stale += age_s > self.settings.spring.stale_after_s
             force = self.settings.spring.force_n(pose.position_mm, sol.tip_position_mm, age_s, present)
         self.device.write_force(force)
@@ -130,9 +131,17 @@ class HapticLoop:
         sol = self.client.latest_solution()
         miss = self.client.deadline_missed
         f = self.forces[-1] if self.forces else 0.0
-        where = "server absent" if not self.client.server_present else f"err {sol.position_error_mm:.2e} mm" if sol else "waiting"
-        return (f"t {t_s:6.1f} s  {len(self.forces) / max(t_s, 1e-9):7.1f} Hz  rt p50 {rt['p50']:6.0f} us "
-                f"p99 {rt['p99']:6.0f} us  missed {miss}  force {f:5.2f} N  {where}   ")
+        where = (
+            "server absent"
+            if not self.client.server_present
+            else f"err {sol.position_error_mm:.2e} mm"
+            if sol
+            else "waiting"
+        )
+        return (
+            f"t {t_s:6.1f} s  {len(self.forces) / max(t_s, 1e-9):7.1f} Hz  rt p50 {rt['p50']:6.0f} us "
+            f"p99 {rt['p99']:6.0f} us  missed {miss}  force {f:5.2f} N  {where}   "
+        )
 
     def summary(self, duration_s: float) -> HapticSummary:
         """The run's figures."""
@@ -141,10 +150,21 @@ class HapticLoop:
         forces = np.array(self.forces) if self.forces else np.zeros(1)
         ticks = len(self.forces)
         return HapticSummary(
-            ticks=ticks, duration_s=duration_s, rate_hz=ticks / duration_s if duration_s > 0 else 0.0,
-            sent=acc["sent"], answered=acc["answered"], superseded=acc["superseded"], lost=acc["lost"],
+            ticks=ticks,
+            duration_s=duration_s,
+            rate_hz=ticks / duration_s if duration_s > 0 else 0.0,
+            sent=acc["sent"],
+            answered=acc["answered"],
+            superseded=acc["superseded"],
+            lost=acc["lost"],
             answered_fraction=acc["answered"] / acc["sent"] if acc["sent"] else 0.0,
-            deadline_missed=self.client.deadline_missed, not_ok=self.client.not_ok,
-            round_trip_us=self.client.round_trips.percentiles_us(), tick_lateness_us=pc,
-            force_max_n=float(forces.max()), force_mean_n=float(forces.mean()),
-            zero_force_ticks=int(np.sum(forces == 0.0)), stale_ticks=self.stale, server_absent_ticks=self.absent)
+            deadline_missed=self.client.deadline_missed,
+            not_ok=self.client.not_ok,
+            round_trip_us=self.client.round_trips.percentiles_us(),
+            tick_lateness_us=pc,
+            force_max_n=float(forces.max()),
+            force_mean_n=float(forces.mean()),
+            zero_force_ticks=int(np.sum(forces == 0.0)),
+            stale_ticks=self.stale,
+            server_absent_ticks=self.absent,
+        )

@@ -1,7 +1,7 @@
 """`pdq-loadtest`: how far one server goes (see pdqik.client.loadtest.runner for the method).
 
-    pdq-loadtest --clients 5 --robots 5 --rate 1000 --seconds 10 --json out/load.json
-    pdq-loadtest --ramp --rate 500 --seconds 5
+pdq-loadtest --clients 5 --robots 5 --rate 1000 --seconds 10 --json out/load.json
+pdq-loadtest --ramp --rate 500 --seconds 5
 """
 
 from __future__ import annotations
@@ -21,33 +21,69 @@ PAPER_LENGTH_MM = 165.0
 
 def build_parser() -> argparse.ArgumentParser:
     """Flags of `pdq-loadtest`."""
-    p = argparse.ArgumentParser(prog="pdq-loadtest", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(
+        prog="pdq-loadtest", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     add_version_argument(p)
-    p.add_argument("--clients", type=int, default=1, help=f"clients, each in its own process (1..{MAX_CLIENTS}, "
-                   "default 1)")
-    p.add_argument("--rate", type=float, default=1000.0, help="targets per second per client, Hz (default 1000)")
-    p.add_argument("--seconds", type=float, default=5.0, help=f"length of each step, s (<= {MAX_SECONDS:g}, "
-                   "default 5)")
-    p.add_argument("--robots", type=int, default=1, help="robots the server serves; client i steers robot "
-                   "i mod N (default 1)")
-    p.add_argument("--ramp", action="store_true", help="raise the rate by --ramp-factor per step until a step "
-                   "is not sustainable (see the thresholds below); report the highest sustainable rate")
+    p.add_argument(
+        "--clients",
+        type=int,
+        default=1,
+        help=f"clients, each in its own process (1..{MAX_CLIENTS}, default 1)",
+    )
+    p.add_argument(
+        "--rate", type=float, default=1000.0, help="targets per second per client, Hz (default 1000)"
+    )
+    p.add_argument(
+        "--seconds", type=float, default=5.0, help=f"length of each step, s (<= {MAX_SECONDS:g}, default 5)"
+    )
+    p.add_argument(
+        "--robots",
+        type=int,
+        default=1,
+        help="robots the server serves; client i steers robot i mod N (default 1)",
+    )
+    p.add_argument(
+        "--ramp",
+        action="store_true",
+        help="raise the rate by --ramp-factor per step until a step "
+        "is not sustainable (see the thresholds below); report the highest sustainable rate",
+    )
     p.add_argument("--ramp-factor", type=float, default=1.5, help="rate growth per ramp step (default 1.5)")
     p.add_argument("--ramp-steps", type=int, default=8, help="at most this many ramp steps (default 8)")
-    p.add_argument("--miss-threshold", type=float, default=0.001,
-                   help="sustainable while (deadline misses + lost) / sent <= this (default 0.001 = 0.1%%)")
-    p.add_argument("--superseded-threshold", type=float, default=0.01,
-                   help="... and superseded / sent <= this (default 0.01 = 1%%: the server answers "
-                        "nearly every target, not only the newest of a queue)")
-    p.add_argument("--min-achieved", type=float, default=0.9,
-                   help="... and the clients sent at least this share of the asked rate "
-                        "(default 0.9)")
-    p.add_argument("--connect", metavar="ENDPOINT", help="target an existing deployment at ENDPOINT (loopback "
-                   "only, e.g. tcp/127.0.0.1:7447) instead of starting a server")
+    p.add_argument(
+        "--miss-threshold",
+        type=float,
+        default=0.001,
+        help="sustainable while (deadline misses + lost) / sent <= this (default 0.001 = 0.1%%)",
+    )
+    p.add_argument(
+        "--superseded-threshold",
+        type=float,
+        default=0.01,
+        help="... and superseded / sent <= this (default 0.01 = 1%%: the server answers "
+        "nearly every target, not only the newest of a queue)",
+    )
+    p.add_argument(
+        "--min-achieved",
+        type=float,
+        default=0.9,
+        help="... and the clients sent at least this share of the asked rate (default 0.9)",
+    )
+    p.add_argument(
+        "--connect",
+        metavar="ENDPOINT",
+        help="target an existing deployment at ENDPOINT (loopback "
+        "only, e.g. tcp/127.0.0.1:7447) instead of starting a server",
+    )
     p.add_argument("--robot-ids", nargs="+", help="with --connect: the robot ids to steer")
-    p.add_argument("--server-arg", action="append", default=[], metavar="ARG",
-                   help="extra argument for the started server, repeatable (e.g. --server-arg=--busy-hold-s=0)")
+    p.add_argument(
+        "--server-arg",
+        action="append",
+        default=[],
+        metavar="ARG",
+        help="extra argument for the started server, repeatable (e.g. --server-arg=--busy-hold-s=0)",
+    )
     p.add_argument("--json", type=Path, metavar="PATH", help="write every step's figures as JSON to PATH")
     return p
 
@@ -66,20 +102,28 @@ def _check(args: argparse.Namespace) -> str | None:
 
 def print_step(step: dict) -> None:
     """The step's table: per client, then the total and the servers' own figures."""
-    print(f"rate {step['rate_hz']:g} Hz x {step['seconds']:g} s   (sent = answered + superseded + lost: "
-          f"{'closes' if step['accounting_closes'] else 'DOES NOT CLOSE'})")
-    print(f"  {'client':<8}{'robot':<8}{'sent':>8}{'answ':>8}{'supd':>7}{'lost':>6}{'miss':>6}"
-          f"{'rt p50':>9}{'p99':>8}{'p99.9':>8}{'max':>9}")
+    print(
+        f"rate {step['rate_hz']:g} Hz x {step['seconds']:g} s   (sent = answered + superseded + lost: "
+        f"{'closes' if step['accounting_closes'] else 'DOES NOT CLOSE'})"
+    )
+    print(
+        f"  {'client':<8}{'robot':<8}{'sent':>8}{'answ':>8}{'supd':>7}{'lost':>6}{'miss':>6}"
+        f"{'rt p50':>9}{'p99':>8}{'p99.9':>8}{'max':>9}"
+    )
     rows = [(str(c["index"]), c["robot_id"], c["targets"], c["round_trip_us"]) for c in step["clients"]]
     rows.append(("total", "", step["targets"], step["round_trip_us"]))
     for name, robot, t, rt in rows:
-        print(f"  {name:<8}{robot:<8}{t['sent']:>8}{t['answered']:>8}{t['superseded']:>7}{t['lost']:>6}"
-              f"{t['missed']:>6}{rt['p50']:>9.0f}{rt['p99']:>8.0f}{rt['p999']:>8.0f}{rt['max']:>9.0f}")
+        print(
+            f"  {name:<8}{robot:<8}{t['sent']:>8}{t['answered']:>8}{t['superseded']:>7}{t['lost']:>6}"
+            f"{t['missed']:>6}{rt['p50']:>9.0f}{rt['p99']:>8.0f}{rt['p999']:>8.0f}{rt['max']:>9.0f}"
+        )
     for rid, s in step["servers"].items():
         r2p = s["receive_to_publish_us"]
-        print(f"  server {rid}: received {s['received']}, answered {s['answered']}, missed {s['missed']} "
-              f"(gc {s['missed_gc']}, solver {s['missed_solver']}, scheduling {s['missed_scheduling']}), "
-              f"receive-to-publish p50 {r2p['p50']:.0f} us p99 {r2p['p99']:.0f} us")
+        print(
+            f"  server {rid}: received {s['received']}, answered {s['answered']}, missed {s['missed']} "
+            f"(gc {s['missed_gc']}, solver {s['missed_solver']}, scheduling {s['missed_scheduling']}), "
+            f"receive-to-publish p50 {r2p['p50']:.0f} us p99 {r2p['p99']:.0f} us"
+        )
 
 
 def judge_step(step: dict, args: argparse.Namespace) -> None:
@@ -89,19 +133,31 @@ def judge_step(step: dict, args: argparse.Namespace) -> None:
     step["miss_fraction"] = miss_fraction(step)
     step["superseded_fraction"] = t["superseded"] / sent
     step["achieved_hz"] = t["sent"] / (step["seconds"] * args.clients)
-    step["sustainable"] = (step["miss_fraction"] <= args.miss_threshold
-                           and step["superseded_fraction"] <= args.superseded_threshold
-                           and step["achieved_hz"] >= args.min_achieved * step["rate_hz"])
-    print(f"  achieved {step['achieved_hz']:.0f} Hz per client of {step['rate_hz']:g}; misses+lost "
-          f"{100 * step['miss_fraction']:.3f} %, superseded {100 * step['superseded_fraction']:.2f} %: "
-          f"{'sustainable' if step['sustainable'] else 'not sustainable'}")
+    step["sustainable"] = (
+        step["miss_fraction"] <= args.miss_threshold
+        and step["superseded_fraction"] <= args.superseded_threshold
+        and step["achieved_hz"] >= args.min_achieved * step["rate_hz"]
+    )
+    print(
+        f"  achieved {step['achieved_hz']:.0f} Hz per client of {step['rate_hz']:g}; misses+lost "
+        f"{100 * step['miss_fraction']:.3f} %, superseded {100 * step['superseded_fraction']:.2f} %: "
+        f"{'sustainable' if step['sustainable'] else 'not sustainable'}"
+    )
 
 
 def _steps(args, endpoint: str, robot_ids: list[str], watch: StatusWatch) -> list[dict]:
     steps, rate = [], args.rate
     for _ in range(args.ramp_steps if args.ramp else 1):
         print(f"step: {args.clients} clients x {rate:g} Hz x {args.seconds:g} s", file=sys.stderr)
-        step = run_step(endpoint, robot_ids, args.clients, rate, args.seconds, PAPER_LENGTH_MM, watch)
+        step = run_step(
+            endpoint,
+            robot_ids,
+            args.clients,
+            rate,
+            args.seconds,
+            total_length_mm=PAPER_LENGTH_MM,
+            watch=watch,
+        )
         steps.append(step)
         print_step(step)
         judge_step(step, args)
@@ -118,9 +174,12 @@ def main(argv: list[str] | None = None) -> int:
     if problem:
         print(f"pdq-loadtest: {problem}", file=sys.stderr)
         return 2
-    server = None if args.connect else OwnServer(args.robots, max(1000.0, args.rate), args.server_arg)
-    endpoint = args.connect or server.endpoint
-    robot_ids = args.robot_ids or server.robot_ids
+    server: OwnServer | None = None
+    if args.connect:  # _check made sure that --robot-ids came with it
+        endpoint, robot_ids = args.connect, args.robot_ids
+    else:
+        server = OwnServer(args.robots, max(1000.0, args.rate), args.server_arg)
+        endpoint, robot_ids = server.endpoint, args.robot_ids or server.robot_ids
     watch = StatusWatch(endpoint, robot_ids)
     try:
         steps = _steps(args, endpoint, robot_ids, watch)
@@ -128,8 +187,12 @@ def main(argv: list[str] | None = None) -> int:
         watch.close()
         server_stats = server.stop() if server else {}
     ok = [s["rate_hz"] for s in steps if s["sustainable"]]
-    report = {"steps": steps, "sustainable_rate_hz": max(ok) if ok else None, "server_stats": server_stats,
-              **{k: steps[-1][k] for k in ("targets", "round_trip_us", "clients", "servers")}}
+    report = {
+        "steps": steps,
+        "sustainable_rate_hz": max(ok) if ok else None,
+        "server_stats": server_stats,
+        **{k: steps[-1][k] for k in ("targets", "round_trip_us", "clients", "servers")},
+    }
     if args.ramp:
         best = report["sustainable_rate_hz"]
         print(f"highest sustainable rate: {best:g} Hz per client" if best else "no step was sustainable")

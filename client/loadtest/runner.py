@@ -24,10 +24,13 @@ import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-
-from pdqik.common.processes import free_loopback_port, stop_child
 from pdqik.client.timing import tail_percentiles_us
+from pdqik.common.processes import free_loopback_port, stop_child
+
+if TYPE_CHECKING:
+    from pdqik.proto import pdqik_pb2 as pb
 
 REPO_ROBOT = Path(__file__).resolve().parents[2] / "robots" / "paper3.toml"
 # Load clients pace by sleeping only: K spinning clients would take the CPU the server needs
@@ -50,16 +53,19 @@ class ClientJob:
 
 def client_worker(job: ClientJob) -> dict:
     """Runs one paced client in this process; returns its accounting and round trips (us)."""
-    from pdqik.proto.pose import Pose
-    from pdqik.proto.transport import TransportOptions
+    from pdqik.client.connection import ClientOptions, RobotClient
     from pdqik.common.clock import PeriodicSchedule
     from pdqik.common.target_paths import circle
-
-    from pdqik.client.connection import ClientOptions, RobotClient
+    from pdqik.proto.pose import Pose
+    from pdqik.proto.transport import TransportOptions
 
     transport = TransportOptions(role="client", mode="client", connect=(job.endpoint,))
-    opts = ClientOptions(robot_id=job.robot_id, transport=transport, sequence_base=(job.index + 1) << 40,
-                         round_trip_window=max(1, int(job.rate_hz * job.seconds) + 10))
+    opts = ClientOptions(
+        robot_id=job.robot_id,
+        transport=transport,
+        sequence_base=(job.index + 1) << 40,
+        round_trip_window=max(1, int(job.rate_hz * job.seconds) + 10),
+    )
     poses = circle(job.total_length_mm, step_mm=0.01).poses().tolist()
     with RobotClient(opts) as client:
         client.wait_for_server(10.0)
@@ -72,9 +78,15 @@ def client_worker(job: ClientJob) -> dict:
             k += 1
         time.sleep(job.drain_s)
         acc = client.accounting()
-        return {"index": job.index, "robot_id": job.robot_id, "rate_hz": job.rate_hz, **acc,
-                "missed": client.deadline_missed, "skipped_ticks": sched.skipped,
-                "round_trips_us": client.round_trips.round_trips_us().tolist()}
+        return {
+            "index": job.index,
+            "robot_id": job.robot_id,
+            "rate_hz": job.rate_hz,
+            **acc,
+            "missed": client.deadline_missed,
+            "skipped_ticks": sched.skipped,
+            "round_trips_us": client.round_trips.round_trips_us().tolist(),
+        }
 
 
 def write_robot_files(folder: Path, count: int, source: Path = REPO_ROBOT) -> list[Path]:
@@ -98,13 +110,24 @@ class OwnServer:
         self.robot_ids = [f"lt{i}" for i in range(robots)]
         self.endpoint = f"tcp/127.0.0.1:{free_loopback_port()}"
         self.stats_path = folder / "server-stats.json"
-        cmd = [sys.executable, "-m", "pdqik.server.runtime.app", "--listen", self.endpoint, "--rate", str(rate_hz),
-               "--stats-json", str(self.stats_path), "--log-every-s", "0"]
+        cmd = [
+            sys.executable,
+            "-m",
+            "pdqik.server.runtime.app",
+            "--listen",
+            self.endpoint,
+            "--rate",
+            str(rate_hz),
+            "--stats-json",
+            str(self.stats_path),
+            "--log-every-s",
+            "0",
+        ]
         for f in write_robot_files(folder, robots):
             cmd += ["--robot", str(f)]
         self.proc = subprocess.Popen(cmd + (extra or []), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
 
-    def __enter__(self) -> "OwnServer":
+    def __enter__(self) -> OwnServer:
         return self
 
     def __exit__(self, *_exc) -> None:
@@ -130,7 +153,9 @@ def run_clients(jobs: list[ClientJob], progress: bool = True) -> list[dict]:
             if progress:
                 done = min(1.0, (time.monotonic() - start) / (seconds + 3.0))
                 bar = "#" * int(30 * done)
-                print(f"\r  [{bar:<30}] {time.monotonic() - start:5.1f} s", end="", file=sys.stderr, flush=True)
+                print(
+                    f"\r  [{bar:<30}] {time.monotonic() - start:5.1f} s", end="", file=sys.stderr, flush=True
+                )
         if progress:
             print(file=sys.stderr)
         return pending.get(timeout=5)
@@ -143,9 +168,11 @@ class StatusWatch:
         from pdqik.proto.keys import RobotKeys
         from pdqik.proto.transport import TransportOptions, open_from_options
 
-        self.latest: dict[str, object] = {}
+        self.latest: dict[str, pb.ServerStatus] = {}
         self._session = open_from_options(TransportOptions(role="client", mode="client", connect=(endpoint,)))
-        self._subs = [self._session.declare_subscriber(RobotKeys.for_robot(r).status, self._cb) for r in robot_ids]
+        self._subs = [
+            self._session.declare_subscriber(RobotKeys.for_robot(r).status, self._cb) for r in robot_ids
+        ]
 
     def _cb(self, sample) -> None:
         from pdqik.proto.errors import ProtocolError
@@ -162,11 +189,22 @@ class StatusWatch:
         out = {}
         for rid, m in self.latest.items():
             r2p = m.receive_to_publish
-            out[rid] = {"received": m.received, "answered": m.answered, "superseded": m.superseded,
-                        "rejected": m.rejected, "missed": m.missed, "missed_gc": m.missed_gc,
-                        "missed_solver": m.missed_solver, "missed_scheduling": m.missed_scheduling,
-                        "receive_to_publish_us": {"p50": r2p.p50_us, "p99": r2p.p99_us, "p999": r2p.p999_us,
-                                                  "max": r2p.max_us}}
+            out[rid] = {
+                "received": m.received,
+                "answered": m.answered,
+                "superseded": m.superseded,
+                "rejected": m.rejected,
+                "missed": m.missed,
+                "missed_gc": m.missed_gc,
+                "missed_solver": m.missed_solver,
+                "missed_scheduling": m.missed_scheduling,
+                "receive_to_publish_us": {
+                    "p50": r2p.p50_us,
+                    "p99": r2p.p99_us,
+                    "p999": r2p.p999_us,
+                    "max": r2p.max_us,
+                },
+            }
         return out
 
     def close(self) -> None:
@@ -177,28 +215,67 @@ class StatusWatch:
 def summarise(results: list[dict], before: dict, after: dict) -> dict:
     """Per-client and total figures of one step; server counters as deltas over the step."""
     keys = ("sent", "answered", "superseded", "lost", "missed")
-    clients = [{"index": r["index"], "robot_id": r["robot_id"], "rate_hz": r["rate_hz"],
-                "targets": {k: r[k] for k in keys}, "round_trip_us": tail_percentiles_us(r["round_trips_us"]),
-                "skipped_ticks": r["skipped_ticks"]} for r in results]
+    clients = [
+        {
+            "index": r["index"],
+            "robot_id": r["robot_id"],
+            "rate_hz": r["rate_hz"],
+            "targets": {k: r[k] for k in keys},
+            "round_trip_us": tail_percentiles_us(r["round_trips_us"]),
+            "skipped_ticks": r["skipped_ticks"],
+        }
+        for r in results
+    ]
     total = {k: sum(r[k] for r in results) for k in keys}
     servers = {}
     for rid, a in after.items():
         b = before.get(rid, {})
-        servers[rid] = {**{k: a[k] - b.get(k, 0) for k in ("received", "answered", "superseded", "rejected",
-                                                         "missed", "missed_gc", "missed_solver",
-                                                         "missed_scheduling")},
-                        "receive_to_publish_us": a["receive_to_publish_us"]}
+        servers[rid] = {
+            **{
+                k: a[k] - b.get(k, 0)
+                for k in (
+                    "received",
+                    "answered",
+                    "superseded",
+                    "rejected",
+                    "missed",
+                    "missed_gc",
+                    "missed_solver",
+                    "missed_scheduling",
+                )
+            },
+            "receive_to_publish_us": a["receive_to_publish_us"],
+        }
     all_rt = [v for r in results for v in r["round_trips_us"]]
-    return {"targets": total, "round_trip_us": tail_percentiles_us(all_rt), "clients": clients, "servers": servers,
-            "accounting_closes": all(c["targets"]["sent"] == c["targets"]["answered"] + c["targets"]["superseded"]
-                                     + c["targets"]["lost"] for c in clients)}
+    return {
+        "targets": total,
+        "round_trip_us": tail_percentiles_us(all_rt),
+        "clients": clients,
+        "servers": servers,
+        "accounting_closes": all(
+            c["targets"]["sent"]
+            == c["targets"]["answered"] + c["targets"]["superseded"] + c["targets"]["lost"]
+            for c in clients
+        ),
+    }
 
 
-def run_step(endpoint: str, robot_ids: list[str], clients: int, rate_hz: float, seconds: float,
-             total_length_mm: float, watch: StatusWatch, progress: bool = True) -> dict:
+def run_step(
+    endpoint: str,
+    robot_ids: list[str],
+    clients: int,
+    rate_hz: float,
+    seconds: float,
+    *,
+    total_length_mm: float,
+    watch: StatusWatch,
+    progress: bool = True,
+) -> dict:
     """One load step: every client at rate_hz for seconds; returns summarise()'s figures."""
-    jobs = [ClientJob(i, robot_ids[i % len(robot_ids)], endpoint, rate_hz, seconds, total_length_mm)
-            for i in range(clients)]
+    jobs = [
+        ClientJob(i, robot_ids[i % len(robot_ids)], endpoint, rate_hz, seconds, total_length_mm)
+        for i in range(clients)
+    ]
     time.sleep(0.3)  # a status report per robot before the step
     before = watch.snapshot()
     results = run_clients(jobs, progress)

@@ -18,5 +18,9 @@ def version() -> str:
 
 def add_version_argument(parser: argparse.ArgumentParser) -> None:
     """Adds ``--version``: prints ``<prog> <version>`` and exits 0."""
-    parser.add_argument("--version", action="version", version=f"%(prog)s {version()}",
-                        help="print the program's version and exit")
+    parser.add_argument(
+        "--version",
+        action="version",
+        version=f"%(prog)s {version()}",
+        help="print the program's version and exit",
+    )

@@ -95,11 +95,10 @@ class PeriodicSchedule:
         phase_shifts: Times shift_phase() moved the deadlines.
     """
 
-    __slots__ = ("period_ns", "next_deadline_ns", "ticks", "skipped", "phase_shifts")
+    __slots__ = ("next_deadline_ns", "period_ns", "phase_shifts", "skipped", "ticks")
 
     def __init__(self, rate_hz: float, start_ns: int | None = None) -> None:
-        rate = _checked("rate_hz", rate_hz, 1e-3, MAX_RATE_HZ,
-                        "pass the loop rate in Hz, e.g. 1000")
+        rate = _checked("rate_hz", rate_hz, 1e-3, MAX_RATE_HZ, "pass the loop rate in Hz, e.g. 1000")
         self.period_ns = max(1, round(_NS_PER_S / rate))
         first = time.monotonic_ns() + self.period_ns if start_ns is None else int(start_ns)
         self.next_deadline_ns = first

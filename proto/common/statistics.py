@@ -49,11 +49,17 @@ class Percentiles:
 
     def as_dict(self) -> dict[str, float | int | None]:
         """``{"p50", "p99", "p999", "max", "count"}`` for JSON reports (µs; None where NaN)."""
+
         def num(v: float) -> float | None:
             return None if math.isnan(v) else v
 
-        return {"p50": num(self.p50_us), "p99": num(self.p99_us), "p999": num(self.p999_us),
-                "max": num(self.max_us), "count": self.count}
+        return {
+            "p50": num(self.p50_us),
+            "p99": num(self.p99_us),
+            "p999": num(self.p999_us),
+            "max": num(self.max_us),
+            "count": self.count,
+        }
 
 
 #: The summary of no samples.
@@ -71,8 +77,10 @@ def percentiles(samples_us: Iterable[float] | np.ndarray) -> Percentiles:
     if a.size == 0:
         return EMPTY
     if not np.all(np.isfinite(a)):
-        raise StatisticsError(f"{int(np.sum(~np.isfinite(a)))} of {a.size} samples are NaN or infinite; "
-                              "pass finite latencies in µs")
+        raise StatisticsError(
+            f"{int(np.sum(~np.isfinite(a)))} of {a.size} samples are NaN or infinite; "
+            "pass finite latencies in µs"
+        )
     p50, p99, p999 = np.percentile(a, [100 * q for q in QUANTILES])
     return Percentiles(float(p50), float(p99), float(p999), float(a.max()), int(a.size))
 
@@ -137,8 +145,10 @@ def pooled_counts(histograms: Iterable[dict]) -> tuple[np.ndarray, int]:
     for h in histograms:
         buckets, n = h.get("bucket", []), h.get("count", [])
         if len(buckets) != len(n) or any(not 0 <= int(b) < BUCKETS for b in buckets):
-            raise StatisticsError(f"histogram with {len(buckets)} buckets and {len(n)} counts "
-                                  f"(indices 0..{BUCKETS - 1}); pass LatencyHistogram.sparse()")
+            raise StatisticsError(
+                f"histogram with {len(buckets)} buckets and {len(n)} counts "
+                f"(indices 0..{BUCKETS - 1}); pass LatencyHistogram.sparse()"
+            )
         np.add.at(counts, np.asarray(buckets, dtype=np.int64), np.asarray(n, dtype=np.int64))
         max_ns = max(max_ns, int(h.get("max_ns", 0)))
     return counts, max_ns
@@ -199,8 +209,7 @@ class LatencyHistogram:
     def record_ns(self, value_ns: int) -> None:
         """Adds one sample, ns."""
         self._counts[bucket_index(value_ns)] += 1
-        if value_ns > self._max_ns:
-            self._max_ns = value_ns
+        self._max_ns = max(self._max_ns, value_ns)
 
     @property
     def count(self) -> int:

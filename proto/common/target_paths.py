@@ -17,29 +17,30 @@ centre at a 1 mm step); at 0.01 mm all paths are uniform to < 0.01 %.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+
 from pdqik.common.errors import PathError
 
 PRIMITIVE_PATH_NAMES = ("circle", "square", "spiral", "dual_loop")
-ALL_PATH_NAMES = PRIMITIVE_PATH_NAMES + ("complex",)
+ALL_PATH_NAMES = (*PRIMITIVE_PATH_NAMES, "complex")
 
-HEIGHT_FRACTION = 0.9          # paths lie at 90 % of the robot length
+HEIGHT_FRACTION = 0.9  # paths lie at 90 % of the robot length
 CIRCLE_RADIUS_FRACTION = 0.12  # circle radius, fraction of L
-SPIRAL_PITCH_FRACTION = 0.05   # distance between spiral loops, fraction of L
+SPIRAL_PITCH_FRACTION = 0.05  # distance between spiral loops, fraction of L
 # Complex square side as a fraction of L. The 3 x 55 mm robot with
 # theta <= 100 deg reaches at most r = 0.413 L (68.15 mm) at z = 0.9 L with the
 # tip orientation free (multi-start IPOPT on the PCC model; 0.387 L = 63.8 mm with
 # the tip along Z0); a side of 0.473 L puts the square's corners at 81 % of the
 # orientation-free radius, the paper's "81 % of the workspace boundary".
 COMPLEX_SIDE_FRACTION = 0.473
-MAX_POINTS = 5_000_000         # refuse paths that would exhaust memory
-_OVERSAMPLE = 4                # dense samples per output step for resampling
+MAX_POINTS = 5_000_000  # refuse paths that would exhaust memory
+_OVERSAMPLE = 4  # dense samples per output step for resampling
 _MAX_DENSE = 4_000_000
-
 
 
 @dataclass(frozen=True)
@@ -66,7 +67,8 @@ class TargetPath:
         if pos.ndim != 2 or pos.shape[1] != 3 or quat.shape != (pos.shape[0], 4):
             raise PathError(
                 f"positions_mm must be (P, 3) and orientations_wxyz (P, 4); got "
-                f"{pos.shape} and {quat.shape}. Pass one quaternion per position.")
+                f"{pos.shape} and {quat.shape}. Pass one quaternion per position."
+            )
         # Frozen dataclass: freeze the arrays too, so no consumer alters a shared path.
         pos.flags.writeable = quat.flags.writeable = False
         object.__setattr__(self, "positions_mm", pos)
@@ -106,7 +108,8 @@ def _segment_count(length_mm: float, step_mm: float) -> int:
     if count > MAX_POINTS:
         raise PathError(
             f"step_mm={step_mm!r} would give {count} points for {length_mm:.6g} mm of path; "
-            f"the limit is {MAX_POINTS}. Use a step of at least {length_mm / MAX_POINTS:.3g} mm.")
+            f"the limit is {MAX_POINTS}. Use a step of at least {length_mm / MAX_POINTS:.3g} mm."
+        )
     return count
 
 
@@ -137,8 +140,10 @@ def resample_uniform(points_mm: np.ndarray, step_mm: float) -> np.ndarray:
     step = _check_step(step_mm)
     pts = np.asarray(points_mm, dtype=np.float64)
     if pts.ndim != 2 or pts.shape[0] < 2 or not np.all(np.isfinite(pts)):
-        raise PathError(f"points_mm must be a finite (M, D) array with M >= 2; got shape "
-                        f"{pts.shape}. Pass the dense polyline vertices row by row.")
+        raise PathError(
+            f"points_mm must be a finite (M, D) array with M >= 2; got shape "
+            f"{pts.shape}. Pass the dense polyline vertices row by row."
+        )
     keep = np.concatenate(([True], np.any(np.diff(pts, axis=0) != 0.0, axis=1)))
     pts = pts[keep]  # np.interp needs strictly increasing arc length
     if pts.shape[0] < 2:
@@ -172,7 +177,7 @@ def _straight_polyline(vertices: np.ndarray, step: float) -> np.ndarray:
     corner would sit up to 29 % closer than ``step`` to its neighbour.
     """
     pieces = []
-    for start, end in zip(vertices[:-1], vertices[1:]):
+    for start, end in itertools.pairwise(vertices):
         count = _segment_count(float(np.linalg.norm(end - start)), step)
         frac = np.arange(count)[:, None] / count
         pieces.append(start + frac * (end - start))
@@ -183,8 +188,10 @@ def _straight_polyline(vertices: np.ndarray, step: float) -> np.ndarray:
 def _square_vertices(half_mm: float, z_mm: float) -> np.ndarray:
     """Square centred on Z, starting at the +X edge midpoint, counter-clockwise."""
     h = half_mm
-    return np.array([[h, 0, z_mm], [h, h, z_mm], [-h, h, z_mm], [-h, -h, z_mm],
-                     [h, -h, z_mm], [h, 0, z_mm]], dtype=np.float64)
+    return np.array(
+        [[h, 0, z_mm], [h, h, z_mm], [-h, h, z_mm], [-h, -h, z_mm], [h, -h, z_mm], [h, 0, z_mm]],
+        dtype=np.float64,
+    )
 
 
 def _identity(count: int) -> np.ndarray:
@@ -208,12 +215,17 @@ def circle(total_length_mm: float, step_mm: float = 0.01) -> TargetPath:
     count = _segment_count(2.0 * math.pi * radius, step)
     # Equal angles are equal arc lengths on a circle: sample analytically.
     angle = 2.0 * math.pi * np.arange(count + 1) / count
-    xyz = np.column_stack([radius * np.cos(angle), radius * np.sin(angle),
-                           np.full(count + 1, HEIGHT_FRACTION * length)])
+    xyz = np.column_stack(
+        [radius * np.cos(angle), radius * np.sin(angle), np.full(count + 1, HEIGHT_FRACTION * length)]
+    )
     xyz[-1] = xyz[0]
-    return _planar("circle", xyz, step,
-                   f"Circle, radius {radius:.6g} mm (12% of L) centred on Z at z = 0.9 L, "
-                   "starting at (R, 0) and running counter-clockwise; closed.")
+    return _planar(
+        "circle",
+        xyz,
+        step,
+        f"Circle, radius {radius:.6g} mm (12% of L) centred on Z at z = 0.9 L, "
+        "starting at (R, 0) and running counter-clockwise; closed.",
+    )
 
 
 def square(total_length_mm: float, step_mm: float = 0.01, side_mm: float = 60.0) -> TargetPath:
@@ -230,9 +242,13 @@ def square(total_length_mm: float, step_mm: float = 0.01, side_mm: float = 60.0)
     length, step = _check_length(total_length_mm), _check_step(step_mm)
     side = _positive_finite("side_mm", side_mm, "Pass the square's side in mm, e.g. 60.0.")
     xyz = _straight_polyline(_square_vertices(side / 2.0, HEIGHT_FRACTION * length), step)
-    return _planar("square", xyz, step,
-                   f"Square, side {side:.6g} mm, centred on Z at z = 0.9 L, starting at the +X "
-                   "edge midpoint (side/2, 0) and running counter-clockwise; closed.")
+    return _planar(
+        "square",
+        xyz,
+        step,
+        f"Square, side {side:.6g} mm, centred on Z at z = 0.9 L, starting at the +X "
+        "edge midpoint (side/2, 0) and running counter-clockwise; closed.",
+    )
 
 
 def spiral(total_length_mm: float, step_mm: float = 0.01, coils: int = 5) -> TargetPath:
@@ -255,13 +271,18 @@ def spiral(total_length_mm: float, step_mm: float = 0.01, coils: int = 5) -> Tar
         r = pitch * coils * u  # = b * angle with b = pitch / (2 pi)
         return np.column_stack([r * np.cos(angle), r * np.sin(angle), np.full_like(u, z)])
 
-    return _planar("spiral", _sample_curve(curve, step), step,
-                   f"Archimedean spiral r = b*angle, b = 0.05 L/(2 pi), pitch {pitch:.6g} mm, "
-                   f"{coils} counter-clockwise coils from (0, 0) at z = 0.9 L; open.")
+    return _planar(
+        "spiral",
+        _sample_curve(curve, step),
+        step,
+        f"Archimedean spiral r = b*angle, b = 0.05 L/(2 pi), pitch {pitch:.6g} mm, "
+        f"{coils} counter-clockwise coils from (0, 0) at z = 0.9 L; open.",
+    )
 
 
-def dual_loop(total_length_mm: float, step_mm: float = 0.01,
-              width_mm: float = 60.0, height_mm: float = 30.0) -> TargetPath:
+def dual_loop(
+    total_length_mm: float, step_mm: float = 0.01, width_mm: float = 60.0, height_mm: float = 30.0
+) -> TargetPath:
     """Figure-eight at z = 0.9 L: a lemniscate of Gerono scaled to width x height.
 
     ``x = (W/2) sin t, y = (H/2) sin 2t``, t in [0, 2 pi]: the crossing point
@@ -282,20 +303,22 @@ def dual_loop(total_length_mm: float, step_mm: float = 0.01,
 
     def curve(u: np.ndarray) -> np.ndarray:
         t = 2.0 * math.pi * u
-        return np.column_stack([0.5 * width * np.sin(t), 0.5 * height * np.sin(2.0 * t),
-                                np.full_like(u, z)])
+        return np.column_stack([0.5 * width * np.sin(t), 0.5 * height * np.sin(2.0 * t), np.full_like(u, z)])
 
     xyz = _sample_curve(curve, step)
     xyz[-1] = xyz[0]
-    return _planar("dual_loop", xyz, step,
-                   f"Lemniscate of Gerono x = (W/2) sin t, y = (H/2) sin 2t, W = {width:.6g} "
-                   f"mm, H = {height:.6g} mm, centred on Z at z = 0.9 L, starting at the "
-                   "crossing; closed.")
+    return _planar(
+        "dual_loop",
+        xyz,
+        step,
+        f"Lemniscate of Gerono x = (W/2) sin t, y = (H/2) sin 2t, W = {width:.6g} "
+        f"mm, H = {height:.6g} mm, centred on Z at z = 0.9 L, starting at the "
+        "crossing; closed.",
+    )
 
 
 # --------------------------------------------------------------------------- complex
-def aim_quaternions(positions_mm: np.ndarray, aim_point_mm: np.ndarray,
-                    away: bool = False) -> np.ndarray:
+def aim_quaternions(positions_mm: np.ndarray, aim_point_mm: np.ndarray, away: bool = False) -> np.ndarray:
     """Minimal (swing, no twist) rotations taking Z0 onto the aim direction.
 
     The direction is ``aim - p`` (or ``p - aim`` when ``away``). For a unit
@@ -346,21 +369,29 @@ def _check_aim(aim_point_mm: object, length: float) -> np.ndarray:
     return aim
 
 
-def _descent_curve(half: float, length: float, z_end: float,
-                   turn: float) -> Callable[[np.ndarray], np.ndarray]:
+def _descent_curve(
+    half: float, length: float, z_end: float, turn: float
+) -> Callable[[np.ndarray], np.ndarray]:
     """Spiral descent v -> (h v^2 cos a, h v^2 sin a, (1 - v) L + v z_end), a = turn v^2."""
+
     def curve(v: np.ndarray) -> np.ndarray:
         r, angle = half * v**2, turn * v**2
         # (1 - v) L + v z_end lands exactly on z_end at v = 1 (no rounding drift).
         z = (1.0 - v) * length + v * z_end
         return np.column_stack([r * np.cos(angle), r * np.sin(angle), z])
+
     return curve
 
 
-def complex_path(total_length_mm: float, step_mm: float = 0.01, *,
-                 square_side_mm: float | None = None, descent_coils: int = 3,
-                 aim_point_mm: tuple[float, float, float] | None = None,
-                 point_away_from_aim: bool = False) -> TargetPath:
+def complex_path(
+    total_length_mm: float,
+    step_mm: float = 0.01,
+    *,
+    square_side_mm: float | None = None,
+    descent_coils: int = 3,
+    aim_point_mm: tuple[float, float, float] | None = None,
+    point_away_from_aim: bool = False,
+) -> TargetPath:
     """Spiral descent from the straight tip (0, 0, L) into a square at z = 0.9 L.
 
     Descent, v in [0, 1]: ``z = (1 - v) L + v 0.9 L``, ``r = h v^2``,
@@ -384,8 +415,13 @@ def complex_path(total_length_mm: float, step_mm: float = 0.01, *,
         point_away_from_aim: Aim the tip z axis away from the point instead.
     """
     length, step = _check_length(total_length_mm), _check_step(step_mm)
-    side = (COMPLEX_SIDE_FRACTION * length if square_side_mm is None else _positive_finite(
-        "square_side_mm", square_side_mm, "Pass the square side in mm, or None for 0.473 L."))
+    side = (
+        COMPLEX_SIDE_FRACTION * length
+        if square_side_mm is None
+        else _positive_finite(
+            "square_side_mm", square_side_mm, "Pass the square side in mm, or None for 0.473 L."
+        )
+    )
     coils = _check_count("descent_coils", descent_coils, 3)
     aim = _check_aim(aim_point_mm, length)
     half, z_end = side / 2.0, HEIGHT_FRACTION * length
@@ -394,16 +430,24 @@ def complex_path(total_length_mm: float, step_mm: float = 0.01, *,
     xyz = np.concatenate([upper[:-1], lower])  # upper[-1] == lower[0]
     quat = aim_quaternions(xyz, aim, away=point_away_from_aim)
     sense = "away from" if point_away_from_aim else "at"
-    return TargetPath("complex", xyz, quat, step,
-                      f"Spiral descent ({coils} coils, z linear in v, r = h v^2) from (0, 0, L) "
-                      f"to the +X edge midpoint of a {side:.6g} mm square at z = 0.9 L, then the "
-                      f"square counter-clockwise; tip z axis points {sense} "
-                      f"({aim[0]:.6g}, {aim[1]:.6g}, {aim[2]:.6g}) mm, no twist.")
+    return TargetPath(
+        "complex",
+        xyz,
+        quat,
+        step,
+        f"Spiral descent ({coils} coils, z linear in v, r = h v^2) from (0, 0, L) "
+        f"to the +X edge midpoint of a {side:.6g} mm square at z = 0.9 L, then the "
+        f"square counter-clockwise; tip z axis points {sense} "
+        f"({aim[0]:.6g}, {aim[1]:.6g}, {aim[2]:.6g}) mm, no twist.",
+    )
 
 
 _FACTORIES: dict[str, Callable[[float, float], TargetPath]] = {
-    "circle": circle, "square": square, "spiral": spiral,
-    "dual_loop": dual_loop, "complex": complex_path,
+    "circle": circle,
+    "square": square,
+    "spiral": spiral,
+    "dual_loop": dual_loop,
+    "complex": complex_path,
 }
 
 

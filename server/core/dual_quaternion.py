@@ -8,13 +8,13 @@ t = 2 d r*. The products are written on plain sequences so that the same code se
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
+from pdqik.proto.pose import QUATERNION_NORM_TOLERANCE
 from pdqik.server.core.errors import InvalidPoseError
 
-QUATERNION_NORM_TOLERANCE = 1e-3  # |q| may differ from 1 by this much and is then normalised
 IDENTITY_DQ = np.array([1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
 
 
@@ -61,7 +61,7 @@ def dq_from_pose(position_mm: Sequence[float], orientation_wxyz: Sequence[float]
     return np.array(r + d)
 
 
-def dq_to_pose(q: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+def dq_to_pose(q: Sequence[float] | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Position (mm) and orientation quaternion (w, x, y, z) of a unit dual quaternion."""
     r = [float(v) for v in q[0:4]]
     t = quat_mul([2.0 * float(v) for v in q[4:8]], quat_conj(r))
@@ -74,8 +74,10 @@ def dq_normalize(q: Sequence[float]) -> np.ndarray:
     arr = np.asarray(q, dtype=float)
     norm = float(np.linalg.norm(arr[:4]))
     if not math.isfinite(norm) or norm == 0.0:
-        raise InvalidPoseError(f"cannot normalise a dual quaternion whose real part has norm {norm!r}; "
-                                 "the real part must be a non-zero finite quaternion")
+        raise InvalidPoseError(
+            f"cannot normalise a dual quaternion whose real part has norm {norm!r}; "
+            "the real part must be a non-zero finite quaternion"
+        )
     r = arr[:4] / norm
     d = arr[4:] / norm
     d = d - float(np.dot(r, d)) * r
@@ -111,8 +113,9 @@ def validated_unit_quaternion(wxyz: Sequence[float], tol: float = QUATERNION_NOR
         raise InvalidPoseError(f"orientation {q.tolist()} has a non-finite component; send finite numbers")
     norm = float(np.linalg.norm(q))
     if abs(norm - 1.0) > tol:
-        raise InvalidPoseError(f"orientation norm {norm:.6g} is outside 1 +/- {tol:g}; "
-                                 "send a unit quaternion (w, x, y, z)")
+        raise InvalidPoseError(
+            f"orientation norm {norm:.6g} is outside 1 +/- {tol:g}; send a unit quaternion (w, x, y, z)"
+        )
     return q / norm
 
 
@@ -125,11 +128,13 @@ def rotation_angle_rad(a_wxyz: Sequence[float], b_wxyz: Sequence[float]) -> floa
 def quat_to_matrix(q: Sequence[float]) -> np.ndarray:
     """3x3 rotation matrix of a unit quaternion (w, x, y, z)."""
     w, x, y, z = (float(v) for v in q)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 def matrix_to_quat(m: np.ndarray) -> np.ndarray:

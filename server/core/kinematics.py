@@ -13,7 +13,8 @@ is evaluated from its Taylor series near 0, so nothing divides by zero.
 from __future__ import annotations
 
 import math
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -72,8 +73,16 @@ def section_dq(theta: Any, phi: Any, length_mm: float, ops: Any = _FloatOps) -> 
     """
     ch, sh = ops.cos(phi / 2), ops.sin(phi / 2)
     q1 = [ch, 0.0, 0.0, sh, 0.0, 0.0, 0.0, 0.0]
-    q2 = [ops.cos(theta / 2), 0.0, ops.sin(theta / 2), 0.0, 0.0, 0.0, 0.0,
-          0.5 * length_mm * ops.sinc(theta / 2)]
+    q2 = [
+        ops.cos(theta / 2),
+        0.0,
+        ops.sin(theta / 2),
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.5 * length_mm * ops.sinc(theta / 2),
+    ]
     q3 = [ch, 0.0, 0.0, -sh, 0.0, 0.0, 0.0, 0.0]
     return dq_mul(dq_mul(q1, q2), q3)
 
@@ -130,7 +139,8 @@ def _checked_config(robot: RobotModel, config: Sequence[float]) -> np.ndarray:
     if x.shape != (2 * robot.n_sections,):
         raise InvalidConfigurationError(
             f"configuration has {x.size} values, robot {robot.robot_id!r} needs {2 * robot.n_sections} "
-            "(theta_1, phi_1, ..., theta_n, phi_n in rad)")
+            "(theta_1, phi_1, ..., theta_n, phi_n in rad)"
+        )
     if not np.all(np.isfinite(x)):
         raise InvalidConfigurationError(f"configuration {x.tolist()} has a non-finite value")
     return x

@@ -14,9 +14,19 @@ from __future__ import annotations
 
 #: The parameter vector of ``pdq_solve``, in order (SolverOptions.as_params fills it).
 PARAMETERS: tuple[str, ...] = (
-    "tol_constraint", "tol_step_rad", "tol_optimality", "max_iterations", "weight_theta",
-    "weight_phi", "max_step_rad", "quaternion_norm_tolerance", "mode", "regularisation",
-    "max_backtracks", "continuation_steps", "max_evaluations",
+    "tol_constraint",
+    "tol_step_rad",
+    "tol_optimality",
+    "max_iterations",
+    "weight_theta",
+    "weight_phi",
+    "max_step_rad",
+    "quaternion_norm_tolerance",
+    "mode",
+    "regularisation",
+    "max_backtracks",
+    "continuation_steps",
+    "max_evaluations",
 )
 
 #: What follows the configuration in the output row: (name, number of doubles).
@@ -64,6 +74,15 @@ def c_defines() -> str:
 def expected_layout(n_sections: int) -> list[int]:
     """What ``pdq_layout`` of a compiled solver for ``n_sections`` must report."""
     nx = 2 * n_sections
-    return [n_sections, nx, len(PARAMETERS), nx + STATE_EXTRA, nx + OUTPUT_EXTRA, 0, nx,
-            nx + OUTPUT_OFFSET["tip_position_mm"], nx + OUTPUT_OFFSET["residual"],
-            nx + OUTPUT_OFFSET["status"]]
+    return [
+        n_sections,
+        nx,
+        len(PARAMETERS),
+        nx + STATE_EXTRA,
+        nx + OUTPUT_EXTRA,
+        0,
+        nx,
+        nx + OUTPUT_OFFSET["tip_position_mm"],
+        nx + OUTPUT_OFFSET["residual"],
+        nx + OUTPUT_OFFSET["status"],
+    ]

@@ -114,8 +114,11 @@ def uniform_robot(
             {
                 "length_mm": length_mm,
                 "max_bending_deg": max_bending_deg,
-                "tendons": {"count": cables, "radius_mm": cable_radius_mm,
-                            "offset_deg": 360.0 * i / (cables * max(n_sections, 1))},
+                "tendons": {
+                    "count": cables,
+                    "radius_mm": cable_radius_mm,
+                    "offset_deg": 360.0 * i / (cables * max(n_sections, 1)),
+                },
             }
             for i in range(n_sections)
         ],
@@ -133,8 +136,10 @@ def load_robot(path: str | Path) -> RobotModel:
     try:
         text = p.read_text(encoding="utf-8")
     except OSError as exc:
-        raise RobotFileError(f"cannot read robot file {str(p)!r}: {exc.strerror}; "
-                             "pass the path of a TOML file such as robots/paper3.toml") from exc
+        raise RobotFileError(
+            f"cannot read robot file {str(p)!r}: {exc.strerror}; "
+            "pass the path of a TOML file such as robots/paper3.toml"
+        ) from exc
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -154,8 +159,10 @@ def robot_from_dict(data: dict, source: str = "<dict>") -> RobotModel:
         raise RobotFileError(f"{source}: field 'name' must be a string, got {name!r}")
     raw = data.get("sections")
     if not isinstance(raw, list) or not raw:
-        raise RobotFileError(f"{source}: field 'sections' must list 1..{MAX_SECTIONS} sections "
-                             f"(base to tip, as [[sections]] tables), got {raw!r}")
+        raise RobotFileError(
+            f"{source}: field 'sections' must list 1..{MAX_SECTIONS} sections "
+            f"(base to tip, as [[sections]] tables), got {raw!r}"
+        )
     if len(raw) > MAX_SECTIONS:
         raise RobotFileError(f"{source}: {len(raw)} sections, allowed 1..{MAX_SECTIONS}")
     sections = tuple(_section(s, f"{source}: sections[{i}]") for i, s in enumerate(raw))
@@ -164,8 +171,9 @@ def robot_from_dict(data: dict, source: str = "<dict>") -> RobotModel:
 
 def _robot_id(value: object, source: str) -> str:
     if not isinstance(value, str) or not value or not set(value) <= ROBOT_ID_CHARS:
-        raise RobotFileError(f"{source}: field 'id' must be a non-empty string of letters, digits, "
-                             f"'_' or '-', got {value!r}")
+        raise RobotFileError(
+            f"{source}: field 'id' must be a non-empty string of letters, digits, '_' or '-', got {value!r}"
+        )
     return value
 
 
@@ -176,16 +184,21 @@ def _section(raw: object, where: str) -> Section:
     bend_deg = _number(raw, "max_bending_deg", where, low=0.0, low_open=True, high=MAX_BENDING_LIMIT_DEG)
     tendons = raw.get("tendons")
     if not isinstance(tendons, dict):
-        raise RobotFileError(f"{where}.tendons must be a table with count, radius_mm and offset_deg, "
-                             f"got {tendons!r}")
+        raise RobotFileError(
+            f"{where}.tendons must be a table with count, radius_mm and offset_deg, got {tendons!r}"
+        )
     count = tendons.get("count")
     if isinstance(count, bool) or not isinstance(count, int) or not 1 <= count <= MAX_CABLES_PER_SECTION:
-        raise RobotFileError(f"{where}.tendons.count = {count!r}, allowed an integer in "
-                             f"[1, {MAX_CABLES_PER_SECTION}]")
+        raise RobotFileError(
+            f"{where}.tendons.count = {count!r}, allowed an integer in [1, {MAX_CABLES_PER_SECTION}]"
+        )
     radius = _number(tendons, "radius_mm", f"{where}.tendons", low=0.0, low_open=True, high=math.inf)
     offset = _number(tendons, "offset_deg", f"{where}.tendons", low=-360.0, low_open=False, high=360.0)
-    return Section(length_mm=length, max_bending_rad=math.radians(bend_deg),
-                   tendons=TendonLayout(count=count, radius_mm=radius, offset_rad=math.radians(offset)))
+    return Section(
+        length_mm=length,
+        max_bending_rad=math.radians(bend_deg),
+        tendons=TendonLayout(count=count, radius_mm=radius, offset_rad=math.radians(offset)),
+    )
 
 
 def _number(table: dict, key: str, where: str, low: float, low_open: bool, high: float) -> float:

@@ -15,16 +15,20 @@ from __future__ import annotations
 import ctypes
 import math
 import struct
+from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import IntEnum
-from typing import Sequence
 
 import numpy as np
 
-from pdqik.proto.pose import Pose
-
+from pdqik.proto.pose import QUATERNION_NORM_TOLERANCE, Pose
 from pdqik.server.core.codegen import BuildInfo, build_library
-from pdqik.server.core.errors import InvalidConfigurationError, InvalidPoseError, SolverBuildError, SolverOptionsError
+from pdqik.server.core.errors import (
+    InvalidConfigurationError,
+    InvalidPoseError,
+    SolverBuildError,
+    SolverOptionsError,
+)
 from pdqik.server.core.layout import OUTPUT_EXTRA, OUTPUT_OFFSET, PARAMETERS, STATE_EXTRA, expected_layout
 from pdqik.server.core.robot import RobotModel
 
@@ -81,7 +85,7 @@ class SolverOptions:
     weight_theta: float = 0.5
     weight_phi: float = 1.0
     max_step_rad: float = 0.5
-    quaternion_norm_tolerance: float = 1e-3
+    quaternion_norm_tolerance: float = QUATERNION_NORM_TOLERANCE
     regularisation: float = 1e-12
     max_backtracks: int = 12
     continuation_steps: int = 16
@@ -92,15 +96,26 @@ class SolverOptions:
             raise SolverOptionsError(f"method = {self.method!r}, allowed {METHODS}")
         if self.constraint not in CONSTRAINTS:
             raise SolverOptionsError(f"constraint = {self.constraint!r}, allowed {CONSTRAINTS}")
-        for name in ("tol_constraint", "tol_step_rad", "tol_optimality", "weight_theta", "weight_phi",
-                     "max_step_rad", "quaternion_norm_tolerance"):
+        for name in (
+            "tol_constraint",
+            "tol_step_rad",
+            "tol_optimality",
+            "weight_theta",
+            "weight_phi",
+            "max_step_rad",
+            "quaternion_norm_tolerance",
+        ):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (0.0 < v < math.inf):
                 raise SolverOptionsError(f"{name} = {v!r}, allowed a finite number > 0")
         if not isinstance(self.regularisation, (int, float)) or not 0.0 <= self.regularisation < 1.0:
             raise SolverOptionsError(f"regularisation = {self.regularisation!r}, allowed [0, 1)")
-        for name, high in (("max_iterations", 100_000), ("max_backtracks", 60), ("continuation_steps", 1000),
-                           ("max_evaluations", 10_000_000)):
+        for name, high in (
+            ("max_iterations", 100_000),
+            ("max_backtracks", 60),
+            ("continuation_steps", 1000),
+            ("max_evaluations", 10_000_000),
+        ):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= high:
                 raise SolverOptionsError(f"{name} = {v!r}, allowed an integer in [0, {high}]")
@@ -114,8 +129,16 @@ class SolverOptions:
 
 # Offsets of the output row after the configuration (layout.OUTPUT_FIELDS).
 _Q, _TIP = OUTPUT_OFFSET["tip_dq"], OUTPUT_OFFSET["tip_position_mm"]
-_RES, _POS, _ORI = OUTPUT_OFFSET["residual"], OUTPUT_OFFSET["position_error_mm"], OUTPUT_OFFSET["orientation_error_rad"]
-_ITER, _EVALS, _MASK = OUTPUT_OFFSET["iterations"], OUTPUT_OFFSET["evaluations"], OUTPUT_OFFSET["at_bound_mask"]
+_RES, _POS, _ORI = (
+    OUTPUT_OFFSET["residual"],
+    OUTPUT_OFFSET["position_error_mm"],
+    OUTPUT_OFFSET["orientation_error_rad"],
+)
+_ITER, _EVALS, _MASK = (
+    OUTPUT_OFFSET["iterations"],
+    OUTPUT_OFFSET["evaluations"],
+    OUTPUT_OFFSET["at_bound_mask"],
+)
 
 
 @dataclass(frozen=True, slots=True)
@@ -140,31 +163,31 @@ class IkResult:
     @property
     def theta_rad(self) -> tuple[float, ...]:
         """Bending angle per section, base to tip, rad (|theta_i| <= its bending limit)."""
-        return self.values[0:self._nx:2]
+        return self.values[0 : self._nx : 2]
 
     @property
     def phi_rad(self) -> tuple[float, ...]:
         """Bending-plane angle per section, rad, in (-pi, pi]."""
-        return self.values[1:self._nx:2]
+        return self.values[1 : self._nx : 2]
 
     def configuration(self) -> tuple[float, ...]:
         """Flat (theta_1, phi_1, ..., theta_n, phi_n), rad."""
-        return self.values[0:self._nx]
+        return self.values[0 : self._nx]
 
     @property
     def tip_dq(self) -> tuple[float, ...]:
         """Achieved tip dual quaternion (8)."""
-        return self.values[self._nx + _Q:self._nx + _Q + 8]
+        return self.values[self._nx + _Q : self._nx + _Q + 8]
 
     @property
     def tip_position_mm(self) -> tuple[float, float, float]:
         """Achieved tip position, mm."""
-        return self.values[self._nx + _TIP:self._nx + _TIP + 3]  # type: ignore[return-value]
+        return self.values[self._nx + _TIP : self._nx + _TIP + 3]  # type: ignore[return-value]
 
     @property
     def tip_orientation_wxyz(self) -> tuple[float, float, float, float]:
         """Achieved tip orientation, unit quaternion (w, x, y, z)."""
-        return self.values[self._nx + _Q:self._nx + _Q + 4]  # type: ignore[return-value]
+        return self.values[self._nx + _Q : self._nx + _Q + 4]  # type: ignore[return-value]
 
     @property
     def residual(self) -> float:
@@ -202,10 +225,12 @@ class IkResult:
         return self.status == SolveStatus.OK
 
     def __repr__(self) -> str:
-        return (f"IkResult(status={self.status.name}, theta_rad={self.theta_rad}, phi_rad={self.phi_rad}, "
-                f"position_error_mm={self.position_error_mm:.3g}, "
-                f"orientation_error_rad={self.orientation_error_rad:.3g}, residual={self.residual:.3g}, "
-                f"iterations={self.iterations}, at_bound_mask={self.at_bound_mask})")
+        return (
+            f"IkResult(status={self.status.name}, theta_rad={self.theta_rad}, phi_rad={self.phi_rad}, "
+            f"position_error_mm={self.position_error_mm:.3g}, "
+            f"orientation_error_rad={self.orientation_error_rad:.3g}, residual={self.residual:.3g}, "
+            f"iterations={self.iterations}, at_bound_mask={self.at_bound_mask})"
+        )
 
 
 _STATUS = tuple(SolveStatus)
@@ -222,8 +247,9 @@ class IkSolver:
         build: A library already built for this robot (normally left None: built or loaded here).
     """
 
-    def __init__(self, robot: RobotModel, options: SolverOptions | None = None,
-                 build: BuildInfo | None = None) -> None:
+    def __init__(
+        self, robot: RobotModel, options: SolverOptions | None = None, build: BuildInfo | None = None
+    ) -> None:
         self.robot = robot
         self.options = options or SolverOptions()
         self.build_info = build or build_library(robot)
@@ -234,11 +260,13 @@ class IkSolver:
         self._lib.pdq_layout(layout)
         expected = expected_layout(n)
         if list(layout) != expected:
-            raise SolverBuildError(f"compiled solver layout {list(layout)} does not match {expected}; "
-                                   "delete the solver cache folder and start again")
+            raise SolverBuildError(
+                f"compiled solver layout {list(layout)} does not match {expected}; "
+                "delete the solver cache folder and start again"
+            )
         self._params = (ctypes.c_double * len(PARAMETERS))(*self.options.as_params())
         self._target = (ctypes.c_double * 7)()
-        self._target_view = np.frombuffer(self._target, dtype=np.float64)
+        self._target_view = np.frombuffer(memoryview(self._target), dtype=np.float64)
         self._pack = struct.Struct("7d").pack_into  # the cheapest way from Python floats into the buffer
         self._state = (ctypes.c_double * (self._nx + STATE_EXTRA))()
         self._out = (ctypes.c_double * (self._nx + OUTPUT_EXTRA))()
@@ -265,20 +293,22 @@ class IkSolver:
             x = np.asarray(configuration, dtype=float).reshape(-1)
             if x.shape != (self._nx,) or not np.all(np.isfinite(x)):
                 raise InvalidConfigurationError(
-                    f"configuration must be {self._nx} finite values (theta_1, phi_1, ...), got {x.tolist()}")
+                    f"configuration must be {self._nx} finite values (theta_1, phi_1, ...), got {x.tolist()}"
+                )
             for i, limit in enumerate(self.robot.max_bending_rad()):
                 if abs(x[2 * i]) > limit:
                     raise InvalidConfigurationError(
-                        f"theta_{i + 1} = {x[2 * i]:.6g} rad is outside [-{limit:.6g}, {limit:.6g}] rad")
-        self._state[0:self._nx] = x.tolist()
-        self._state[self._nx:self._nx + 8] = self.forward_dq(x).tolist()
+                        f"theta_{i + 1} = {x[2 * i]:.6g} rad is outside [-{limit:.6g}, {limit:.6g}] rad"
+                    )
+        self._state[0 : self._nx] = x.tolist()
+        self._state[self._nx : self._nx + 8] = self.forward_dq(x).tolist()
 
     @property
     def configuration(self) -> tuple[float, ...]:
         """The warm start (the last solution), flat (theta_1, phi_1, ...), rad."""
-        return tuple(self._state[0:self._nx])
+        return tuple(self._state[0 : self._nx])
 
-    def forward_dq(self, configuration: Sequence[float]) -> np.ndarray:
+    def forward_dq(self, configuration: Sequence[float] | np.ndarray) -> np.ndarray:
         """Tip dual quaternion (8,) of a configuration, through the compiled model."""
         x = (ctypes.c_double * self._nx)(*[float(v) for v in configuration])
         q = (ctypes.c_double * 8)()
@@ -329,19 +359,24 @@ class IkSolver:
                 self._pack(self._target, 0, *values)
         except (TypeError, ValueError, struct.error):
             raise InvalidPoseError(
-                f"target must be a Pose or 7 numbers (x_mm, y_mm, z_mm, w, qx, qy, qz), got {target!r}") from None
+                f"target must be a Pose or 7 numbers (x_mm, y_mm, z_mm, w, qx, qy, qz), got {target!r}"
+            ) from None
         return self._call(*self._args)
 
-    def raw_output(self) -> "ctypes.Array[ctypes.c_double]":
+    def raw_output(self) -> ctypes.Array[ctypes.c_double]:
         """The output buffer of the last solve_raw (layout.OUTPUT_FIELDS after the configuration)."""
         return self._out
 
     def _invalid(self, status: int) -> InvalidPoseError:
         t = list(self._target)
         if status == SolveStatus.INVALID_NUMBER:
-            return InvalidPoseError(f"target {t} has a NaN or infinite component; send finite numbers "
-                                      "(x_mm, y_mm, z_mm, w, qx, qy, qz)")
+            return InvalidPoseError(
+                f"target {t} has a NaN or infinite component; send finite numbers "
+                "(x_mm, y_mm, z_mm, w, qx, qy, qz)"
+            )
         norm = math.sqrt(sum(v * v for v in t[3:7]))
         tol = self.options.quaternion_norm_tolerance
-        return InvalidPoseError(f"target orientation {t[3:7]} has norm {norm:.6g}, outside 1 +/- {tol:g}; "
-                                  "send a unit quaternion (w, x, y, z)")
+        return InvalidPoseError(
+            f"target orientation {t[3:7]} has norm {norm:.6g}, outside 1 +/- {tol:g}; "
+            "send a unit quaternion (w, x, y, z)"
+        )

@@ -17,7 +17,7 @@ towards a cable (phi = sigma, theta > 0) pulls that cable.
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from collections.abc import Sequence
 
 from pdqik.server.core.robot import RobotModel
 

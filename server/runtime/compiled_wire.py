@@ -20,14 +20,17 @@ import platform
 import struct
 from collections.abc import Sequence
 from importlib import resources
+from typing import TYPE_CHECKING
 
-from pdqik.proto.codec import QUATERNION_NORM_TOLERANCE, DecodedTarget
-from pdqik.proto.pose import Pose
+from pdqik.proto.codec import DecodedTarget
+from pdqik.proto.pose import QUATERNION_NORM_TOLERANCE, Pose
 from pdqik.proto.version import PROTOCOL_VERSION
-
 from pdqik.server.core.codegen import CFLAGS, BuildInfo, c_compiler, compile_cached
 from pdqik.server.core.layout import c_defines
 from pdqik.server.core.robot import RobotModel
+
+if TYPE_CHECKING:
+    from _ctypes import CFuncPtr
 
 #: No fused multiply-add: the decoder must normalise a quaternion to the same bits as Python.
 WIRE_CFLAGS = (*CFLAGS, "-ffp-contract=off")
@@ -39,10 +42,17 @@ _P = ctypes.c_void_p
 
 
 class _Robot(ctypes.Structure):
-    _fields_ = [("robot_id", ctypes.c_char_p), ("robot_id_len", _I64), ("n_sections", _I64),
-                ("cable_count", ctypes.POINTER(_I64)), ("radius_mm", ctypes.POINTER(_F64)),
-                ("cable_cos", ctypes.POINTER(_F64)), ("cable_sin", ctypes.POINTER(_F64)),
-                ("quat_tol", _F64), ("protocol_version", ctypes.c_uint32)]
+    _fields_ = [
+        ("robot_id", ctypes.c_char_p),
+        ("robot_id_len", _I64),
+        ("n_sections", _I64),
+        ("cable_count", ctypes.POINTER(_I64)),
+        ("radius_mm", ctypes.POINTER(_F64)),
+        ("cable_cos", ctypes.POINTER(_F64)),
+        ("cable_sin", ctypes.POINTER(_F64)),
+        ("quat_tol", _F64),
+        ("protocol_version", ctypes.c_uint32),
+    ]
 
 
 def wire_sources() -> dict[str, str]:
@@ -60,7 +70,7 @@ def build_wire_library(force: bool = False) -> BuildInfo:
     return compile_cached(f"pdq_wire_{key}.so", key, wire_sources, cc=cc, flags=WIRE_CFLAGS, force=force)
 
 
-def _bind(lib: ctypes.CDLL, name: str, argtypes: list, restype) -> ctypes._CFuncPtr:
+def _bind(lib: ctypes.CDLL, name: str, argtypes: list, restype) -> CFuncPtr:
     fn = getattr(lib, name)
     fn.argtypes, fn.restype = argtypes, restype
     return fn
@@ -75,8 +85,7 @@ class WireCodec:
             decoder's QUATERNION_NORM_TOLERANCE unless told otherwise).
     """
 
-    def __init__(self, robot: RobotModel,
-                 quaternion_tolerance: float = QUATERNION_NORM_TOLERANCE) -> None:
+    def __init__(self, robot: RobotModel, quaternion_tolerance: float = QUATERNION_NORM_TOLERANCE) -> None:
         self.build_info = build_wire_library()
         lib = ctypes.CDLL(str(self.build_info.library_path))
         self._robot_id = robot.robot_id
@@ -87,12 +96,21 @@ class WireCodec:
         self._radii = (_F64 * robot.n_sections)(*(s.tendons.radius_mm for s in robot.sections))
         self._cos = (_F64 * max(1, len(angles)))(*(math.cos(a) for a in angles))
         self._sin = (_F64 * max(1, len(angles)))(*(math.sin(a) for a in angles))
-        self._robot = _Robot(self._id_bytes, len(self._id_bytes), robot.n_sections, self._counts,
-                             self._radii, self._cos, self._sin, quaternion_tolerance,
-                             PROTOCOL_VERSION)
+        self._robot = _Robot(
+            self._id_bytes,
+            len(self._id_bytes),
+            robot.n_sections,
+            self._counts,
+            self._radii,
+            self._cos,
+            self._sin,
+            quaternion_tolerance,
+            PROTOCOL_VERSION,
+        )
         self._decode = _bind(lib, "pdqw_decode_target", [_P, ctypes.c_char_p, _I64, _P], ctypes.c_int)
-        self._encode = _bind(lib, "pdqw_encode_solution",
-                             [_P, _P, _P, _P, _I64, ctypes.c_char_p, _I64, _P, _I64], _I64)
+        self._encode = _bind(
+            lib, "pdqw_encode_solution", [_P, _P, _P, _P, _I64, ctypes.c_char_p, _I64, _P, _I64], _I64
+        )
         self._capacity = _bind(lib, "pdqw_solution_capacity", [_P, _I64, _I64], _I64)
         self._robot_ptr = ctypes.addressof(self._robot)
         self._target = ctypes.create_string_buffer(_TARGET.size)
@@ -114,13 +132,22 @@ class WireCodec:
         if self._decode(self._robot_ptr, data, len(data), self._target_ptr):
             return None
         seq, stamp, x, y, z, w, qx, qy, qz = _TARGET.unpack_from(self._target)
-        return DecodedTarget(self._robot_id, seq, stamp, Pose((x, y, z), (w, qx, qy, qz)),
-                             PROTOCOL_VERSION)
+        return DecodedTarget(self._robot_id, seq, stamp, Pose((x, y, z), (w, qx, qy, qz)), PROTOCOL_VERSION)
 
-    def encode_solution(self, output: ctypes.Array, target: DecodedTarget, receive_ns: int,
-                        send_ns: int, status: int, solve_status: int, solve_time_us: float,
-                        deadline_us: float, superseded: Sequence[int] = (),
-                        message: str = "") -> bytes:
+    def encode_solution(
+        self,
+        output: ctypes.Array,
+        target: DecodedTarget,
+        *,
+        receive_ns: int,
+        send_ns: int,
+        status: int,
+        solve_status: int,
+        solve_time_us: float,
+        deadline_us: float,
+        superseded: Sequence[int] = (),
+        message: str = "",
+    ) -> bytes:
         """The serialized Solution answering ``target`` from a solver's output buffer.
 
         Args:
@@ -135,18 +162,47 @@ class WireCodec:
             superseded: Sequences of the older targets skipped for this one.
             message: Detail when status is not OK.
         """
-        _HEADER.pack_into(self._header, 0, target.sequence, target.client_send_time_ns,
-                          receive_ns, send_ns, status, solve_status, solve_time_us, deadline_us)
+        _HEADER.pack_into(
+            self._header,
+            0,
+            target.sequence,
+            target.client_send_time_ns,
+            receive_ns,
+            send_ns,
+            status,
+            solve_status,
+            solve_time_us,
+            deadline_us,
+        )
         n_sup = len(superseded)
         if n_sup:
             if n_sup > len(self._superseded):
                 self._superseded = (_U64 * (2 * n_sup))()
-            self._superseded[:n_sup] = superseded
+            # mypy's ctypes plugin types a slice assignment as taking a list; ctypes takes any sequence
+            self._superseded[:n_sup] = superseded  # type: ignore[call-overload]  # plugin too strict
         text = message.encode("utf-8") if message else b""
-        size = self._encode(self._robot_ptr, self._header_ptr, output, self._superseded, n_sup,
-                            text, len(text), self._buf_ptr, self._buf_size)
+        size = self._encode(
+            self._robot_ptr,
+            self._header_ptr,
+            output,
+            self._superseded,
+            n_sup,
+            text,
+            len(text),
+            self._buf_ptr,
+            self._buf_size,
+        )
         if size < 0:  # a long superseded list or message: grow once and write again
             self._grow(self._capacity(self._robot_ptr, n_sup, len(text)))
-            size = self._encode(self._robot_ptr, self._header_ptr, output, self._superseded,
-                                n_sup, text, len(text), self._buf_ptr, self._buf_size)
+            size = self._encode(
+                self._robot_ptr,
+                self._header_ptr,
+                output,
+                self._superseded,
+                n_sup,
+                text,
+                len(text),
+                self._buf_ptr,
+                self._buf_size,
+            )
         return ctypes.string_at(self._buf_ptr, size)

@@ -44,7 +44,8 @@ def parse_idle_latency(text: str) -> int | None:
     if not 0 <= value <= MAX_IDLE_LATENCY_US:
         raise ServerOptionsError(
             f"idle latency {text!r} is not 'off' or a whole number of us in 0.."
-            f"{MAX_IDLE_LATENCY_US}; use 0 (idle CPUs poll, fastest wake-ups) or 'off'")
+            f"{MAX_IDLE_LATENCY_US}; use 0 (idle CPUs poll, fastest wake-ups) or 'off'"
+        )
     return value
 
 
@@ -74,8 +75,12 @@ class IdleLatencyReport:
 
     def as_dict(self) -> dict:
         """The report as plain JSON values."""
-        return {"requested_us": self.requested_us, "granted": self.granted,
-                "error": self.error, "device": self.device}
+        return {
+            "requested_us": self.requested_us,
+            "granted": self.granted,
+            "error": self.error,
+            "device": self.device,
+        }
 
 
 class IdleLatencyRequest:
@@ -91,7 +96,7 @@ class IdleLatencyRequest:
         error = ""
         if latency_us is not None:
             try:
-                self._file = open(device, "wb", buffering=0)
+                self._file = open(device, "wb", buffering=0)  # noqa: SIM115 - the request lasts while it is open
                 self._file.write(struct.pack("<i", latency_us))
             except OSError as exc:
                 self.close()

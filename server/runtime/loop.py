@@ -29,8 +29,8 @@ from typing import Protocol
 from pdqik.common.clock import MONOTONIC, Clock, PeriodicSchedule
 from pdqik.common.statistics import Percentiles
 from pdqik.server.runtime.gc_monitor import GcMonitor
-from pdqik.server.runtime.phase import PhaseKeeper
 from pdqik.server.runtime.options import ServerOptions
+from pdqik.server.runtime.phase import PhaseKeeper
 from pdqik.server.runtime.telemetry import LatencyWindow
 
 _log = logging.getLogger("pdqik.server")
@@ -106,9 +106,14 @@ class ServerLoop:
         schedule: The tick schedule of the current or last run.
     """
 
-    def __init__(self, services: Sequence[Served], options: ServerOptions,
-                 gc_monitor: GcMonitor, unknown_robots: TickTask | None = None,
-                 clock: Clock = MONOTONIC) -> None:
+    def __init__(
+        self,
+        services: Sequence[Served],
+        options: ServerOptions,
+        gc_monitor: GcMonitor,
+        unknown_robots: TickTask | None = None,
+        clock: Clock = MONOTONIC,
+    ) -> None:
         self.services = tuple(services)
         self.options = options
         self._now = clock.now_ns
@@ -249,19 +254,26 @@ class ServerLoop:
             "tick_lateness_us": self.tick_lateness.total().as_dict(),
             "ticks_later_than_us": self.tick_lateness.total_over(LATE_TICK_THRESHOLDS_US),
             "tick_lateness_serving_us": self.tick_lateness_serving.total().as_dict(),
-            "serving_ticks_later_than_us":
-                self.tick_lateness_serving.total_over(LATE_TICK_THRESHOLDS_US),
-            "late_ticks": {"threshold_us": LATE_TICK_NS / 1000.0,
-                           **dict(zip(LATE_TICK_CAUSES, self.late_ticks))},
-            "histograms": {"tick_lateness": self.tick_lateness.total_histogram(),
-                           "tick_lateness_serving": self.tick_lateness_serving.total_histogram()},
-            "gc": {"collections": self._gc.collections, "total_ms": self._gc.total_ns / 1e6,
-                   "collections_in_loop": self._gc.collections - self._gc_at_start[0],
-                   "in_loop_ms": (self._gc.total_ns - self._gc_at_start[1]) / 1e6,
-                   "frozen_objects": self._gc.frozen_objects},
+            "serving_ticks_later_than_us": self.tick_lateness_serving.total_over(LATE_TICK_THRESHOLDS_US),
+            "late_ticks": {
+                "threshold_us": LATE_TICK_NS / 1000.0,
+                **dict(zip(LATE_TICK_CAUSES, self.late_ticks, strict=False)),
+            },
+            "histograms": {
+                "tick_lateness": self.tick_lateness.total_histogram(),
+                "tick_lateness_serving": self.tick_lateness_serving.total_histogram(),
+            },
+            "gc": {
+                "collections": self._gc.collections,
+                "total_ms": self._gc.total_ns / 1e6,
+                "collections_in_loop": self._gc.collections - self._gc_at_start[0],
+                "in_loop_ms": (self._gc.total_ns - self._gc_at_start[1]) / 1e6,
+                "frozen_objects": self._gc.frozen_objects,
+            },
             "robots": robots,
-            "unknown_robots": ({**self.unknown_robots.stats(), "errors": self._unknown_errors}
-                               if self.unknown_robots is not None else None),
+            "unknown_robots": (
+                {**self.unknown_robots.stats(), "errors": self._unknown_errors}
+                if self.unknown_robots is not None
+                else None
+            ),
         }
-
-

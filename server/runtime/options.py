@@ -6,17 +6,24 @@ import math
 from dataclasses import dataclass
 
 from pdqik.proto.keys import DEFAULT_PREFIX, validate_prefix
-
 from pdqik.server.runtime.errors import ServerOptionsError
 
 _NS_PER_US = 1000
 
 
-def _check(name: str, value: object, low: float, high: float, hint: str, *,
-           low_open: bool = False, integer: bool = False) -> None:
+def _check(
+    name: str,
+    value: object,
+    low: float,
+    high: float,
+    hint: str,
+    *,
+    low_open: bool = False,
+    integer: bool = False,
+) -> None:
     kinds = (int,) if integer else (int, float)
-    ok = not isinstance(value, bool) and isinstance(value, kinds) and math.isfinite(value)
-    if ok:
+    ok = False
+    if not isinstance(value, bool) and isinstance(value, kinds) and math.isfinite(value):
         ok = (value > low if low_open else value >= low) and value <= high
     if not ok:
         left = "(" if low_open else "["
@@ -69,19 +76,30 @@ class ServerOptions:
     def __post_init__(self) -> None:
         _check("rate_hz", self.rate_hz, 0.0, 20_000.0, "pass e.g. --rate 1000", low_open=True)
         if self.deadline_us is not None:
-            _check("deadline_us", self.deadline_us, 0.0, 10e6,
-                   "pass the budget in us, e.g. --deadline-us 1000", low_open=True)
+            _check(
+                "deadline_us",
+                self.deadline_us,
+                0.0,
+                10e6,
+                "pass the budget in us, e.g. --deadline-us 1000",
+                low_open=True,
+            )
         _check("stale_ms", self.stale_ms, 0.0, 3.6e6, "pass e.g. --stale-ms 100", low_open=True)
-        _check("status_hz", self.status_hz, 0.0, min(1000.0, self.rate_hz),
-               "the status rate must be > 0 and at most the tick rate", low_open=True)
+        _check(
+            "status_hz",
+            self.status_hz,
+            0.0,
+            min(1000.0, self.rate_hz),
+            "the status rate must be > 0 and at most the tick rate",
+            low_open=True,
+        )
         _check("log_every_s", self.log_every_s, 0.0, 86400.0, "0 turns log lines off")
         _check("window_s", self.window_s, 0.0, 3600.0, "pass e.g. --window-s 10", low_open=True)
         _check("spin_us", self.spin_us, 0.0, 1e6, "pass e.g. --spin-us 300")
         _check("busy_hold_s", self.busy_hold_s, 0.0, 1e9, "0 never busy-polls")
         _check("poll_sleep_us", self.poll_sleep_us, 0.0, 1e5, "0 spins; e.g. 20")
         _check("drain_budget_us", self.drain_budget_us, 1.0, 1e6, "pass e.g. 200")
-        _check("channel_capacity", self.channel_capacity, 1, 1 << 24, "pass e.g. 16384",
-               integer=True)
+        _check("channel_capacity", self.channel_capacity, 1, 1 << 24, "pass e.g. 16384", integer=True)
         _check("warmup_solves", self.warmup_solves, 0, 1_000_000, "pass e.g. 200", integer=True)
         try:
             validate_prefix(self.prefix)

@@ -78,13 +78,17 @@ class PhaseKeeper:
         the fewest collisions, the one that leaves the most room after the tick wins.
         """
         bins = self.arrivals
+
         def guard(start: int) -> int:  # arrivals in bins start .. start+GUARD_BINS-1 (circular)
             return sum(bins[(start + i) % BINS] for i in range(GUARD_BINS))
+
         def after(start: int) -> int:  # arrivals in the GUARD_BINS bins after the new tick
             return sum(bins[(start - 1 - i) % BINS] for i in range(GUARD_BINS))
+
         def centred(start: int) -> float:  # arrival-weighted distance from the middle of the gap
             middle = (BINS - 1) / 2  # as far from the tick before as from the tick after
             return sum(n * abs((b - start) % BINS - middle) for b, n in enumerate(bins) if n)
+
         now = guard(0)
         best = min(range(BINS), key=lambda k: (guard(k), after(k), centred(k)))
         if 2 * guard(best) >= now:  # not clearly quieter: moving would only shuffle

@@ -42,21 +42,29 @@ class RealtimeReport:
         """One line for the start-up log."""
         parts = [f"cpus={','.join(map(str, self.cpus)) or '?'}"]
         if self.cpus_requested:
-            parts.append(f"(asked {','.join(map(str, self.cpus_requested))}"
-                         f"{': ' + self.affinity_error if self.affinity_error else ''})")
+            parts.append(
+                f"(asked {','.join(map(str, self.cpus_requested))}"
+                f"{': ' + self.affinity_error if self.affinity_error else ''})"
+            )
         if self.fifo_priority_requested:
-            parts.append(f"SCHED_FIFO {self.fifo_priority_requested} "
-                         f"{'granted' if self.fifo_granted else 'refused: ' + self.fifo_error}")
+            parts.append(
+                f"SCHED_FIFO {self.fifo_priority_requested} "
+                f"{'granted' if self.fifo_granted else 'refused: ' + self.fifo_error}"
+            )
         else:
             parts.append("SCHED_OTHER")
         return " ".join(parts)
 
     def as_dict(self) -> dict:
         """The report as plain JSON values."""
-        return {"cpus_requested": list(self.cpus_requested), "cpus": list(self.cpus),
-                "affinity_error": self.affinity_error,
-                "fifo_priority_requested": self.fifo_priority_requested,
-                "fifo_granted": self.fifo_granted, "fifo_error": self.fifo_error}
+        return {
+            "cpus_requested": list(self.cpus_requested),
+            "cpus": list(self.cpus),
+            "affinity_error": self.affinity_error,
+            "fifo_priority_requested": self.fifo_priority_requested,
+            "fifo_granted": self.fifo_granted,
+            "fifo_error": self.fifo_error,
+        }
 
 
 def _affinity() -> tuple[int, ...]:
@@ -92,5 +100,4 @@ def apply_realtime(cpus: tuple[int, ...] = (), fifo_priority: int = 0) -> Realti
             granted = os.sched_getscheduler(0) == os.SCHED_FIFO
         except (AttributeError, OSError, ValueError) as exc:
             fifo_error = f"{type(exc).__name__}: {exc}"
-    return RealtimeReport(tuple(cpus), _affinity(), affinity_error, fifo_priority, granted,
-                          fifo_error)
+    return RealtimeReport(tuple(cpus), _affinity(), affinity_error, fifo_priority, granted, fifo_error)

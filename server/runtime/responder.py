@@ -24,19 +24,18 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import replace
 
-from pdqik.proto.codec import DecodedTarget, decode_target, error_reply_for, encode_target
+from pdqik.common.statistics import Percentiles
+from pdqik.proto.codec import DecodedTarget, decode_target, encode_target, error_reply_for
 from pdqik.proto.errors import InternalServerError, InvalidTargetError, ProtocolError
 from pdqik.proto.pose import Pose
 from pdqik.proto.status import WireStatus
-from pdqik.common.statistics import Percentiles
-
-from pdqik.server.runtime.gc_monitor import GcMonitor
 from pdqik.server.core.robot import RobotModel
-from pdqik.server.runtime.outcome import SOLVE_TO_WIRE, solve_message
 from pdqik.server.core.solver import IkSolver, SolverOptions, SolveStatus
 from pdqik.server.runtime.answer import Answer, MissCause
-from pdqik.server.runtime.telemetry import Counters, LatencyWindow
 from pdqik.server.runtime.compiled_wire import WireCodec
+from pdqik.server.runtime.gc_monitor import GcMonitor
+from pdqik.server.runtime.outcome import SOLVE_TO_WIRE, solve_message
+from pdqik.server.runtime.telemetry import Counters, LatencyWindow
 
 _CODE_TO_WIRE = tuple(SOLVE_TO_WIRE.get(s, WireStatus.INTERNAL_ERROR) for s in SolveStatus)
 _FIRST_INVALID = SolveStatus.INVALID_NUMBER
@@ -55,12 +54,12 @@ FAR_MAX_ITERATIONS = 20
 def _far_options(options: SolverOptions) -> SolverOptions:
     """The stream's solver options with the iteration cap of far targets and no fallbacks."""
     # a retry through sub-targets (continuation) cannot reach it either
-    return replace(options, max_iterations=min(options.max_iterations, FAR_MAX_ITERATIONS),
-                   continuation_steps=0)
+    return replace(
+        options, max_iterations=min(options.max_iterations, FAR_MAX_ITERATIONS), continuation_steps=0
+    )
 
 
-def miss_cause(gc_ran: bool, wait_ns: int, solve_ns: int, cpu_ns: int,
-               deadline_ns: int) -> MissCause:
+def miss_cause(gc_ran: bool, wait_ns: int, solve_ns: int, cpu_ns: int, deadline_ns: int) -> MissCause:
     """Why a late answer was late (see the module docstring).
 
     Args:
@@ -99,9 +98,17 @@ class Responder:
     them through ``counters()``, ``window()``, ``stats()``; the loop's tick calls ``rotate``.
     """
 
-    def __init__(self, robot: RobotModel, solver: IkSolver, *, deadline_ns: int,
-                 publish_solution: Publish, publish_error: Publish,
-                 gc_monitor: GcMonitor, window_s: float = 10.0) -> None:
+    def __init__(
+        self,
+        robot: RobotModel,
+        solver: IkSolver,
+        *,
+        deadline_ns: int,
+        publish_solution: Publish,
+        publish_error: Publish,
+        gc_monitor: GcMonitor,
+        window_s: float = 10.0,
+    ) -> None:
         self.robot = robot
         self.solver = solver
         self.deadline_ns = deadline_ns
@@ -160,8 +167,10 @@ class Responder:
             "counters": {name: getattr(c, name) for name in c.__slots__ if name != "last_target_ns"},
             "receive_to_publish_us": self._receive_to_publish.total().as_dict(),
             "solve_time_us": self._solve_time.total().as_dict(),
-            "histograms": {"receive_to_publish": self._receive_to_publish.total_histogram(),
-                           "solve_time": self._solve_time.total_histogram()},
+            "histograms": {
+                "receive_to_publish": self._receive_to_publish.total_histogram(),
+                "solve_time": self._solve_time.total_histogram(),
+            },
         }
 
     # -- the streaming path ------------------------------------------------------------------
@@ -259,8 +268,9 @@ class Responder:
         return answer if self.on_answer is None else answer._replace(receive_to_publish_ns=r2p_ns)
 
     # -- shared by streaming and one-shot solves ---------------------------------------------
-    def solve(self, solver: IkSolver, target: DecodedTarget, receive_ns: int,
-              skipped: Sequence[int] = ()) -> Answer | None:
+    def solve(
+        self, solver: IkSolver, target: DecodedTarget, receive_ns: int, skipped: Sequence[int] = ()
+    ) -> Answer | None:
         """Solves ``target`` with ``solver`` and serializes its Solution (nothing is published).
 
         Returns None after publishing an ErrorReply when the solver itself rejects the target
@@ -273,10 +283,14 @@ class Responder:
         code = self._solve_far(solver, target.pose) if far else solver.solve_raw(target.pose)
         c1, t1 = _cpu(), _mono()
         if code >= _FIRST_INVALID:
-            self._reject(InvalidTargetError(
-                f"Target sequence {target.sequence}: the solver rejected the pose "
-                f"{target.pose.as_tuple()} (code {code}); send finite numbers and a unit "
-                f"quaternion", sequence=target.sequence))
+            self._reject(
+                InvalidTargetError(
+                    f"Target sequence {target.sequence}: the solver rejected the pose "
+                    f"{target.pose.as_tuple()} (code {code}); send finite numbers and a unit "
+                    f"quaternion",
+                    sequence=target.sequence,
+                )
+            )
             return None
         used = self._far if far else solver
         solve_ns = t1 - t0
@@ -290,12 +304,23 @@ class Responder:
         if late_ns > 0:
             cause = self._cause(receive_ns, t0, solve_ns, c1 - c0)
             status = WireStatus.DEADLINE_MISSED
-            detail = (f"answered {late_ns / 1000:.1f} us after its {self._deadline_us:.0f} us "
-                      f"deadline (cause: {cause.name.lower()})")
+            detail = (
+                f"answered {late_ns / 1000:.1f} us after its {self._deadline_us:.0f} us "
+                f"deadline (cause: {cause.name.lower()})"
+            )
             message = f"{detail}; {message}" if message else detail
         data = self._codec.encode_solution(
-            used.raw_output(), target, receive_ns, stamp, status, solve_status, solve_ns / 1000.0,
-            self._deadline_us, skipped, message)
+            used.raw_output(),
+            target,
+            receive_ns=receive_ns,
+            send_ns=stamp,
+            status=status,
+            solve_status=solve_status,
+            solve_time_us=solve_ns / 1000.0,
+            deadline_us=self._deadline_us,
+            superseded=skipped,
+            message=message,
+        )
         return Answer(target, data, status, solve_status, cause, code, used, solve_ns, stamp)
 
     def _solve_far(self, solver: IkSolver, pose: Pose) -> int:
@@ -315,8 +340,9 @@ class Responder:
         return code
 
     def _cause(self, receive_ns: int, solve_start_ns: int, solve_ns: int, cpu_ns: int) -> MissCause:
-        return miss_cause(self._gc.ran_since(receive_ns), solve_start_ns - receive_ns, solve_ns,
-                          cpu_ns, self.deadline_ns)
+        return miss_cause(
+            self._gc.ran_since(receive_ns), solve_start_ns - receive_ns, solve_ns, cpu_ns, self.deadline_ns
+        )
 
     # -- warm-up -----------------------------------------------------------------------------
     def warm_up(self, solves: int) -> None:
@@ -330,8 +356,7 @@ class Responder:
             length = self._reach_mm
             for i in range(solves):
                 angle = 2.0 * math.pi * i / max(solves, 1)
-                pose = Pose((0.12 * length * math.cos(angle), 0.12 * length * math.sin(angle),
-                             0.9 * length))
+                pose = Pose((0.12 * length * math.cos(angle), 0.12 * length * math.sin(angle), 0.9 * length))
                 data = encode_target(self.robot.robot_id, i, pose, 0)
                 self.answer(((data, _mono()),))
             far = encode_target(self.robot.robot_id, solves, Pose((0.0, 0.0, -2.0 * length)), 0)

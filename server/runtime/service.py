@@ -9,11 +9,13 @@ ticks.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import time
 
 import zenoh
 
+from pdqik.common.statistics import EMPTY, Percentiles
 from pdqik.proto.codec import (
     decode_target,
     encode_robot_info,
@@ -24,13 +26,11 @@ from pdqik.proto.errors import DecodeError, InvalidTargetError, ProtocolError
 from pdqik.proto.keys import RobotKeys
 from pdqik.proto.status import WireStatus
 from pdqik.proto.values import SectionInfoValues
-from pdqik.common.statistics import EMPTY, Percentiles
-
-from pdqik.server.runtime.gc_monitor import GcMonitor
-from pdqik.server.runtime.responder import Responder
 from pdqik.server.core.robot import RobotModel
-from pdqik.server.runtime.options import ServerOptions
 from pdqik.server.core.solver import IkSolver, SolverOptions
+from pdqik.server.runtime.gc_monitor import GcMonitor
+from pdqik.server.runtime.options import ServerOptions
+from pdqik.server.runtime.responder import Responder
 from pdqik.server.runtime.telemetry import LatencyWindow, LogLineInputs, format_log_line
 
 _log = logging.getLogger("pdqik.server")
@@ -41,12 +41,12 @@ _QUERY_CAPACITY = 256
 def robot_info_bytes(robot: RobotModel, prefix: str) -> bytes:
     """The serialized RobotInfo of ``robot`` (the reply of its info queryable)."""
     sections = [
-        SectionInfoValues(s.length_mm, s.max_bending_rad, s.tendons.count, s.tendons.radius_mm,
-                          s.tendons.offset_rad)
+        SectionInfoValues(
+            s.length_mm, s.max_bending_rad, s.tendons.count, s.tendons.radius_mm, s.tendons.offset_rad
+        )
         for s in robot.sections
     ]
-    return encode_robot_info(robot_id=robot.robot_id, name=robot.name, sections=sections,
-                             key_prefix=prefix)
+    return encode_robot_info(robot_id=robot.robot_id, name=robot.name, sections=sections, key_prefix=prefix)
 
 
 SOLVE_SHARE_OF_DEADLINE = 0.5  # a streamed solve may spend at most this share of its budget
@@ -68,7 +68,9 @@ def evaluation_budget(solver: IkSolver, deadline_ns: int, samples: int = 500) ->
     return max(MIN_EVAL_BUDGET, int(SOLVE_SHARE_OF_DEADLINE * deadline_ns / per_eval_ns))
 
 
-def robot_state(now_ns: int, last_target_ns: int, last_sequence: int, stale_ns: int) -> tuple[WireStatus, str]:
+def robot_state(
+    now_ns: int, last_target_ns: int, last_sequence: int, stale_ns: int
+) -> tuple[WireStatus, str]:
     """A robot's state now: (OK, "") while its targets are fresh, else (STALE, why).
 
     Args:
@@ -83,7 +85,8 @@ def robot_state(now_ns: int, last_target_ns: int, last_sequence: int, stale_ns: 
     if idle_ns > stale_ns:
         return WireStatus.STALE, (
             f"no target for {idle_ns / 1e6:.0f} ms (stale after {stale_ns / 1e6:g} ms); "
-            f"holding the configuration of sequence {last_sequence}")
+            f"holding the configuration of sequence {last_sequence}"
+        )
     return WireStatus.OK, ""
 
 
@@ -99,8 +102,16 @@ class RobotService:
         start_ns: time.monotonic_ns() the server started.
     """
 
-    def __init__(self, session: zenoh.Session, robot: RobotModel, options: ServerOptions,
-                 gc_monitor: GcMonitor, *, index: int = 0, start_ns: int | None = None) -> None:
+    def __init__(
+        self,
+        session: zenoh.Session,
+        robot: RobotModel,
+        options: ServerOptions,
+        gc_monitor: GcMonitor,
+        *,
+        index: int = 0,
+        start_ns: int | None = None,
+    ) -> None:
         self.robot = robot
         self.options = options
         self.keys = RobotKeys.for_robot(robot.robot_id, options.prefix)
@@ -120,16 +131,22 @@ class RobotService:
         self._pub_error = session.declare_publisher(keys.error)
         self._pub_status = session.declare_publisher(keys.status)
         self.responder = Responder(
-            robot, self.solver, deadline_ns=options.deadline_ns,
-            publish_solution=self._pub_solution.put, publish_error=self._pub_error.put,
-            gc_monitor=gc_monitor, window_s=options.window_s)
+            robot,
+            self.solver,
+            deadline_ns=options.deadline_ns,
+            publish_solution=self._pub_solution.put,
+            publish_error=self._pub_error.put,
+            gc_monitor=gc_monitor,
+            window_s=options.window_s,
+        )
         self._targets = session.declare_subscriber(
-            keys.target, zenoh.handlers.FifoChannel(options.channel_capacity))
+            keys.target, zenoh.handlers.FifoChannel(options.channel_capacity)
+        )
         self._try_target = self._targets.try_recv
-        self._info_queries = session.declare_queryable(
-            keys.info, zenoh.handlers.FifoChannel(_QUERY_CAPACITY))
+        self._info_queries = session.declare_queryable(keys.info, zenoh.handlers.FifoChannel(_QUERY_CAPACITY))
         self._solve_queries = session.declare_queryable(
-            keys.solve, zenoh.handlers.FifoChannel(_QUERY_CAPACITY))
+            keys.solve, zenoh.handlers.FifoChannel(_QUERY_CAPACITY)
+        )
         self._token: zenoh.LivelinessToken | None = None
         # Robot i reports i ticks after robot 0, so that no tick encodes every status at once.
         self._next_status_ns = self._start_ns + options.status_period_ns + index * options.period_ns
@@ -184,13 +201,14 @@ class RobotService:
         """Cycle-boundary recovery after ``exc`` escaped poll or tick: count, log, reset."""
         self.internal_errors += 1
         if self.internal_errors <= 10 or self.internal_errors % 1000 == 0:
-            _log.exception("pdq[%s] internal error #%d: %s", self.robot.robot_id,
-                           self.internal_errors, exc)
-        try:
-            self.responder.abandon(f"internal server error: {type(exc).__name__}: {exc}; "
-                                   f"the target was dropped, send the next one")
-        except Exception:  # the transport itself failed: the reply cannot go out either;
-            pass  # abandon() cleared the pending target before replying, the state is clean
+            _log.exception("pdq[%s] internal error #%d: %s", self.robot.robot_id, self.internal_errors, exc)
+        # the transport itself may fail: the reply cannot go out either; abandon() cleared the
+        # pending target before replying, so the state is clean
+        with contextlib.suppress(Exception):
+            self.responder.abandon(
+                f"internal server error: {type(exc).__name__}: {exc}; "
+                f"the target was dropped, send the next one"
+            )
 
     # -- tick work ---------------------------------------------------------------------------
     def on_tick(self, now_ns: int, tick_lateness: LatencyWindow, ticks_skipped: int) -> None:
@@ -205,8 +223,7 @@ class RobotService:
         if state != self._last_state:
             self._last_state = state
             message = self.state(now_ns)[1]
-            _log.info("pdq[%s] %s%s", self.robot.robot_id, state.name,
-                      f": {message}" if message else "")
+            _log.info("pdq[%s] %s%s", self.robot.robot_id, state.name, f": {message}" if message else "")
         if now_ns >= self._next_status_ns:
             self._next_status_ns += self.options.status_period_ns
             if self._next_status_ns <= now_ns:  # fell behind: keep the phase, skip the backlog
@@ -225,8 +242,11 @@ class RobotService:
 
     def stats(self) -> dict:
         """Whole-run figures of this robot: the responder's, internal errors and the deadline."""
-        return {**self.responder.stats(), "internal_errors": self.internal_errors,
-                "deadline_us": self.options.deadline_ns / 1000.0}
+        return {
+            **self.responder.stats(),
+            "internal_errors": self.internal_errors,
+            "deadline_us": self.options.deadline_ns / 1000.0,
+        }
 
     def status_bytes(self, now_ns: int, tick: Percentiles, ticks_skipped: int) -> bytes:
         """The serialized ServerStatus of this robot now."""
@@ -236,22 +256,44 @@ class RobotService:
         self.last_window = (r2p, solve)
         span_s = min(self.options.window_s, max(1e-9, (now_ns - self._start_ns) / 1e9))
         return encode_server_status(
-            robot_id=self.robot.robot_id, server_time_ns=now_ns,
-            uptime_s=(now_ns - self._start_ns) / 1e9, state=state, received=c.received,
-            answered=c.answered, superseded=c.superseded, rejected=c.rejected, missed=c.missed,
-            receive_to_publish=r2p, solve_time=solve, tick_lateness=tick,
-            rate_hz=r2p.count / span_s, last_sequence=c.last_sequence, message=message,
-            missed_gc=c.missed_gc, missed_solver=c.missed_solver,
-            missed_scheduling=c.missed_scheduling, queries=c.queries,
-            ticks_skipped=ticks_skipped, deadline_us=self.options.deadline_ns / 1000.0,
-            stale_after_ms=self.options.stale_ms)
+            robot_id=self.robot.robot_id,
+            server_time_ns=now_ns,
+            uptime_s=(now_ns - self._start_ns) / 1e9,
+            state=state,
+            received=c.received,
+            answered=c.answered,
+            superseded=c.superseded,
+            rejected=c.rejected,
+            missed=c.missed,
+            receive_to_publish=r2p,
+            solve_time=solve,
+            tick_lateness=tick,
+            rate_hz=r2p.count / span_s,
+            last_sequence=c.last_sequence,
+            message=message,
+            missed_gc=c.missed_gc,
+            missed_solver=c.missed_solver,
+            missed_scheduling=c.missed_scheduling,
+            queries=c.queries,
+            ticks_skipped=ticks_skipped,
+            deadline_us=self.options.deadline_ns / 1000.0,
+            stale_after_ms=self.options.stale_ms,
+        )
 
     def log_line(self, now_ns: int, tick: Percentiles) -> str:
         """The compact log line (uses the percentiles of the last status report)."""
         r2p, solve = self.last_window
-        return format_log_line(LogLineInputs(
-            self.robot.robot_id, (now_ns - self._start_ns) / 1e9, self.state(now_ns)[0].name,
-            self.responder.counters(), r2p, solve, tick))
+        return format_log_line(
+            LogLineInputs(
+                self.robot.robot_id,
+                (now_ns - self._start_ns) / 1e9,
+                self.state(now_ns)[0].name,
+                self.responder.counters(),
+                r2p,
+                solve,
+                tick,
+            )
+        )
 
     # -- queries -----------------------------------------------------------------------------
     def serve_queries(self) -> int:
@@ -281,8 +323,9 @@ class RobotService:
         payload = query.payload
         try:
             if payload is None:
-                raise DecodeError("solve query without a payload; send a serialized Target as "
-                                  "the query payload")
+                raise DecodeError(
+                    "solve query without a payload; send a serialized Target as the query payload"
+                )
             target = decode_target(payload.to_bytes(), expected_robot_id=self.robot.robot_id)
         except ProtocolError as err:
             query.reply_err(error_reply_for(self.robot.robot_id, err))
@@ -291,8 +334,15 @@ class RobotService:
         solver.reset(self.solver.configuration)
         answer = self.responder.solve(solver, target, receive_ns)
         if answer is None:  # the solver refused the pose; the ErrorReply went to the error key
-            query.reply_err(error_reply_for(self.robot.robot_id, InvalidTargetError(
-                f"Target sequence {target.sequence} was refused by the solver; see the "
-                f"ErrorReply on {self.keys.error}", sequence=target.sequence)))
+            query.reply_err(
+                error_reply_for(
+                    self.robot.robot_id,
+                    InvalidTargetError(
+                        f"Target sequence {target.sequence} was refused by the solver; see the "
+                        f"ErrorReply on {self.keys.error}",
+                        sequence=target.sequence,
+                    ),
+                )
+            )
             return
         query.reply(self.keys.solve, answer.payload)

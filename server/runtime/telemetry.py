@@ -30,14 +30,29 @@ class LatencyWindow:
         start_ns: time.monotonic_ns() at the start; None = the first rotate.
     """
 
-    __slots__ = ("_slot_ns", "_slots", "_rows", "_window", "_retired", "_slot_max",
-                 "_retired_max", "_cur", "_cur_row", "_next_rotate_ns")
+    __slots__ = (
+        "_cur",
+        "_cur_row",
+        "_next_rotate_ns",
+        "_retired",
+        "_retired_max",
+        "_rows",
+        "_slot_max",
+        "_slot_ns",
+        "_slots",
+        "_window",
+    )
 
     def __init__(self, window_s: float = 10.0, slots: int = 10, start_ns: int | None = None) -> None:
-        if isinstance(window_s, bool) or not isinstance(window_s, (int, float)) \
-                or not 0.0 < window_s <= 3600.0:
-            raise TelemetryError(f"window_s = {window_s!r} is outside (0, 3600] s; "
-                                 f"pass the percentile window in seconds, e.g. 10")
+        if (
+            isinstance(window_s, bool)
+            or not isinstance(window_s, (int, float))
+            or not 0.0 < window_s <= 3600.0
+        ):
+            raise TelemetryError(
+                f"window_s = {window_s!r} is outside (0, 3600] s; "
+                f"pass the percentile window in seconds, e.g. 10"
+            )
         if isinstance(slots, bool) or not isinstance(slots, int) or not 2 <= slots <= 1000:
             raise TelemetryError(f"slots = {slots!r} is outside 2..1000; e.g. 10")
         self._slot_ns = max(1, round(window_s * 1e9 / slots))
@@ -56,8 +71,7 @@ class LatencyWindow:
         i = bucket_index(value_ns)
         self._cur_row[i] += 1
         self._window[i] += 1
-        if value_ns > self._slot_max[self._cur]:
-            self._slot_max[self._cur] = value_ns
+        self._slot_max[self._cur] = max(self._slot_max[self._cur], value_ns)
 
     def rotate(self, now_ns: int) -> None:
         """Retires the sub-windows whose time is over (call at least once per slot)."""
@@ -172,8 +186,10 @@ def format_log_line(v: LogLineInputs) -> str:
     """One line, e.g. ``pdq[paper3] 12.0s OK rx=.. ans=.. sup=.. rej=.. miss=..(gc/solver/sched)
     r2p=p50/p99/p999/max us solve=.. tick=..``."""
     c = v.counters
-    return (f"pdq[{v.robot_id}] {v.uptime_s:.1f}s {v.state_name} rx={c.received} "
-            f"ans={c.answered} sup={c.superseded} rej={c.rejected} q={c.queries} "
-            f"miss={c.missed}({c.missed_gc}/{c.missed_solver}/{c.missed_scheduling}) "
-            f"us p50/p99/p999/max: r2p={_pct(v.receive_to_publish)} "
-            f"solve={_pct(v.solve_time)} tick={_pct(v.tick_lateness)}")
+    return (
+        f"pdq[{v.robot_id}] {v.uptime_s:.1f}s {v.state_name} rx={c.received} "
+        f"ans={c.answered} sup={c.superseded} rej={c.rejected} q={c.queries} "
+        f"miss={c.missed}({c.missed_gc}/{c.missed_solver}/{c.missed_scheduling}) "
+        f"us p50/p99/p999/max: r2p={_pct(v.receive_to_publish)} "
+        f"solve={_pct(v.solve_time)} tick={_pct(v.tick_lateness)}"
+    )

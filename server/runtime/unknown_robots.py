@@ -48,9 +48,11 @@ class UnknownRobotWatcher:
         self._served_text = ", ".join(sorted(served))
         self._elsewhere: set[str] = set()
         self._targets = session.declare_subscriber(
-            target_wildcard(prefix), zenoh.handlers.RingChannel(RING_CAPACITY))
+            target_wildcard(prefix), zenoh.handlers.RingChannel(RING_CAPACITY)
+        )
         self._alive = session.liveliness().declare_subscriber(
-            alive_wildcard(prefix), zenoh.handlers.RingChannel(RING_CAPACITY), history=True)
+            alive_wildcard(prefix), zenoh.handlers.RingChannel(RING_CAPACITY), history=True
+        )
         self.answered = 0
         self.unanswered = 0
 
@@ -96,13 +98,18 @@ class UnknownRobotWatcher:
         return replies
 
     def _reply(self, robot_id: str, data: bytes) -> None:
-        message = (f"no server serves robot {robot_id!r} (this server serves "
-                   f"{self._served_text}); publish on {self._prefix}/<robot id>/target with a "
-                   f"served id, or start a server for {robot_id!r}")
+        message = (
+            f"no server serves robot {robot_id!r} (this server serves "
+            f"{self._served_text}); publish on {self._prefix}/<robot id>/target with a "
+            f"served id, or start a server for {robot_id!r}"
+        )
         reply = encode_error_reply(robot_id, WireStatus.UNKNOWN_ROBOT, message, peek_sequence(data))
         self._session.put(RobotKeys.for_robot(robot_id, self._prefix).error, reply)
 
     def stats(self) -> dict:
         """Counters for --stats-json."""
-        return {"answered": self.answered, "unanswered": self.unanswered,
-                "served_elsewhere": sorted(self._elsewhere)}
+        return {
+            "answered": self.answered,
+            "unanswered": self.unanswered,
+            "served_elsewhere": sorted(self._elsewhere),
+        }

@@ -31,7 +31,7 @@ class ViewerRelay:
         loop: The server loop; its tick count stamps each frame.
     """
 
-    __slots__ = ("_record", "_index", "_loop")
+    __slots__ = ("_index", "_loop", "_record")
 
     def __init__(self, viewer: Viewer, robot_index: int, loop: ServerLoop) -> None:
         self._record = viewer.record
@@ -41,11 +41,23 @@ class ViewerRelay:
     def __call__(self, answer: Answer) -> bool:
         """Queues the frame of one answer; False when the viewer skipped or dropped it."""
         result = answer.result()
-        return self._record(self._index, Frame(
-            self._loop.tick, answer.send_ns, int(answer.status), answer.missed, answer.solve_ns / 1000.0,
-            answer.receive_to_publish_ns / 1000.0, result.position_error_mm, result.orientation_error_rad,
-            result.configuration(), answer.target.pose.as_tuple(),
-            (*result.tip_position_mm, *result.tip_orientation_wxyz), None))
+        return self._record(
+            self._index,
+            Frame(
+                self._loop.tick,
+                answer.send_ns,
+                int(answer.status),
+                answer.missed,
+                answer.solve_ns / 1000.0,
+                answer.receive_to_publish_ns / 1000.0,
+                result.position_error_mm,
+                result.orientation_error_rad,
+                result.configuration(),
+                answer.target.pose.as_tuple(),
+                (*result.tip_position_mm, *result.tip_orientation_wxyz),
+                None,
+            ),
+        )
 
 
 def attach_viewer(viewer: Viewer, services: Sequence[RobotService], loop: ServerLoop) -> int:
@@ -65,8 +77,10 @@ def attach_viewer(viewer: Viewer, services: Sequence[RobotService], loop: Server
     served = [s.robot.robot_id for s in services]
     shown = [r.robot_id for r in viewer.robots]
     if served != shown:
-        raise ViewerError(f"the viewer was started for robots {shown}, the loop serves {served}; "
-                          "start the Viewer with the served robots, in the same order")
+        raise ViewerError(
+            f"the viewer was started for robots {shown}, the loop serves {served}; "
+            "start the Viewer with the served robots, in the same order"
+        )
     for index, service in enumerate(services):
         service.responder.on_answer = ViewerRelay(viewer, index, loop)
     return len(services)

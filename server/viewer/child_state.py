@@ -35,10 +35,9 @@ def close_on_exec_all() -> None:
     """Marks every descriptor above stderr non-inheritable (children get only 0, 1 and 2)."""
     for fd in _open_descriptors():
         if fd > 2:
-            try:
+            # closed meanwhile (the listing's own descriptor) or not a descriptor
+            with contextlib.suppress(OSError):
                 os.set_inheritable(fd, False)
-            except OSError:
-                pass  # closed meanwhile (the listing's own descriptor) or not a descriptor
 
 
 @contextlib.contextmanager
@@ -57,8 +56,7 @@ def started_child_state(log_path: Path | None = None) -> Iterator[None]:
     saved_fds: tuple[int, int] | None = None
     try:
         if log_path is not None:
-            log = os.open(log_path, os.O_WRONLY | os.O_CREAT | os.O_APPEND | os.O_NOFOLLOW,
-                          0o600)
+            log = os.open(log_path, os.O_WRONLY | os.O_CREAT | os.O_APPEND | os.O_NOFOLLOW, 0o600)
             try:
                 saved_fds = (os.dup(1), os.dup(2))
                 os.dup2(log, 1)

@@ -19,6 +19,7 @@ robot), no numpy call: see ``python -m pdqik.bench.viewer`` for the figures.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import struct
 from collections.abc import Sequence
@@ -89,10 +90,15 @@ def frame_dtype(max_sections: int, max_cables: int) -> np.dtype:
     rad), ``target_pose`` and ``achieved_pose`` (x, y, z mm, qw, qx, qy, qz) and
     ``cables_mm`` (max_cables, mm; NaN when the loop did not pass them).
     """
-    fields = [("stamp", "<i8")] + [(f, "<i8") for f in _INT_FIELDS]
+    fields: list[tuple[str, str] | tuple[str, str, tuple[int, ...]]] = [("stamp", "<i8")]
+    fields += [(f, "<i8") for f in _INT_FIELDS]
     fields += [(f, "<f8") for f in _FLOAT_FIELDS]
-    fields += [("config", "<f8", (max_sections, 2)), ("target_pose", "<f8", (POSE_VALUES,)),
-               ("achieved_pose", "<f8", (POSE_VALUES,)), ("cables_mm", "<f8", (max_cables,))]
+    fields += [
+        ("config", "<f8", (max_sections, 2)),
+        ("target_pose", "<f8", (POSE_VALUES,)),
+        ("achieved_pose", "<f8", (POSE_VALUES,)),
+        ("cables_mm", "<f8", (max_cables,)),
+    ]
     return np.dtype(fields)
 
 
@@ -111,12 +117,16 @@ class FrameLayout:
     max_cables: int
 
     def __post_init__(self) -> None:
-        for name, value, low, high in (("capacity", self.capacity, 2, MAX_CAPACITY),
-                                       ("max_sections", self.max_sections, 1, MAX_SECTIONS),
-                                       ("max_cables", self.max_cables, 0, MAX_CABLES)):
+        for name, value, low, high in (
+            ("capacity", self.capacity, 2, MAX_CAPACITY),
+            ("max_sections", self.max_sections, 1, MAX_SECTIONS),
+            ("max_cables", self.max_cables, 0, MAX_CABLES),
+        ):
             if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
-                raise ViewerError(f"frame ring {name} = {value!r}, allowed an integer in "
-                                  f"[{low}, {high}]; pass a value in that range")
+                raise ViewerError(
+                    f"frame ring {name} = {value!r}, allowed an integer in "
+                    f"[{low}, {high}]; pass a value in that range"
+                )
 
     @property
     def dtype(self) -> np.dtype:
@@ -142,10 +152,24 @@ def _check_shm_room(layout: FrameLayout, folder: str = "/dev/shm") -> None:
         return  # no /dev/shm to ask (another platform): let SharedMemory decide
     free = st.f_bavail * st.f_frsize
     if layout.segment_bytes > free:
-        raise ViewerError(f"a frame ring of {layout.capacity} frames needs "
-                          f"{layout.segment_bytes / 1e6:.1f} MB of shared memory but {folder} "
-                          f"has {free / 1e6:.1f} MB free; lower --rerun-ring-frames or enlarge "
-                          f"{folder} (docker: --shm-size)")
+        raise ViewerError(
+            f"a frame ring of {layout.capacity} frames needs "
+            f"{layout.segment_bytes / 1e6:.1f} MB of shared memory but {folder} "
+            f"has {free / 1e6:.1f} MB free; lower --rerun-ring-frames or enlarge "
+            f"{folder} (docker: --shm-size)"
+        )
+
+
+def _open_buffer(shm: shared_memory.SharedMemory) -> memoryview:
+    """The segment's buffer.
+
+    Raises:
+        ViewerError: the segment was closed (its buffer is then None).
+    """
+    buf = shm.buf
+    if buf is None:
+        raise ViewerError(f"shared-memory segment {shm.name!r} is closed; pass an open segment")
+    return buf
 
 
 class FrameRing:
@@ -156,12 +180,15 @@ class FrameRing:
     """
 
     def __init__(self, shm: shared_memory.SharedMemory, layout: FrameLayout, owner: bool) -> None:
-        self._shm = shm
+        buf = _open_buffer(shm)
+        self._shm: shared_memory.SharedMemory | None = shm
         self.layout = layout
         self._owner = owner
-        self._buf = shm.buf
-        self._records = np.ndarray((layout.capacity,), layout.dtype, buffer=shm.buf,
-                                   offset=HEADER_BYTES)
+        # close deletes both: the segment cannot close while the record array exports its buffer
+        self._buf: memoryview = buf
+        self._records: np.ndarray = np.ndarray(
+            (layout.capacity,), layout.dtype, buffer=buf, offset=HEADER_BYTES
+        )
         self._head = _I64.unpack_from(self._buf, _OFF_HEAD)[0]
         self._dropped = _I64.unpack_from(self._buf, _OFF_DROPPED)[0]
         self._tail = _I64.unpack_from(self._buf, _OFF_TAIL)[0]
@@ -173,15 +200,26 @@ class FrameRing:
         try:
             shm = shared_memory.SharedMemory(create=True, size=layout.segment_bytes)
         except OSError as exc:
-            raise ViewerError(f"cannot create a {layout.segment_bytes}-byte shared-memory frame "
-                              f"ring: {exc}; lower the ring capacity ({layout.capacity} frames) "
-                              "or free /dev/shm") from exc
+            raise ViewerError(
+                f"cannot create a {layout.segment_bytes}-byte shared-memory frame "
+                f"ring: {exc}; lower the ring capacity ({layout.capacity} frames) "
+                "or free /dev/shm"
+            ) from exc
         # Touch every page now: the loop's first pass over the ring must not take page faults.
-        zeros = np.ndarray((layout.segment_bytes,), np.uint8, buffer=shm.buf)
+        buf = _open_buffer(shm)
+        zeros = np.ndarray((layout.segment_bytes,), np.uint8, buffer=buf)
         zeros.fill(0)
         del zeros
-        _HEADER.pack_into(shm.buf, 0, MAGIC, VERSION, layout.capacity, layout.max_sections,
-                          layout.max_cables, layout.dtype.itemsize)
+        _HEADER.pack_into(
+            buf,
+            0,
+            MAGIC,
+            VERSION,
+            layout.capacity,
+            layout.max_sections,
+            layout.max_cables,
+            layout.dtype.itemsize,
+        )
         return cls(shm, layout, owner=True)
 
     @classmethod
@@ -190,23 +228,35 @@ class FrameRing:
         try:
             shm = shared_memory.SharedMemory(name=name)
         except OSError as exc:
-            raise ViewerError(f"cannot attach to frame ring {name!r}: {exc}; pass the name of a "
-                              "ring created by FrameRing.create that is still open") from exc
-        magic, version, capacity, sections, cables, record = _HEADER.unpack_from(shm.buf, 0)
+            raise ViewerError(
+                f"cannot attach to frame ring {name!r}: {exc}; pass the name of a "
+                "ring created by FrameRing.create that is still open"
+            ) from exc
+        magic, version, capacity, sections, cables, record = _HEADER.unpack_from(_open_buffer(shm), 0)
         if magic != MAGIC or version != VERSION:
             shm.close()
-            raise ViewerError(f"shared-memory segment {name!r} is not a version-{VERSION} frame "
-                              f"ring (magic {magic:#x}, version {version}); pass a ring's name")
+            raise ViewerError(
+                f"shared-memory segment {name!r} is not a version-{VERSION} frame "
+                f"ring (magic {magic:#x}, version {version}); pass a ring's name"
+            )
         layout = FrameLayout(capacity, sections, cables)
         if record != layout.dtype.itemsize:
             shm.close()
-            raise ViewerError(f"frame ring {name!r} has {record}-byte records, this code expects "
-                              f"{layout.dtype.itemsize}; run both processes from one install")
+            raise ViewerError(
+                f"frame ring {name!r} has {record}-byte records, this code expects "
+                f"{layout.dtype.itemsize}; run both processes from one install"
+            )
         return cls(shm, layout, owner=False)
 
     @property
     def name(self) -> str:
-        """The segment's name, for ``attach`` in the other process."""
+        """The segment's name, for ``attach`` in the other process.
+
+        Raises:
+            ViewerError: the ring is closed.
+        """
+        if self._shm is None:
+            raise ViewerError("the frame ring is closed; its segment has no name any more")
         return self._shm.name
 
     # -- counters, readable from both sides ------------------------------------------------
@@ -256,12 +306,12 @@ class FrameRing:
         cap = self.layout.capacity
         start = tail % cap
         if start + n <= cap:
-            out = self._records[start:start + n].copy()
+            out = self._records[start : start + n].copy()
         else:
-            out = np.concatenate((self._records[start:], self._records[:start + n - cap]))
+            out = np.concatenate((self._records[start:], self._records[: start + n - cap]))
         unpublished = np.flatnonzero(out["stamp"] != np.arange(tail + 1, tail + n + 1))
         if unpublished.size:
-            out = out[:unpublished[0]]
+            out = out[: unpublished[0]]
         self._tail = tail + len(out)
         _I64.pack_into(self._buf, _OFF_TAIL, self._tail)
         return out
@@ -274,15 +324,12 @@ class FrameRing:
         """Detaches from the segment; the owner also unlinks it. Idempotent."""
         if self._shm is None:
             return
-        self._records = None
-        self._buf = None
+        del self._records, self._buf
         shm, self._shm = self._shm, None
         shm.close()
         if self._owner:
-            try:
+            with contextlib.suppress(FileNotFoundError):
                 shm.unlink()
-            except FileNotFoundError:
-                pass
 
     def __enter__(self) -> FrameRing:
         return self
@@ -294,25 +341,27 @@ class FrameRing:
 class FrameWriter:
     """Writes one robot's frames into a ring; never blocks, never waits, never raises when full."""
 
-    __slots__ = ("_ring", "_robot", "_struct", "_nan_cables", "_n_config", "_n_cables")
+    __slots__ = ("_n_cables", "_n_config", "_nan_cables", "_ring", "_robot", "_struct")
 
     def __init__(self, ring: FrameRing, robot_index: int, n_sections: int, n_cables: int) -> None:
         lay = ring.layout
-        if not 0 <= robot_index < 2 ** 31:
-            raise ViewerError(f"robot_index = {robot_index}, allowed 0..{2 ** 31 - 1}")
+        if not 0 <= robot_index < 2**31:
+            raise ViewerError(f"robot_index = {robot_index}, allowed 0..{2**31 - 1}")
         if not 1 <= n_sections <= lay.max_sections or not 0 <= n_cables <= lay.max_cables:
             raise ViewerError(
                 f"robot {robot_index} has {n_sections} sections and {n_cables} cables; this ring "
                 f"holds 1..{lay.max_sections} sections and 0..{lay.max_cables} cables: create "
-                "the ring with a layout for the largest robot")
+                "the ring with a layout for the largest robot"
+            )
         self._ring = ring
         self._robot = robot_index
         self._n_config, self._n_cables = 2 * n_sections, n_cables
         pad_config = 16 * (lay.max_sections - n_sections)
         pad_cables = 8 * (lay.max_cables - n_cables)
         # The stamp (first field) is written separately, after everything else.
-        self._struct = struct.Struct(f"<5q4d{2 * n_sections}d{pad_config}x{2 * POSE_VALUES}d"
-                                     f"{n_cables}d{pad_cables}x")
+        self._struct = struct.Struct(
+            f"<5q4d{2 * n_sections}d{pad_config}x{2 * POSE_VALUES}d{n_cables}d{pad_cables}x"
+        )
         self._nan_cables = (float("nan"),) * n_cables
 
     def write(self, frame: Frame) -> bool:
@@ -329,13 +378,38 @@ class FrameWriter:
             _I64.pack_into(buf, _OFF_DROPPED, ring._dropped)
             return False
         off = HEADER_BYTES + (head % ring.layout.capacity) * ring._records.itemsize
-        (tick, clock_ns, status, missed, solve_us, r2p_us, tip_err, ori_err, config, target_pose,
-         achieved_pose, cables_mm) = frame
+        (
+            tick,
+            clock_ns,
+            status,
+            missed,
+            solve_us,
+            r2p_us,
+            tip_err,
+            ori_err,
+            config,
+            target_pose,
+            achieved_pose,
+            cables_mm,
+        ) = frame
         try:
             self._struct.pack_into(
-                buf, off + 8, tick, clock_ns, self._robot, status, missed, solve_us, r2p_us, tip_err,
-                ori_err, *config, *target_pose, *achieved_pose,
-                *(self._nan_cables if cables_mm is None else cables_mm))
+                buf,
+                off + 8,
+                tick,
+                clock_ns,
+                self._robot,
+                status,
+                missed,
+                solve_us,
+                r2p_us,
+                tip_err,
+                ori_err,
+                *config,
+                *target_pose,
+                *achieved_pose,
+                *(self._nan_cables if cables_mm is None else cables_mm),
+            )
         except struct.error as exc:
             raise self._shape_error(config, target_pose, achieved_pose, cables_mm) from exc
         head += 1
@@ -345,10 +419,15 @@ class FrameWriter:
         return True
 
     def _shape_error(self, config, target_pose, achieved_pose, cables_mm) -> ViewerError:
-        got = (len(config), len(target_pose), len(achieved_pose),
-               self._n_cables if cables_mm is None else len(cables_mm))
+        got = (
+            len(config),
+            len(target_pose),
+            len(achieved_pose),
+            self._n_cables if cables_mm is None else len(cables_mm),
+        )
         want = (self._n_config, POSE_VALUES, POSE_VALUES, self._n_cables)
         return ViewerError(
             f"frame of robot {self._robot}: got (config, target_pose, achieved_pose, cables_mm) "
             f"lengths {got}, expected {want}, and numbers only; pass 2 values per section, "
-            "7-value poses (x, y, z mm, qw, qx, qy, qz) and one displacement per cable (mm)")
+            "7-value poses (x, y, z mm, qw, qx, qy, qz) and one displacement per cable (mm)"
+        )

@@ -25,7 +25,7 @@ def _sinc(x: np.ndarray) -> np.ndarray:
 def _rotations(theta: np.ndarray, phi: np.ndarray) -> np.ndarray:
     """Rz(phi) Ry(theta) Rz(-phi) for arrays of angles (rad); shape (..., 3, 3)."""
     cp, sp, ct, st = np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta)
-    r = np.empty(theta.shape + (3, 3))
+    r = np.empty((*theta.shape, 3, 3))
     r[..., 0, 0] = cp * cp * ct + sp * sp
     r[..., 0, 1] = r[..., 1, 0] = cp * sp * (ct - 1.0)
     r[..., 0, 2] = cp * st
@@ -70,8 +70,9 @@ def batch_geometry(lengths_mm: np.ndarray, config: np.ndarray, samples_per_secti
     frames, n = config.shape[0], lengths_mm.shape[0]
     theta, phi = config[:, :n, 0], config[:, :n, 1]
     frac = np.arange(samples_per_section + 1) / samples_per_section
-    local = _arc_points(theta[:, :, None] * frac, phi[:, :, None] + 0.0 * frac,
-                        lengths_mm[None, :, None] * frac)  # (F, n, P, 3)
+    local = _arc_points(
+        theta[:, :, None] * frac, phi[:, :, None] + 0.0 * frac, lengths_mm[None, :, None] * frac
+    )  # (F, n, P, 3)
     section_r = _rotations(theta, phi)  # (F, n, 3, 3)
     section_t = _arc_points(theta, phi, np.broadcast_to(lengths_mm, theta.shape))  # (F, n, 3)
     base_r = np.empty((frames, n, 3, 3))

@@ -60,12 +60,15 @@ class FrameLogger:
         dropped = self.ring.frames_dropped
         if dropped == self._dropped_seen:
             return
-        text = (f"frame ring full: {dropped - self._dropped_seen} frames dropped ({dropped} in all); "
-                "the logger fell behind the loop: send fewer frames (--rerun-every) or record to a "
-                "file (--rerun save)")
+        text = (
+            f"frame ring full: {dropped - self._dropped_seen} frames dropped ({dropped} in all); "
+            "the logger fell behind the loop: send fewer frames (--rerun-every) or record to a "
+            "file (--rerun save)"
+        )
         self._dropped_seen = dropped
-        self.rec.send_columns(VIEWER_EVENTS, indexes=time_columns(last),
-                              columns=rr.TextLog.columns(text=[text], level=["WARN"]))
+        self.rec.send_columns(
+            VIEWER_EVENTS, indexes=time_columns(last), columns=rr.TextLog.columns(text=[text], level=["WARN"])
+        )
 
     def run(self, stop, period_s: float) -> None:
         """Steps every ``period_s`` until ``stop`` is set or the parent process is gone."""
@@ -94,22 +97,24 @@ class FrameLogger:
 
     def counts(self) -> dict:
         """Frames sent per robot and in all, and what the ring counted."""
-        return {"frames_sent": sum(s.frames_sent for s in self.streams),
-                "frames_sent_per_robot": [s.frames_sent for s in self.streams],
-                "frames_dropped": self.ring.frames_dropped,
-                "unknown_robot_frames": self.unknown_robot_frames}
+        return {
+            "frames_sent": sum(s.frames_sent for s in self.streams),
+            "frames_sent_per_robot": [s.frames_sent for s in self.streams],
+            "frames_dropped": self.ring.frames_dropped,
+            "unknown_robot_frames": self.unknown_robot_frames,
+        }
 
 
 def run_logger(spec: LoggerSpec, conn: Connection, stop) -> None:
     """The logger process's entry point (multiprocessing target)."""
     try:
         ring = FrameRing.attach(spec.ring_name)
-    except Exception as exc:  # noqa: BLE001 - every failure is reported to the parent
+    except Exception as exc:
         conn.send(("error", f"{type(exc).__name__}: {exc}"))
         return
     try:
         logger = FrameLogger(spec, ring)
-    except Exception as exc:  # noqa: BLE001
+    except Exception as exc:
         conn.send(("error", f"{type(exc).__name__}: {exc}"))
         ring.close()
         return
@@ -117,12 +122,12 @@ def run_logger(spec: LoggerSpec, conn: Connection, stop) -> None:
     error = None
     try:
         logger.run(stop, 1.0 / spec.options.batch_rate_hz)
-    except Exception as exc:  # noqa: BLE001
+    except Exception as exc:
         error = f"{type(exc).__name__}: {exc}"
     finally:
         try:
             logger.close()
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:
             error = error or f"{type(exc).__name__} while closing: {exc}"
         counts = logger.counts()
         ring.close()

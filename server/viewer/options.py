@@ -96,22 +96,31 @@ class ViewerOptions:
         if self.mode not in MODES:
             raise ViewerError(f"viewer mode {self.mode!r} is not one of {', '.join(MODES)}")
         if self.logger_priority not in LOGGER_PRIORITIES:
-            raise ViewerError(f"viewer logger priority {self.logger_priority!r} is not one of "
-                              f"{', '.join(LOGGER_PRIORITIES)}")
+            raise ViewerError(
+                f"viewer logger priority {self.logger_priority!r} is not one of "
+                f"{', '.join(LOGGER_PRIORITIES)}"
+            )
         if self.mode == "save" and (self.path is None or Path(self.path).suffix != ".rrd"):
-            raise ViewerError(f"viewer mode save needs a file ending in .rrd, got {self.path!r}; "
-                              "pass e.g. --rerun save out/run.rrd")
+            raise ViewerError(
+                f"viewer mode save needs a file ending in .rrd, got {self.path!r}; "
+                "pass e.g. --rerun save out/run.rrd"
+            )
         if self.mode == "connect" and not _URL.match(self.url):
-            raise ViewerError(f"viewer URL {self.url!r} is not of the form "
-                              f"rerun+http://HOST:PORT/proxy (e.g. {DEFAULT_CONNECT_URL})")
+            raise ViewerError(
+                f"viewer URL {self.url!r} is not of the form "
+                f"rerun+http://HOST:PORT/proxy (e.g. {DEFAULT_CONNECT_URL})"
+            )
         if self.memory_limit is not None and not _MEMORY.match(self.memory_limit):
-            raise ViewerError(f"viewer memory limit {self.memory_limit!r} is not a size such as "
-                              "512MB, 2GiB or 50%")
+            raise ViewerError(
+                f"viewer memory limit {self.memory_limit!r} is not a size such as 512MB, 2GiB or 50%"
+            )
         try:
             ipaddress.ip_address(self.bind)
         except ValueError:
-            raise ViewerError(f"viewer bind address {self.bind!r} is not an IP address; pass "
-                              f"{LOOPBACK} (this host only) or 0.0.0.0 (every interface)") from None
+            raise ViewerError(
+                f"viewer bind address {self.bind!r} is not an IP address; pass "
+                f"{LOOPBACK} (this host only) or 0.0.0.0 (every interface)"
+            ) from None
         _check_int("every", self.every, 1, 1_000_000)
         _check_int("grpc_port", self.grpc_port, 1, 65535)
         _check_int("web_port", self.web_port, 1, 65535)
@@ -173,32 +182,74 @@ def add_rerun_arguments(parser: argparse.ArgumentParser) -> None:
     """Adds the viewer's flags (--rerun, --rerun-memory-limit, --rerun-every, ...) to ``parser``."""
     d = ViewerOptions()
     g = parser.add_argument_group("live viewer (Rerun)")
-    g.add_argument("--rerun", nargs="+", action=_RerunModeAction, default=("off", None),
-                   metavar="MODE", help="off | spawn | connect [URL] | serve | save FILE.rrd "
-                   "(default off)")
-    g.add_argument("--rerun-memory-limit", default=None, metavar="SIZE",
-                   help="buffer limit, e.g. 2GiB or 50%% (serve: gRPC server; spawn: viewer)")
-    g.add_argument("--rerun-every", type=int, default=d.every, metavar="N",
-                   help="send every Nth frame of each robot (default %(default)s: all)")
-    g.add_argument("--rerun-ring-frames", type=int, default=d.ring_frames, metavar="N",
-                   help="frames the shared-memory ring between the loop and the logger holds, "
-                   "all robots together (default %(default)s: 65 s of one robot at 1 kHz); a "
-                   "full ring drops frames and counts them, the loop never waits")
-    g.add_argument("--rerun-batch-hz", type=float, default=d.batch_hz, metavar="HZ",
-                   help=f"how often the logger sends what the ring holds, Hz (default "
-                   f"{SAVE_BATCH_HZ:g} for save, {LIVE_BATCH_HZ:g} for the live modes); fewer, "
-                   "larger batches cost the logger less CPU per frame")
-    g.add_argument("--rerun-bind", default=d.bind, metavar="IP",
-                   help="listen address for serve/spawn (default %(default)s: this host only; "
-                   "0.0.0.0 exposes the stream to the network)")
-    g.add_argument("--rerun-grpc-port", type=int, default=d.grpc_port, metavar="PORT",
-                   help="gRPC port for serve/spawn (default %(default)s)")
-    g.add_argument("--rerun-web-port", type=int, default=d.web_port, metavar="PORT",
-                   help="web viewer port for serve (default %(default)s)")
-    g.add_argument("--rerun-logger-priority", choices=LOGGER_PRIORITIES, default=d.logger_priority,
-                   help="CPU priority of the logger process: idle (SCHED_IDLE), low (nice 19) "
-                   "or normal (default %(default)s: the loop and its clients come first; on a "
-                   "fully loaded machine the logger may then drop frames, counted)")
+    g.add_argument(
+        "--rerun",
+        nargs="+",
+        action=_RerunModeAction,
+        default=("off", None),
+        metavar="MODE",
+        help="off | spawn | connect [URL] | serve | save FILE.rrd (default off)",
+    )
+    g.add_argument(
+        "--rerun-memory-limit",
+        default=None,
+        metavar="SIZE",
+        help="buffer limit, e.g. 2GiB or 50%% (serve: gRPC server; spawn: viewer)",
+    )
+    g.add_argument(
+        "--rerun-every",
+        type=int,
+        default=d.every,
+        metavar="N",
+        help="send every Nth frame of each robot (default %(default)s: all)",
+    )
+    g.add_argument(
+        "--rerun-ring-frames",
+        type=int,
+        default=d.ring_frames,
+        metavar="N",
+        help="frames the shared-memory ring between the loop and the logger holds, "
+        "all robots together (default %(default)s: 65 s of one robot at 1 kHz); a "
+        "full ring drops frames and counts them, the loop never waits",
+    )
+    g.add_argument(
+        "--rerun-batch-hz",
+        type=float,
+        default=d.batch_hz,
+        metavar="HZ",
+        help=f"how often the logger sends what the ring holds, Hz (default "
+        f"{SAVE_BATCH_HZ:g} for save, {LIVE_BATCH_HZ:g} for the live modes); fewer, "
+        "larger batches cost the logger less CPU per frame",
+    )
+    g.add_argument(
+        "--rerun-bind",
+        default=d.bind,
+        metavar="IP",
+        help="listen address for serve/spawn (default %(default)s: this host only; "
+        "0.0.0.0 exposes the stream to the network)",
+    )
+    g.add_argument(
+        "--rerun-grpc-port",
+        type=int,
+        default=d.grpc_port,
+        metavar="PORT",
+        help="gRPC port for serve/spawn (default %(default)s)",
+    )
+    g.add_argument(
+        "--rerun-web-port",
+        type=int,
+        default=d.web_port,
+        metavar="PORT",
+        help="web viewer port for serve (default %(default)s)",
+    )
+    g.add_argument(
+        "--rerun-logger-priority",
+        choices=LOGGER_PRIORITIES,
+        default=d.logger_priority,
+        help="CPU priority of the logger process: idle (SCHED_IDLE), low (nice 19) "
+        "or normal (default %(default)s: the loop and its clients come first; on a "
+        "fully loaded machine the logger may then drop frames, counted)",
+    )
 
 
 def viewer_options_from_args(args: argparse.Namespace) -> ViewerOptions:
@@ -213,9 +264,15 @@ def viewer_options_from_args(args: argparse.Namespace) -> ViewerOptions:
         extra["url"] = arg
     if mode == "save":
         extra["path"] = Path(arg)
-    return ViewerOptions(mode=mode, memory_limit=args.rerun_memory_limit, every=args.rerun_every,
-                         bind=args.rerun_bind, grpc_port=args.rerun_grpc_port,
-                         web_port=args.rerun_web_port,
-                         logger_priority=args.rerun_logger_priority,
-                         ring_frames=args.rerun_ring_frames, batch_hz=args.rerun_batch_hz,
-                         **extra)
+    return ViewerOptions(
+        mode=mode,
+        memory_limit=args.rerun_memory_limit,
+        every=args.rerun_every,
+        bind=args.rerun_bind,
+        grpc_port=args.rerun_grpc_port,
+        web_port=args.rerun_web_port,
+        logger_priority=args.rerun_logger_priority,
+        ring_frames=args.rerun_ring_frames,
+        batch_hz=args.rerun_batch_hz,
+        **extra,
+    )

@@ -22,7 +22,6 @@ from pathlib import Path
 import rerun as rr
 
 from pdqik.common.processes import stop_child
-
 from pdqik.server.viewer.child_state import started_child_state
 from pdqik.server.viewer.errors import ViewerError
 from pdqik.server.viewer.options import ViewerOptions
@@ -38,8 +37,10 @@ def rerun_executable() -> str:
 
     exe = Path(rerun_cli.__file__).with_name("rerun")
     if not exe.is_file():
-        raise ViewerError(f"the rerun binary is missing at {exe}; reinstall rerun-sdk "
-                          "(pip install --force-reinstall 'rerun-sdk>=0.41,<0.42')")
+        raise ViewerError(
+            f"the rerun binary is missing at {exe}; reinstall rerun-sdk "
+            "(pip install --force-reinstall 'rerun-sdk>=0.41,<0.42')"
+        )
     return str(exe)
 
 
@@ -71,6 +72,7 @@ def open_sinks(rec: rr.RecordingStream, options: ViewerOptions, default_blueprin
     mode, out = options.mode, OpenSinks()
     try:
         if mode == "save":
+            assert options.path is not None  # ViewerOptions refuses mode "save" without a path
             path = Path(options.path).resolve()
             path.parent.mkdir(parents=True, exist_ok=True)
             rec.set_sinks(rr.FileSink(str(path)), default_blueprint=default_blueprint)
@@ -81,18 +83,22 @@ def open_sinks(rec: rr.RecordingStream, options: ViewerOptions, default_blueprin
         elif mode == "serve":
             _check_port_free(options.bind, options.grpc_port, "gRPC (--rerun-grpc-port)")
             _check_port_free(options.bind, options.web_port, "web viewer (--rerun-web-port)")
-            rec.set_sinks(rr.GrpcServerSink(
-                bind_ip=options.bind, port=options.grpc_port,
-                server_memory_limit=options.memory_limit or "1GiB"),
-                default_blueprint=default_blueprint)
+            rec.set_sinks(
+                rr.GrpcServerSink(
+                    bind_ip=options.bind,
+                    port=options.grpc_port,
+                    server_memory_limit=options.memory_limit or "1GiB",
+                ),
+                default_blueprint=default_blueprint,
+            )
             out.web_viewer = _start_web_viewer(options)
-            out.endpoints.update(grpc_url=options.grpc_url, web_url=options.web_url,
-                                 web_viewer_pid=out.web_viewer.pid)
+            out.endpoints.update(
+                grpc_url=options.grpc_url, web_url=options.web_url, web_viewer_pid=out.web_viewer.pid
+            )
         elif mode == "spawn":
             _spawn_viewer(options)
             rec.set_sinks(rr.GrpcSink(options.grpc_url), default_blueprint=default_blueprint)
-            out.endpoints.update(grpc_url=options.grpc_url,
-                                 viewer_log=str(spawn_log_path(options)))
+            out.endpoints.update(grpc_url=options.grpc_url, viewer_log=str(spawn_log_path(options)))
         else:
             raise ViewerError(f"viewer mode {mode!r} has no sink; use save, connect, serve or spawn")
     except ViewerError:
@@ -109,18 +115,30 @@ def _check_port_free(host: str, port: int, what: str) -> None:
         try:
             s.bind((host, port))
         except OSError as exc:
-            raise ViewerError(f"the {what} port {host}:{port} is not free ({exc.strerror}); "
-                              "pick another port or stop what listens there") from exc
+            raise ViewerError(
+                f"the {what} port {host}:{port} is not free ({exc.strerror}); "
+                "pick another port or stop what listens there"
+            ) from exc
 
 
 def _start_web_viewer(options: ViewerOptions) -> subprocess.Popen:
     """``rerun --serve-web --bind IP`` serving only the page; it connects to our gRPC server."""
-    log = tempfile.TemporaryFile()
+    log = tempfile.TemporaryFile()  # noqa: SIM115 - the web viewer's output, kept for its error message
     with started_child_state():  # SIGTERM must stop it (OpenSinks.close, Viewer's kill)
         proc = subprocess.Popen(
-            [rerun_executable(), "--serve-web", "--bind", options.bind,
-             "--web-viewer-port", str(options.web_port), options.grpc_url],
-            stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT)
+            [
+                rerun_executable(),
+                "--serve-web",
+                "--bind",
+                options.bind,
+                "--web-viewer-port",
+                str(options.web_port),
+                options.grpc_url,
+            ],
+            stdin=subprocess.DEVNULL,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+        )
     deadline = time.monotonic() + WEB_START_TIMEOUT_S
     for _ in range(int(WEB_START_TIMEOUT_S / _POLL_S) + 1):
         if proc.poll() is not None:
@@ -134,8 +152,10 @@ def _start_web_viewer(options: ViewerOptions) -> subprocess.Popen:
         time.sleep(_POLL_S)
     proc.kill()
     proc.wait(timeout=5.0)
-    raise ViewerError(f"the rerun web viewer did not listen on {options.connect_host}:"
-                      f"{options.web_port} within {WEB_START_TIMEOUT_S:.0f} s")
+    raise ViewerError(
+        f"the rerun web viewer did not listen on {options.connect_host}:"
+        f"{options.web_port} within {WEB_START_TIMEOUT_S:.0f} s"
+    )
 
 
 def spawn_log_path(options: ViewerOptions) -> Path:
@@ -152,15 +172,20 @@ def _spawn_viewer(options: ViewerOptions) -> None:
 
     with started_child_state(spawn_log_path(options)):
         rerun_bindings.spawn(
-            port=options.grpc_port, memory_limit=options.memory_limit or "75%",
-            executable_path=rerun_executable(), extra_args=["--bind", options.bind],
-            extra_env=[("RERUN_APP_ONLY", "true")])
+            port=options.grpc_port,
+            memory_limit=options.memory_limit or "75%",
+            executable_path=rerun_executable(),
+            extra_args=["--bind", options.bind],
+            extra_env=[("RERUN_APP_ONLY", "true")],
+        )
     # spawn() only warns when the viewer never listened (e.g. no DISPLAY): fail here instead,
     # rather than buffer a recording that no viewer will receive.
     if not _listening(options.connect_host, options.grpc_port, SPAWN_CHECK_S):
-        raise ViewerError(f"the spawned Rerun viewer is not listening on {options.connect_host}:"
-                          f"{options.grpc_port} (no display? DISPLAY/WAYLAND_DISPLAY unset?); use "
-                          "--rerun serve and open the web viewer, or --rerun save FILE.rrd")
+        raise ViewerError(
+            f"the spawned Rerun viewer is not listening on {options.connect_host}:"
+            f"{options.grpc_port} (no display? DISPLAY/WAYLAND_DISPLAY unset?); use "
+            "--rerun serve and open the web viewer, or --rerun save FILE.rrd"
+        )
 
 
 def _listening(host: str, port: int, timeout_s: float) -> bool:

@@ -16,17 +16,24 @@ With ``ViewerOptions(mode="off")`` nothing is started and ``record`` returns Fal
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import os
 import signal
 import time
 from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
 
-from pdqik.server.viewer.frame_ring import Frame, FrameLayout, FrameRing, FrameWriter
 from pdqik.server.core.robot import RobotModel
 from pdqik.server.viewer.errors import ViewerError
+from pdqik.server.viewer.frame_ring import Frame, FrameLayout, FrameRing, FrameWriter
 from pdqik.server.viewer.options import ViewerOptions
 from pdqik.server.viewer.spec import LoggerSpec, describe_priority, logger_main
+
+if TYPE_CHECKING:
+    from multiprocessing.connection import Connection
+    from multiprocessing.context import SpawnProcess
+    from multiprocessing.synchronize import Event
 
 _POLL_S = 0.1
 CLOSE_TIMEOUT_S = 60.0  # drain of a full ring plus the final flush, on a loaded 2-vCPU machine
@@ -50,9 +57,10 @@ class Viewer:
         self.logger_priority = ""
         self._ring: FrameRing | None = None
         self._writers: tuple[FrameWriter, ...] = ()
-        self._process = None
-        self._conn = None
-        self._stop = None
+        # set together by _launch (a disabled viewer has none of them)
+        self._process: SpawnProcess | None = None
+        self._conn: Connection[Any, Any] | None = None
+        self._stop: Event | None = None
         self._every = options.every
         self._counts = [0] * len(self.robots)
         self._offered = self._skipped = 0
@@ -73,38 +81,48 @@ class Viewer:
         return viewer
 
     def _launch(self) -> None:
-        layout = FrameLayout(self.options.ring_frames, max(r.n_sections for r in self.robots),
-                             max(cable_count(r) for r in self.robots))
+        layout = FrameLayout(
+            self.options.ring_frames,
+            max(r.n_sections for r in self.robots),
+            max(cable_count(r) for r in self.robots),
+        )
         self._ring = FrameRing.create(layout)
         ctx = multiprocessing.get_context("spawn")
         self._conn, child = ctx.Pipe(duplex=False)
         self._stop = ctx.Event()
         spec = LoggerSpec(self._ring.name, self.robots, self.options)
-        self._process = ctx.Process(target=logger_main, args=(spec, child, self._stop),
-                                    name="pdqik-viewer-logger", daemon=True)
+        self._process = ctx.Process(
+            target=logger_main, args=(spec, child, self._stop), name="pdqik-viewer-logger", daemon=True
+        )
         self._process.start()
         child.close()
         message = self._receive(self.options.startup_timeout_s)
         if message is None or message[0] != "ready":
             reason = message[1] if message is not None else self._silence_reason()
             self._shutdown(CLOSE_TIMEOUT_S)
-            raise ViewerError(f"the viewer logger (mode {self.options.mode!r}) did not start: "
-                              f"{reason}")
+            raise ViewerError(f"the viewer logger (mode {self.options.mode!r}) did not start: {reason}")
         self.endpoints = message[1]
-        self.logger_priority = describe_priority(self._process.pid)
-        self._writers = tuple(self._ring.writer(i, r.n_sections, cable_count(r))
-                              for i, r in enumerate(self.robots))
+        pid = self._process.pid
+        assert pid is not None  # the process was started above
+        self.logger_priority = describe_priority(pid)
+        self._writers = tuple(
+            self._ring.writer(i, r.n_sections, cable_count(r)) for i, r in enumerate(self.robots)
+        )
 
     def _silence_reason(self) -> str:
+        assert self._process is not None  # asked by _launch, once the logger was started
         code = self._process.exitcode
         if code is None:
             return f"no answer within {self.options.startup_timeout_s:g} s"
-        return (f"the logger process exited with code {code} before it was ready; a script that "
-                "starts a Viewer must run its main code under if __name__ == '__main__' (the "
-                "logger is started with the spawn method, which imports the main module)")
+        return (
+            f"the logger process exited with code {code} before it was ready; a script that "
+            "starts a Viewer must run its main code under if __name__ == '__main__' (the "
+            "logger is started with the spawn method, which imports the main module)"
+        )
 
     def _receive(self, timeout_s: float):
         """The logger's next message, or None on timeout or once the logger has exited."""
+        assert self._conn is not None and self._process is not None  # only once _launch started it
         deadline = time.monotonic() + timeout_s
         for _ in range(int(timeout_s / _POLL_S) + 2):
             try:
@@ -145,8 +163,10 @@ class Viewer:
         if not self._writers:
             return False
         if not 0 <= robot_index < len(self._writers):
-            raise ViewerError(f"robot_index = {robot_index}, allowed 0..{len(self._writers) - 1} "
-                              "(the position of the robot in the list given to Viewer.start)")
+            raise ViewerError(
+                f"robot_index = {robot_index}, allowed 0..{len(self._writers) - 1} "
+                "(the position of the robot in the list given to Viewer.start)"
+            )
         self._offered += 1
         if self._every > 1:
             count = self._counts[robot_index] = self._counts[robot_index] + 1
@@ -175,10 +195,16 @@ class Viewer:
         the endpoints, the logger's CPU priority ("SCHED_IDLE", "nice 19", ...) and its error."""
         if self._final is not None:
             return dict(self._final)
-        return {"mode": self.options.mode, "frames_offered": self._offered,
-                "frames_skipped": self._skipped, "frames_dropped": self.frames_dropped,
-                "frames_recorded": self.frames_recorded, "endpoints": dict(self.endpoints),
-                "logger_priority": self.logger_priority, "error": None}
+        return {
+            "mode": self.options.mode,
+            "frames_offered": self._offered,
+            "frames_skipped": self._skipped,
+            "frames_dropped": self.frames_dropped,
+            "frames_recorded": self.frames_recorded,
+            "endpoints": dict(self.endpoints),
+            "logger_priority": self.logger_priority,
+            "error": None,
+        }
 
     # -- shutdown -----------------------------------------------------------------------------
     def close(self, timeout_s: float = CLOSE_TIMEOUT_S) -> dict:
@@ -198,6 +224,7 @@ class Viewer:
         closed = None
         if self._process is not None:
             deadline = time.monotonic() + timeout_s
+            assert self._stop is not None  # set by _launch with the process
             self._stop.set()
             closed = self._await_closed(deadline)
             self._join(deadline)
@@ -207,8 +234,7 @@ class Viewer:
             if closed is None:
                 self._kill_web_viewer()
         if self._ring is not None:
-            stats.update(frames_dropped=self._ring.frames_dropped,
-                         frames_recorded=self._ring.frames_done)
+            stats.update(frames_dropped=self._ring.frames_dropped, frames_recorded=self._ring.frames_done)
             self._ring.close()
         if closed is not None:
             stats["error"] = closed.get("error")
@@ -222,6 +248,7 @@ class Viewer:
         """Waits for the logger's exit until ``deadline`` in short joins, asking is_alive()
         (a waitpid) between them: the exit is seen even when a child of the logger holds
         multiprocessing's sentinel pipe open, on which join() alone would wait it out."""
+        assert self._process is not None  # only once _launch started it
         for _ in range(int(max(0.0, deadline - time.monotonic()) / _POLL_S) + 2):
             left = deadline - time.monotonic()
             if left <= 0 or not self._process.is_alive():
@@ -240,10 +267,8 @@ class Viewer:
     def _kill_web_viewer(self) -> None:
         pid = self.endpoints.get("web_viewer_pid")
         if pid:
-            try:
+            with contextlib.suppress(OSError):
                 os.kill(pid, signal.SIGTERM)
-            except OSError:
-                pass
 
     def __enter__(self) -> Viewer:
         return self

@@ -10,13 +10,36 @@ from pdqik.bench.cli import main
 
 def test_solver_benchmark_writes_pdq_and_ij_records_with_the_required_fields(tmp_path, capsys):
     out = tmp_path / "solver.json"
-    assert main(["solver", "--sections", "3", "--passes", "1", "--step-mm", "0.5", "--tolerance-sweep",
-                 "--json", str(out)]) == 0
+    assert (
+        main(
+            [
+                "solver",
+                "--sections",
+                "3",
+                "--passes",
+                "1",
+                "--step-mm",
+                "0.5",
+                "--tolerance-sweep",
+                "--json",
+                str(out),
+            ]
+        )
+        == 0
+    )
     records = json.loads(out.read_text())
     assert {r["method"] for r in records} == {"pdq", "ij"}
     for r in records:
-        for key in ("method", "sections", "p50_us", "p99_us", "max_us", "hz", "tip_error_mm_max",
-                    "orientation_error_rad_max"):
+        for key in (
+            "method",
+            "sections",
+            "p50_us",
+            "p99_us",
+            "max_us",
+            "hz",
+            "tip_error_mm_max",
+            "orientation_error_rad_max",
+        ):
             assert key in r
         assert r["sections"] == 3 and all(math.isfinite(r[k]) for k in ("p50_us", "hz", "tip_error_mm_max"))
         assert r["converged_fraction"] == 1.0

@@ -10,8 +10,13 @@ from pdqik.client.timing import RoundTrip, RoundTripWindow
 
 
 def test_round_trip_splits_into_server_and_network_time():
-    t = RoundTrip(sequence=1, client_send_ns=1_000, server_receive_ns=51_000, server_send_ns=61_000,
-                  client_receive_ns=100_000)
+    t = RoundTrip(
+        sequence=1,
+        client_send_ns=1_000,
+        server_receive_ns=51_000,
+        server_send_ns=61_000,
+        client_receive_ns=100_000,
+    )
     assert t.round_trip_us == pytest.approx(99.0)
     assert t.server_time_us == pytest.approx(10.0)
     assert t.network_us == pytest.approx(89.0)

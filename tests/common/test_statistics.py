@@ -27,8 +27,12 @@ S = 1_000_000_000
 
 
 def test_no_samples_is_no_data_with_nan_figures_and_null_in_json():
-    for summary in (percentiles([]), percentiles(np.array([])), LatencyHistogram().percentiles(),
-                    histogram_percentiles([])):
+    for summary in (
+        percentiles([]),
+        percentiles(np.array([])),
+        LatencyHistogram().percentiles(),
+        histogram_percentiles([]),
+    ):
         assert summary.count == 0 and math.isnan(summary.p50_us) and math.isnan(summary.max_us)
     assert EMPTY.as_dict() == {"p50": None, "p99": None, "p999": None, "max": None, "count": 0}
     assert json.loads(json.dumps(EMPTY.as_dict()))["p99"] is None
@@ -109,13 +113,6 @@ def test_the_exceedance_curve_falls_from_one_to_the_share_of_the_largest_bucket(
     assert list(share) == [1.0, pytest.approx(0.1), pytest.approx(0.01)]
     assert x[0] == 0.1 and x[1] == pytest.approx(5.0, rel=0.01) and x[2] == pytest.approx(200.0, rel=0.01)
     assert histogram_exceedance([])[0].size == 0
-
-
-def test_a_malformed_histogram_is_refused_naming_its_shape():
-    with pytest.raises(TelemetryError, match="2 buckets and 1 counts"):
-        histogram_percentiles([{"bucket": [1, 2], "count": [5], "max_ns": 2}])
-    with pytest.raises(TelemetryError, match="indices 0"):
-        histogram_percentiles([{"bucket": [BUCKETS], "count": [1], "max_ns": 2}])
 
 
 def test_a_malformed_histogram_is_refused_naming_its_shape():

@@ -58,8 +58,7 @@ def test_primitive_paths_lie_at_ninety_percent_height_with_tip_along_z0(every_pa
     for name in paths.PRIMITIVE_PATH_NAMES:
         path = every_path[name]
         np.testing.assert_allclose(path.positions_mm[:, 2], 0.9 * L, rtol=0, atol=1e-12)
-        np.testing.assert_array_equal(path.orientations_wxyz,
-                                      np.tile([1.0, 0.0, 0.0, 0.0], (len(path), 1)))
+        np.testing.assert_array_equal(path.orientations_wxyz, np.tile([1.0, 0.0, 0.0, 0.0], (len(path), 1)))
 
 
 def test_closed_paths_end_where_they_started(every_path):
@@ -118,7 +117,7 @@ def test_dual_loop_spans_sixty_by_thirty_mm_and_crosses_on_z_axis(every_path):
     np.testing.assert_allclose(pos[:, :2].mean(axis=0), 0.0, atol=1e-3)  # centred
     np.testing.assert_allclose(pos[0], [0.0, 0.0, 0.9 * L], atol=1e-12)
     # Figure-eight: the path returns through the crossing half-way round.
-    middle = pos[len(pos) // 2 - 5: len(pos) // 2 + 5, :2]
+    middle = pos[len(pos) // 2 - 5 : len(pos) // 2 + 5, :2]
     assert np.min(np.linalg.norm(middle, axis=1)) < STEP
 
 

@@ -30,8 +30,16 @@ POSE_FIELDS = ("x_mm", "y_mm", "z_mm", "qw", "qx", "qy", "qz")
 
 def _raw_target(**overrides) -> bytes:
     """A Target built field by field, bypassing encode_target's own checks."""
-    fields = dict(protocol_version=1, robot_id="arm1", sequence=41, client_send_time_ns=9,
-                  x_mm=10.0, y_mm=-20.0, z_mm=150.0, qw=1.0)
+    fields = dict(
+        protocol_version=1,
+        robot_id="arm1",
+        sequence=41,
+        client_send_time_ns=9,
+        x_mm=10.0,
+        y_mm=-20.0,
+        z_mm=150.0,
+        qw=1.0,
+    )
     fields.update(overrides)
     return pb.Target(**fields).SerializeToString()
 

@@ -14,8 +14,15 @@ SEQUENCE = 0xDEAD_BEEF_1234
 
 
 def _target_bytes(**overrides) -> bytes:
-    fields = dict(protocol_version=1, robot_id="arm1", sequence=SEQUENCE,
-                  client_send_time_ns=-5, x_mm=1.5, qw=1.0, qz=1e-9)
+    fields = dict(
+        protocol_version=1,
+        robot_id="arm1",
+        sequence=SEQUENCE,
+        client_send_time_ns=-5,
+        x_mm=1.5,
+        qw=1.0,
+        qz=1e-9,
+    )
     fields.update(overrides)
     return pb.Target(**fields).SerializeToString()
 
@@ -46,8 +53,7 @@ def test_a_repeated_field_yields_its_last_value_like_the_protobuf_parser():
 @pytest.mark.parametrize(
     "data",
     [b"", b"\x00", b"\xff" * 16, b"\x18" + b"\x80" * 11, b"\x1a\x05ab", b"\x1b", b"\x1f\x01"],
-    ids=["empty", "field-zero", "overlong-tag", "overlong-value", "short-bytes", "group",
-         "bad-type"],
+    ids=["empty", "field-zero", "overlong-tag", "overlong-value", "short-bytes", "group", "bad-type"],
 )
 def test_malformed_bytes_yield_no_sequence(data):
     assert peek_sequence(data) is None

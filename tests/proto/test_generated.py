@@ -18,7 +18,7 @@ def _generator_version(text: str) -> str:
     """The protoc release named in a generated file's header."""
     for line in text.splitlines():
         if line.startswith(VERSION_LINE):
-            return line[len(VERSION_LINE):].strip()
+            return line[len(VERSION_LINE) :].strip()
     return "unknown"
 
 
@@ -88,9 +88,7 @@ def test_python_protocol_version_equals_the_proto_enum_constant():
     assert version.PROTOCOL_VERSION in version.SUPPORTED_PROTOCOL_VERSIONS
 
 
-@pytest.mark.parametrize(
-    "message", ["Target", "Solution", "ServerStatus", "RobotInfo", "ErrorReply"]
-)
+@pytest.mark.parametrize("message", ["Target", "Solution", "ServerStatus", "RobotInfo", "ErrorReply"])
 def test_every_top_level_message_starts_with_protocol_version_as_field_1(message):
     field = pdqik_pb2.DESCRIPTOR.message_types_by_name[message].fields_by_number[1]
     assert field.name == "protocol_version"

@@ -12,7 +12,8 @@ def test_wire_status_has_exactly_the_proto_enum_names_and_values():
 
 
 def test_every_proto_enum_name_carries_the_status_prefix():
-    assert all(name.startswith(PROTO_PREFIX) for name in pdqik_pb2.Status.keys())
+    # items(), not iteration: the generated enum wrapper is not iterable
+    assert all(name.startswith(PROTO_PREFIX) for name, _ in pdqik_pb2.Status.items())
 
 
 def test_ok_is_zero_so_an_unset_status_field_reads_ok():

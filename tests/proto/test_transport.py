@@ -11,7 +11,6 @@ import time
 import pytest
 import zenoh
 
-from loopback import endpoint, free_port, wait_for
 from pdqik.proto.errors import ProtocolError
 from pdqik.proto.transport import (
     DEFAULT_ENDPOINT,
@@ -24,6 +23,8 @@ from pdqik.proto.transport import (
     options_from_args,
     zenoh_config,
 )
+
+from loopback import endpoint, free_port, wait_for
 
 
 def _get(config, key):
@@ -46,17 +47,25 @@ def test_client_defaults_connect_to_loopback_and_listen_nowhere():
 
 def test_flags_override_the_file_and_the_file_overrides_the_defaults(tmp_path):
     path = tmp_path / "z.json5"
-    path.write_text('{ // JSON5: comments allowed\n mode: "client",\n'
-                    ' connect: { endpoints: ["tcp/127.0.0.1:9001"] },\n}\n')
+    path.write_text(
+        '{ // JSON5: comments allowed\n mode: "client",\n'
+        ' connect: { endpoints: ["tcp/127.0.0.1:9001"] },\n}\n'
+    )
     from_file = zenoh_config(TransportOptions(role="server", config_file=path))
     assert _get(from_file, "mode") == "client"
     assert _get(from_file, "connect/endpoints") == ["tcp/127.0.0.1:9001"]
     assert _get(from_file, "listen/endpoints") == [DEFAULT_ENDPOINT]  # the file named none
     assert _get(from_file, "scouting/multicast/enabled") is False
-    flagged = zenoh_config(TransportOptions(role="server", config_file=path, mode="peer",
-                                            connect=("tcp/127.0.0.1:9002",),
-                                            listen=("tcp/127.0.0.1:9003",),
-                                            multicast_scouting=True))
+    flagged = zenoh_config(
+        TransportOptions(
+            role="server",
+            config_file=path,
+            mode="peer",
+            connect=("tcp/127.0.0.1:9002",),
+            listen=("tcp/127.0.0.1:9003",),
+            multicast_scouting=True,
+        )
+    )
     assert _get(flagged, "mode") == "peer"
     assert _get(flagged, "connect/endpoints") == ["tcp/127.0.0.1:9002"]
     assert _get(flagged, "listen/endpoints") == ["tcp/127.0.0.1:9003"]
@@ -74,18 +83,35 @@ def test_the_data_transmit_queue_is_deeper_by_default_and_a_files_own_depth_wins
 def test_command_line_arguments_map_onto_the_options():
     parser = argparse.ArgumentParser()
     add_zenoh_arguments(parser)
-    args = parser.parse_args(["--mode", "client", "--connect", "tcp/127.0.0.1:1",
-                              "--connect", "tcp/127.0.0.1:2", "--listen", "tcp/127.0.0.1:3"])
+    args = parser.parse_args(
+        [
+            "--mode",
+            "client",
+            "--connect",
+            "tcp/127.0.0.1:1",
+            "--connect",
+            "tcp/127.0.0.1:2",
+            "--listen",
+            "tcp/127.0.0.1:3",
+        ]
+    )
     o = options_from_args(args, role="client")
     assert (o.mode, o.connect, o.listen, o.multicast_scouting) == (
-        "client", ("tcp/127.0.0.1:1", "tcp/127.0.0.1:2"), ("tcp/127.0.0.1:3",), False)
+        "client",
+        ("tcp/127.0.0.1:1", "tcp/127.0.0.1:2"),
+        ("tcp/127.0.0.1:3",),
+        False,
+    )
 
 
-@pytest.mark.parametrize("kwargs, match", [
-    ({"role": "router"}, "role 'router'"),
-    ({"mode": "mesh"}, "mode 'mesh'"),
-    ({"listen": ("127.0.0.1:7447",)}, "'127.0.0.1:7447' is not a Zenoh locator"),
-])
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"role": "router"}, "role 'router'"),
+        ({"mode": "mesh"}, "mode 'mesh'"),
+        ({"listen": ("127.0.0.1:7447",)}, "'127.0.0.1:7447' is not a Zenoh locator"),
+    ],
+)
 def test_bad_options_are_refused_with_what_to_do(kwargs, match):
     with pytest.raises(TransportError, match=match):
         TransportOptions(**kwargs)
@@ -112,10 +138,12 @@ def test_a_client_mode_session_with_nothing_listening_fails_after_its_retries():
 
 def test_a_client_started_before_its_server_connects_once_the_server_listens():
     port = free_port()
-    code = ("import time, zenoh\n"
-            "from pdqik.proto.transport import TransportOptions, open_from_options\n"
-            f"s = open_from_options(TransportOptions(listen=('{endpoint(port)}',)))\n"
-            "time.sleep(1.5)\ns.close()\n")
+    code = (
+        "import time, zenoh\n"
+        "from pdqik.proto.transport import TransportOptions, open_from_options\n"
+        f"s = open_from_options(TransportOptions(listen=('{endpoint(port)}',)))\n"
+        "time.sleep(1.5)\ns.close()\n"
+    )
     options = TransportOptions(role="client", mode="client", connect=(endpoint(port),))
     server = subprocess.Popen([sys.executable, "-c", code])
     try:
@@ -129,8 +157,10 @@ def test_a_client_started_before_its_server_connects_once_the_server_listens():
 
 def test_two_sessions_on_explicit_loopback_endpoints_exchange_a_message():
     port = free_port()
-    with open_from_options(TransportOptions(listen=(endpoint(port),))) as server, \
-            open_from_options(TransportOptions(role="client", connect=(endpoint(port),))) as client:
+    with (
+        open_from_options(TransportOptions(listen=(endpoint(port),))) as server,
+        open_from_options(TransportOptions(role="client", connect=(endpoint(port),))) as client,
+    ):
         sub = server.declare_subscriber("pdq/test/x", zenoh.handlers.FifoChannel(8))
         pub = client.declare_publisher("pdq/test/x")
         got = None

@@ -10,6 +10,7 @@ seconds shows the whole UI (WebGL under SwiftShader).
 from __future__ import annotations
 
 import base64
+import contextlib
 import json
 import os
 import shutil
@@ -45,18 +46,22 @@ def ensure_chromium() -> str:
     if path:
         return path
     if shutil.which("apt-get") is None:
-        raise ChromiumUnavailable("chromium is not installed and apt-get is missing: install "
-                                  "Debian's chromium package (apt-get install chromium)")
+        raise ChromiumUnavailable(
+            "chromium is not installed and apt-get is missing: install "
+            "Debian's chromium package (apt-get install chromium)"
+        )
     env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
     for cmd in (["apt-get", "update", "-qq"], ["apt-get", "install", "-y", "-qq", "chromium"]):
         try:
-            done = subprocess.run(cmd, env=env, capture_output=True, text=True,
-                                  timeout=INSTALL_TIMEOUT_S, check=False)
+            done = subprocess.run(
+                cmd, env=env, capture_output=True, text=True, timeout=INSTALL_TIMEOUT_S, check=False
+            )
         except subprocess.TimeoutExpired as exc:
             raise ChromiumUnavailable(f"{' '.join(cmd)} did not finish in {INSTALL_TIMEOUT_S:.0f} s") from exc
         if done.returncode != 0:
-            raise ChromiumUnavailable(f"{' '.join(cmd)} failed ({done.returncode}): "
-                                      f"{(done.stderr or done.stdout)[-1500:]}")
+            raise ChromiumUnavailable(
+                f"{' '.join(cmd)} failed ({done.returncode}): {(done.stderr or done.stdout)[-1500:]}"
+            )
     path = find_chromium()
     if not path:
         raise ChromiumUnavailable("apt-get install chromium succeeded but no chromium binary is on PATH")
@@ -75,14 +80,30 @@ class HeadlessChromium:
         self._profile = tempfile.TemporaryDirectory(prefix="pdqik-chromium-")
         to_chrome_r, self._to_chrome = os.pipe()
         self._from_chrome, from_chrome_w = os.pipe()
-        args = [ensure_chromium(), "--headless=new", "--no-sandbox", "--remote-debugging-pipe",
-                f"--user-data-dir={self._profile.name}", f"--window-size={width},{height}",
-                "--no-first-run", "--no-default-browser-check", "--disable-extensions",
-                "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--mute-audio", url]
+        args = [
+            ensure_chromium(),
+            "--headless=new",
+            "--no-sandbox",
+            "--remote-debugging-pipe",
+            f"--user-data-dir={self._profile.name}",
+            f"--window-size={width},{height}",
+            "--no-first-run",
+            "--no-default-browser-check",
+            "--disable-extensions",
+            "--use-angle=swiftshader",
+            "--enable-unsafe-swiftshader",
+            "--mute-audio",
+            url,
+        ]
         # Chromium expects the pipe on fds 3 and 4 exactly.
         self._proc = subprocess.Popen(
-            args, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-            pass_fds=(3, 4), preexec_fn=_dup_to_3_4(to_chrome_r, from_chrome_w))
+            args,
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            pass_fds=(3, 4),
+            preexec_fn=_dup_to_3_4(to_chrome_r, from_chrome_w),  # noqa: PLW1509 - only dup2 in the child
+        )
         os.close(to_chrome_r)
         os.close(from_chrome_w)
         self._next_id = 0
@@ -97,8 +118,9 @@ class HeadlessChromium:
         os.write(self._to_chrome, json.dumps(message).encode() + b"\0")
         return self._next_id
 
-    def call(self, method: str, params: dict | None = None, session: str | None = None,
-             timeout_s: float = 30.0) -> dict:
+    def call(
+        self, method: str, params: dict | None = None, session: str | None = None, timeout_s: float = 30.0
+    ) -> dict:
         """Sends a command and returns its result (events in between are discarded)."""
         wanted = self._send(method, params, session)
         deadline = time.monotonic() + timeout_s
@@ -119,8 +141,9 @@ class HeadlessChromium:
                 return json.loads(raw)
             left = deadline - time.monotonic()
             if left <= 0 or self._proc.poll() is not None:
-                raise RuntimeError("no DevTools answer from chromium in time "
-                                   f"(chromium exit code {self._proc.poll()})")
+                raise RuntimeError(
+                    f"no DevTools answer from chromium in time (chromium exit code {self._proc.poll()})"
+                )
             ready, _, _ = select.select([self._from_chrome], [], [], min(left, 1.0))
             if ready:
                 chunk = os.read(self._from_chrome, 1 << 20)
@@ -136,40 +159,39 @@ class HeadlessChromium:
             pages = [t for t in targets if t["type"] == "page"]
             if not pages:
                 raise RuntimeError(f"chromium shows no page; targets: {targets}")
-            self._session = self.call("Target.attachToTarget",
-                                      {"targetId": pages[0]["targetId"], "flatten": True})["sessionId"]
+            self._session = self.call(
+                "Target.attachToTarget", {"targetId": pages[0]["targetId"], "flatten": True}
+            )["sessionId"]
         return self._session
 
     def evaluate(self, expression: str):
         """The value of a JavaScript expression in the page."""
-        result = self.call("Runtime.evaluate", {"expression": expression, "returnByValue": True},
-                           session=self.page_session())
+        result = self.call(
+            "Runtime.evaluate", {"expression": expression, "returnByValue": True}, session=self.page_session()
+        )
         return result["result"].get("value")
 
     def screenshot(self, path: Path) -> Path:
         """Saves a PNG of the page to ``path``."""
-        data = self.call("Page.captureScreenshot", {"format": "png"}, session=self.page_session(),
-                         timeout_s=60.0)["data"]
+        data = self.call(
+            "Page.captureScreenshot", {"format": "png"}, session=self.page_session(), timeout_s=60.0
+        )["data"]
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_bytes(base64.b64decode(data))
         return path
 
     def close(self) -> None:
         """Closes the browser (bounded wait, then kill) and its profile folder."""
-        try:
+        with contextlib.suppress(OSError):
             self._send("Browser.close")
-        except OSError:
-            pass
         try:
             self._proc.wait(timeout=10.0)
         except subprocess.TimeoutExpired:
             self._proc.kill()
             self._proc.wait(timeout=10.0)
         for fd in (self._to_chrome, self._from_chrome):
-            try:
+            with contextlib.suppress(OSError):
                 os.close(fd)
-            except OSError:
-                pass
         self._profile.cleanup()
 
     def __enter__(self) -> HeadlessChromium:
@@ -185,4 +207,5 @@ def _dup_to_3_4(read_fd: int, write_fd: int):
         r, w = os.dup(read_fd), os.dup(write_fd)
         os.dup2(r, 3)
         os.dup2(w, 4)
+
     return prepare

@@ -34,8 +34,9 @@ def connecting_session(port: int) -> zenoh.Session:
     return open_from_options(TransportOptions(role="client", connect=(endpoint(port),)))
 
 
-def wait_for(probe: Callable[[], T | None], timeout_s: float = 5.0, interval_s: float = 0.002,
-              attempts: int = 100_000) -> T | None:
+def wait_for(
+    probe: Callable[[], T | None], timeout_s: float = 5.0, interval_s: float = 0.002, attempts: int = 100_000
+) -> T | None:
     """Calls ``probe`` until it returns something truthy; bounded in time and count."""
     deadline = time.monotonic() + timeout_s
     for _ in range(attempts):

@@ -6,10 +6,10 @@ import subprocess
 import sys
 from pathlib import Path
 
-from loopback import endpoint, free_port
-
 from pdqik.common.processes import stop_child
 from pdqik.proto.transport import TransportOptions
+
+from loopback import endpoint, free_port
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -21,10 +21,19 @@ class ServerProcess:
         self.port = port or free_port()
         self.endpoint = endpoint(self.port)
         self.log_path = tmp / f"server-{self.port}.log"
-        args = [sys.executable, "-m", "pdqik.server.runtime.app", "--listen", self.endpoint, "--log-every-s", "0", *extra]
+        args = [
+            sys.executable,
+            "-m",
+            "pdqik.server.runtime.app",
+            "--listen",
+            self.endpoint,
+            "--log-every-s",
+            "0",
+            *extra,
+        ]
         for name in robots:
             args += ["--robot", str(REPO / "robots" / name)]
-        self._log = open(self.log_path, "wb")
+        self._log = open(self.log_path, "wb")  # noqa: SIM115 - closed in close()
         self.proc = subprocess.Popen(args, stdout=self._log, stderr=subprocess.STDOUT)
 
     def transport(self) -> TransportOptions:
@@ -41,7 +50,7 @@ class ServerProcess:
         self._log.close()
         return code
 
-    def __enter__(self) -> "ServerProcess":
+    def __enter__(self) -> ServerProcess:
         return self
 
     def __exit__(self, *_exc) -> None:

@@ -36,15 +36,16 @@ def ensure_xvfb() -> str:
     if path:
         return path
     if shutil.which("apt-get") is None:
-        raise XvfbUnavailable("Xvfb is not installed and apt-get is missing: install "
-                              f"{' '.join(PACKAGES)}")
+        raise XvfbUnavailable(f"Xvfb is not installed and apt-get is missing: install {' '.join(PACKAGES)}")
     env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
     for cmd in (["apt-get", "update", "-qq"], ["apt-get", "install", "-y", "-qq", *PACKAGES]):
-        done = subprocess.run(cmd, env=env, capture_output=True, text=True,
-                              timeout=INSTALL_TIMEOUT_S, check=False)
+        done = subprocess.run(
+            cmd, env=env, capture_output=True, text=True, timeout=INSTALL_TIMEOUT_S, check=False
+        )
         if done.returncode != 0:
-            raise XvfbUnavailable(f"{' '.join(cmd)} failed ({done.returncode}): "
-                                  f"{(done.stderr or done.stdout)[-1500:]}")
+            raise XvfbUnavailable(
+                f"{' '.join(cmd)} failed ({done.returncode}): {(done.stderr or done.stdout)[-1500:]}"
+            )
     path = shutil.which("Xvfb")
     if not path:
         raise XvfbUnavailable(f"apt-get install {' '.join(PACKAGES)} left no Xvfb on PATH")
@@ -62,16 +63,19 @@ def _free_display() -> int:
 def virtual_display() -> Iterator[str]:
     """Runs Xvfb (no TCP listener) for the block; yields its DISPLAY value, e.g. ":90"."""
     n = _free_display()
-    proc = subprocess.Popen([ensure_xvfb(), f":{n}", "-screen", "0", "1280x800x24",
-                             "-nolisten", "tcp"], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [ensure_xvfb(), f":{n}", "-screen", "0", "1280x800x24", "-nolisten", "tcp"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     try:
         socket_path = Path(f"/tmp/.X11-unix/X{n}")
         deadline = time.monotonic() + START_TIMEOUT_S
         while not socket_path.exists():
             if proc.poll() is not None or time.monotonic() > deadline:
-                raise XvfbUnavailable(f"Xvfb :{n} did not start within {START_TIMEOUT_S:g} s "
-                                      f"(exit code {proc.poll()})")
+                raise XvfbUnavailable(
+                    f"Xvfb :{n} did not start within {START_TIMEOUT_S:g} s (exit code {proc.poll()})"
+                )
             time.sleep(0.05)
         yield f":{n}"
     finally:

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-import pytest
-
 import math
+
+import pytest
 
 from bench_process import bench_loop_json
 from pm_qos import device_writable
@@ -13,8 +13,7 @@ pytestmark = pytest.mark.system
 
 
 def test_a_short_loop_benchmark_writes_every_figure_and_accounts_for_every_target(tmp_path):
-    done, result = bench_loop_json(tmp_path / "loop.json", "--seconds", "1", "--rate", "200",
-                                   timeout_s=180)
+    done, result = bench_loop_json(tmp_path / "loop.json", "--seconds", "1", "--rate", "200", timeout_s=180)
     assert "round trip (client)" in done.stdout and "misses by cause" in done.stdout
     for key in ("tick_lateness_us", "receive_to_publish_us", "round_trip_us"):
         assert set(result[key]) >= {"p50", "p99", "p999", "max"}, key
@@ -29,7 +28,9 @@ def test_a_short_loop_benchmark_writes_every_figure_and_accounts_for_every_targe
     assert result["idle_latency"]["granted"] == device_writable()
 
 
-def _finite_figures(result: dict, keys=("tick_lateness_us", "receive_to_publish_us", "round_trip_us")) -> None:
+def _finite_figures(
+    result: dict, keys=("tick_lateness_us", "receive_to_publish_us", "round_trip_us")
+) -> None:
     for key in keys:
         p = result[key]
         assert all(math.isfinite(p[q]) for q in ("p50", "p99", "p999", "max")), (key, p)
@@ -37,8 +38,9 @@ def _finite_figures(result: dict, keys=("tick_lateness_us", "receive_to_publish_
 
 
 def test_compare_rerun_runs_off_then_on_and_counts_the_recorded_frames(tmp_path):
-    done, result = bench_loop_json(tmp_path / "compare.json", "--compare-rerun", "--seconds", "2",
-                                   "--rate", "200", timeout_s=300)
+    done, result = bench_loop_json(
+        tmp_path / "compare.json", "--compare-rerun", "--seconds", "2", "--rate", "200", timeout_s=300
+    )
     assert "--compare-rerun" in done.stdout and "on/off" in done.stdout
     assert set(result) >= {"off", "on", "frames_recorded", "frames_dropped"}
     for run in ("off", "on"):
@@ -51,13 +53,20 @@ def test_compare_rerun_runs_off_then_on_and_counts_the_recorded_frames(tmp_path)
 
 
 def test_compare_echo_measures_the_same_client_against_the_echo_then_the_server(tmp_path):
-    done, result = bench_loop_json(tmp_path / "echo.json", "--compare-echo", "--seconds", "1",
-                                   "--rate", "200", timeout_s=300)
+    done, result = bench_loop_json(
+        tmp_path / "echo.json", "--compare-echo", "--seconds", "1", "--rate", "200", timeout_s=300
+    )
     assert "--compare-echo" in done.stdout and "server/echo" in done.stdout
     _finite_figures(result["server"])
     _finite_figures(result["echo"], ("receive_to_publish_us", "round_trip_us"))
     # the echo has no ticks: its tick lateness is "no data", not a 0 us lateness
-    assert result["echo"]["tick_lateness_us"] == {"p50": None, "p99": None, "p999": None, "max": None, "count": 0}
+    assert result["echo"]["tick_lateness_us"] == {
+        "p50": None,
+        "p99": None,
+        "p999": None,
+        "max": None,
+        "count": 0,
+    }
     for run in ("echo", "server"):
         t = result[run]["targets"]
         assert t["sent"] == 200 and t["lost"] == 0 and t["answered"] + t["superseded"] == 200

@@ -7,16 +7,16 @@ import math
 import numpy as np
 import pytest
 
-from bench_process import bench_loop_json, run_bench_loop
 from pdqik.bench.rerun import judge, miss_excess_p_value, pair_order, plot_lateness, pool
 from pdqik.server.runtime.telemetry import LatencyWindow
+
+from bench_process import bench_loop_json, run_bench_loop
 
 pytestmark = pytest.mark.system
 
 
 def test_pairs_alternate_their_order_so_that_drift_weighs_on_both_sides():
-    assert [pair_order(i) for i in range(4)] == [("off", "on"), ("on", "off"), ("off", "on"),
-                                                 ("on", "off")]
+    assert [pair_order(i) for i in range(4)] == [("off", "on"), ("on", "off"), ("off", "on"), ("on", "off")]
 
 
 def test_the_miss_test_is_the_binomial_tail_at_ten_percent_more_misses():
@@ -32,26 +32,42 @@ def test_the_miss_test_is_the_binomial_tail_at_ten_percent_more_misses():
 
 
 def _run(rng: np.random.Generator, sent: int, missed: int, scale_ns: float) -> tuple[dict, list]:
-    windows = {k: LatencyWindow(10.0, start_ns=0) for k in
-               ("tick_lateness", "tick_lateness_serving", "receive_to_publish", "solve_time")}
+    windows = {
+        k: LatencyWindow(10.0, start_ns=0)
+        for k in ("tick_lateness", "tick_lateness_serving", "receive_to_publish", "solve_time")
+    }
     for w in windows.values():
         for v in rng.exponential(scale_ns, size=500).astype(np.int64).tolist():
             w.record_ns(v)
     pct = {k: w.total().as_dict() for k, w in windows.items()}
     counts = {"2": 3, "5": 2}
     result = {
-        "seconds": 1.0, "rate_hz": 1000.0, "robot": "r",
-        "tick_lateness_us": pct["tick_lateness"], "tick_lateness_serving_us": pct["tick_lateness_serving"],
-        "receive_to_publish_us": pct["receive_to_publish"], "solve_time_us": pct["solve_time"],
-        "round_trip_us": {}, "ticks_later_than_us": counts, "serving_ticks_later_than_us": counts,
+        "seconds": 1.0,
+        "rate_hz": 1000.0,
+        "robot": "r",
+        "tick_lateness_us": pct["tick_lateness"],
+        "tick_lateness_serving_us": pct["tick_lateness_serving"],
+        "receive_to_publish_us": pct["receive_to_publish"],
+        "solve_time_us": pct["solve_time"],
+        "round_trip_us": {},
+        "ticks_later_than_us": counts,
+        "serving_ticks_later_than_us": counts,
         "late_ticks": {"threshold_us": 5.0, "after_answer": 1, "after_empty_poll": 1},
         "targets": {"sent": sent, "answered": sent - missed, "missed": missed, "lost": 0},
         "misses_by_cause": {"gc": 0, "solver": 0, "scheduling": missed},
-        "server": {"counters": {"answered": sent}, "ticks": 500, "ticks_skipped": 0,
-                   "phase_shifts": 1, "gc": {"collections_in_loop": 0, "in_loop_ms": 0.0},
-                   "realtime": {}, "exit_code": 0, "stop_s": 0.1},
+        "server": {
+            "counters": {"answered": sent},
+            "ticks": 500,
+            "ticks_skipped": 0,
+            "phase_shifts": 1,
+            "gc": {"collections_in_loop": 0, "in_loop_ms": 0.0},
+            "realtime": {},
+            "exit_code": 0,
+            "stop_s": 0.1,
+        },
         "viewer": {"mode": "save", "frames_recorded": sent, "frames_dropped": 0, "error": None},
-        "idle_latency": {}, "machine": {"loadavg_before": [0.1], "loadavg_after": [0.2]},
+        "idle_latency": {},
+        "machine": {"loadavg_before": [0.1], "loadavg_after": [0.2]},
         "histograms": {k: w.total_histogram() for k, w in windows.items()},
     }
     return result, rng.exponential(100.0, size=sent).tolist()
@@ -69,7 +85,9 @@ def test_pooling_sums_the_counts_and_takes_percentiles_of_all_samples_together()
     assert pooled["late_ticks"] == {"threshold_us": 5.0, "after_answer": 2, "after_empty_poll": 2}
     assert pooled["viewer"]["frames_recorded"] == 900
     assert pooled["tick_lateness_us"]["count"] == 1000
-    assert pooled["tick_lateness_us"]["max"] == max(a["tick_lateness_us"]["max"], b["tick_lateness_us"]["max"])
+    assert pooled["tick_lateness_us"]["max"] == max(
+        a["tick_lateness_us"]["max"], b["tick_lateness_us"]["max"]
+    )
     assert a["tick_lateness_us"]["p99"] < pooled["tick_lateness_us"]["p99"] <= b["tick_lateness_us"]["p99"]
     assert pooled["round_trip_us"]["count"] == 900
     assert pooled["round_trip_us"]["p50"] == pytest.approx(float(np.percentile(rt_a + rt_b, 50)))
@@ -98,8 +116,17 @@ def test_the_verdict_names_each_failure():
 
 
 def test_two_pairs_run_in_alternating_order_and_pool_into_off_and_on(tmp_path):
-    done, result = bench_loop_json(tmp_path / "pairs.json", "--compare-rerun", "--pairs", "2",
-                                   "--seconds", "1", "--rate", "200", timeout_s=420)
+    done, result = bench_loop_json(
+        tmp_path / "pairs.json",
+        "--compare-rerun",
+        "--pairs",
+        "2",
+        "--seconds",
+        "1",
+        "--rate",
+        "200",
+        timeout_s=420,
+    )
     assert "pair 2/2, Rerun off" in done.stderr and "2 pair(s)" in done.stdout
     assert result["sequence"] == ["off", "on", "on", "off"]
     assert len(result["runs"]) == 2 and result["pairs"] == 2
@@ -122,9 +149,12 @@ def test_pairs_and_plot_without_compare_rerun_are_a_usage_error():
 
 def test_the_lateness_plot_is_a_png_of_both_sides(tmp_path):
     rng = np.random.default_rng(9)
-    runs = [{"off": _run(rng, 100, 0, 2_000.0)[0], "on": _run(rng, 100, 0, 3_000.0)[0]}
-            for _ in range(2)]
-    c = {"runs": runs, "pairs": 2, "off": pool([r["off"] for r in runs], [[1.0], [2.0]]),
-         "on": pool([r["on"] for r in runs], [[1.0], [2.0]])}
+    runs = [{"off": _run(rng, 100, 0, 2_000.0)[0], "on": _run(rng, 100, 0, 3_000.0)[0]} for _ in range(2)]
+    c = {
+        "runs": runs,
+        "pairs": 2,
+        "off": pool([r["off"] for r in runs], [[1.0], [2.0]]),
+        "on": pool([r["on"] for r in runs], [[1.0], [2.0]]),
+    }
     png = plot_lateness(c, tmp_path / "plots" / "late.png")
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000

@@ -7,18 +7,24 @@ import threading
 import time
 
 import pytest
-from loopback import free_port, wait_for
-from server_process import ServerProcess
 
 from pdqik.client.connection import ClientOptions, RobotClient
-from pdqik.client.errors import ClientOptionsError, RequestTimeoutError, ServerAbsentError, ServerRejectedError
+from pdqik.client.errors import (
+    ClientOptionsError,
+    RequestTimeoutError,
+    ServerAbsentError,
+    ServerRejectedError,
+)
 from pdqik.proto import pdqik_pb2 as pb
 from pdqik.proto.errors import InvalidTargetError
 from pdqik.proto.pose import Pose
-from pdqik.proto.version import PROTOCOL_VERSION
 from pdqik.proto.status import WireStatus
 from pdqik.proto.transport import TransportOptions
+from pdqik.proto.version import PROTOCOL_VERSION
 from pdqik.server.core import kinematics as kin
+
+from loopback import free_port, wait_for
+from server_process import ServerProcess
 
 pytestmark = pytest.mark.system
 
@@ -39,12 +45,15 @@ def client(server):
 
 
 def test_streamed_targets_come_back_as_solutions_that_reach_them(client, paper_robot):
-    sent = [client.send_target(Pose((19.8 * math.cos(a), 19.8 * math.sin(a), 148.5)))
-            for a in (0.0, 0.001, 0.002)]
+    sent = [
+        client.send_target(Pose((19.8 * math.cos(a), 19.8 * math.sin(a), 148.5))) for a in (0.0, 0.001, 0.002)
+    ]
     assert wait_for(lambda: client.latest_solution() and client.latest_solution().sequence == sent[-1], 5.0)
     sol = client.latest_solution()
     assert sol.status == WireStatus.OK
-    pos, _ = kin.tip_pose(paper_robot, [v for pair in zip(sol.theta_rad, sol.phi_rad) for v in pair])
+    pos, _ = kin.tip_pose(
+        paper_robot, [v for pair in zip(sol.theta_rad, sol.phi_rad, strict=False) for v in pair]
+    )
     assert math.dist(pos, sol.tip_position_mm) < 1e-9
     assert sol.position_error_mm < 1e-4
     assert len(sol.cable_displacement_mm) == 3 and all(len(row) == 3 for row in sol.cable_displacement_mm)
@@ -96,7 +105,9 @@ def test_presence_events_follow_the_server_coming_and_going(tmp_path):
         events.append(present)
         seen.set()
 
-    opts = ClientOptions("paper3", transport=TransportOptions(role="client", connect=(f"tcp/127.0.0.1:{port}",)))
+    opts = ClientOptions(
+        "paper3", transport=TransportOptions(role="client", connect=(f"tcp/127.0.0.1:{port}",))
+    )
     with RobotClient(opts, on_presence=on_presence) as c:
         assert not c.server_present
         with ServerProcess(tmp_path, ["paper3.toml"], port=port):
@@ -107,7 +118,9 @@ def test_presence_events_follow_the_server_coming_and_going(tmp_path):
 
 
 def test_no_server_is_a_named_error(tmp_path):
-    opts = ClientOptions("paper3", transport=TransportOptions(role="client", connect=(f"tcp/127.0.0.1:{free_port()}",)))
+    opts = ClientOptions(
+        "paper3", transport=TransportOptions(role="client", connect=(f"tcp/127.0.0.1:{free_port()}",))
+    )
     with RobotClient(opts) as c:
         with pytest.raises(ServerAbsentError, match=r"no server serves robot 'paper3'"):
             c.wait_for_server(0.2)

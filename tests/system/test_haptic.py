@@ -5,13 +5,14 @@ from __future__ import annotations
 import json
 
 import pytest
-from server_process import ServerProcess
 
 from pdqik.client.connection import ClientOptions, RobotClient
+from pdqik.client.haptic.cli import main as haptic_main
 from pdqik.client.haptic.devices import NullDevice, PathDevice
 from pdqik.client.haptic.loop import HapticLoop, HapticSettings
-from pdqik.client.haptic.cli import main as haptic_main
 from pdqik.proto.pose import Pose
+
+from server_process import ServerProcess
 
 pytestmark = pytest.mark.system
 
@@ -65,8 +66,9 @@ def test_the_force_goes_to_zero_when_the_server_disappears(tmp_path):
 
 def test_the_command_line_runs_and_writes_its_summary(server, tmp_path, capsys):
     out = tmp_path / "haptic.json"
-    code = haptic_main(["--connect", server.endpoint, "--mode", "client", "--seconds", "0.5", "--quiet",
-                        "--json", str(out)])
+    code = haptic_main(
+        ["--connect", server.endpoint, "--mode", "client", "--seconds", "0.5", "--quiet", "--json", str(out)]
+    )
     assert code == 0
     data = json.loads(out.read_text())
     assert data["sent"] == data["answered"] + data["superseded"] + data["lost"]

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-import pytest
-
 import json
+
+import pytest
 
 from pdqik.client.loadtest.cli import main as loadtest_main
 
@@ -13,8 +13,9 @@ pytestmark = pytest.mark.system
 
 def test_a_small_load_test_closes_its_accounting_per_client_and_in_total(tmp_path, capsys):
     out = tmp_path / "load.json"
-    code = loadtest_main(["--clients", "2", "--robots", "2", "--rate", "200", "--seconds", "1",
-                          "--json", str(out)])
+    code = loadtest_main(
+        ["--clients", "2", "--robots", "2", "--rate", "200", "--seconds", "1", "--json", str(out)]
+    )
     assert code == 0
     report = json.loads(out.read_text())
     t = report["targets"]
@@ -35,19 +36,39 @@ def test_bad_arguments_are_refused_with_the_reason(capsys):
     assert "only loopback endpoints" in capsys.readouterr().err
 
 
-def _step(sent: int, superseded: int = 0, missed: int = 0, lost: int = 0, rate_hz: float = 1000.0,
-          seconds: float = 1.0) -> dict:
-    return {"rate_hz": rate_hz, "seconds": seconds,
-            "targets": {"sent": sent, "answered": sent - superseded - lost, "superseded": superseded,
-                        "lost": lost, "missed": missed}}
+def _step(
+    sent: int,
+    superseded: int = 0,
+    missed: int = 0,
+    lost: int = 0,
+    rate_hz: float = 1000.0,
+    seconds: float = 1.0,
+) -> dict:
+    return {
+        "rate_hz": rate_hz,
+        "seconds": seconds,
+        "targets": {
+            "sent": sent,
+            "answered": sent - superseded - lost,
+            "superseded": superseded,
+            "lost": lost,
+            "missed": missed,
+        },
+    }
 
 
 def test_a_step_is_sustainable_only_with_few_misses_few_superseded_and_the_rate_reached(capsys):
     from pdqik.client.loadtest.cli import build_parser, judge_step
 
     args = build_parser().parse_args(["--ramp"])
-    cases = [(_step(1000), True), (_step(1000, missed=2), False), (_step(1000, lost=2), False),
-             (_step(1000, superseded=20), False), (_step(850), False), (_step(1000, superseded=9), True)]
+    cases = [
+        (_step(1000), True),
+        (_step(1000, missed=2), False),
+        (_step(1000, lost=2), False),
+        (_step(1000, superseded=20), False),
+        (_step(850), False),
+        (_step(1000, superseded=9), True),
+    ]
     for step, want in cases:
         judge_step(step, args)
         assert step["sustainable"] is want, step
@@ -56,8 +77,21 @@ def test_a_step_is_sustainable_only_with_few_misses_few_superseded_and_the_rate_
 
 def test_a_ramp_reports_every_steps_verdict_and_the_highest_sustainable_rate(tmp_path):
     out = tmp_path / "ramp.json"
-    code = loadtest_main(["--ramp", "--rate", "200", "--ramp-factor", "2", "--ramp-steps", "2",
-                          "--seconds", "1", "--json", str(out)])
+    code = loadtest_main(
+        [
+            "--ramp",
+            "--rate",
+            "200",
+            "--ramp-factor",
+            "2",
+            "--ramp-steps",
+            "2",
+            "--seconds",
+            "1",
+            "--json",
+            str(out),
+        ]
+    )
     assert code == 0
     report = json.loads(out.read_text())
     steps = report["steps"]

@@ -3,6 +3,7 @@ deadline misses, liveliness and shutdown on SIGTERM/SIGINT."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -16,7 +17,7 @@ import numpy as np
 import pytest
 import zenoh
 
-from loopback import connecting_session, drain, endpoint, free_port, wait_for
+from pdqik.common.target_paths import circle
 from pdqik.proto import pdqik_pb2 as pb
 from pdqik.proto.codec import (
     decode_error_reply,
@@ -30,8 +31,9 @@ from pdqik.proto.pose import Pose
 from pdqik.proto.status import WireStatus
 from pdqik.server.core import kinematics as kin
 from pdqik.server.core.dual_quaternion import rotation_angle_rad
-from pdqik.common.target_paths import circle
 from pdqik.server.core.tendons import cable_displacements_mm
+
+from loopback import connecting_session, drain, endpoint, free_port, wait_for
 from rrd_reading import Recording
 
 pytestmark = pytest.mark.system
@@ -50,17 +52,27 @@ class Server:
         self.port = free_port()
         self.log_path = tmp / f"server-{self.port}.log"
         self.stats_path = tmp / f"stats-{self.port}.json"
-        args = [sys.executable, "-m", "pdqik.server.runtime.app", "--listen", endpoint(self.port),
-                "--stats-json", str(self.stats_path), "--log-every-s", "1", *extra]
+        args = [
+            sys.executable,
+            "-m",
+            "pdqik.server.runtime.app",
+            "--listen",
+            endpoint(self.port),
+            "--stats-json",
+            str(self.stats_path),
+            "--log-every-s",
+            "1",
+            *extra,
+        ]
         for name in robots:
             args += ["--robot", str(REPO / "robots" / name)]
-        self._log = open(self.log_path, "wb")
-        self.proc = subprocess.Popen(args, stdout=self._log, stderr=subprocess.STDOUT,
-                                     start_new_session=group)
+        self._log = open(self.log_path, "wb")  # noqa: SIM115 - closed in close()
+        self.proc = subprocess.Popen(
+            args, stdout=self._log, stderr=subprocess.STDOUT, start_new_session=group
+        )
         self.group = group
         self.client = connecting_session(self.port)
-        self.alive = self.client.liveliness().declare_subscriber(
-            alive_wildcard(), FIFO(64), history=True)
+        self.alive = self.client.liveliness().declare_subscriber(alive_wildcard(), FIFO(64), history=True)
 
     def log(self) -> str:
         return self.log_path.read_text(errors="replace")
@@ -78,18 +90,14 @@ class Server:
         return seen
 
     def close(self) -> None:
-        try:
+        with contextlib.suppress(zenoh.ZError):  # cannot flush to a dead peer; the process is killed anyway
             self.client.close()
-        except zenoh.ZError:
-            pass  # a session that cannot flush to a dead peer; the process is killed anyway
         if self.proc.poll() is None:
             self.proc.kill()
         self.proc.wait(timeout=10)
         if self.group:  # a viewer logger left behind by a failed test
-            try:
+            with contextlib.suppress(ProcessLookupError):
                 os.killpg(self.proc.pid, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
         self._log.close()
 
 
@@ -135,8 +143,14 @@ class Robot:
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
-    srv = Server(tmp_path_factory.mktemp("server"), ["paper3.toml", "uniform4.toml"],
-                 "--stale-ms", "300", "--status-hz", "20")
+    srv = Server(
+        tmp_path_factory.mktemp("server"),
+        ["paper3.toml", "uniform4.toml"],
+        "--stale-ms",
+        "300",
+        "--status-hz",
+        "20",
+    )
     try:
         srv.alive_keys = srv.wait_alive(2)
         yield srv
@@ -182,14 +196,18 @@ def _raw(robot_id="paper3", **fields):
     return pb.Target(**base).SerializeToString()
 
 
-@pytest.mark.parametrize("payload, status", [
-    (b"\x00garbage\xff", WireStatus.DECODE_ERROR),
-    (_raw(protocol_version=7), WireStatus.UNSUPPORTED_VERSION),
-    (_raw(y_mm=math.nan), WireStatus.INVALID_TARGET),
-    (_raw(x_mm=-math.inf), WireStatus.INVALID_TARGET),
-    (_raw(qw=0.5), WireStatus.INVALID_TARGET),
-    (_raw(robot_id="ghost"), WireStatus.UNKNOWN_ROBOT),
-], ids=["undecodable", "version", "nan", "inf", "quaternion", "unknown-robot"])
+@pytest.mark.parametrize(
+    "payload, status",
+    [
+        (b"\x00garbage\xff", WireStatus.DECODE_ERROR),
+        (_raw(protocol_version=7), WireStatus.UNSUPPORTED_VERSION),
+        (_raw(y_mm=math.nan), WireStatus.INVALID_TARGET),
+        (_raw(x_mm=-math.inf), WireStatus.INVALID_TARGET),
+        (_raw(qw=0.5), WireStatus.INVALID_TARGET),
+        (_raw(robot_id="ghost"), WireStatus.UNKNOWN_ROBOT),
+    ],
+    ids=["undecodable", "version", "nan", "inf", "quaternion", "unknown-robot"],
+)
 def test_bad_input_gets_a_status_and_a_message(paper, payload, status):
     paper.pub.put(payload)
     err = paper.error()
@@ -202,7 +220,7 @@ def test_a_target_for_a_robot_served_nowhere_is_answered_unknown_robot(server):
     err = ghost.error()
     assert err.status == WireStatus.UNKNOWN_ROBOT and err.sequence == 77
     assert "'ghost'" in err.message and "paper3" in err.message and "uniform4" in err.message
-    assert wait_for(lambda: ghost.solutions.try_recv(), 0.3) is None
+    assert wait_for(ghost.solutions.try_recv, 0.3) is None
 
 
 def test_a_robot_served_by_another_server_gets_no_unknown_robot_reply(server):
@@ -247,7 +265,8 @@ def test_a_burst_of_10000_targets_is_accounted_for_and_the_server_keeps_its_rate
         answered.add(sol.sequence)
         superseded.update(sol.superseded_sequences)
     assert answered | superseded == set(range(first, first + 10_000)), (
-        f"{10_000 - len(answered | superseded)} unaccounted (sent in {sent_s:.3f} s)")
+        f"{10_000 - len(answered | superseded)} unaccounted (sent in {sent_s:.3f} s)"
+    )
     assert not answered & superseded
     paper.send(first + 10_000, Pose((19.8, 0.0, 148.5)))
     assert paper.solution(timeout_s=2.0).sequence == first + 10_000
@@ -306,23 +325,31 @@ def test_a_tiny_budget_flags_misses_and_sigterm_stops_within_a_second(tmp_path):
         srv.close()
 
 
-@pytest.mark.parametrize("args, message", [
-    (["--robot", "robots/paper3.toml", "--robot", "robots/paper3.toml"], "robot id 'paper3' is in both"),
-    (["--robot", "robots/paper3.toml", "--rate", "0"], "rate_hz = 0.0; allowed"),
-    (["--robot", "robots/missing.toml"], "cannot read robot file"),
-    (["--robot", "robots/paper3.toml", "--rerun", "save", "run.txt"], "needs a file ending in .rrd"),
-    (["--robot", "robots/paper3.toml", "--rerun", "save", "pyproject.toml/run.rrd"],
-     "viewer logger (mode 'save') did not start"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--robot", "robots/paper3.toml", "--robot", "robots/paper3.toml"], "robot id 'paper3' is in both"),
+        (["--robot", "robots/paper3.toml", "--rate", "0"], "rate_hz = 0.0; allowed"),
+        (["--robot", "robots/missing.toml"], "cannot read robot file"),
+        (["--robot", "robots/paper3.toml", "--rerun", "save", "run.txt"], "needs a file ending in .rrd"),
+        (
+            ["--robot", "robots/paper3.toml", "--rerun", "save", "pyproject.toml/run.rrd"],
+            "viewer logger (mode 'save') did not start",
+        ),
+    ],
+)
 def test_bad_start_up_arguments_exit_with_code_1_and_say_why(args, message):
-    done = subprocess.run([sys.executable, "-m", "pdqik.server.runtime.app", "--listen",
-                           endpoint(free_port()), *args], cwd=REPO, capture_output=True,
-                          text=True, timeout=60)
+    done = subprocess.run(  # noqa: PLW1510 - the exit code is what the test reads
+        [sys.executable, "-m", "pdqik.server.runtime.app", "--listen", endpoint(free_port()), *args],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert done.returncode == 1 and message in done.stderr, done.stderr
 
 
-def test_rerun_save_records_one_frame_per_answered_target_with_the_reported_values(tmp_path,
-                                                                                   paper_robot):
+def test_rerun_save_records_one_frame_per_answered_target_with_the_reported_values(tmp_path, paper_robot):
     rrd = tmp_path / "run.rrd"
     srv = Server(tmp_path, ["paper3.toml"], "--rerun", "save", str(rrd), group=True)
     try:

@@ -10,11 +10,9 @@ import time
 import pytest
 
 from pdqik.bench import cli as bench_cli
-
 from pdqik.bench.paper import command as bench_paper
-
-from pdqik.bench.paper import report
 from pdqik.bench.paper import reference as ref
+from pdqik.bench.paper import report
 from pdqik.bench.paper.plan import QUICK, plan_paths, variants_for
 from pdqik.bench.paper.tables import DASH, OURS, PAPER, RATIO
 
@@ -65,9 +63,16 @@ def test_quick_run_succeeds_and_writes_every_file(quick):
     # how long --quick takes is measured and reported (benchmark figures), not asserted here
     code, _elapsed, out = quick
     assert code == 0
-    for name in (report.REPORT_NAME, report.JSON_NAME, report.CSV_NAME, report.INFO_NAME,
-                 "paths_3d_3_sections.png", "fig4_pdq_vs_ij.png", "fig4_pdq_vs_ij_7_to_12.png",
-                 "fig3_density.png"):
+    for name in (
+        report.REPORT_NAME,
+        report.JSON_NAME,
+        report.CSV_NAME,
+        report.INFO_NAME,
+        "paths_3d_3_sections.png",
+        "fig4_pdq_vs_ij.png",
+        "fig4_pdq_vs_ij_7_to_12.png",
+        "fig3_density.png",
+    ):
         assert (out / name).stat().st_size > 0, name
 
 
@@ -75,17 +80,19 @@ def test_tables_i_to_iv_have_every_row_and_only_finite_numbers(quick):
     found = tables((quick[2] / report.REPORT_NAME).read_text())
     table_i = found["Table I: three sections, PDQ (subtraction, Eq. 12)"]
     table_ii = found["Table II: three sections, pseudo-inverse Jacobian (IJ)"]
-    expected = [(p, s) for p in ref.PAPER_PATH_ORDER + (ref.MEAN,) for s in SOURCES]
+    expected = [(p, s) for p in (*ref.PAPER_PATH_ORDER, ref.MEAN) for s in SOURCES]
     for rows in (table_i, table_ii):
         assert [(r[0], r[1]) for r in rows[1:]] == expected
         assert_numeric_cells_finite(rows, 2)
     table_iii = found["Table III: three sections, PDQ on the complex path"]
-    assert [(r[0], r[1]) for r in table_iii[1:]] == [(p, s) for p in ("complex", "complex_aim_at_L")
-                                                     for s in SOURCES]
+    assert [(r[0], r[1]) for r in table_iii[1:]] == [
+        (p, s) for p in ("complex", "complex_aim_at_L") for s in SOURCES
+    ]
     assert_numeric_cells_finite(table_iii, 2)
     table_iv = found["Table IV: three sections, PDQ subtraction (Eq. 12) vs division (Eq. 16)"]
-    assert [tuple(r[:3]) for r in table_iv[1:]] == [(p, c, s) for p in ("circle", "square")
-                                                    for c in ("subtraction", "division") for s in SOURCES]
+    assert [tuple(r[:3]) for r in table_iv[1:]] == [
+        (p, c, s) for p in ("circle", "square") for c in ("subtraction", "division") for s in SOURCES
+    ]
     for row in table_iv[1:]:
         for cell in row[3:]:
             assert cell == DASH or math.isfinite(float(cell)), row
@@ -95,14 +102,21 @@ def test_per_robot_tables_and_fig4_data_cover_every_robot_path_and_method(quick)
     found = tables((quick[2] / report.REPORT_NAME).read_text())
     for n in QUICK.sections:
         rows = found[f"{n} sections ({n} x 55 mm, L = {55 * n} mm)"]
-        expected = [(p, m, c) for p in plan_paths(QUICK, n) for (m, c) in sorted(
-            variants_for(p), key=[("pdq", "subtraction"), ("ij", "subtraction"),
-                                  ("pdq", "division")].index)]
+        expected = [
+            (p, m, c)
+            for p in plan_paths(QUICK, n)
+            for (m, c) in sorted(
+                variants_for(p),
+                key=[("pdq", "subtraction"), ("ij", "subtraction"), ("pdq", "division")].index,
+            )
+        ]
         assert [tuple(r[:3]) for r in rows[1:]] == expected
         assert_numeric_cells_finite(rows, 3, text_columns=(18,))
     fig4 = found["Fig. 4 data: PDQ vs IJ per robot and path (same run)"]
-    assert len(fig4) - 1 == sum(len([p for p in plan_paths(QUICK, n) if ("ij", "subtraction")
-                                     in variants_for(p)]) for n in QUICK.sections)
+    assert len(fig4) - 1 == sum(
+        len([p for p in plan_paths(QUICK, n) if ("ij", "subtraction") in variants_for(p)])
+        for n in QUICK.sections
+    )
     assert_numeric_cells_finite(fig4, 2, text_columns=(10, 11))
     statements = found["Fig. 4 data: PDQ vs IJ per robot and path (same run) #2"]
     assert len(statements) - 1 == 3  # 6-section tip error and frequency, 5-6 section square
@@ -115,8 +129,15 @@ def test_results_json_and_csv_hold_every_record_with_finite_numbers(quick):
     expected = sum(len(variants_for(p)) for n in QUICK.sections for p in plan_paths(QUICK, n))
     assert len(records) == expected
     for r in records:
-        for key in ("frequency_hz", "tip_error_mm_mean", "tip_error_mm_max", "pitch_rad", "yaw_rad",
-                    "roll_rad", "sbs"):
+        for key in (
+            "frequency_hz",
+            "tip_error_mm_mean",
+            "tip_error_mm_max",
+            "pitch_rad",
+            "yaw_rad",
+            "roll_rad",
+            "sbs",
+        ):
             assert isinstance(r[key], float) and math.isfinite(r[key]), (key, r)
         assert r["constraint"] in ("subtraction", "division") and isinstance(r["converged"], bool)
     with (out / report.CSV_NAME).open() as handle:
@@ -126,7 +147,7 @@ def test_results_json_and_csv_hold_every_record_with_finite_numbers(quick):
 
 def test_primitive_paths_converge_in_the_quick_run(quick):
     records = json.loads((quick[2] / report.JSON_NAME).read_text())
-    primitive = [r for r in records if r["path"] in ref.PAPER_PATH_ORDER + ("complex",)]
+    primitive = [r for r in records if r["path"] in (*ref.PAPER_PATH_ORDER, "complex")]
     assert primitive and all(r["converged"] for r in primitive)
 
 
@@ -134,14 +155,30 @@ def test_help_explains_every_flag(capsys):
     with pytest.raises(SystemExit):
         bench_cli.main(["paper", "--help"])
     text = capsys.readouterr().out
-    for flag in ("--quick", "--out", "--sections", "--step-mm", "--repetitions", "--time-cap-s",
-                 "--density-grid", "--density-starts", "--no-density", "--no-plots", "--quiet"):
+    for flag in (
+        "--quick",
+        "--out",
+        "--sections",
+        "--step-mm",
+        "--repetitions",
+        "--time-cap-s",
+        "--density-grid",
+        "--density-starts",
+        "--no-density",
+        "--no-plots",
+        "--quiet",
+    ):
         assert flag in text
 
 
-@pytest.mark.parametrize("argv, text", [(["--sections", "0"], "--sections [0]: every value must be in 1..32"),
-                                        (["--step-mm", "50"], "--step-mm 50.0: allowed 0.001..10 mm"),
-                                        (["--repetitions", "0"], "repetitions = 0")])
+@pytest.mark.parametrize(
+    "argv, text",
+    [
+        (["--sections", "0"], "--sections [0]: every value must be in 1..32"),
+        (["--step-mm", "50"], "--step-mm 50.0: allowed 0.001..10 mm"),
+        (["--repetitions", "0"], "repetitions = 0"),
+    ],
+)
 def test_bad_flags_are_refused_with_the_value_and_the_range(argv, text, capsys, tmp_path):
     code = bench_cli.main(["paper", "--quiet", "--no-plots", "--out", str(tmp_path), *argv])
     assert code == 2 and text in capsys.readouterr().err

@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from pdqik.server.core import kinematics
 from pdqik.bench.paper import density as sd
-from pdqik.server.core.robot import uniform_robot
 from pdqik.bench.paper.density import DensityError, DensityOptions
+from pdqik.server.core import kinematics
+from pdqik.server.core.robot import uniform_robot
 
 
 @pytest.fixture(scope="module")
@@ -69,8 +69,10 @@ def test_small_map_counts_solutions_inside_the_reach_and_none_outside(robot3):
     assert density.pose_reach_mm <= density.position_reach_mm  # fixing the orientation can only shrink it
 
 
-@pytest.mark.parametrize("field, value", [("grid_points", 2), ("starts", 0), ("extent_fraction", 0.0),
-                                          ("samples", 0), ("band_fraction", 0.9)])
+@pytest.mark.parametrize(
+    "field, value",
+    [("grid_points", 2), ("starts", 0), ("extent_fraction", 0.0), ("samples", 0), ("band_fraction", 0.9)],
+)
 def test_density_options_reject_values_outside_their_range(field, value):
     with pytest.raises(DensityError, match=f"{field} = {value!r}"):
         DensityOptions(**{field: value})

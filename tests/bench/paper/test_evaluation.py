@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from pdqik.bench.paper import evaluation as ev
-from pdqik.common import target_paths as paths
 from pdqik.bench.paper.evaluation import EvaluationError, EvaluationOptions, PathTrace, RunLabel
+from pdqik.common import target_paths as paths
 from pdqik.server.core.layout import OUTPUT_EXTRA
 from pdqik.server.core.robot import uniform_robot
 from pdqik.server.core.solver import IkSolver, SolverOptions
@@ -32,7 +32,7 @@ def fake_trace(config: np.ndarray, tips: np.ndarray, quats: np.ndarray, status=N
     """A trace with hand-set outputs: config (K, nx), tip positions (K, 3), quaternions (K, 4)."""
     k, nx = config.shape
     out = np.zeros((k, nx + OUT_EXTRA))
-    out[:, :nx], out[:, nx:nx + 4], out[:, nx + 8:nx + 11] = config, quats, tips
+    out[:, :nx], out[:, nx : nx + 4], out[:, nx + 8 : nx + 11] = config, quats, tips
     out[:, nx + 14] = 3.0  # iterations
     status = np.zeros(k, dtype=np.int64) if status is None else np.asarray(status)
     return PathTrace(out, status, np.full(k, 2000, dtype=np.int64), 1e-3 * k, True, nx)
@@ -47,12 +47,18 @@ LABEL = RunLabel("pdq", "subtraction", 1, "line", 0)
 
 
 # ------------------------------------------------------------------ options
-@pytest.mark.parametrize("field, value, text", [
-    ("repetitions", 0, "repetitions = 0"), ("repetitions", 2.5, "repetitions = 2.5"),
-    ("time_cap_s", -1.0, "time_cap_s = -1.0"), ("time_cap_s", math.inf, "time_cap_s = inf"),
-    ("feasible_tip_mm", 0.0, "feasible_tip_mm = 0.0"), ("warmup_steps", -3, "warmup_steps = -3"),
-    ("repetitions", 10_001, r"repetitions = 10001, allowed an integer in \[1, 10000\]"),
-])
+@pytest.mark.parametrize(
+    "field, value, text",
+    [
+        ("repetitions", 0, "repetitions = 0"),
+        ("repetitions", 2.5, "repetitions = 2.5"),
+        ("time_cap_s", -1.0, "time_cap_s = -1.0"),
+        ("time_cap_s", math.inf, "time_cap_s = inf"),
+        ("feasible_tip_mm", 0.0, "feasible_tip_mm = 0.0"),
+        ("warmup_steps", -3, "warmup_steps = -3"),
+        ("repetitions", 10_001, r"repetitions = 10001, allowed an integer in \[1, 10000\]"),
+    ],
+)
 def test_options_reject_values_outside_their_range_naming_them(field, value, text):
     with pytest.raises(EvaluationError, match=text.replace(".", r"\.")):
         EvaluationOptions(**{field: value})
@@ -65,8 +71,7 @@ def test_summary_of_hand_made_run_matches_hand_computed_errors_and_sbs():
     roll = 1e-3  # a rotation about X at step 3 only
     quats = np.array([[1.0, 0, 0, 0], [1.0, 0, 0, 0], [math.cos(roll / 2), math.sin(roll / 2), 0, 0]])
     config = np.array([[0.01, 0.01], [0.11, 0.01], [0.31, 0.01]])  # one section: theta, phi
-    rec = ev.summarise(fake_trace(config, achieved, quats), line_path(desired), LABEL,
-                       EvaluationOptions())
+    rec = ev.summarise(fake_trace(config, achieved, quats), line_path(desired), LABEL, EvaluationOptions())
     assert rec.tip_error_mm_mean == pytest.approx(0.5 / 3, abs=1e-15)
     assert rec.tip_error_mm_max == pytest.approx(0.5, abs=1e-15)
     assert rec.roll_rad == pytest.approx(roll / 3, rel=1e-9)
@@ -87,8 +92,9 @@ def test_summary_counts_statuses_and_treats_non_finite_output_as_infeasible():
     tips = np.zeros((3, 3))
     tips[1] = np.nan
     quats = np.tile([1.0, 0, 0, 0], (3, 1))
-    rec = ev.summarise(fake_trace(config, tips, quats, status=[0, 4, 2]), line_path(desired), LABEL,
-                       EvaluationOptions())
+    rec = ev.summarise(
+        fake_trace(config, tips, quats, status=[0, 4, 2]), line_path(desired), LABEL, EvaluationOptions()
+    )
     assert (rec.status_ok, rec.status_unreachable, rec.status_invalid) == (1, 1, 1)
     assert rec.infeasible_steps == 1 and rec.first_infeasible_step == 1
     assert rec.tip_error_mm_max == 0.0  # the NaN step is left out of the means, not turned into 0
@@ -113,7 +119,7 @@ def test_every_run_starts_from_the_first_guess_so_repetitions_repeat(robot3, pdq
     path = paths.square(robot3.total_length_mm, step_mm=2.0)
     first = ev.track_path(pdq3, path, 60.0)
     second = ev.track_path(pdq3, path, 60.0)
-    np.testing.assert_array_equal(first.outputs[:, :first.angles], second.outputs[:, :second.angles])
+    np.testing.assert_array_equal(first.outputs[:, : first.angles], second.outputs[:, : second.angles])
 
 
 def test_time_cap_stops_the_run_and_the_summary_says_did_not_converge(robot3, pdq3):
@@ -134,15 +140,20 @@ def test_backbone_sample_picks_evenly_spaced_configurations():
 
 # ------------------------------------------------------------------ folding repetitions
 def record(**changes) -> ev.RunRecord:
-    base = ev.summarise(fake_trace(np.full((2, 2), 0.01), np.zeros((2, 3)),
-                                   np.tile([1.0, 0, 0, 0], (2, 1))),
-                        line_path(np.zeros((2, 3))), LABEL, EvaluationOptions())
+    base = ev.summarise(
+        fake_trace(np.full((2, 2), 0.01), np.zeros((2, 3)), np.tile([1.0, 0, 0, 0], (2, 1))),
+        line_path(np.zeros((2, 3))),
+        LABEL,
+        EvaluationOptions(),
+    )
     return dataclasses.replace(base, **changes)
 
 
 def test_fold_runs_takes_median_frequency_and_worst_errors():
-    runs = [record(repetition=i, frequency_hz=f, tip_error_mm_max=t, step_us_p99=p)
-            for i, (f, t, p) in enumerate([(100.0, 1e-6, 5.0), (300.0, 3e-6, 9.0), (200.0, 2e-6, 7.0)])]
+    runs = [
+        record(repetition=i, frequency_hz=f, tip_error_mm_max=t, step_us_p99=p)
+        for i, (f, t, p) in enumerate([(100.0, 1e-6, 5.0), (300.0, 3e-6, 9.0), (200.0, 2e-6, 7.0)])
+    ]
     s = ev.fold_runs(runs, 600.0)
     assert (s.frequency_hz, s.frequency_hz_min, s.frequency_hz_max) == (200.0, 100.0, 300.0)
     assert s.tip_error_mm_max == 3e-6 and s.step_us_p99 == 7.0

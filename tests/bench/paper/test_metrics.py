@@ -77,8 +77,9 @@ def test_orientation_error_is_the_relative_rotation_not_an_angle_difference():
 
 def test_orientation_error_follows_zyx_euler_order():
     yaw, pitch, roll = 0.3, -0.2, 0.1
-    q = quat_mul(quat_mul(axis_angle((0, 0, 1), yaw), axis_angle((0, 1, 0), pitch)),
-                 axis_angle((1, 0, 0), roll))
+    q = quat_mul(
+        quat_mul(axis_angle((0, 0, 1), yaw), axis_angle((0, 1, 0), pitch)), axis_angle((1, 0, 0), roll)
+    )
     err = metrics.orientation_error_rad(q[None], IDENTITY)
     np.testing.assert_allclose(err[0], [0.2, 0.3, 0.1], atol=1e-14)
 
@@ -90,8 +91,7 @@ def test_orientation_error_normalises_and_keeps_tiny_errors():
 
 def test_orientation_error_rejects_zero_quaternion_and_bad_shape():
     with pytest.raises(MetricsError, match="zero quaternion at row 1"):
-        metrics.orientation_error_rad(np.vstack([IDENTITY, np.zeros((1, 4))]),
-                                      np.tile(IDENTITY, (2, 1)))
+        metrics.orientation_error_rad(np.vstack([IDENTITY, np.zeros((1, 4))]), np.tile(IDENTITY, (2, 1)))
     with pytest.raises(MetricsError, match=r"achieved_wxyz must have shape \(P, 4\)"):
         metrics.orientation_error_rad(np.zeros((2, 3)), IDENTITY)
 
@@ -138,8 +138,7 @@ def test_sbs_rejects_bad_input():
     with pytest.raises(MetricsError, match="no differences"):
         metrics.sequential_backbone_smoothness(np.zeros((1, 2)), np.zeros((1, 2)))
     with pytest.raises(MetricsError, match="one per section"):
-        metrics.sequential_backbone_smoothness(np.zeros((2, 2)), np.zeros((2, 2)),
-                                               np.zeros(3), np.zeros(3))
+        metrics.sequential_backbone_smoothness(np.zeros((2, 2)), np.zeros((2, 2)), np.zeros(3), np.zeros(3))
     with pytest.raises(MetricsError, match=r"theta_rad must have shape \(P, n\)"):
         metrics.sequential_backbone_smoothness(np.zeros((0, 2)), np.zeros((0, 2)))
 
@@ -147,8 +146,9 @@ def test_sbs_rejects_bad_input():
 # ------------------------------------------------------------------ wrap, frequency, percentiles
 def test_wrap_angle_maps_into_half_open_interval_keeping_plus_pi():
     a = np.array([0.0, math.pi, -math.pi, 3 * math.pi, 2 * math.pi + 0.1, -0.1 - 4 * math.pi])
-    np.testing.assert_allclose(metrics.wrap_angle_rad(a),
-                               [0.0, math.pi, math.pi, math.pi, 0.1, -0.1], atol=1e-12)
+    np.testing.assert_allclose(
+        metrics.wrap_angle_rad(a), [0.0, math.pi, math.pi, math.pi, 0.1, -0.1], atol=1e-12
+    )
     assert isinstance(metrics.wrap_angle_rad(7.0), float)
     rng = np.random.default_rng(5)
     wrapped = metrics.wrap_angle_rad(rng.uniform(-50, 50, size=(4, 5)))
@@ -160,10 +160,17 @@ def test_frequency_is_steps_per_second():
     assert metrics.frequency_hz(np.int64(5), 0.5) == 10.0
 
 
-@pytest.mark.parametrize("steps, seconds, match", [
-    (0, 1.0, "steps must be an integer >= 1"), (2.5, 1.0, "steps must be an integer"),
-    (True, 1.0, "steps must be"), (10, 0.0, "seconds must be finite and > 0"),
-    (10, math.inf, "seconds must be finite"), (10, "1", "seconds must be finite")])
+@pytest.mark.parametrize(
+    "steps, seconds, match",
+    [
+        (0, 1.0, "steps must be an integer >= 1"),
+        (2.5, 1.0, "steps must be an integer"),
+        (True, 1.0, "steps must be"),
+        (10, 0.0, "seconds must be finite and > 0"),
+        (10, math.inf, "seconds must be finite"),
+        (10, "1", "seconds must be finite"),
+    ],
+)
 def test_frequency_rejects_bad_input(steps, seconds, match):
     with pytest.raises(MetricsError, match=match):
         metrics.frequency_hz(steps, seconds)

@@ -39,12 +39,15 @@ def test_replay_reads_json_lines(tmp_path):
     assert ReplayDevice(f).read_pose(0.0).position_mm == (1.0, 2.0, 3.0)
 
 
-@pytest.mark.parametrize("text,match", [
-    ("t_s,x_mm\n0,1\n", r"record 1 needs the numeric fields"),
-    ("t_s,x_mm,y_mm,z_mm,qw,qx,qy,qz\n", r"no poses"),
-    ("t_s,x_mm,y_mm,z_mm,qw,qx,qy,qz\n1,0,0,0,1,0,0,0\n0,0,0,0,1,0,0,0\n", r"t_s must not decrease"),
-    ("t_s,x_mm,y_mm,z_mm,qw,qx,qy,qz\n0,nan,0,0,1,0,0,0\n", r"non-finite"),
-])
+@pytest.mark.parametrize(
+    "text,match",
+    [
+        ("t_s,x_mm\n0,1\n", r"record 1 needs the numeric fields"),
+        ("t_s,x_mm,y_mm,z_mm,qw,qx,qy,qz\n", r"no poses"),
+        ("t_s,x_mm,y_mm,z_mm,qw,qx,qy,qz\n1,0,0,0,1,0,0,0\n0,0,0,0,1,0,0,0\n", r"t_s must not decrease"),
+        ("t_s,x_mm,y_mm,z_mm,qw,qx,qy,qz\n0,nan,0,0,1,0,0,0\n", r"non-finite"),
+    ],
+)
 def test_bad_replay_files_are_named_errors(tmp_path, text, match):
     f = tmp_path / "bad.csv"
     f.write_text(text)

@@ -35,9 +35,14 @@ def test_force_goes_to_zero_when_the_solution_is_stale_or_the_server_is_gone():
     assert law.force_n((0.0, 0.0, 0.0), (5.0, 0.0, 0.0), 0.049) != ZERO_N
 
 
-@pytest.mark.parametrize("kwargs,match", [({"stiffness_n_per_mm": -1.0}, r"stiffness_n_per_mm = -1\.0"),
-                                          ({"max_force_n": math.inf}, r"max_force_n = inf"),
-                                          ({"stale_after_s": "soon"}, r"stale_after_s = 'soon'")])
+@pytest.mark.parametrize(
+    "kwargs,match",
+    [
+        ({"stiffness_n_per_mm": -1.0}, r"stiffness_n_per_mm = -1\.0"),
+        ({"max_force_n": math.inf}, r"max_force_n = inf"),
+        ({"stale_after_s": "soon"}, r"stale_after_s = 'soon'"),
+    ],
+)
 def test_bad_spring_parameters_are_named_errors(kwargs, match):
     with pytest.raises(ClientOptionsError, match=match):
         SpringLaw(**kwargs)

@@ -78,8 +78,17 @@ def test_every_driver_file_compiles_on_its_own_without_warnings(name, tmp_path):
     sources = codegen.generate_sources(uniform_robot(3))
     for file_name, text in sources.items():
         (tmp_path / file_name).write_text(text, encoding="utf-8")
-    cmd = [codegen.c_compiler(), "-std=gnu11", "-fsyntax-only", "-Wall", "-Wextra", "-Werror",
-           "-I", str(tmp_path), str(tmp_path / name)]
+    cmd = [
+        codegen.c_compiler(),
+        "-std=gnu11",
+        "-fsyntax-only",
+        "-Wall",
+        "-Wextra",
+        "-Werror",
+        "-I",
+        str(tmp_path),
+        str(tmp_path / name),
+    ]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=60, check=False)
     assert done.returncode == 0, done.stderr
 

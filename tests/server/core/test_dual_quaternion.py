@@ -95,11 +95,14 @@ def test_rotation_angle_is_sign_invariant():
     assert dq.rotation_angle_rad(-q, [1, 0, 0, 0]) == pytest.approx(0.6)
 
 
-@pytest.mark.parametrize("value,match", [
-    ([1.0, 0.0, 0.0], r"4 components"),
-    ([math.nan, 0.0, 0.0, 1.0], r"non-finite"),
-    ([2.0, 0.0, 0.0, 0.0], r"norm 2 is outside 1 \+/- 0\.001"),
-])
+@pytest.mark.parametrize(
+    "value,match",
+    [
+        ([1.0, 0.0, 0.0], r"4 components"),
+        ([math.nan, 0.0, 0.0, 1.0], r"non-finite"),
+        ([2.0, 0.0, 0.0, 0.0], r"norm 2 is outside 1 \+/- 0\.001"),
+    ],
+)
 def test_malformed_quaternions_are_named_errors(value, match):
     with pytest.raises(InvalidPoseError, match=match):
         dq.validated_unit_quaternion(value)

@@ -17,7 +17,7 @@ def test_output_offsets_follow_each_other_without_gaps():
     for name, size in layout.OUTPUT_FIELDS:
         assert layout.OUTPUT_OFFSET[name] == at
         at += size
-    assert layout.OUTPUT_EXTRA == at
+    assert at == layout.OUTPUT_EXTRA
 
 
 def test_the_c_defines_name_every_field_and_parameter():
@@ -46,7 +46,7 @@ def test_the_result_reads_each_field_where_the_solver_wrote_it():
     raw = list(solver.raw_output())
     nx = 6
     assert result.status == SolveStatus(int(raw[nx + layout.OUTPUT_OFFSET["status"]]))
-    assert result.tip_position_mm == tuple(raw[nx + 8:nx + 11])
+    assert result.tip_position_mm == tuple(raw[nx + 8 : nx + 11])
     assert result.iterations == int(raw[nx + layout.OUTPUT_OFFSET["iterations"]])
     assert len(raw) == nx + layout.OUTPUT_EXTRA
 

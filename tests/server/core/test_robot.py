@@ -13,8 +13,11 @@ SHIPPED = {"paper3": 3, "uniform4": 4, "uniform5": 5, "uniform6": 6, "uniform12"
 
 
 def _section(**over):
-    s = {"length_mm": 55.0, "max_bending_deg": 100.0,
-         "tendons": {"count": 3, "radius_mm": 5.0, "offset_deg": 0.0}}
+    s = {
+        "length_mm": 55.0,
+        "max_bending_deg": 100.0,
+        "tendons": {"count": 3, "radius_mm": 5.0, "offset_deg": 0.0},
+    }
     s.update(over)
     return s
 
@@ -38,8 +41,9 @@ def test_unequal_robot_has_sections_of_different_lengths(robots_dir):
 
 
 def test_cable_angles_are_spaced_evenly_from_the_offset():
-    robot = robot_from_dict({"id": "r", "sections": [_section(tendons={"count": 4, "radius_mm": 2.0,
-                                                                         "offset_deg": 90.0})]})
+    robot = robot_from_dict(
+        {"id": "r", "sections": [_section(tendons={"count": 4, "radius_mm": 2.0, "offset_deg": 90.0})]}
+    )
     angles = robot.sections[0].tendons.cable_angles_rad()
     assert angles == pytest.approx([math.pi / 2, math.pi, 3 * math.pi / 2, 2 * math.pi])
 
@@ -57,26 +61,41 @@ def test_geometry_key_changes_with_a_length():
     assert a.geometry_key() != b.geometry_key()
 
 
-@pytest.mark.parametrize("data,match", [
-    ({"id": "r", "sections": []}, r"'sections' must list 1\.\.32"),
-    ({"id": "r"}, r"'sections' must list"),
-    ({"id": "r", "sections": [_section(length_mm=0.0)]}, r"sections\[0\]\.length_mm = 0\.0 is outside .*\(0, inf\]"),
-    ({"id": "r", "sections": [_section(length_mm=-5)]}, r"length_mm = -5 is outside"),
-    ({"id": "r", "sections": [_section(length_mm="long")]}, r"length_mm = 'long', expected a number"),
-    ({"id": "r", "sections": [_section(max_bending_deg=0.0)]}, r"max_bending_deg = 0\.0 is outside .*\(0, 180\]"),
-    ({"id": "r", "sections": [_section(max_bending_deg=190.0)]}, r"max_bending_deg = 190\.0 is outside"),
-    ({"id": "r", "sections": [_section(max_bending_deg=float("nan"))]}, r"expected a finite number"),
-    ({"id": "r", "sections": [_section(tendons=None)]}, r"tendons must be a table"),
-    ({"id": "r", "sections": [_section(tendons={"count": 0, "radius_mm": 1.0, "offset_deg": 0.0})]},
-     r"tendons\.count = 0, allowed an integer in \[1, 16\]"),
-    ({"id": "r", "sections": [_section(tendons={"count": 3, "radius_mm": -1.0, "offset_deg": 0.0})]},
-     r"radius_mm = -1\.0 is outside"),
-    ({"id": "r", "sections": [_section(tendons={"count": 3, "radius_mm": 1.0, "offset_deg": 400.0})]},
-     r"offset_deg = 400\.0 is outside the allowed range \[-360, 360\]"),
-    ({"id": "bad/id", "sections": [_section()]}, r"field 'id' must be a non-empty string"),
-    ({"sections": [_section()]}, r"field 'id'"),
-    ({"id": "r", "sections": [_section()] * 33}, r"33 sections, allowed 1\.\.32"),
-])
+@pytest.mark.parametrize(
+    "data,match",
+    [
+        ({"id": "r", "sections": []}, r"'sections' must list 1\.\.32"),
+        ({"id": "r"}, r"'sections' must list"),
+        (
+            {"id": "r", "sections": [_section(length_mm=0.0)]},
+            r"sections\[0\]\.length_mm = 0\.0 is outside .*\(0, inf\]",
+        ),
+        ({"id": "r", "sections": [_section(length_mm=-5)]}, r"length_mm = -5 is outside"),
+        ({"id": "r", "sections": [_section(length_mm="long")]}, r"length_mm = 'long', expected a number"),
+        (
+            {"id": "r", "sections": [_section(max_bending_deg=0.0)]},
+            r"max_bending_deg = 0\.0 is outside .*\(0, 180\]",
+        ),
+        ({"id": "r", "sections": [_section(max_bending_deg=190.0)]}, r"max_bending_deg = 190\.0 is outside"),
+        ({"id": "r", "sections": [_section(max_bending_deg=float("nan"))]}, r"expected a finite number"),
+        ({"id": "r", "sections": [_section(tendons=None)]}, r"tendons must be a table"),
+        (
+            {"id": "r", "sections": [_section(tendons={"count": 0, "radius_mm": 1.0, "offset_deg": 0.0})]},
+            r"tendons\.count = 0, allowed an integer in \[1, 16\]",
+        ),
+        (
+            {"id": "r", "sections": [_section(tendons={"count": 3, "radius_mm": -1.0, "offset_deg": 0.0})]},
+            r"radius_mm = -1\.0 is outside",
+        ),
+        (
+            {"id": "r", "sections": [_section(tendons={"count": 3, "radius_mm": 1.0, "offset_deg": 400.0})]},
+            r"offset_deg = 400\.0 is outside the allowed range \[-360, 360\]",
+        ),
+        ({"id": "bad/id", "sections": [_section()]}, r"field 'id' must be a non-empty string"),
+        ({"sections": [_section()]}, r"field 'id'"),
+        ({"id": "r", "sections": [_section()] * 33}, r"33 sections, allowed 1\.\.32"),
+    ],
+)
 def test_bad_robot_descriptions_are_rejected_naming_field_value_and_range(data, match):
     with pytest.raises(RobotFileError, match=match):
         robot_from_dict(data)

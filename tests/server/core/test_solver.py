@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 
+from pdqik.common.target_paths import circle
 from pdqik.proto.pose import Pose
 from pdqik.server.core import kinematics as kin
 from pdqik.server.core.dual_quaternion import rotation_angle_rad
 from pdqik.server.core.errors import InvalidConfigurationError, InvalidPoseError, SolverOptionsError
-from pdqik.common.target_paths import circle
 from pdqik.server.core.robot import load_robot, robot_from_dict, uniform_robot
 from pdqik.server.core.solver import INITIAL_GUESS_RAD, IkSolver, SolverOptions, SolveStatus
 
@@ -133,9 +133,19 @@ def test_redundant_robot_stays_closer_to_the_previous_solution_with_pdq_than_ij(
 
 
 def test_bending_limits_are_respected_for_targets_beyond_them():
-    tight = robot_from_dict({"id": "tight", "sections": [
-        {"length_mm": 55.0, "max_bending_deg": 30.0, "tendons": {"count": 3, "radius_mm": 5.0, "offset_deg": 0.0}}
-    ] * 3})
+    tight = robot_from_dict(
+        {
+            "id": "tight",
+            "sections": [
+                {
+                    "length_mm": 55.0,
+                    "max_bending_deg": 30.0,
+                    "tendons": {"count": 3, "radius_mm": 5.0, "offset_deg": 0.0},
+                }
+            ]
+            * 3,
+        }
+    )
     wide = uniform_robot(3)
     solver = IkSolver(tight)
     rng = np.random.default_rng(10)
@@ -215,14 +225,17 @@ def test_solve_raw_returns_codes_for_bad_numbers_without_raising(paper_robot):
     assert solver.configuration == pytest.approx([INITIAL_GUESS_RAD] * 6)  # nothing lost
 
 
-@pytest.mark.parametrize("target,match", [
-    ([math.nan, 0.0, 150.0, 1.0, 0.0, 0.0, 0.0], r"NaN or infinite"),
-    ([0.0, math.inf, 150.0, 1.0, 0.0, 0.0, 0.0], r"NaN or infinite"),
-    ([0.0, 0.0, 150.0, 1.5, 0.0, 0.0, 0.0], r"norm 1\.5, outside 1 \+/- 0\.001"),
-    ([0.0, 0.0, 150.0], r"7 numbers"),
-    ("not a pose", r"7 numbers"),
-    (Pose((0.0, 0.0)), r"7 numbers"),
-])
+@pytest.mark.parametrize(
+    "target,match",
+    [
+        ([math.nan, 0.0, 150.0, 1.0, 0.0, 0.0, 0.0], r"NaN or infinite"),
+        ([0.0, math.inf, 150.0, 1.0, 0.0, 0.0, 0.0], r"NaN or infinite"),
+        ([0.0, 0.0, 150.0, 1.5, 0.0, 0.0, 0.0], r"norm 1\.5, outside 1 \+/- 0\.001"),
+        ([0.0, 0.0, 150.0], r"7 numbers"),
+        ("not a pose", r"7 numbers"),
+        (Pose((0.0, 0.0)), r"7 numbers"),
+    ],
+)
 def test_malformed_targets_raise_named_errors(paper_robot, target, match):
     with pytest.raises(InvalidPoseError, match=match):
         IkSolver(paper_robot).solve(target)
@@ -233,27 +246,33 @@ def test_quaternion_within_tolerance_is_normalised(paper_robot):
     assert result.status == SolveStatus.OK and result.orientation_error_rad < ORIENT_TOL_RAD
 
 
-@pytest.mark.parametrize("config,match", [
-    ([0.0] * 5, r"must be 6 finite values"),
-    ([math.nan] + [0.0] * 5, r"must be 6 finite values"),
-    ([2.0, 0, 0, 0, 0, 0], r"theta_1 = 2 rad is outside \[-1\.74533, 1\.74533\] rad"),
-])
+@pytest.mark.parametrize(
+    "config,match",
+    [
+        ([0.0] * 5, r"must be 6 finite values"),
+        ([math.nan] + [0.0] * 5, r"must be 6 finite values"),
+        ([2.0, 0, 0, 0, 0, 0], r"theta_1 = 2 rad is outside \[-1\.74533, 1\.74533\] rad"),
+    ],
+)
 def test_reset_rejects_bad_configurations(paper_robot, config, match):
     with pytest.raises(InvalidConfigurationError, match=match):
         IkSolver(paper_robot).reset(config)
 
 
-@pytest.mark.parametrize("kwargs,match", [
-    ({"method": "newton"}, r"method = 'newton', allowed \('pdq', 'ij'\)"),
-    ({"constraint": "product"}, r"constraint = 'product'"),
-    ({"tol_constraint": 0.0}, r"tol_constraint = 0\.0, allowed a finite number > 0"),
-    ({"tol_step_rad": math.inf}, r"tol_step_rad = inf"),
-    ({"max_iterations": -1}, r"max_iterations = -1, allowed an integer in \[0, 100000\]"),
-    ({"max_backtracks": 1.5}, r"max_backtracks = 1\.5"),
-    ({"regularisation": 2.0}, r"regularisation = 2\.0, allowed \[0, 1\)"),
-    ({"continuation_steps": 5000}, r"continuation_steps = 5000, allowed an integer in \[0, 1000\]"),
-    ({"max_evaluations": -3}, r"max_evaluations = -3, allowed an integer in \[0, 10000000\]"),
-])
+@pytest.mark.parametrize(
+    "kwargs,match",
+    [
+        ({"method": "newton"}, r"method = 'newton', allowed \('pdq', 'ij'\)"),
+        ({"constraint": "product"}, r"constraint = 'product'"),
+        ({"tol_constraint": 0.0}, r"tol_constraint = 0\.0, allowed a finite number > 0"),
+        ({"tol_step_rad": math.inf}, r"tol_step_rad = inf"),
+        ({"max_iterations": -1}, r"max_iterations = -1, allowed an integer in \[0, 100000\]"),
+        ({"max_backtracks": 1.5}, r"max_backtracks = 1\.5"),
+        ({"regularisation": 2.0}, r"regularisation = 2\.0, allowed \[0, 1\)"),
+        ({"continuation_steps": 5000}, r"continuation_steps = 5000, allowed an integer in \[0, 1000\]"),
+        ({"max_evaluations": -3}, r"max_evaluations = -3, allowed an integer in \[0, 10000000\]"),
+    ],
+)
 def test_bad_options_raise_named_errors(kwargs, match):
     with pytest.raises(SolverOptionsError, match=match):
         SolverOptions(**kwargs)

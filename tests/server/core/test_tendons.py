@@ -11,9 +11,19 @@ from pdqik.server.core.tendons import cable_displacements_mm
 
 
 def _robot(*sections):
-    return robot_from_dict({"id": "t", "sections": [
-        {"length_mm": 50.0, "max_bending_deg": 120.0,
-         "tendons": {"count": c, "radius_mm": r, "offset_deg": o}} for c, r, o in sections]})
+    return robot_from_dict(
+        {
+            "id": "t",
+            "sections": [
+                {
+                    "length_mm": 50.0,
+                    "max_bending_deg": 120.0,
+                    "tendons": {"count": c, "radius_mm": r, "offset_deg": o},
+                }
+                for c, r, o in sections
+            ],
+        }
+    )
 
 
 def test_straight_robot_moves_no_cable():

@@ -36,14 +36,19 @@ def solved(paper_robot):
 
 
 def _encode(codec, target, output, **kw):
-    args = dict(receive_ns=100, send_ns=250, status=WireStatus.OK, solve_status=WireStatus.OK,
-                solve_time_us=4.5, deadline_us=1000.0)
+    args = dict(
+        receive_ns=100,
+        send_ns=250,
+        status=WireStatus.OK,
+        solve_status=WireStatus.OK,
+        solve_time_us=4.5,
+        deadline_us=1000.0,
+    )
     args.update(kw)
     return decode_solution(codec.encode_solution(output, target, **args))
 
 
-def test_solution_carries_the_echoes_times_configuration_cables_and_errors(paper_robot, codec,
-                                                                           solved):
+def test_solution_carries_the_echoes_times_configuration_cables_and_errors(paper_robot, codec, solved):
     target, result, output = solved
     sol = _encode(codec, target, output)
     assert (sol.robot_id, sol.sequence, sol.client_send_time_ns) == ("paper3", 42, 777)
@@ -65,23 +70,41 @@ def test_solution_carries_the_echoes_times_configuration_cables_and_errors(paper
 def test_solution_equals_the_protobuf_reference_encoder(paper_robot, codec, solved):
     target, result, output = solved
     cables = cable_displacements_mm(paper_robot, result.configuration())
-    sections = [SectionStateValues(t, p, tuple(c))
-                for t, p, c in zip(result.theta_rad, result.phi_rad, cables, strict=True)]
+    sections = [
+        SectionStateValues(t, p, tuple(c))
+        for t, p, c in zip(result.theta_rad, result.phi_rad, cables, strict=True)
+    ]
     reference = encode_solution(
-        target, server_receive_time_ns=-3, status=WireStatus.DEADLINE_MISSED,
-        solve_status=WireStatus.AT_BOUND, sections=sections,
+        target,
+        server_receive_time_ns=-3,
+        status=WireStatus.DEADLINE_MISSED,
+        solve_status=WireStatus.AT_BOUND,
+        sections=sections,
         achieved_pose=Pose(result.tip_position_mm, result.tip_orientation_wxyz),
         position_error_mm=result.position_error_mm,
-        orientation_error_rad=result.orientation_error_rad, iterations=result.iterations,
-        solve_time_us=7.25, deadline_us=500.0, superseded_sequences=[2**64 - 1, 0, 300],
-        message="late by 3 µs", server_send_time_ns=2**62)
-    ours = codec.encode_solution(output, target, -3, 2**62, WireStatus.DEADLINE_MISSED,
-                                 WireStatus.AT_BOUND, 7.25, 500.0, [2**64 - 1, 0, 300],
-                                 "late by 3 µs")
+        orientation_error_rad=result.orientation_error_rad,
+        iterations=result.iterations,
+        solve_time_us=7.25,
+        deadline_us=500.0,
+        superseded_sequences=[2**64 - 1, 0, 300],
+        message="late by 3 µs",
+        server_send_time_ns=2**62,
+    )
+    ours = codec.encode_solution(
+        output,
+        target,
+        receive_ns=-3,
+        send_ns=2**62,
+        status=WireStatus.DEADLINE_MISSED,
+        solve_status=WireStatus.AT_BOUND,
+        solve_time_us=7.25,
+        deadline_us=500.0,
+        superseded=[2**64 - 1, 0, 300],
+        message="late by 3 µs",
+    )
     want, got = pb.Solution.FromString(reference), pb.Solution.FromString(ours)
     for a, b in zip(want.sections, got.sections, strict=True):  # cables: same formula, other order
-        assert list(b.cable_displacement_mm) == pytest.approx(list(a.cable_displacement_mm),
-                                                              abs=1e-12)
+        assert list(b.cable_displacement_mm) == pytest.approx(list(a.cable_displacement_mm), abs=1e-12)
         del a.cable_displacement_mm[:], b.cable_displacement_mm[:]
     assert got == want
 
@@ -89,8 +112,9 @@ def test_solution_equals_the_protobuf_reference_encoder(paper_robot, codec, solv
 def test_long_superseded_lists_and_messages_grow_the_buffer_and_do_not_leak(codec, solved):
     target, _, output = solved
     many = list(range(10_000, 15_000))
-    first = _encode(codec, target, output, superseded=many, message="x" * 5000,
-                    status=WireStatus.DEADLINE_MISSED)
+    first = _encode(
+        codec, target, output, superseded=many, message="x" * 5000, status=WireStatus.DEADLINE_MISSED
+    )
     assert list(first.superseded_sequences) == many and first.message == "x" * 5000
     second = _encode(codec, target, output)
     assert list(second.superseded_sequences) == [] and second.message == ""
@@ -100,19 +124,20 @@ def test_long_superseded_lists_and_messages_grow_the_buffer_and_do_not_leak(code
 def test_robots_without_cables_and_with_many_sections_encode(robots_dir):
     robot = load_robot(robots_dir / "uniform12.toml")
     solver = IkSolver(robot)
-    target = decode_target(encode_target(robot.robot_id, 1, Pose((10.0, 5.0, 0.9 * robot.total_length_mm)), 0))
+    target = decode_target(
+        encode_target(robot.robot_id, 1, Pose((10.0, 5.0, 0.9 * robot.total_length_mm)), 0)
+    )
     result = solver.solve(target.pose)
     sol = _encode(WireCodec(robot), target, solver.raw_output())
     assert [s.theta_rad for s in sol.sections] == list(result.theta_rad)
-    assert [len(s.cable_displacement_mm) for s in sol.sections] == [
-        s.tendons.count for s in robot.sections]
+    assert [len(s.cable_displacement_mm) for s in sol.sections] == [s.tendons.count for s in robot.sections]
 
 
 def _random_target(rng: random.Random, robot_id: str = "paper3") -> bytes:
     q = [rng.gauss(0.0, 1.0) for _ in range(4)]
     n = math.sqrt(sum(v * v for v in q)) * (1.0 + rng.uniform(-9e-4, 9e-4))
     pose = Pose(tuple(rng.uniform(-200.0, 200.0) for _ in range(3)), tuple(v / n for v in q))
-    return encode_target(robot_id, rng.getrandbits(64), pose, rng.randint(-2**63, 2**63 - 1))
+    return encode_target(robot_id, rng.getrandbits(64), pose, rng.randint(-(2**63), 2**63 - 1))
 
 
 def test_valid_targets_decode_to_the_same_values_as_the_python_decoder(codec):
@@ -151,11 +176,14 @@ def test_extreme_field_numbers_are_accepted_only_where_protobuf_accepts_them(cod
     assert got is None or got == want
 
 
-@pytest.mark.parametrize("why, hex_bytes", [
-    ("6-byte tag", "88808080800001" "1206706170657233" "41000000000000f03f"),
-    ("bad UTF-8 in an earlier robot_id", "0801" "1201ff" "1206706170657233" "41000000000000f03f"),
-    ("overlong UTF-8 in an earlier robot_id", "0801" "1202c080" "1206706170657233" "41000000000000f03f"),
-])
+@pytest.mark.parametrize(
+    "why, hex_bytes",
+    [
+        ("6-byte tag", "88808080800001120670617065723341000000000000f03f"),
+        ("bad UTF-8 in an earlier robot_id", "08011201ff120670617065723341000000000000f03f"),
+        ("overlong UTF-8 in an earlier robot_id", "08011202c080120670617065723341000000000000f03f"),
+    ],
+)
 def test_payloads_protobuf_rejects_are_never_accepted(codec, why, hex_bytes):
     data = bytes.fromhex(hex_bytes)
     with pytest.raises(ProtocolError):
@@ -164,21 +192,30 @@ def test_payloads_protobuf_rejects_are_never_accepted(codec, why, hex_bytes):
 
 
 def test_a_five_byte_tag_is_accepted_like_protobuf_does(codec):
-    data = bytes.fromhex("8880808000" "01" "1206706170657233" "41000000000000f03f")
+    data = bytes.fromhex("888080800001120670617065723341000000000000f03f")
     assert codec.decode_target(data) == decode_target(data, expected_robot_id="paper3")
 
 
-@pytest.mark.parametrize("why, pose, kw", [
-    ("NaN", Pose((math.nan, 0.0, 100.0)), {}),
-    ("infinity", Pose((0.0, math.inf, 100.0)), {}),
-    ("norm off", Pose((0.0, 0.0, 100.0), (1.01, 0.0, 0.0, 0.0)), {}),
-    ("other robot", Pose((0.0, 0.0, 100.0)), {"robot_id": "other"}),
-    ("old version", Pose((0.0, 0.0, 100.0)), {"version": 7}),
-])
+@pytest.mark.parametrize(
+    "why, pose, kw",
+    [
+        ("NaN", Pose((math.nan, 0.0, 100.0)), {}),
+        ("infinity", Pose((0.0, math.inf, 100.0)), {}),
+        ("norm off", Pose((0.0, 0.0, 100.0), (1.01, 0.0, 0.0, 0.0)), {}),
+        ("other robot", Pose((0.0, 0.0, 100.0)), {"robot_id": "other"}),
+        ("old version", Pose((0.0, 0.0, 100.0)), {"version": 7}),
+    ],
+)
 def test_invalid_targets_are_left_to_the_python_decoder(codec, why, pose, kw):
-    msg = pb.Target(protocol_version=kw.get("version", 1), robot_id=kw.get("robot_id", "paper3"),
-                    sequence=5, x_mm=pose.position_mm[0], y_mm=pose.position_mm[1],
-                    z_mm=pose.position_mm[2], qw=pose.orientation_wxyz[0])
+    msg = pb.Target(
+        protocol_version=kw.get("version", 1),
+        robot_id=kw.get("robot_id", "paper3"),
+        sequence=5,
+        x_mm=pose.position_mm[0],
+        y_mm=pose.position_mm[1],
+        z_mm=pose.position_mm[2],
+        qw=pose.orientation_wxyz[0],
+    )
     data = msg.SerializeToString()
     assert codec.decode_target(data) is None, why
     with pytest.raises(ProtocolError):
@@ -197,7 +234,7 @@ def test_mutated_bytes_are_never_accepted_with_other_values_than_the_python_deco
             elif kind < 0.5:
                 data[rng.randrange(len(data))] = rng.randrange(256)
             elif kind < 0.75:
-                del data[rng.randrange(len(data)):]
+                del data[rng.randrange(len(data)) :]
             else:
                 data.insert(rng.randrange(len(data) + 1), rng.randrange(256))
         data = bytes(data)

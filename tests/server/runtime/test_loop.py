@@ -134,7 +134,10 @@ def test_a_tick_held_up_by_an_answer_is_counted_late_after_an_answer():
     late = stats["late_ticks"]
     assert late["threshold_us"] == LATE_TICK_NS / 1000.0
     assert late["after_answer"] >= 30 and late["after_wait"] == 0
-    assert stats["ticks_later_than_us"]["5"] == late["after_answer"] + late["after_empty_poll"] + late["after_tick"]
+    assert (
+        stats["ticks_later_than_us"]["5"]
+        == late["after_answer"] + late["after_empty_poll"] + late["after_tick"]
+    )
     assert stats["tick_lateness_serving_us"]["count"] >= 30  # the robot was fresh at those ticks
 
 

@@ -9,7 +9,6 @@ import time
 import pytest
 import zenoh
 
-from loopback import connecting_session, drain, free_port, listening_session, wait_for
 from pdqik.proto.codec import decode_error_reply, decode_server_status, decode_solution, encode_target
 from pdqik.proto.pose import Pose
 from pdqik.proto.status import WireStatus
@@ -17,6 +16,8 @@ from pdqik.server.runtime.gc_monitor import GcMonitor
 from pdqik.server.runtime.loop import ServerLoop
 from pdqik.server.runtime.options import ServerOptions
 from pdqik.server.runtime.service import RobotService
+
+from loopback import connecting_session, drain, free_port, listening_session, wait_for
 
 NEAR = Pose((19.8, 0.0, 148.5))
 
@@ -31,12 +32,14 @@ def setup(paper_robot):
     service.warm_up()
     keys = service.keys
     fifo = zenoh.handlers.FifoChannel
-    subs = {name: client.declare_subscriber(getattr(keys, name), fifo(4096))
-            for name in ("solution", "error", "status")}
+    subs = {
+        name: client.declare_subscriber(getattr(keys, name), fifo(4096))
+        for name in ("solution", "error", "status")
+    }
     publisher = client.declare_publisher(keys.target)
     assert wait_for(lambda: publisher.matching_status.matching, 5.0)
     for pub in (service._pub_solution, service._pub_status, service._pub_error):
-        assert wait_for(lambda: pub.matching_status.matching, 5.0)
+        assert wait_for(lambda pub=pub: pub.matching_status.matching, 5.0)
     yield ServerLoop([service], options, gc_monitor), service, publisher, subs
     client.close()
     server.close()
@@ -79,11 +82,13 @@ def test_late_ticks_are_counted_by_what_the_loop_did_before_them(setup):
     assert late["after_wait"] > 0 and late["after_answer"] == 0
     assert stats["tick_lateness_serving_us"]["count"] == 0  # no target: no serving tick
     hist = stats["histograms"]["tick_lateness"]
-    assert sum(hist["count"]) == stats["ticks"] and hist["max_ns"] / 1000.0 == stats["tick_lateness_us"]["max"]
+    assert (
+        sum(hist["count"]) == stats["ticks"] and hist["max_ns"] / 1000.0 == stats["tick_lateness_us"]["max"]
+    )
 
 
 def test_queued_targets_are_answered_and_status_is_published_while_running(setup):
-    loop, service, publisher, subs = setup
+    loop, _service, publisher, subs = setup
     for seq in range(1, 4):
         publisher.put(encode_target("paper3", seq, NEAR, seq))
     time.sleep(0.1)
@@ -97,7 +102,9 @@ def test_queued_targets_are_answered_and_status_is_published_while_running(setup
     # (holding the configuration) once 100 ms passed without a target.
     states = [WireStatus(s.state) for s in statuses]
     assert states[0] == WireStatus.OK and states[-1] == WireStatus.STALE
-    assert states.index(WireStatus.STALE) > 0 and all(s == WireStatus.STALE for s in states[states.index(WireStatus.STALE):])
+    assert states.index(WireStatus.STALE) > 0 and all(
+        s == WireStatus.STALE for s in states[states.index(WireStatus.STALE) :]
+    )
     assert "no target for" in statuses[-1].message
     serving = loop.stats()["tick_lateness_serving_us"]["count"]
     assert 0 < serving < 300  # the ticks while the targets were fresh, not the stale ones

@@ -19,11 +19,22 @@ def test_an_explicit_budget_is_used():
     assert ServerOptions(rate_hz=500.0, deadline_us=250.0).deadline_ns == 250_000
 
 
-@pytest.mark.parametrize("kwargs", [
-    {"rate_hz": 0}, {"rate_hz": float("nan")}, {"deadline_us": -1.0}, {"stale_ms": 0},
-    {"status_hz": 2000.0}, {"spin_us": -5}, {"channel_capacity": 0}, {"channel_capacity": 2.5},
-    {"warmup_solves": -1}, {"busy_hold_s": True}, {"log_every_s": -1},
-])
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"rate_hz": 0},
+        {"rate_hz": float("nan")},
+        {"deadline_us": -1.0},
+        {"stale_ms": 0},
+        {"status_hz": 2000.0},
+        {"spin_us": -5},
+        {"channel_capacity": 0},
+        {"channel_capacity": 2.5},
+        {"warmup_solves": -1},
+        {"busy_hold_s": True},
+        {"log_every_s": -1},
+    ],
+)
 def test_out_of_range_settings_are_refused_naming_the_value_and_the_range(kwargs):
     with pytest.raises(ServerOptionsError) as info:
         ServerOptions(**kwargs)

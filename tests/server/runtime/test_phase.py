@@ -11,8 +11,9 @@ from pdqik.server.runtime.phase import BINS, GUARD_BINS, LATE_NS, WINDOW_TICKS, 
 PERIOD_NS = 1_000_000
 
 
-def _window(keeper: PhaseKeeper, sched: PeriodicSchedule, now_ns: int, late_every: int,
-            arrivals_ahead_ns: list[int]) -> bool:
+def _window(
+    keeper: PhaseKeeper, sched: PeriodicSchedule, now_ns: int, late_every: int, arrivals_ahead_ns: list[int]
+) -> bool:
     """One window of ticks; each tick, targets arrive the given times before the next tick."""
     moved = False
     for i in range(WINDOW_TICKS):

@@ -14,9 +14,9 @@ from pdqik.proto.codec import decode_error_reply, decode_solution, encode_target
 from pdqik.proto.pose import Pose
 from pdqik.proto.status import WireStatus
 from pdqik.server.core import kinematics as kin
+from pdqik.server.core.solver import IkSolver
 from pdqik.server.runtime.gc_monitor import GcMonitor
 from pdqik.server.runtime.responder import FAR_MAX_ITERATIONS, Responder
-from pdqik.server.core.solver import IkSolver
 
 NEAR = Pose((19.8, 0.0, 148.5))
 
@@ -47,9 +47,14 @@ def solver(paper_robot):
 @pytest.fixture
 def responder(paper_robot, solver, wire):
     solver.reset()
-    return Responder(paper_robot, solver, deadline_ns=10_000_000,
-                     publish_solution=wire.solutions.append, publish_error=wire.errors.append,
-                     gc_monitor=GcMonitor())
+    return Responder(
+        paper_robot,
+        solver,
+        deadline_ns=10_000_000,
+        publish_solution=wire.solutions.append,
+        publish_error=wire.errors.append,
+        gc_monitor=GcMonitor(),
+    )
 
 
 def _target(seq, pose=NEAR, robot_id="paper3"):
@@ -86,18 +91,20 @@ def test_only_the_newest_of_a_batch_is_solved_and_it_lists_the_superseded(respon
     assert responder.counters().superseded == 2 and responder.counters().answered == 1
 
 
-@pytest.mark.parametrize("payload, status, sequence", [
-    (b"\xff\xff\xff", WireStatus.DECODE_ERROR, None),
-    (_raw_target(protocol_version=9), WireStatus.UNSUPPORTED_VERSION, 7),
-    (_raw_target(protocol_version=0), WireStatus.UNSUPPORTED_VERSION, 7),
-    (_raw_target(x_mm=math.nan), WireStatus.INVALID_TARGET, 7),
-    (_raw_target(z_mm=math.inf), WireStatus.INVALID_TARGET, 7),
-    (_raw_target(qw=0.0), WireStatus.INVALID_TARGET, 7),
-    (_raw_target(qw=1.01), WireStatus.INVALID_TARGET, 7),
-    (_raw_target(robot_id="other"), WireStatus.UNKNOWN_ROBOT, 7),
-])
-def test_each_bad_input_is_answered_with_its_status_and_a_message(responder, wire, payload,
-                                                                  status, sequence):
+@pytest.mark.parametrize(
+    "payload, status, sequence",
+    [
+        (b"\xff\xff\xff", WireStatus.DECODE_ERROR, None),
+        (_raw_target(protocol_version=9), WireStatus.UNSUPPORTED_VERSION, 7),
+        (_raw_target(protocol_version=0), WireStatus.UNSUPPORTED_VERSION, 7),
+        (_raw_target(x_mm=math.nan), WireStatus.INVALID_TARGET, 7),
+        (_raw_target(z_mm=math.inf), WireStatus.INVALID_TARGET, 7),
+        (_raw_target(qw=0.0), WireStatus.INVALID_TARGET, 7),
+        (_raw_target(qw=1.01), WireStatus.INVALID_TARGET, 7),
+        (_raw_target(robot_id="other"), WireStatus.UNKNOWN_ROBOT, 7),
+    ],
+)
+def test_each_bad_input_is_answered_with_its_status_and_a_message(responder, wire, payload, status, sequence):
     responder.answer([(payload, time.monotonic_ns())])
     assert wire.solutions == []
     err = wire.err()
@@ -119,7 +126,8 @@ def test_a_quaternion_within_tolerance_is_normalised_and_solved(responder, wire)
 
 
 def test_a_target_far_outside_the_workspace_is_best_effort_unreachable_with_the_distance(
-        paper_robot, responder, wire):
+    paper_robot, responder, wire
+):
     responder.answer([(_target(1, Pose((1000.0, 0.0, 0.0))), time.monotonic_ns())])
     sol = wire.sol()
     assert sol.status == sol.solve_status == WireStatus.UNREACHABLE
@@ -128,14 +136,21 @@ def test_a_target_far_outside_the_workspace_is_best_effort_unreachable_with_the_
     assert sol.iterations <= FAR_MAX_ITERATIONS  # bounded: the loop keeps its rate
     config = [v for s in sol.sections for v in (s.theta_rad, s.phi_rad)]
     assert responder.solver.configuration == pytest.approx(config)  # the stream goes on from it
-    assert all(abs(s.theta_rad) <= lim + 1e-12
-               for s, lim in zip(sol.sections, paper_robot.max_bending_rad(), strict=True))
+    assert all(
+        abs(s.theta_rad) <= lim + 1e-12
+        for s, lim in zip(sol.sections, paper_robot.max_bending_rad(), strict=True)
+    )
 
 
-def test_a_tiny_budget_flags_every_answer_deadline_missed_and_counts_the_cause(
-        paper_robot, solver, wire):
-    r = Responder(paper_robot, solver, deadline_ns=1, publish_solution=wire.solutions.append,
-                  publish_error=wire.errors.append, gc_monitor=GcMonitor())
+def test_a_tiny_budget_flags_every_answer_deadline_missed_and_counts_the_cause(paper_robot, solver, wire):
+    r = Responder(
+        paper_robot,
+        solver,
+        deadline_ns=1,
+        publish_solution=wire.solutions.append,
+        publish_error=wire.errors.append,
+        gc_monitor=GcMonitor(),
+    )
     for seq in range(1, 6):
         r.answer([(_target(seq), time.monotonic_ns())])
     assert [wire.sol(i).status for i in range(5)] == [WireStatus.DEADLINE_MISSED] * 5
@@ -147,19 +162,29 @@ def test_a_tiny_budget_flags_every_answer_deadline_missed_and_counts_the_cause(
 
 def test_a_miss_while_the_collector_ran_is_put_down_to_gc(paper_robot, solver, wire):
     with GcMonitor() as monitor:
-        r = Responder(paper_robot, solver, deadline_ns=1, publish_solution=wire.solutions.append,
-                      publish_error=wire.errors.append, gc_monitor=monitor)
+        r = Responder(
+            paper_robot,
+            solver,
+            deadline_ns=1,
+            publish_solution=wire.solutions.append,
+            publish_error=wire.errors.append,
+            gc_monitor=monitor,
+        )
         received = time.monotonic_ns()
         gc.collect(0)
         r.answer([(_target(1), received)])
     assert r.counters().missed_gc == 1 and "cause: gc" in wire.sol().message
 
 
-def test_a_target_already_late_before_its_solve_is_put_down_to_scheduling(paper_robot, solver,
-                                                                          wire):
-    r = Responder(paper_robot, solver, deadline_ns=1_000_000,
-                  publish_solution=wire.solutions.append, publish_error=wire.errors.append,
-                  gc_monitor=GcMonitor())
+def test_a_target_already_late_before_its_solve_is_put_down_to_scheduling(paper_robot, solver, wire):
+    r = Responder(
+        paper_robot,
+        solver,
+        deadline_ns=1_000_000,
+        publish_solution=wire.solutions.append,
+        publish_error=wire.errors.append,
+        gc_monitor=GcMonitor(),
+    )
     r.answer([(_target(1), time.monotonic_ns() - 5_000_000)])  # taken in 5 ms ago
     assert r.counters().missed_scheduling == 1 and "cause: scheduling" in wire.sol().message
 
@@ -168,7 +193,7 @@ def test_a_burst_of_10000_targets_is_fully_accounted_for(responder, wire):
     payloads = [_target(s) for s in range(1, 10_001)]
     now = time.monotonic_ns()
     for start in range(0, 10_000, 500):  # as the service drains it, in bounded batches
-        responder.answer([(p, now) for p in payloads[start:start + 500]])
+        responder.answer([(p, now) for p in payloads[start : start + 500]])
     solutions = [decode_solution(b) for b in wire.solutions]
     answered = {s.sequence for s in solutions}
     superseded = {q for s in solutions for q in s.superseded_sequences}
@@ -185,8 +210,7 @@ def test_abandon_answers_the_pending_target_with_internal_error(responder, wire)
     assert responder.flush() is False
 
 
-def test_warm_up_publishes_nothing_and_leaves_fresh_counters_and_warm_start(responder, solver,
-                                                                            wire):
+def test_warm_up_publishes_nothing_and_leaves_fresh_counters_and_warm_start(responder, solver, wire):
     responder.warm_up(20)
     assert wire.solutions == [] and wire.errors == []
     assert responder.counters().received == 0 and responder.window()[1].count == 0

@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 import zenoh
 
-from loopback import connecting_session, drain, free_port, listening_session, wait_for
 from pdqik.proto import pdqik_pb2 as pb
 from pdqik.proto.codec import (
     decode_error_reply,
@@ -26,6 +25,8 @@ from pdqik.server.runtime.gc_monitor import GcMonitor
 from pdqik.server.runtime.options import ServerOptions
 from pdqik.server.runtime.service import RobotService
 from pdqik.server.runtime.telemetry import LatencyWindow
+
+from loopback import connecting_session, drain, free_port, listening_session, wait_for
 
 NEAR = Pose((19.8, 0.0, 148.5))
 
@@ -64,13 +65,17 @@ def _rig(paper_robot, **options):
     service.warm_up()
     keys = service.keys
     fifo = zenoh.handlers.FifoChannel
-    rig = Rig(service, client, client.declare_publisher(keys.target),
-              client.declare_subscriber(keys.solution, fifo(1024)),
-              client.declare_subscriber(keys.error, fifo(1024)),
-              client.declare_subscriber(keys.status, fifo(64)))
+    rig = Rig(
+        service,
+        client,
+        client.declare_publisher(keys.target),
+        client.declare_subscriber(keys.solution, fifo(1024)),
+        client.declare_subscriber(keys.error, fifo(1024)),
+        client.declare_subscriber(keys.status, fifo(64)),
+    )
     assert wait_for(lambda: rig.target.matching_status.matching, 5.0), "no route to the service"
     for publisher in (service._pub_solution, service._pub_error, service._pub_status):
-        assert wait_for(lambda: publisher.matching_status.matching, 5.0), "no route back"
+        assert wait_for(lambda publisher=publisher: publisher.matching_status.matching, 5.0), "no route back"
     return rig, server
 
 
@@ -206,7 +211,8 @@ def test_a_tiny_budget_flags_solutions_and_counts_the_misses(paper_robot):
 
 def test_liveliness_token_appears_and_disappears(rig):
     alive = rig.client.liveliness().declare_subscriber(
-        rig.service.keys.alive, zenoh.handlers.FifoChannel(16), history=True)
+        rig.service.keys.alive, zenoh.handlers.FifoChannel(16), history=True
+    )
     rig.service.declare_alive()
     put = wait_for(alive.try_recv, 5.0)
     assert put is not None and put.kind == zenoh.SampleKind.PUT
@@ -226,8 +232,8 @@ def test_recover_answers_the_pending_target_with_internal_error(rig):
 
 def test_the_streamed_solver_gets_an_evaluation_budget_within_half_the_deadline():
     from pdqik.server.core.robot import uniform_robot
-    from pdqik.server.runtime.service import MIN_EVAL_BUDGET, evaluation_budget
     from pdqik.server.core.solver import IkSolver
+    from pdqik.server.runtime.service import MIN_EVAL_BUDGET, evaluation_budget
 
     solver = IkSolver(uniform_robot(3))
     short, long = evaluation_budget(solver, 100_000), evaluation_budget(solver, 10_000_000)

@@ -67,8 +67,10 @@ def test_the_first_rotate_starts_the_clock_when_no_start_was_given():
     assert w.window().count == 1
 
 
-@pytest.mark.parametrize("kwargs", [{"window_s": 0}, {"window_s": -1}, {"window_s": 1e5},
-                                    {"slots": 1}, {"slots": 2.5}, {"window_s": True}])
+@pytest.mark.parametrize(
+    "kwargs",
+    [{"window_s": 0}, {"window_s": -1}, {"window_s": 1e5}, {"slots": 1}, {"slots": 2.5}, {"window_s": True}],
+)
 def test_invalid_windows_are_refused_naming_the_value(kwargs):
     with pytest.raises(TelemetryError) as info:
         LatencyWindow(**kwargs)
@@ -77,8 +79,17 @@ def test_invalid_windows_are_refused_naming_the_value(kwargs):
 
 
 def test_log_line_shows_state_counters_causes_and_percentiles():
-    c = Counters(received=10, answered=7, superseded=2, rejected=1, missed=3, missed_gc=1,
-                 missed_solver=0, missed_scheduling=2, queries=4)
+    c = Counters(
+        received=10,
+        answered=7,
+        superseded=2,
+        rejected=1,
+        missed=3,
+        missed_gc=1,
+        missed_solver=0,
+        missed_scheduling=2,
+        queries=4,
+    )
     w = LatencyWindow(1.0, start_ns=0)
     for v in (10_000, 20_000, 30_000):
         w.record_ns(v)

@@ -8,12 +8,13 @@ import time
 import pytest
 import zenoh
 
-from loopback import connecting_session, drain, free_port, listening_session, wait_for
 from pdqik.proto.codec import decode_error_reply, encode_target
 from pdqik.proto.keys import RobotKeys
 from pdqik.proto.pose import Pose
 from pdqik.proto.status import WireStatus
 from pdqik.server.runtime.unknown_robots import MAX_REPLIES_PER_TICK, UnknownRobotWatcher
+
+from loopback import connecting_session, drain, free_port, listening_session, wait_for
 
 FIFO = zenoh.handlers.FifoChannel
 
@@ -46,7 +47,7 @@ def test_a_target_for_an_unknown_robot_gets_unknown_robot_with_its_sequence(sess
     watcher = UnknownRobotWatcher(server, "pdq", ("paper3",))
     errors = client.declare_subscriber(RobotKeys.for_robot("ghost").error, FIFO(16))
     pub = client.declare_publisher(RobotKeys.for_robot("ghost").target)
-    assert wait_for(lambda: pub.matching_status.matching, 5.0)
+    assert wait_for(lambda pub=pub: pub.matching_status.matching, 5.0)
     pub.put(_target("ghost", 41))
     _serve_until(watcher, 1)
     err = decode_error_reply(wait_for(errors.try_recv, 3.0).payload.to_bytes())
@@ -62,7 +63,7 @@ def test_served_robots_and_robots_with_a_liveliness_token_are_left_alone(session
     errors = client.declare_subscriber("pdq/*/error", FIFO(16))
     for robot_id in ("paper3", "other"):
         pub = client.declare_publisher(RobotKeys.for_robot(robot_id).target)
-        assert wait_for(lambda: pub.matching_status.matching, 5.0)
+        assert wait_for(lambda pub=pub: pub.matching_status.matching, 5.0)
         time.sleep(0.2)  # the token reaches the watcher's liveliness subscriber
         pub.put(_target(robot_id, 1))
     for _ in range(50):
@@ -77,9 +78,10 @@ def test_a_flood_is_answered_within_the_per_tick_budget_and_the_rest_counted(ses
     server, client = sessions
     watcher = UnknownRobotWatcher(server, "pdq", ("paper3",))
     errors = client.declare_subscriber(RobotKeys.for_robot("ghost").error, FIFO(64))
-    pub = client.declare_publisher(RobotKeys.for_robot("ghost").target,
-                                   congestion_control=zenoh.CongestionControl.BLOCK)
-    assert wait_for(lambda: pub.matching_status.matching, 5.0)
+    pub = client.declare_publisher(
+        RobotKeys.for_robot("ghost").target, congestion_control=zenoh.CongestionControl.BLOCK
+    )
+    assert wait_for(lambda pub=pub: pub.matching_status.matching, 5.0)
     flood = 3 * MAX_REPLIES_PER_TICK
     for seq in range(flood):
         pub.put(_target("ghost", seq))

@@ -3,8 +3,6 @@ stamped with the loop's tick and the Solution's send time; no Rerun in the loop'
 
 from __future__ import annotations
 
-from pdqik.server.viewer.frame_ring import Frame
-
 import subprocess
 import sys
 import textwrap
@@ -15,19 +13,19 @@ import numpy as np
 import pytest
 import zenoh
 
-from loopback import connecting_session, drain, free_port, listening_session, wait_for
 from pdqik.proto.codec import decode_solution, encode_target
 from pdqik.proto.pose import Pose
+from pdqik.server.core.robot import uniform_robot
 from pdqik.server.runtime.gc_monitor import GcMonitor
 from pdqik.server.runtime.loop import ServerLoop
-from pdqik.server.core.robot import uniform_robot
 from pdqik.server.runtime.options import ServerOptions
 from pdqik.server.runtime.service import RobotService
-from pdqik.server.viewer.viewer import Viewer
-from pdqik.server.viewer.errors import ViewerError
 from pdqik.server.runtime.viewer_relay import attach_viewer
+from pdqik.server.viewer.errors import ViewerError
 from pdqik.server.viewer.options import ViewerOptions
+from pdqik.server.viewer.viewer import Viewer
 
+from loopback import connecting_session, drain, free_port, listening_session, wait_for
 from rrd_reading import Recording
 
 TARGETS = 20
@@ -82,7 +80,7 @@ def test_every_answered_target_is_one_frame_at_the_loops_tick(served, tmp_path):
     assert [v[0] for v in col.values] == [s.solve_time_us for s in answers]
     ticks = col.ticks
     # Paced targets are answered ticks apart (the first may come before the first tick, 0).
-    assert 0 <= ticks[0] and ticks[-1] <= loop.tick and np.all(np.diff(ticks[:TARGETS]) > 0)
+    assert ticks[0] >= 0 and ticks[-1] <= loop.tick and np.all(np.diff(ticks[:TARGETS]) > 0)
     target = Recording(rrd).column("/robots/paper3/target", "Transform3D:translation")
     np.testing.assert_allclose(target.values[4][0], (19.8, 0.5, 148.5))
 
@@ -92,16 +90,22 @@ def test_attach_checks_the_robots_and_does_nothing_when_off(served, tmp_path):
     assert attach_viewer(Viewer.start([service.robot], ViewerOptions()), [service], loop) == 0
     assert service.responder.on_answer is None
     options = ViewerOptions(mode="save", path=tmp_path / "other.rrd")
-    with Viewer.start([uniform_robot(2)], options) as other:
-        with pytest.raises(ViewerError, match=r"started for robots \['uniform2'\], the loop "
-                                              r"serves \['paper3'\]"):
-            attach_viewer(other, [service], loop)
+    with (
+        Viewer.start([uniform_robot(2)], options) as other,
+        pytest.raises(
+            ViewerError,
+            match=r"started for robots \['uniform2'\], the loop "
+            r"serves \['paper3'\]",
+        ),
+    ):
+        attach_viewer(other, [service], loop)
     assert service.responder.on_answer is None
 
 
 def test_the_recording_process_never_imports_rerun(tmp_path):
     script = tmp_path / "record.py"
-    script.write_text(textwrap.dedent(f"""
+    script.write_text(
+        textwrap.dedent(f"""
         import sys
         import pdqik.server.runtime.app
         from pdqik.server.core.robot import uniform_robot
@@ -111,13 +115,15 @@ def test_the_recording_process_never_imports_rerun(tmp_path):
 
         if __name__ == "__main__":
             pose = (10.0, 0.0, 100.0, 1.0, 0.0, 0.0, 0.0)
-            options = ViewerOptions(mode="save", path={str(tmp_path / 'r.rrd')!r})
+            options = ViewerOptions(mode="save", path={str(tmp_path / "r.rrd")!r})
             with Viewer.start([uniform_robot(2)], options) as viewer:
                 ok = viewer.record(0, Frame(1, 1000, 0, False, 1.0, 2.0, 0.0, 0.0, [0.1] * 4, pose, pose))
                 stats = viewer.close()
             print(ok, stats["frames_recorded"], "rerun" in sys.modules)
-    """))
-    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
-                          timeout=120)
+    """)
+    )
+    done = subprocess.run(
+        [sys.executable, str(script)], capture_output=True, text=True, timeout=120, check=False
+    )
     assert done.returncode == 0, done.stderr
     assert done.stdout.split() == ["True", "1", "False"]

@@ -17,8 +17,12 @@ def test_a_child_gets_default_signals_no_extra_descriptors_and_writes_to_the_log
     log = tmp_path / "child.log"
     try:
         with started_child_state(log):
-            subprocess.run(["sh", "-c", "grep SigIgn /proc/self/status; ls /proc/self/fd"],
-                           close_fds=False, timeout=10, check=True)
+            subprocess.run(
+                ["sh", "-c", "grep SigIgn /proc/self/status; ls /proc/self/fd"],
+                close_fds=False,
+                timeout=10,
+                check=True,
+            )
         assert signal.getsignal(signal.SIGTERM) == signal.SIG_IGN  # restored for the logger
         assert signal.getsignal(signal.SIGINT) == signal.SIG_IGN
         subprocess.run(["sh", "-c", "echo after"], timeout=10, check=True)

@@ -8,16 +8,30 @@ import time
 import numpy as np
 import pytest
 
-from pdqik.server.viewer.frame_ring import Frame, FrameLayout, FrameRing, frame_dtype
 from pdqik.server.viewer.errors import ViewerError
+from pdqik.server.viewer.frame_ring import Frame, FrameLayout, FrameRing, frame_dtype
 
 POSE = (1.0, 2.0, 3.0, 1.0, 0.0, 0.0, 0.0)
 
 
 def _write(writer, i: int, n_sections: int = 2, cables=None) -> bool:
     config = [0.01 * i + k for k in range(2 * n_sections)]
-    return writer.write(Frame(i, 1000 * i, i % 3, i % 2 == 0, 1.5 * i, 2.5 * i, 0.1 * i, 0.01 * i,
-                        config, POSE, (i, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0), cables))
+    return writer.write(
+        Frame(
+            i,
+            1000 * i,
+            i % 3,
+            i % 2 == 0,
+            1.5 * i,
+            2.5 * i,
+            0.1 * i,
+            0.01 * i,
+            config,
+            POSE,
+            (i, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0),
+            cables,
+        )
+    )
 
 
 @pytest.fixture
@@ -38,9 +52,19 @@ def test_record_dtype_is_packed_and_holds_every_field():
     dt = frame_dtype(3, 6)
     assert dt["config"].shape == (3, 2) and dt["cables_mm"].shape == (6,)
     assert dt.itemsize == 8 * (10 + 6 + 7 + 7 + 6)
-    for name in ("tick", "clock_ns", "robot", "status", "deadline_missed", "solve_us",
-                 "receive_to_publish_us", "tip_error_mm", "orientation_error_rad",
-                 "target_pose", "achieved_pose"):
+    for name in (
+        "tick",
+        "clock_ns",
+        "robot",
+        "status",
+        "deadline_missed",
+        "solve_us",
+        "receive_to_publish_us",
+        "tip_error_mm",
+        "orientation_error_rad",
+        "target_pose",
+        "achieved_pose",
+    ):
         assert name in dt.names
 
 

@@ -13,8 +13,7 @@ from pdqik.server.viewer.geometry import CableModel, batch_geometry
 
 def _configs(n: int, frames: int, seed: int) -> np.ndarray:
     rng = np.random.default_rng(seed)
-    cfg = np.stack([rng.uniform(-1.7, 1.7, (frames, n)), rng.uniform(-np.pi, np.pi, (frames, n))],
-                   axis=-1)
+    cfg = np.stack([rng.uniform(-1.7, 1.7, (frames, n)), rng.uniform(-np.pi, np.pi, (frames, n))], axis=-1)
     cfg[0, :, 0] = 0.0  # straight
     cfg[1, 0, 0] = 1e-9  # the series branch of sinc
     return cfg

@@ -8,8 +8,12 @@ from pathlib import Path
 import pytest
 
 from pdqik.server.viewer.errors import ViewerError
-from pdqik.server.viewer.options import (DEFAULT_CONNECT_URL, ViewerOptions, add_rerun_arguments,
-                                         viewer_options_from_args)
+from pdqik.server.viewer.options import (
+    DEFAULT_CONNECT_URL,
+    ViewerOptions,
+    add_rerun_arguments,
+    viewer_options_from_args,
+)
 
 
 def _parse(*argv: str) -> ViewerOptions:
@@ -31,8 +35,18 @@ def test_modes_and_their_argument():
     assert _parse("--rerun", "connect").url == DEFAULT_CONNECT_URL
     url = "rerun+http://127.0.0.1:9999/proxy"
     assert _parse("--rerun", "connect", url, "--robot", "r.toml").url == url
-    o = _parse("--rerun", "serve", "--rerun-memory-limit", "2GiB", "--rerun-every", "5",
-               "--rerun-grpc-port", "7000", "--rerun-web-port", "7001")
+    o = _parse(
+        "--rerun",
+        "serve",
+        "--rerun-memory-limit",
+        "2GiB",
+        "--rerun-every",
+        "5",
+        "--rerun-grpc-port",
+        "7000",
+        "--rerun-web-port",
+        "7001",
+    )
     assert (o.mode, o.memory_limit, o.every, o.grpc_port, o.web_port) == ("serve", "2GiB", 5, 7000, 7001)
     assert o.web_url == "http://127.0.0.1:7001/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A7000%2Fproxy"
 
@@ -42,21 +56,26 @@ def test_exposing_beyond_loopback_is_explicit():
     assert o.bind == "0.0.0.0" and o.grpc_url.startswith("rerun+http://127.0.0.1:")
 
 
-@pytest.mark.parametrize("argv", [["--rerun", "bogus"], ["--rerun", "save"],
-                                  ["--rerun", "serve", "extra"], ["--rerun", "off", "x"]])
+@pytest.mark.parametrize(
+    "argv",
+    [["--rerun", "bogus"], ["--rerun", "save"], ["--rerun", "serve", "extra"], ["--rerun", "off", "x"]],
+)
 def test_malformed_mode_is_a_usage_error(argv):
     with pytest.raises(argparse.ArgumentError, match="--rerun"):
         _parse(*argv)
 
 
-@pytest.mark.parametrize("argv, match", [
-    (["--rerun", "save", "a.txt"], "ending in .rrd"),
-    (["--rerun", "connect", "http://x"], "rerun\\+http://HOST:PORT/proxy"),
-    (["--rerun", "serve", "--rerun-memory-limit", "lots"], "512MB, 2GiB or 50%"),
-    (["--rerun", "serve", "--rerun-every", "0"], "every = 0, allowed an integer in \\[1, 1000000\\]"),
-    (["--rerun", "serve", "--rerun-bind", "localhost"], "not an IP address"),
-    (["--rerun", "serve", "--rerun-web-port", "70000"], "web_port = 70000"),
-])
+@pytest.mark.parametrize(
+    "argv, match",
+    [
+        (["--rerun", "save", "a.txt"], "ending in .rrd"),
+        (["--rerun", "connect", "http://x"], "rerun\\+http://HOST:PORT/proxy"),
+        (["--rerun", "serve", "--rerun-memory-limit", "lots"], "512MB, 2GiB or 50%"),
+        (["--rerun", "serve", "--rerun-every", "0"], "every = 0, allowed an integer in \\[1, 1000000\\]"),
+        (["--rerun", "serve", "--rerun-bind", "localhost"], "not an IP address"),
+        (["--rerun", "serve", "--rerun-web-port", "70000"], "web_port = 70000"),
+    ],
+)
 def test_out_of_range_values_name_the_value_and_the_range(argv, match):
     with pytest.raises(ViewerError, match=match):
         _parse(*argv)

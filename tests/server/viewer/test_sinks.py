@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from pdqik.server.viewer.frame_ring import Frame
-
 import os
 import signal
 import socket
@@ -12,12 +10,14 @@ from pathlib import Path
 
 import pytest
 
+from pdqik.server.core.robot import uniform_robot
+from pdqik.server.viewer.errors import ViewerError
+from pdqik.server.viewer.frame_ring import Frame
+from pdqik.server.viewer.options import ViewerOptions
+from pdqik.server.viewer.viewer import Viewer
+
 from loopback import free_port
 from xdisplay import XvfbUnavailable, ensure_xvfb, virtual_display
-from pdqik.server.core.robot import uniform_robot
-from pdqik.server.viewer.viewer import Viewer
-from pdqik.server.viewer.errors import ViewerError
-from pdqik.server.viewer.options import ViewerOptions
 
 
 def test_spawn_without_a_display_fails_start_and_says_what_to_use_instead(monkeypatch):
@@ -70,8 +70,23 @@ def test_a_spawned_viewer_gets_every_frame_closes_at_once_and_stops_on_sigterm(m
         try:
             assert len(pids) == 1, pids
             for i in range(500):
-                viewer.record(0, Frame(i, time.monotonic_ns(), 0, False, 5.0, 30.0, 0.0, 0.0,
-                              [0.5, 0.1] * robot.n_sections, pose, pose, None))
+                viewer.record(
+                    0,
+                    Frame(
+                        i,
+                        time.monotonic_ns(),
+                        0,
+                        False,
+                        5.0,
+                        30.0,
+                        0.0,
+                        0.0,
+                        [0.5, 0.1] * robot.n_sections,
+                        pose,
+                        pose,
+                        None,
+                    ),
+                )
             t0 = time.monotonic()
             stats = viewer.close(timeout_s=30.0)
             closing_s = time.monotonic() - t0

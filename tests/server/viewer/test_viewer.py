@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from pdqik.server.viewer.frame_ring import Frame
-
 import math
 import os
 import time
@@ -15,10 +13,11 @@ from pdqik.proto.status import WireStatus
 from pdqik.server.core.kinematics import backbone_points
 from pdqik.server.core.robot import uniform_robot
 from pdqik.server.core.tendons import cable_displacements_mm
-from pdqik.server.viewer.viewer import Viewer
 from pdqik.server.viewer.errors import ViewerError
+from pdqik.server.viewer.frame_ring import Frame
 from pdqik.server.viewer.options import ViewerOptions
 from pdqik.server.viewer.scene import section_colors
+from pdqik.server.viewer.viewer import Viewer
 
 from rrd_reading import Recording
 
@@ -33,9 +32,20 @@ def _frame(k: int, i: int, n: int, cables: int | None) -> tuple:
     target = (10.0 + i, -5.0, 150.0 - 0.1 * i, math.cos(0.01 * i), 0.0, math.sin(0.01 * i), 0.0)
     tip = (target[0] + 0.5, -5.0, target[2], 1.0, 0.0, 0.0, 0.0)
     cable_values = None if cables is None else [0.1 * i + j for j in range(cables)]
-    return (2 * i + k, 1_000_000 * i + 17 * k, int(status), status == WireStatus.DEADLINE_MISSED,
-            30.0 + 0.25 * i + k, 80.0 + 0.5 * i, 0.001 * i, 0.0001 * i, config, target, tip,
-            cable_values)
+    return (
+        2 * i + k,
+        1_000_000 * i + 17 * k,
+        int(status),
+        status == WireStatus.DEADLINE_MISSED,
+        30.0 + 0.25 * i + k,
+        80.0 + 0.5 * i,
+        0.001 * i,
+        0.0001 * i,
+        config,
+        target,
+        tip,
+        cable_values,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -45,8 +55,11 @@ def recorded(tmp_path_factory, paper_robot):
     path = tmp_path_factory.mktemp("viewer") / "run.rrd"
     options = ViewerOptions(mode="save", path=path, samples_per_section=SAMPLES, batch_hz=50.0)
     with Viewer.start(robots, options) as viewer:
-        accepted = [viewer.record(k, Frame(*_frame(k, i, r.n_sections, None if k == 0 else 8)))
-                    for i in range(FRAMES) for k, r in enumerate(robots)]
+        accepted = [
+            viewer.record(k, Frame(*_frame(k, i, r.n_sections, None if k == 0 else 8)))
+            for i in range(FRAMES)
+            for k, r in enumerate(robots)
+        ]
         stats = viewer.close()
     return robots, Recording(path), stats, accepted
 
@@ -64,10 +77,23 @@ def test_entity_paths(recorded):
     robots, rec, _stats, _ = recorded
     for robot in robots:
         p = f"/robots/{robot.robot_id}"
-        for leaf in ("", "/backbone", "/section_frames", "/target", "/tip", "/tip_trail",
-                     "/cables_mm", "/timing/solve_us", "/timing/receive_to_publish_us",
-                     "/error/tip_mm", "/error/orientation_rad", "/health/status",
-                     "/health/deadline_misses", "/events", "/geometry"):
+        for leaf in (
+            "",
+            "/backbone",
+            "/section_frames",
+            "/target",
+            "/tip",
+            "/tip_trail",
+            "/cables_mm",
+            "/timing/solve_us",
+            "/timing/receive_to_publish_us",
+            "/error/tip_mm",
+            "/error/orientation_rad",
+            "/health/status",
+            "/health/deadline_misses",
+            "/events",
+            "/geometry",
+        ):
             assert p + leaf in rec.entity_paths, p + leaf
     assert "/" in rec.entity_paths  # view coordinates
     assert rec.static("/", "ViewCoordinates:xyz")
@@ -97,9 +123,16 @@ def test_times_are_monotonic_and_those_written(recorded):
         assert np.all(np.diff(col.ticks) > 0) and np.all(np.diff(col.times_ns) > 0)
 
 
-@pytest.mark.parametrize("entity, index", [
-    ("timing/solve_us", 4), ("timing/receive_to_publish_us", 5), ("error/tip_mm", 6),
-    ("error/orientation_rad", 7), ("health/status", 2)])
+@pytest.mark.parametrize(
+    "entity, index",
+    [
+        ("timing/solve_us", 4),
+        ("timing/receive_to_publish_us", 5),
+        ("error/tip_mm", 6),
+        ("error/orientation_rad", 7),
+        ("health/status", 2),
+    ],
+)
 def test_time_series_hold_exactly_the_values_written(recorded, entity, index):
     robots, rec, _stats, _ = recorded
     for k, robot in enumerate(robots):
@@ -184,9 +217,12 @@ def test_a_logger_at_normal_priority_when_asked(tmp_path):
 
 
 def test_robot_index_out_of_range(tmp_path):
-    with Viewer.start([uniform_robot(2)], ViewerOptions(mode="save", path=tmp_path / "r.rrd")) as viewer:
-        with pytest.raises(ViewerError, match="robot_index = 1, allowed 0..0"):
-            viewer.record(1, Frame(*_frame(0, 0, 2, None)))
+    options = ViewerOptions(mode="save", path=tmp_path / "r.rrd")
+    with (
+        Viewer.start([uniform_robot(2)], options) as viewer,
+        pytest.raises(ViewerError, match=r"robot_index = 1, allowed 0\.\.0"),
+    ):
+        viewer.record(1, Frame(*_frame(0, 0, 2, None)))
 
 
 def test_off_starts_nothing():
@@ -199,9 +235,10 @@ def test_off_starts_nothing():
 def test_a_sink_that_cannot_open_fails_start_with_the_reason(tmp_path):
     blocker = tmp_path / "a_file"
     blocker.write_text("not a folder")
-    with pytest.raises(ViewerError, match="did not start.*a_file"):
-        Viewer.start([uniform_robot(2)], ViewerOptions(mode="save", path=blocker / "x.rrd",
-                                                       startup_timeout_s=60.0))
+    with pytest.raises(ViewerError, match=r"did not start.*a_file"):
+        Viewer.start(
+            [uniform_robot(2)], ViewerOptions(mode="save", path=blocker / "x.rrd", startup_timeout_s=60.0)
+        )
 
 
 def test_start_needs_a_robot():

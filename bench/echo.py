@@ -119,14 +119,7 @@ def main(argv: list[str] | None = None) -> int:
                 continue  # the benchmark sends valid targets only
             put(
                 codec.encode_solution(
-                    output,
-                    target,
-                    receive_ns=receive_ns,
-                    send_ns=_mono(),
-                    status=WireStatus.OK,
-                    solve_status=WireStatus.OK,
-                    solve_time_us=0.0,
-                    deadline_us=1000.0,
+                    output, target, (receive_ns, _mono(), WireStatus.OK, WireStatus.OK, 0.0, 1000.0)
                 )
             )
             r2p.record_ns(_mono() - receive_ns)

@@ -17,13 +17,18 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from pdqik.proto.errors import ProtocolError
+from pdqik.proto.status import WireStatus
+
 PROTO_DIR = Path(__file__).resolve().parent
 PROTO_FILE = PROTO_DIR / "pdqik.proto"
 GENERATED_NAMES = ("pdqik_pb2.py", "pdqik_pb2.pyi")
 
 
-class GenerationError(RuntimeError):
+class GenerationError(ProtocolError):
     """protoc failed or grpcio-tools is missing."""
+
+    status = WireStatus.INTERNAL_ERROR
 
 
 def _protoc_main():

@@ -14,6 +14,28 @@ MAX_BENDING_LIMIT_DEG = 180.0  # a PCC arc bent beyond a half turn folds back on
 MAX_SECTIONS = 32  # far beyond any built robot; keeps generated code bounded
 MAX_CABLES_PER_SECTION = 16
 ROBOT_ID_CHARS = frozenset("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-")
+#: Default motion limits of a robot file without a [motion] table: slow enough for any
+#: tendon actuator we know of, fast enough for a hand at 10 mm/s (the paper's paths at 1 kHz
+#: need under 3 mm/s of cable and 0.3 rad/s of bending on the paper's robot).
+DEFAULT_MAX_CABLE_SPEED_MM_S = 20.0
+DEFAULT_MAX_BENDING_SPEED_RAD_S = 2.0
+MAX_CABLE_SPEED_LIMIT_MM_S = 10_000.0
+MAX_BENDING_SPEED_LIMIT_RAD_S = 1_000.0
+
+
+@dataclass(frozen=True, slots=True)
+class MotionLimits:
+    """How fast the published configuration may move (what the actuators can follow).
+
+    Attributes:
+        max_cable_speed_mm_s: Largest displacement rate of any cable, mm/s.
+        max_bending_speed_rad_s: Largest rate of change of any section's bending vector
+            (theta cos phi, theta sin phi), rad/s: |d theta/dt| for bending in a fixed plane,
+            theta |d phi/dt| for turning the plane, well defined at theta = 0 where phi is not.
+    """
+
+    max_cable_speed_mm_s: float = DEFAULT_MAX_CABLE_SPEED_MM_S
+    max_bending_speed_rad_s: float = DEFAULT_MAX_BENDING_SPEED_RAD_S
 
 
 @dataclass(frozen=True, slots=True)
@@ -59,11 +81,13 @@ class RobotModel:
         robot_id: Short identifier used in key expressions ([A-Za-z0-9_-]).
         name: Human-readable name.
         sections: The sections, base first.
+        motion: The robot's motion limits (the [motion] table of its file, or the defaults).
     """
 
     robot_id: str
     name: str
     sections: tuple[Section, ...]
+    motion: MotionLimits = MotionLimits()
 
     @property
     def n_sections(self) -> int:
@@ -166,7 +190,34 @@ def robot_from_dict(data: dict, source: str = "<dict>") -> RobotModel:
     if len(raw) > MAX_SECTIONS:
         raise RobotFileError(f"{source}: {len(raw)} sections, allowed 1..{MAX_SECTIONS}")
     sections = tuple(_section(s, f"{source}: sections[{i}]") for i, s in enumerate(raw))
-    return RobotModel(robot_id=robot_id, name=name, sections=sections)
+    return RobotModel(robot_id=robot_id, name=name, sections=sections, motion=_motion(data, source))
+
+
+def _motion(data: dict, source: str) -> MotionLimits:
+    raw = data.get("motion", {})
+    if not isinstance(raw, dict):
+        raise RobotFileError(
+            f"{source}: [motion] must be a table with max_cable_speed_mm_s and "
+            f"max_bending_speed_rad_s, got {raw!r}"
+        )
+    unknown = sorted(set(raw) - {"max_cable_speed_mm_s", "max_bending_speed_rad_s"})
+    if unknown:
+        raise RobotFileError(
+            f"{source}: [motion] has unknown field(s) {unknown}; allowed are "
+            "max_cable_speed_mm_s and max_bending_speed_rad_s"
+        )
+    where = f"{source}: motion"
+    cable = DEFAULT_MAX_CABLE_SPEED_MM_S
+    if "max_cable_speed_mm_s" in raw:
+        cable = _number(
+            raw, "max_cable_speed_mm_s", where, low=0.0, low_open=True, high=MAX_CABLE_SPEED_LIMIT_MM_S
+        )
+    bending = DEFAULT_MAX_BENDING_SPEED_RAD_S
+    if "max_bending_speed_rad_s" in raw:
+        bending = _number(
+            raw, "max_bending_speed_rad_s", where, low=0.0, low_open=True, high=MAX_BENDING_SPEED_LIMIT_RAD_S
+        )
+    return MotionLimits(max_cable_speed_mm_s=cable, max_bending_speed_rad_s=bending)
 
 
 def _robot_id(value: object, source: str) -> str:

@@ -36,6 +36,8 @@ if TYPE_CHECKING:
 WIRE_CFLAGS = (*CFLAGS, "-ffp-contract=off")
 _SOURCE = "pdq_wire.c"
 _HEADER = struct.Struct("<Qqqqqqdd")  # pdqw_header
+#: (receive_ns, send_ns, status, solve_status, solve_time_us, deadline_us) of one Solution.
+SolutionHeader = tuple[int, int, int, int, float, float]
 _TARGET = struct.Struct("<Qq7d")  # pdqw_target
 _I64, _F64, _U64 = ctypes.c_int64, ctypes.c_double, ctypes.c_uint64
 _P = ctypes.c_void_p
@@ -138,13 +140,7 @@ class WireCodec:
         self,
         output: ctypes.Array,
         target: DecodedTarget,
-        *,
-        receive_ns: int,
-        send_ns: int,
-        status: int,
-        solve_status: int,
-        solve_time_us: float,
-        deadline_us: float,
+        header: SolutionHeader,
         superseded: Sequence[int] = (),
         message: str = "",
     ) -> bytes:
@@ -153,15 +149,14 @@ class WireCodec:
         Args:
             output: IkSolver.raw_output() after its solve (configuration, tip, errors).
             target: The target answered (sequence and client time are echoed).
-            receive_ns: When the target was taken in, server monotonic ns.
-            send_ns: The send stamp, server monotonic ns.
-            status: The wire status for the client.
-            solve_status: The solver's own outcome, as a wire status.
-            solve_time_us: Solver wall time, us.
-            deadline_us: The target's time budget, us.
+            header: (receive_ns, send_ns, status, solve_status, solve_time_us, deadline_us):
+                when the target was taken in and the send stamp (server monotonic ns), the
+                wire status for the client and the solver's own, solver wall time (us) and the
+                target's time budget (us). A plain tuple: the hot path builds one per answer.
             superseded: Sequences of the older targets skipped for this one.
             message: Detail when status is not OK.
         """
+        receive_ns, send_ns, status, solve_status, solve_time_us, deadline_us = header
         _HEADER.pack_into(
             self._header,
             0,

@@ -120,6 +120,7 @@ class Responder:
         self._codec = WireCodec(robot)
         self._far = IkSolver(robot, _far_options(solver.options), build=solver.build_info)
         self._reach_mm = robot.total_length_mm
+        self._facts = _Facts(solver)
         self._pending: DecodedTarget | None = None
         self._pending_ns = 0
         self._skipped: list[int] = []
@@ -212,7 +213,7 @@ class Responder:
         c.last_target_ns = self._pending_ns
         self._pending = None
         skipped.clear()  # reused: the writer has copied it into the message
-        if answer is None:
+        if answer is None:  # rejected by the solver, or answered on time with nobody listening
             return True
         cause = answer.cause
         if cause != MissCause.NONE:
@@ -255,17 +256,20 @@ class Responder:
             Its Answer (receive_to_publish_ns filled in only when on_answer listens), or None
             when the solver rejected the target (an ErrorReply went out).
         """
-        answer = self.solve(self.solver, target, receive_ns, skipped)
-        if answer is None:
+        payload = self._encode(self.solver, target, receive_ns, skipped)
+        if payload is None:
             return None
-        self.publish_solution(answer.payload)
+        self.publish_solution(payload)
         r2p_ns = _mono() - receive_ns
+        facts = self._facts
         self._receive_to_publish.record_ns(r2p_ns)
-        self._solve_time.record_ns(answer.solve_ns)
+        self._solve_time.record_ns(facts.solve_ns)
         c = self._counters
         c.answered += 1
         c.last_sequence = target.sequence
-        return answer if self.on_answer is None else answer._replace(receive_to_publish_ns=r2p_ns)
+        if self.on_answer is None and facts.cause == MissCause.NONE:
+            return None  # nobody needs the record: the hot path builds none
+        return facts.answer(target, payload, r2p_ns)
 
     # -- shared by streaming and one-shot solves ---------------------------------------------
     def solve(
@@ -276,6 +280,13 @@ class Responder:
         Returns None after publishing an ErrorReply when the solver itself rejects the target
         (cannot happen for a target that passed decode_target).
         """
+        payload = self._encode(solver, target, receive_ns, skipped)
+        return None if payload is None else self._facts.answer(target, payload, 0)
+
+    def _encode(
+        self, solver: IkSolver, target: DecodedTarget, receive_ns: int, skipped: Sequence[int]
+    ) -> bytes | None:
+        """solve() without building its Answer: the payload, the rest left in ``self._facts``."""
         x, y, z = target.pose.position_mm
         beyond_mm = math.sqrt(x * x + y * y + z * z) - self._reach_mm
         far = beyond_mm > 0.0
@@ -309,19 +320,12 @@ class Responder:
                 f"deadline (cause: {cause.name.lower()})"
             )
             message = f"{detail}; {message}" if message else detail
-        data = self._codec.encode_solution(
-            used.raw_output(),
-            target,
-            receive_ns=receive_ns,
-            send_ns=stamp,
-            status=status,
-            solve_status=solve_status,
-            solve_time_us=solve_ns / 1000.0,
-            deadline_us=self._deadline_us,
-            superseded=skipped,
-            message=message,
-        )
-        return Answer(target, data, status, solve_status, cause, code, used, solve_ns, stamp)
+        header = (receive_ns, stamp, status, solve_status, solve_ns / 1000.0, self._deadline_us)
+        data = self._codec.encode_solution(used.raw_output(), target, header, skipped, message)
+        facts = self._facts
+        facts.status, facts.solve_status, facts.cause, facts.code = status, solve_status, cause, code
+        facts.solver, facts.solve_ns, facts.send_ns = used, solve_ns, stamp
+        return data
 
     def _solve_far(self, solver: IkSolver, pose: Pose) -> int:
         """Best effort for a target beyond reach, in at most FAR_MAX_ITERATIONS iterations.
@@ -367,6 +371,34 @@ class Responder:
             self.on_answer = on_answer
         self.solver.reset()
         self.reset_stats()
+
+
+class _Facts:
+    """What the last solve established, kept in one reused object so that the hot path builds an
+    Answer only when someone needs it (the viewer's hook, a miss, a query)."""
+
+    __slots__ = ("cause", "code", "send_ns", "solve_ns", "solve_status", "solver", "status")
+
+    def __init__(self, solver: IkSolver) -> None:
+        self.status = self.solve_status = WireStatus.OK
+        self.cause = MissCause.NONE
+        self.code = self.solve_ns = self.send_ns = 0
+        self.solver = solver
+
+    def answer(self, target: DecodedTarget, payload: bytes, receive_to_publish_ns: int) -> Answer:
+        """The Answer of the last solve of ``target``."""
+        return Answer(
+            target,
+            payload,
+            self.status,
+            self.solve_status,
+            self.cause,
+            self.code,
+            self.solver,
+            self.solve_ns,
+            self.send_ns,
+            receive_to_publish_ns,
+        )
 
 
 def _discard(_data: bytes) -> None:

@@ -71,7 +71,8 @@ class LatencyWindow:
         i = bucket_index(value_ns)
         self._cur_row[i] += 1
         self._window[i] += 1
-        self._slot_max[self._cur] = max(self._slot_max[self._cur], value_ns)
+        if value_ns > self._slot_max[self._cur]:  # noqa: PLR1730 - hot path: a compare, not a call
+            self._slot_max[self._cur] = value_ns
 
     def rotate(self, now_ns: int) -> None:
         """Retires the sub-windows whose time is over (call at least once per slot)."""

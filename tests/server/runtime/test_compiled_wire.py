@@ -45,7 +45,11 @@ def _encode(codec, target, output, **kw):
         deadline_us=1000.0,
     )
     args.update(kw)
-    return decode_solution(codec.encode_solution(output, target, **args))
+    superseded, message = args.pop("superseded", ()), args.pop("message", "")
+    header = tuple(
+        args[k] for k in ("receive_ns", "send_ns", "status", "solve_status", "solve_time_us", "deadline_us")
+    )
+    return decode_solution(codec.encode_solution(output, target, header, superseded, message))
 
 
 def test_solution_carries_the_echoes_times_configuration_cables_and_errors(paper_robot, codec, solved):
@@ -93,14 +97,9 @@ def test_solution_equals_the_protobuf_reference_encoder(paper_robot, codec, solv
     ours = codec.encode_solution(
         output,
         target,
-        receive_ns=-3,
-        send_ns=2**62,
-        status=WireStatus.DEADLINE_MISSED,
-        solve_status=WireStatus.AT_BOUND,
-        solve_time_us=7.25,
-        deadline_us=500.0,
-        superseded=[2**64 - 1, 0, 300],
-        message="late by 3 µs",
+        (-3, 2**62, WireStatus.DEADLINE_MISSED, WireStatus.AT_BOUND, 7.25, 500.0),
+        [2**64 - 1, 0, 300],
+        "late by 3 µs",
     )
     want, got = pb.Solution.FromString(reference), pb.Solution.FromString(ours)
     for a, b in zip(want.sections, got.sections, strict=True):  # cables: same formula, other order

@@ -27,7 +27,14 @@ PARAMETERS: tuple[str, ...] = (
     "max_backtracks",
     "continuation_steps",
     "max_evaluations",
+    "restore",
 )
+
+#: The motion limiter's input vector (pdq_limit): cable speed mm/s, bending speed rad/s, time step s.
+LIMITS: tuple[str, ...] = ("cable_mm_s", "bending_rad_s", "dt_s")
+#: What pdq_limit reports: the share of the way to the goal taken, the largest cable change (mm)
+#: and the largest bending-vector change (rad) of the step taken.
+LIMIT_INFO: tuple[str, ...] = ("share", "cable_change_mm", "bending_change_rad")
 
 #: What follows the configuration in the output row: (name, number of doubles).
 OUTPUT_FIELDS: tuple[tuple[str, int], ...] = (
@@ -65,6 +72,7 @@ def c_defines() -> str:
     lines = ["/* Buffer layout, written by pdqik.server.core.layout: do not edit. */"]
     lines += [f"#define PDQ_P_{name.upper()} {i}" for i, name in enumerate(PARAMETERS)]
     lines.append(f"#define PDQ_P_COUNT {len(PARAMETERS)}")
+    lines += [f"#define PDQ_LIMIT_{name.upper()} {i}" for i, name in enumerate(LIMITS)]
     lines += [f"#define PDQ_OUT_{name.upper()} {OUTPUT_OFFSET[name]}" for name, _ in OUTPUT_FIELDS]
     lines.append(f"#define PDQ_OUT_EXTRA {OUTPUT_EXTRA}")
     lines.append(f"#define PDQ_STATE_EXTRA {STATE_EXTRA}")

@@ -17,7 +17,6 @@ import math
 import struct
 from collections.abc import Sequence
 from dataclasses import dataclass
-from enum import IntEnum
 
 import numpy as np
 
@@ -30,23 +29,13 @@ from pdqik.server.core.errors import (
     SolverOptionsError,
 )
 from pdqik.server.core.layout import OUTPUT_EXTRA, OUTPUT_OFFSET, PARAMETERS, STATE_EXTRA, expected_layout
+from pdqik.server.core.result import IkResult, SolveStatus
 from pdqik.server.core.robot import RobotModel
 
 INITIAL_GUESS_RAD = 0.01  # the paper's first guess for every angle
 METHODS = ("pdq", "ij")
 CONSTRAINTS = ("subtraction", "division")
 _MODE = {("pdq", "subtraction"): 0, ("pdq", "division"): 1, ("ij", "subtraction"): 2, ("ij", "division"): 2}
-
-
-class SolveStatus(IntEnum):
-    """Outcome of one solve (mirrored on the wire by the server)."""
-
-    OK = 0  # converged within the tolerances
-    AT_BOUND = 1  # best configuration with a bending limit active: the limits keep the target out of reach
-    UNREACHABLE = 2  # best configuration within the limits; no step reduces the residual further
-    NOT_CONVERGED = 3  # the iteration cap was reached first
-    INVALID_NUMBER = 4  # target had NaN or inf (public API: raised as InvalidPoseError)
-    INVALID_QUATERNION = 5  # quaternion norm outside tolerance (public API: raised)
 
 
 @dataclass(frozen=True)
@@ -61,7 +50,7 @@ class SolverOptions:
             length L (about half the rotation error times L, mm); IJ uses the same units.
         tol_step_rad: Converged when the next step is at most this long (max norm), rad.
         tol_optimality: Converged when |W p| (the projected cost gradient) is at most this.
-        max_iterations: SQP steps per target before NOT_CONVERGED.
+        max_iterations: SQP steps per attempt (the direct one, each polish, each sub-target).
         weight_theta: Cost weight of (delta theta)^2 (Eq. 11: 0.5).
         weight_phi: Cost weight of (delta phi)^2 (Eq. 11: 1.0).
         max_step_rad: Longest step per iteration, rad: keeps far first targets from overshooting.
@@ -70,10 +59,19 @@ class SolverOptions:
         max_backtracks: Halvings of a step that does not reduce the merit before giving up.
         continuation_steps: When a target is not reached from the warm start (a jump rather than a
             path), it is approached again through this many sub-targets on the straight path from
-            the warm start's tip pose; 0 or 1 turns this fallback off.
+            the warm start's tip pose; 0 or 1 (the default) turns this fallback off: the
+            restoration and the search's restarts find more jumps in less time.
         max_evaluations: Budget of model evaluations per solve, continuation included, which bounds
             its time (a line search may overrun it by max_backtracks + 2); 0 = no budget. When it
             is spent the best point so far is returned as NOT_CONVERGED.
+        restore: When the direct SQP does not meet the tolerance, restore feasibility from the
+            warm start with Levenberg-Marquardt on the pose residual (division rows, within the
+            bending limits) and polish the cost from there; it also gives the best effort for an
+            unreachable target. False keeps the paper's SQP and continuation only.
+        restarts: Further starts that IkSolver.solve tries when the warm start's attempts fail
+            (pdqik.server.core.search: the warm start turned about the base Z axis, then seeded
+            random configurations within the limits), each restored and polished; 0 = none.
+        search_seed: Seed of the random starts (the search is deterministic for one seed).
     """
 
     method: str = "pdq"
@@ -88,8 +86,11 @@ class SolverOptions:
     quaternion_norm_tolerance: float = QUATERNION_NORM_TOLERANCE
     regularisation: float = 1e-12
     max_backtracks: int = 12
-    continuation_steps: int = 16
+    continuation_steps: int = 0
     max_evaluations: int = 0
+    restore: bool = True
+    restarts: int = 24
+    search_seed: int = 0
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -108,6 +109,8 @@ class SolverOptions:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (0.0 < v < math.inf):
                 raise SolverOptionsError(f"{name} = {v!r}, allowed a finite number > 0")
+        if not isinstance(self.restore, bool):
+            raise SolverOptionsError(f"restore = {self.restore!r}, allowed True or False")
         if not isinstance(self.regularisation, (int, float)) or not 0.0 <= self.regularisation < 1.0:
             raise SolverOptionsError(f"regularisation = {self.regularisation!r}, allowed [0, 1)")
         for name, high in (
@@ -115,6 +118,8 @@ class SolverOptions:
             ("max_backtracks", 60),
             ("continuation_steps", 1000),
             ("max_evaluations", 10_000_000),
+            ("restarts", 10_000),
+            ("search_seed", 2**63 - 1),
         ):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= high:
@@ -127,113 +132,10 @@ class SolverOptions:
         return [float(values[name]) for name in PARAMETERS]
 
 
-# Offsets of the output row after the configuration (layout.OUTPUT_FIELDS).
-_Q, _TIP = OUTPUT_OFFSET["tip_dq"], OUTPUT_OFFSET["tip_position_mm"]
-_RES, _POS, _ORI = (
-    OUTPUT_OFFSET["residual"],
-    OUTPUT_OFFSET["position_error_mm"],
-    OUTPUT_OFFSET["orientation_error_rad"],
-)
-_ITER, _EVALS, _MASK = (
-    OUTPUT_OFFSET["iterations"],
-    OUTPUT_OFFSET["evaluations"],
-    OUTPUT_OFFSET["at_bound_mask"],
-)
-
-
-@dataclass(frozen=True, slots=True)
-class IkResult:
-    """The configuration found for one target and how good it is.
-
-    It holds the solver's output buffer as one immutable tuple and reads the named values from it
-    on access, so that building a result costs well under a microsecond on the hot path.
-
-    Attributes:
-        status: SolveStatus.OK when converged; otherwise the best configuration within the limits.
-        values: The raw output row (layout.OUTPUT_FIELDS); use the properties below.
-    """
-
-    status: SolveStatus
-    values: tuple[float, ...]
-
-    @property
-    def _nx(self) -> int:
-        return len(self.values) - OUTPUT_EXTRA
-
-    @property
-    def theta_rad(self) -> tuple[float, ...]:
-        """Bending angle per section, base to tip, rad (|theta_i| <= its bending limit)."""
-        return self.values[0 : self._nx : 2]
-
-    @property
-    def phi_rad(self) -> tuple[float, ...]:
-        """Bending-plane angle per section, rad, in (-pi, pi]."""
-        return self.values[1 : self._nx : 2]
-
-    def configuration(self) -> tuple[float, ...]:
-        """Flat (theta_1, phi_1, ..., theta_n, phi_n), rad."""
-        return self.values[0 : self._nx]
-
-    @property
-    def tip_dq(self) -> tuple[float, ...]:
-        """Achieved tip dual quaternion (8)."""
-        return self.values[self._nx + _Q : self._nx + _Q + 8]
-
-    @property
-    def tip_position_mm(self) -> tuple[float, float, float]:
-        """Achieved tip position, mm."""
-        return self.values[self._nx + _TIP : self._nx + _TIP + 3]  # type: ignore[return-value]
-
-    @property
-    def tip_orientation_wxyz(self) -> tuple[float, float, float, float]:
-        """Achieved tip orientation, unit quaternion (w, x, y, z)."""
-        return self.values[self._nx + _Q : self._nx + _Q + 4]  # type: ignore[return-value]
-
-    @property
-    def residual(self) -> float:
-        """Largest constraint residual at the solution (units: see SolverOptions.tol_constraint)."""
-        return self.values[self._nx + _RES]
-
-    @property
-    def position_error_mm(self) -> float:
-        """Distance from the achieved to the target tip position, mm."""
-        return self.values[self._nx + _POS]
-
-    @property
-    def orientation_error_rad(self) -> float:
-        """Angle of the rotation from the achieved to the target orientation, rad."""
-        return self.values[self._nx + _ORI]
-
-    @property
-    def iterations(self) -> int:
-        """SQP steps taken."""
-        return int(self.values[self._nx + _ITER])
-
-    @property
-    def evaluations(self) -> int:
-        """Model evaluations (each: pose, constraints and Jacobian)."""
-        return int(self.values[self._nx + _EVALS])
-
-    @property
-    def at_bound_mask(self) -> int:
-        """Bit i set when section i ends at its bending limit."""
-        return int(self.values[self._nx + _MASK])
-
-    @property
-    def converged(self) -> bool:
-        """True when status is OK."""
-        return self.status == SolveStatus.OK
-
-    def __repr__(self) -> str:
-        return (
-            f"IkResult(status={self.status.name}, theta_rad={self.theta_rad}, phi_rad={self.phi_rad}, "
-            f"position_error_mm={self.position_error_mm:.3g}, "
-            f"orientation_error_rad={self.orientation_error_rad:.3g}, residual={self.residual:.3g}, "
-            f"iterations={self.iterations}, at_bound_mask={self.at_bound_mask})"
-        )
-
-
 _STATUS = tuple(SolveStatus)
+_RESTORE = 2  # PDQ_RESTORE of csrc/pdq_solver.h
+_TIP_DQ = OUTPUT_OFFSET["tip_dq"]
+_P_MAX_EVALS = PARAMETERS.index("max_evaluations")
 
 
 class IkSolver:
@@ -278,6 +180,14 @@ class IkSolver:
         self._args = tuple(ctypes.addressof(b) for b in (self._params, self._target, self._state, self._out))
         self._fk = self._lib.pdq_forward
         self._fk.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+        self._start = (ctypes.c_double * self._nx)()
+        self._ref = (ctypes.c_double * self._nx)()
+        self._lib.pdq_solve_from.argtypes = [ctypes.c_void_p] * 6 + [ctypes.c_int]
+        self._lib.pdq_solve_from.restype = ctypes.c_int
+        self._from_args = tuple(
+            ctypes.addressof(b)
+            for b in (self._params, self._target, self._start, self._ref, self._state, self._out)
+        )
         self.reset()
 
     # -- state -----------------------------------------------------------------------------------
@@ -304,6 +214,34 @@ class IkSolver:
         self._state[self._nx : self._nx + 8] = self.forward_dq(x).tolist()
 
     @property
+    def library(self) -> ctypes.CDLL:
+        """The compiled library (its functions take caller-owned buffers; see csrc/pdq_solver.h)."""
+        return self._lib
+
+    @property
+    def nx(self) -> int:
+        """Unknowns: 2 per section (theta_i, phi_i)."""
+        return self._nx
+
+    def last_target(self) -> np.ndarray:
+        """The target of the last solve_raw: (x_mm, y_mm, z_mm, w, qx, qy, qz), a copy."""
+        return self._target_view.copy()
+
+    def tip_position_mm(self, configuration: Sequence[float] | np.ndarray) -> np.ndarray:
+        """Tip position (3,) of a configuration, mm, through the compiled model."""
+        q = self.forward_dq(configuration)
+        w, x, y, z = q[0:4]
+        dw, dx, dy, dz = 2.0 * q[4:8]
+        # t = 2 d r*, the vector part of the dual quaternion's translation
+        return np.array(
+            [
+                -dw * x + dx * w - dy * z + dz * y,
+                -dw * y + dx * z + dy * w - dz * x,
+                -dw * z - dx * y + dy * x + dz * w,
+            ]
+        )
+
+    @property
     def configuration(self) -> tuple[float, ...]:
         """The warm start (the last solution), flat (theta_1, phi_1, ...), rad."""
         return tuple(self._state[0 : self._nx])
@@ -325,10 +263,46 @@ class IkSolver:
         Raises:
             InvalidPoseError: wrong shape, NaN/inf, or a quaternion norm outside 1 +/- tolerance.
         """
+        before = self.configuration
         status = self.solve_raw(target)
         if status >= SolveStatus.INVALID_NUMBER:
             raise self._invalid(status)
+        if status != SolveStatus.OK and self.options.restarts:
+            from pdqik.server.core.search import Search  # the search imports this module
+
+            search = Search(self, before)
+            search.run()
+            status = search.finish()
         return self.result_of(status)
+
+    def solve_from(
+        self,
+        start: Sequence[float] | np.ndarray,
+        reference: Sequence[float] | np.ndarray,
+        max_evaluations: int = 0,
+    ) -> int:
+        """One restoration and polish from ``start`` towards the target of the last solve_raw,
+        the cost measured from ``reference``, within ``max_evaluations`` (0: the options'
+        budget); leaves the result in the output buffer and the warm start like solve_raw, and
+        returns the status code (the search's primitive)."""
+        self._start[:] = [float(v) for v in start]
+        self._ref[:] = [float(v) for v in reference]
+        if not max_evaluations:
+            return self._lib.pdq_solve_from(*self._from_args, _RESTORE)
+        saved = self._params[_P_MAX_EVALS]
+        self._params[_P_MAX_EVALS] = float(max_evaluations)
+        try:
+            return self._lib.pdq_solve_from(*self._from_args, _RESTORE)
+        finally:
+            self._params[_P_MAX_EVALS] = saved
+
+    def adopt(self, values: Sequence[float]) -> None:
+        """Makes ``values`` (an output row of this solver) the output buffer and its configuration
+        and tip the warm start, as if the solve that wrote it had been the last."""
+        nx = self._nx
+        self._out[:] = list(values)
+        self._state[0:nx] = list(values[0:nx])
+        self._state[nx : nx + 8] = list(values[nx + _TIP_DQ : nx + _TIP_DQ + 8])
 
     def result_of(self, status: int) -> IkResult:
         """The IkResult of the last solve_raw, which returned ``status`` (a valid SolveStatus),

@@ -53,9 +53,13 @@ FAR_MAX_ITERATIONS = 20
 
 def _far_options(options: SolverOptions) -> SolverOptions:
     """The stream's solver options with the iteration cap of far targets and no fallbacks."""
-    # a retry through sub-targets (continuation) cannot reach it either
+    # no fallback (continuation, restoration, restarts) can reach it either
     return replace(
-        options, max_iterations=min(options.max_iterations, FAR_MAX_ITERATIONS), continuation_steps=0
+        options,
+        max_iterations=min(options.max_iterations, FAR_MAX_ITERATIONS),
+        continuation_steps=0,
+        restore=False,
+        restarts=0,
     )
 
 

@@ -42,58 +42,91 @@ static void write_outputs(const double* x, const double* q, const double* qdes, 
   out[O_BOUND_MASK] = (double)mask;
 }
 
-/* Pose (position mm, unit quaternion) of a unit dual quaternion. */
-static void dq_pose(const double* q, double* t, double* r) {
-  double rc[4] = {q[0], -q[1], -q[2], -q[3]}, d2[4], tt[4];
-  for (int i = 0; i < 4; i++) { d2[i] = 2.0 * q[4 + i]; r[i] = q[i]; }
-  quat_mul(d2, rc, tt);
-  for (int i = 0; i < 3; i++) t[i] = tt[1 + i];
-}
-
-/* The sub-target a fraction u of the way from pose a to pose b: position lerp, rotation slerp. */
-static void interpolate(const double* ta, const double* ra, const double* tb, const double* rb, double u,
-                        double* q) {
-  double dot = 0.0, r[4], t[4] = {0.0, 0.0, 0.0, 0.0}, d[4];
-  for (int i = 0; i < 4; i++) dot += ra[i] * rb[i];
-  double ang = acos(fmin(1.0, fabs(dot))), sa = sin(ang);
-  double wa = sa < 1e-9 ? 1.0 - u : sin((1.0 - u) * ang) / sa, wb = sa < 1e-9 ? u : sin(u * ang) / sa;
-  if (dot < 0.0) wb = -wb;
-  double n = 0.0;
-  for (int i = 0; i < 4; i++) { r[i] = wa * ra[i] + wb * rb[i]; n += r[i] * r[i]; }
-  n = sqrt(n);
-  for (int i = 0; i < 4; i++) q[i] = r[i] / n;
-  for (int i = 0; i < 3; i++) t[1 + i] = (1.0 - u) * ta[i] + u * tb[i];
-  quat_mul(t, q, d);
-  for (int i = 0; i < 4; i++) q[4 + i] = 0.5 * d[i];
-}
-
-/* Continuation: from the warm start's own tip pose to qdes in `steps` equal sub-targets, each solved
- * from the previous one (as along a path), the last being qdes itself. */
-static int continuation(const double* params, int mode, const double* state, const double* qdes, int steps,
-                        int budget, double* x, sqp_result* res, int* iters, int* evals) {
-  double ta[3], ra[4], tb[3], rb[4], qs[8], xref[NX];
-  dq_pose(state + S_Q, ta, ra);
-  dq_pose(qdes, tb, rb);
-  memcpy(x, state + S_X, NX * sizeof(double));
-  int st = ST_MAX_ITER;
-  for (int s = 1; s <= steps; s++) {
-    if (s < steps) interpolate(ta, ra, tb, rb, (double)s / steps, qs);
-    else memcpy(qs, qdes, sizeof qs);
-    double dot = 0.0;
-    for (int i = 0; i < 4; i++) dot += qs[i] * qdes[i];
-    if (dot < 0.0) for (int i = 0; i < 8; i++) qs[i] = -qs[i];
-    memcpy(xref, x, sizeof xref);
-    st = sqp_iterate(params, mode, qs, xref, x, budget - *evals, res);
-    *iters += res->iterations;
-    *evals += res->evaluations;
-    if (st != ST_CONVERGED) break;
-    if (*evals >= budget && s < steps) { st = ST_MAX_ITER; break; } /* budget spent on the way */
+/* The largest scaled residual of the subtraction constraint (Eq. 12, all 8 rows, the real part's
+ * rows scaled by the robot's length as the solver scales them) between q and +-qdes, whichever sign
+ * is nearer: the tolerance check of a final configuration, independent of the rows the iteration
+ * used. */
+static double pose_residual(const double* q, const double* qdes) {
+  double dot = 0.0, m = 0.0;
+  for (int i = 0; i < 4; i++) dot += q[i] * qdes[i];
+  double s = dot < 0.0 ? -1.0 : 1.0;
+  for (int i = 0; i < 8; i++) {
+    double d = fabs(q[i] - s * qdes[i]) * (i < 4 ? TOTAL_LENGTH_MM : 1.0);
+    if (!(d <= m)) m = d;
   }
-  return st;
+  return m;
 }
 
-/* One inverse-kinematics solve, warm-started from state; returns the status (also in out). */
-int pdq_solve(const double* params, const double* target, double* state, double* out) {
+/* 1 when no configuration can reach the target, by a certificate: its position is farther from the
+ * base than the robot is long, or its tip axis is turned from the base Z axis by more than the sum
+ * of the bending limits (each section turns the backbone's tangent by |theta_i|). */
+static int certainly_unreachable(const double* target, const double* qdes) {
+  double reach = sqrt(target[0] * target[0] + target[1] * target[1] + target[2] * target[2]);
+  double zz = 1.0 - 2.0 * (qdes[1] * qdes[1] + qdes[2] * qdes[2]); /* z of the tip axis */
+  double turn = acos(fmax(-1.0, fmin(1.0, zz))), limit = 0.0;
+  for (int s = 0; s < NSEC; s++) limit += theta_max[s];
+  return reach > TOTAL_LENGTH_MM * (1.0 + 1e-12) || turn > limit + 1e-12;
+}
+
+/* qdes or -qdes, whichever lies on the side of q (the subtraction chart's cover). */
+static void align(const double* q, double* qdes) {
+  double dot = 0.0;
+  for (int i = 0; i < 4; i++) dot += qdes[i] * q[i];
+  if (dot < 0.0) for (int i = 0; i < 8; i++) qdes[i] = -qdes[i];
+}
+
+/* What one solve found: the best point so far and its status (PDQ_BEST_NONE: nothing yet). */
+typedef struct {
+  double x[NX], q[8], residual;
+  int status, iterations, evaluations;
+} attempt;
+
+static void keep_if_better(attempt* best, const double* x, const double* q, const double* qdes, int st) {
+  double r = pose_residual(q, qdes);
+  if (best->status >= 0 && !(r < best->residual)) return;
+  memcpy(best->x, x, sizeof best->x);
+  memcpy(best->q, q, sizeof best->q);
+  best->residual = r;
+  best->status = st;
+}
+
+/* Restoration from start, then the cost's polish from the feasible point it reached; updates best. */
+static void restore_and_polish(const double* params, const double* qdes_in, const double* start,
+                               const double* ref, int budget, attempt* best) {
+  double x[NX], qdes[8], pol[P_COUNT];
+  lm_result lr;
+  memcpy(x, start, sizeof x);
+  memcpy(qdes, qdes_in, sizeof qdes);
+  int st = lm_iterate(params, qdes, x, RESTORE_MAX_ITER, budget - best->evaluations, &lr);
+  best->iterations += lr.iterations;
+  best->evaluations += lr.evaluations;
+  if (st == ST_BAD_NUMBER) return;
+  keep_if_better(best, x, lr.q, qdes, st);
+  if (st != ST_CONVERGED || (int)params[P_MODE] == MODE_IJ) return;
+  /* feasible: move along the solutions towards ref (Eq. 11), a few iterations at most */
+  memcpy(pol, params, sizeof pol);
+  pol[P_MAX_ITER] = fmin(params[P_MAX_ITER], POLISH_MAX_ITER);
+  align(lr.q, qdes);
+  sqp_result pr;
+  int sp = sqp_iterate(pol, (int)params[P_MODE], qdes, ref, x, budget - best->evaluations, &pr);
+  best->iterations += pr.iterations;
+  best->evaluations += pr.evaluations;
+  if (sp != ST_BAD_NUMBER && pose_residual(pr.q, qdes) <= params[P_TOL_CON]) {
+    best->status = -1; /* the polished point replaces the restored one */
+    keep_if_better(best, x, pr.q, qdes, ST_CONVERGED);
+  }
+}
+
+/* The final status: OK exactly when the point meets the tolerance; otherwise a certificate makes it
+ * UNREACHABLE, a bending limit at the best effort AT_BOUND, else NOT_CONVERGED. */
+static int final_status(const attempt* best, const double* target, const double* qdes, double tol) {
+  if (best->residual <= tol) return ST_CONVERGED;
+  if (certainly_unreachable(target, qdes)) return ST_UNREACHABLE;
+  return best->status == ST_AT_BOUND ? ST_AT_BOUND : ST_MAX_ITER;
+}
+
+int pdq_solve_from(const double* params, const double* target, const double* start, const double* ref,
+                   double* state, double* out, int flags) {
   int mode = (int)params[P_MODE];
   double qdes[8];
   int st = target_dq(target, params[P_QUAT_TOL], qdes);
@@ -101,33 +134,56 @@ int pdq_solve(const double* params, const double* target, double* state, double*
   out[O_EVALS] = 0.0;
   out[O_STATUS] = (double)st;
   if (st != ST_CONVERGED) return st;
-  double dot = 0.0;
-  for (int i = 0; i < 4; i++) dot += qdes[i] * state[S_Q + i];
-  if (dot < 0.0) for (int i = 0; i < 8; i++) qdes[i] = -qdes[i];
-  double x[NX];
-  sqp_result res;
-  memcpy(x, state + S_X, sizeof x);
   int budget = params[P_MAX_EVALS] > 0.0 ? (int)params[P_MAX_EVALS] : 0x7fffffff;
-  st = sqp_iterate(params, mode, qdes, state + S_X, x, budget, &res);
-  int iters = res.iterations, evals = res.evaluations, steps = (int)params[P_CONTINUATION];
-  if (st == ST_BAD_NUMBER) { out[O_STATUS] = st; return st; } /* broken warm start: caller resets */
-  if (st != ST_CONVERGED && steps > 1 && evals < budget) {
+  attempt best = {.status = -1, .residual = INFINITY};
+  int restore = (flags & PDQ_RESTORE) && mode != MODE_IJ;
+  /* a jump rather than a path step: restoring first finds a nearby solution in a fraction of the
+   * SQP's iterations (the SQP's cost-only Hessian converges linearly over long distances) */
+  int restored = restore && (flags & PDQ_DIRECT) &&
+                 pose_residual(state + S_Q, qdes) > FAR_START_FRACTION * TOTAL_LENGTH_MM;
+  if (restored) restore_and_polish(params, qdes, start, ref, budget, &best);
+  if ((flags & PDQ_DIRECT) && !restored && best.residual > params[P_TOL_CON] && best.evaluations < budget) {
+    double x[NX];
+    sqp_result res;
+    memcpy(x, start, sizeof x);
+    align(state + S_Q, qdes); /* the warm start's cover: start is the warm start here */
+    int sd = sqp_iterate(params, mode, qdes, ref, x, budget, &res);
+    best.iterations += res.iterations;
+    best.evaluations += res.evaluations;
+    if (sd == ST_BAD_NUMBER) { out[O_STATUS] = sd; return sd; } /* broken warm start: caller resets */
+    keep_if_better(&best, x, res.q, qdes, sd);
+  }
+  if (best.residual > params[P_TOL_CON] && restore && !restored && best.evaluations < budget)
+    restore_and_polish(params, qdes, start, ref, budget, &best);
+  int steps = (int)params[P_CONTINUATION];
+  if (best.residual > params[P_TOL_CON] && (flags & PDQ_CONTINUATION) && steps > 1 &&
+      best.evaluations < budget) {
     double xc[NX];
     sqp_result rc;
-    int stc = continuation(params, mode, state, qdes, steps, budget, xc, &rc, &iters, &evals);
+    align(state + S_Q, qdes);
+    int stc = continuation(params, mode, state, qdes, steps, budget, xc, &rc, &best.iterations,
+                           &best.evaluations);
     /* a failed sub-target's residual is measured against that sub-target: only a finished
-     * continuation is comparable with the direct attempt */
-    if (stc == ST_CONVERGED) {
-      st = stc;
-      res = rc;
-      memcpy(x, xc, sizeof x);
-    }
+     * continuation is comparable with the other attempts */
+    if (stc == ST_CONVERGED) keep_if_better(&best, xc, rc.q, qdes, stc);
   }
-  write_outputs(x, res.q, qdes, res.residual, state, out);
-  out[O_ITER] = (double)iters;
-  out[O_EVALS] = (double)evals;
+  if (best.status < 0) { out[O_STATUS] = ST_BAD_NUMBER; return ST_BAD_NUMBER; }
+  st = final_status(&best, target, qdes, params[P_TOL_CON]);
+  align(best.q, qdes);
+  write_outputs(best.x, best.q, qdes, best.residual, state, out);
+  out[O_ITER] = (double)best.iterations;
+  out[O_EVALS] = (double)best.evaluations;
   out[O_STATUS] = (double)st;
   return st;
+}
+
+/* One inverse-kinematics solve, warm-started from state (the start and the cost's reference);
+ * returns the status (also in out). */
+int pdq_solve(const double* params, const double* target, double* state, double* out) {
+  double x[NX];
+  memcpy(x, state + S_X, sizeof x);
+  int flags = PDQ_DIRECT | PDQ_CONTINUATION | (params[P_RESTORE] != 0.0 ? PDQ_RESTORE : 0);
+  return pdq_solve_from(params, target, x, x, state, out, flags);
 }
 
 /* Forward kinematics of a configuration through the generated model: q[8]. */

@@ -7,10 +7,14 @@
  *                 (x[NX], qdes[8]) -> (q[8], c[NC or 8], J[... x NX]), J dense column-major;
  *   pdq_step.c    one SQP step: the KKT system, the bending limits, the second-order correction;
  *   pdq_sqp.c     the SQP iteration for one target: charts, merit, line search;
- *   pdq_api.c     the exported functions: pdq_solve, pdq_forward, pdq_layout.
+ *   pdq_restore.c Levenberg-Marquardt on the pose residual: far starts, best effort;
+ *   pdq_continuation.c  a far target approached through sub-targets;
+ *   pdq_motion.c  the motion limiter of the published configuration (cable and bending speeds);
+ *   pdq_api.c     the exported functions: pdq_solve, pdq_solve_from, pdq_forward, pdq_layout.
  *
  * pdq_config.h is generated per robot: NSEC (number of sections; NX = 2 NSEC unknowns theta_i,
- * phi_i, rad), THETA_MAX_INIT ({theta_max_1, ...}, rad), EVAL_SZ_W (doubles of work space the
+ * phi_i, rad), THETA_MAX_INIT ({theta_max_1, ...}, rad), TOTAL_LENGTH_MM, the tendon layout
+ * (CABLES, TENDON_COUNT_INIT, TENDON_RADIUS_INIT, CABLE_COS_INIT, CABLE_SIN_INIT), EVAL_SZ_W (doubles of work space the
  * largest generated function needs) and the buffer layout of pdqik.server.core.layout
  * (PDQ_P_*, PDQ_OUT_*). Everything lives in caller-owned buffers: the library holds no state,
  * so several solvers (and threads) may share it.
@@ -45,7 +49,7 @@ enum { P_TOL_CON = PDQ_P_TOL_CONSTRAINT, P_TOL_STEP = PDQ_P_TOL_STEP_RAD, P_TOL_
        P_MAX_STEP = PDQ_P_MAX_STEP_RAD, P_QUAT_TOL = PDQ_P_QUATERNION_NORM_TOLERANCE, P_MODE = PDQ_P_MODE,
        P_MU_MIN = PDQ_P_REGULARISATION, P_MAX_BACKTRACKS = PDQ_P_MAX_BACKTRACKS,
        P_CONTINUATION = PDQ_P_CONTINUATION_STEPS, P_MAX_EVALS = PDQ_P_MAX_EVALUATIONS,
-       P_COUNT = PDQ_P_COUNT };
+       P_RESTORE = PDQ_P_RESTORE, P_COUNT = PDQ_P_COUNT };
 enum { S_X = 0, S_Q = NX, S_COUNT = NX + PDQ_STATE_EXTRA };
 enum { O_X = 0, O_Q = NX + PDQ_OUT_TIP_DQ, O_TIP = NX + PDQ_OUT_TIP_POSITION_MM,
        O_RESIDUAL = NX + PDQ_OUT_RESIDUAL, O_POS_ERR = NX + PDQ_OUT_POSITION_ERROR_MM,
@@ -127,8 +131,43 @@ PDQ_INTERNAL int evaluate(evaluator* e, const double* x, const double* qdes, dou
 PDQ_INTERNAL int sqp_iterate(const double* params, int mode, const double* qdes, const double* xref,
                              double* x, int eval_budget, sqp_result* res);
 
+/* ---- restoration and continuation (pdq_restore.c, pdq_continuation.c) ---------------------- */
+typedef struct {
+  int iterations, evaluations;
+  double residual;  /* max |c| of the division rows at the final point */
+  double sum_sq;    /* |c|^2 there: the best-effort objective */
+  double q[8];      /* tip dual quaternion at the final point */
+} lm_result;
+
+/* Iterations of one restoration and of the cost's polish after it. */
+#define RESTORE_MAX_ITER 60
+#define POLISH_MAX_ITER 25
+/* A warm start whose tip is farther from the target than this share of the robot's length (in the
+ * scaled residual, mm) is a jump: the restoration goes first. */
+#ifndef FAR_START_FRACTION
+#define FAR_START_FRACTION 0.02
+#endif
+
+/* Levenberg-Marquardt on the division rows within the bending limits, from x (updated in place). */
+PDQ_INTERNAL int lm_iterate(const double* params, const double* qdes, double* x, int max_iter, int eval_budget,
+                            lm_result* res);
+/* The target approached in `steps` sub-targets from the warm start's tip pose (state); the result's
+ * point in x; iterations and evaluations added to *iters and *evals. */
+PDQ_INTERNAL int continuation(const double* params, int mode, const double* state, const double* qdes, int steps,
+                              int budget, double* x, sqp_result* res, int* iters, int* evals);
+
 /* ---- the library's exports (pdq_api.c) ---------------------------------------------------- */
+/* What pdq_solve_from tries, in order, until one meets the tolerance: the SQP from start (start must
+ * then be the warm start in state), the restoration from start with the cost's polish, and the
+ * continuation from the warm start's tip pose. */
+enum { PDQ_DIRECT = 1, PDQ_RESTORE = 2, PDQ_CONTINUATION = 4 };
+int pdq_solve_from(const double* params, const double* target, const double* start, const double* ref,
+                   double* state, double* out, int flags);
 int pdq_solve(const double* params, const double* target, double* state, double* out);
+/* The configuration to publish (pdq_motion.c): prev moved towards goal no faster than limits
+ * (PDQ_LIMIT_*: cable mm/s, bending rad/s, dt s) allow; info gets the share taken and the largest
+ * cable (mm) and bending (rad) changes of the step. Returns the share, 1 when goal was reached. */
+double pdq_limit(const double* limits, const double* prev, const double* goal, double* out, double* info);
 void pdq_forward(const double* x, double* q);
 void pdq_layout(long* o);
 

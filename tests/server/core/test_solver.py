@@ -284,10 +284,19 @@ def test_defaults_are_the_papers_tolerances():
     assert (opts.weight_theta, opts.weight_phi) == (0.5, 1.0)
 
 
-def test_iteration_cap_is_reported_as_not_converged(paper_robot):
-    solver = IkSolver(paper_robot, SolverOptions(max_iterations=1, continuation_steps=0))
-    result = solver.solve(Pose((19.8, 0.0, 148.5)))
+def test_iteration_cap_without_the_fallbacks_is_reported_as_not_converged(paper_robot):
+    options = SolverOptions(max_iterations=1, restore=False, restarts=0)
+    result = IkSolver(paper_robot, options).solve(Pose((19.8, 0.0, 148.5)))
     assert result.status == SolveStatus.NOT_CONVERGED and result.iterations == 1
+    assert result.residual > options.tol_constraint
+
+
+def test_an_answer_that_meets_the_tolerance_is_ok_however_it_was_found(paper_robot):
+    # one SQP step cannot reach it; the restoration from the warm start can, within its own cap
+    target = Pose((19.8, 0.0, 148.5))
+    result = IkSolver(paper_robot, SolverOptions(max_iterations=1, restarts=0)).solve(target)
+    assert result.status == SolveStatus.OK and result.residual <= 1e-6
+    _assert_reaches(paper_robot, result, np.array(target.as_tuple()))
 
 
 def test_continuation_rescues_a_far_jump_that_the_direct_attempt_misses():
@@ -296,18 +305,21 @@ def test_continuation_rescues_a_far_jump_that_the_direct_attempt_misses():
     rng = np.random.default_rng(22)
     x = _random_config(robot, rng, fraction=0.5)
     target = _target(robot, x)
-    direct = IkSolver(robot, SolverOptions(continuation_steps=0, max_iterations=30)).solve(target)
-    fallback = IkSolver(robot, SolverOptions(max_iterations=30)).solve(target)
+    paper_only = dict(max_iterations=30, restore=False, restarts=0)
+    direct = IkSolver(robot, SolverOptions(continuation_steps=0, **paper_only)).solve(target)
+    fallback = IkSolver(robot, SolverOptions(continuation_steps=16, **paper_only)).solve(target)
     assert direct.status != SolveStatus.OK
     _assert_reaches(robot, fallback, target)
 
 
-def test_an_evaluation_budget_bounds_the_work_of_an_unreachable_target(paper_robot):
-    opts = SolverOptions(max_evaluations=40)
-    result = IkSolver(paper_robot, opts).solve(Pose((0.0, 0.0, 300.0)))  # far above the robot
+def test_an_evaluation_budget_bounds_the_work_of_a_whole_search(paper_robot):
+    # the tip pointing down at 0.9 L: within reach, but no configuration within the limits gets there
+    target = Pose((0.0, 0.0, 0.9 * 165.0), (0.0, 1.0, 0.0, 0.0))
+    opts = SolverOptions(max_evaluations=300)
+    result = IkSolver(paper_robot, opts).solve(target)
     assert result.status != SolveStatus.OK
-    assert result.evaluations <= 40 + opts.max_backtracks + 2
-    unlimited = IkSolver(paper_robot).solve(Pose((0.0, 0.0, 300.0)))
+    assert result.evaluations <= 300 + opts.max_backtracks + 2
+    unlimited = IkSolver(paper_robot).solve(target)
     assert unlimited.evaluations > result.evaluations
 
 

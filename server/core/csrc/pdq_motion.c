@@ -1,0 +1,76 @@
+/* Motion limits: the configuration to publish, moved from the previous one towards the solver's goal
+ * no faster than the robot's actuators can follow (see pdq_solver.h).
+ *
+ * Each section's bending vector b_i = theta_i (cos phi_i, sin phi_i) is what its cables see: cable j
+ * of section i, at radius r_i and angle sigma_ij, is displaced r_i sum_{k<=i} b_k . (cos sigma_ij,
+ * sin sigma_ij) (server/core/tendons.py). The step from the previous configuration to the goal is
+ * taken along the straight line in bending-vector space, scaled by the largest share s in [0, 1]
+ * that keeps every |delta b_i| within max_bending_speed * dt and every cable's change within
+ * max_cable_speed * dt. Cables are linear in the bending vectors, so along that line every cable
+ * moves monotonically and no limit is exceeded in between; the line stays within the bending
+ * limits, which bound |b_i| by a convex disc. b_i is continuous where phi is not (theta = 0), so a
+ * section turning through straight costs nothing it does not move. */
+#include "pdq_solver.h"
+
+static const int cable_count[NSEC] = TENDON_COUNT_INIT;
+static const double cable_radius[NSEC] = TENDON_RADIUS_INIT;
+static const double cable_cos[CABLES] = CABLE_COS_INIT;
+static const double cable_sin[CABLES] = CABLE_SIN_INIT;
+
+/* Largest |cable change| (mm) for bending-vector changes (dbx, dby) per section. */
+static double largest_cable_change(const double* dbx, const double* dby) {
+  double a = 0.0, b = 0.0, m = 0.0;
+  int c = 0;
+  for (int i = 0; i < NSEC; i++) {
+    a += dbx[i];
+    b += dby[i];
+    for (int j = 0; j < cable_count[i]; j++, c++)
+      m = fmax(m, fabs(cable_radius[i] * (a * cable_cos[c] + b * cable_sin[c])));
+  }
+  return m;
+}
+
+/* theta, phi of bending vector (bx, by), with theta's sign following `sign` (phi turned by pi for a
+ * negative one) so that a section keeps the representation it had; phi falls back to fallback_phi
+ * where the section is straight. */
+static void from_bending(double bx, double by, double sign, double fallback_phi, double* theta, double* phi) {
+  double t = hypot(bx, by);
+  if (t < 1e-15) {
+    *theta = 0.0;
+    *phi = fallback_phi;
+    return;
+  }
+  double p = atan2(by, bx);
+  *theta = sign < 0.0 ? -t : t;
+  *phi = wrap_pi(sign < 0.0 ? p + M_PI : p);
+}
+
+double pdq_limit(const double* limits, const double* prev, const double* goal, double* out, double* info) {
+  double dbx[NSEC], dby[NSEC], bpx[NSEC], bpy[NSEC], bend = 0.0;
+  for (int i = 0; i < NSEC; i++) {
+    double tp = prev[2 * i], pp = prev[2 * i + 1], tg = goal[2 * i], pg = goal[2 * i + 1];
+    bpx[i] = tp * cos(pp);
+    bpy[i] = tp * sin(pp);
+    dbx[i] = tg * cos(pg) - bpx[i];
+    dby[i] = tg * sin(pg) - bpy[i];
+    bend = fmax(bend, hypot(dbx[i], dby[i]));
+  }
+  double cable = largest_cable_change(dbx, dby), dt = limits[PDQ_LIMIT_DT_S];
+  double s = 1.0, max_bend = limits[PDQ_LIMIT_BENDING_RAD_S] * dt, max_cable = limits[PDQ_LIMIT_CABLE_MM_S] * dt;
+  if (bend > max_bend) s = fmin(s, max_bend / bend);
+  if (cable > max_cable) s = fmin(s, max_cable / cable);
+  if (!(s >= 0.0)) s = 0.0; /* a NaN goal moves nothing */
+  if (s >= 1.0) {
+    memcpy(out, goal, NX * sizeof(double));
+  } else if (s <= 0.0) {
+    memcpy(out, prev, NX * sizeof(double)); /* no time: not even a rounding of prev */
+  } else {
+    for (int i = 0; i < NSEC; i++)
+      from_bending(bpx[i] + s * dbx[i], bpy[i] + s * dby[i], prev[2 * i] != 0.0 ? prev[2 * i] : goal[2 * i],
+                   goal[2 * i + 1], &out[2 * i], &out[2 * i + 1]);
+  }
+  info[0] = s;
+  info[1] = fmin(s, 1.0) * cable;
+  info[2] = fmin(s, 1.0) * bend;
+  return s;
+}

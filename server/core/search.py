@@ -1,0 +1,160 @@
+"""Finding a solution whenever one exists: further starts when the warm start's attempts fail.
+
+The compiled solve (IkSolver.solve_raw: the SQP from the warm start, then the restoration and
+the continuation from it) answers path steps and most jumps. What it misses is a solution in
+another basin: a far jump, the other branch of a three-section robot, or the plane of a planar
+S-shape turned about the base. A Search tries further starts, each restored (Levenberg-Marquardt
+on the pose residual within the limits) and polished towards the reference (Eq. 11), and stops at
+the first that meets the tolerance. The starts, in order:
+
+1. the reference turned about the base Z axis by the azimuth between its tip and the target:
+   turning every phi by the same angle turns the whole robot, so the shape that reached the old
+   tip reaches a point at the target's azimuth;
+2. the same for the local best effort;
+3. seeded random configurations within the bending limits (uniform theta and phi).
+
+When no start meets the tolerance, the best effort is the candidate with the smallest pose error
+``E = sqrt(|dp|^2 + (2 L sin(angle / 2))^2)`` (mm; L the robot's length), exactly the quantity the
+restoration minimises: position and L times the rotation angle (the chord of the angle at radius
+L: 2 L sin(angle / 2) = L angle to within 1 % below 0.5 rad).
+
+A Search is anytime: ``run(max_starts)`` does a bounded share of the work, so the server can spread
+a far jump over several ticks; ``finish()`` leaves the best answer in the solver.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator, Sequence
+
+import numpy as np
+
+from pdqik.server.core.layout import OUTPUT_OFFSET
+from pdqik.server.core.result import SolveStatus
+from pdqik.server.core.solver import IkSolver
+
+_POS, _ORI = OUTPUT_OFFSET["position_error_mm"], OUTPUT_OFFSET["orientation_error_rad"]
+_ITER, _EVALS, _STATUS = OUTPUT_OFFSET["iterations"], OUTPUT_OFFSET["evaluations"], OUTPUT_OFFSET["status"]
+_TIP = OUTPUT_OFFSET["tip_position_mm"]
+#: Below this distance from the base Z axis (relative to the robot's length) an azimuth is undefined.
+_ON_AXIS = 1e-6
+
+
+def pose_error_mm(position_error_mm: float, orientation_error_rad: float, length_mm: float) -> float:
+    """The best effort's objective: sqrt(|dp|^2 + (2 L sin(angle / 2))^2), mm."""
+    return math.hypot(position_error_mm, 2.0 * length_mm * math.sin(0.5 * orientation_error_rad))
+
+
+def turned(config: Sequence[float] | np.ndarray, angle_rad: float) -> np.ndarray:
+    """The configuration turned about the base Z axis: every phi plus ``angle_rad``."""
+    x = np.array(config, dtype=float)
+    x[1::2] = np.angle(np.exp(1j * (x[1::2] + angle_rad)))
+    return x
+
+
+class Search:
+    """Further starts for the target of ``solver``'s last solve_raw.
+
+    Args:
+        solver: Its last solve_raw set the target and left the local best effort in its output.
+        reference: The configuration the answers are kept near (the warm start of that solve).
+        restarts: Random starts after the turned ones (default: the solver's options).
+        seed: Seed of the random starts (default: the solver's options).
+    """
+
+    def __init__(
+        self,
+        solver: IkSolver,
+        reference: Sequence[float],
+        restarts: int | None = None,
+        seed: int | None = None,
+    ) -> None:
+        self.solver = solver
+        self.reference = np.array(reference, dtype=float)
+        opts = solver.options
+        self._length = solver.robot.total_length_mm
+        self._best = tuple(solver.raw_output())
+        self._iterations = int(self._best[solver.nx + _ITER])
+        self._evaluations = int(self._best[solver.nx + _EVALS])
+        self._starts = self._generate(
+            opts.restarts if restarts is None else restarts, opts.search_seed if seed is None else seed
+        )
+        self._budget = opts.max_evaluations
+        self.starts_tried = 0
+        # a certificate says no configuration reaches it: nothing to search for
+        self.exhausted = int(self._best[solver.nx + _STATUS]) == SolveStatus.UNREACHABLE
+
+    @property
+    def found(self) -> bool:
+        """True once a candidate meets the tolerance."""
+        return int(self._best[self.solver.nx + _STATUS]) == SolveStatus.OK
+
+    @property
+    def done(self) -> bool:
+        """True when found or every start was tried."""
+        return self.found or self.exhausted
+
+    def run(self, max_starts: int | None = None) -> bool:
+        """Tries up to ``max_starts`` more starts (all when None); returns ``done``.
+
+        The solver's evaluation budget (SolverOptions.max_evaluations, when not 0) bounds the
+        whole search, the solve it follows included: a spent budget ends it like its last start.
+        """
+        tried = 0
+        while not self.done and (max_starts is None or tried < max_starts):
+            remaining = self._budget - self._evaluations if self._budget else 0
+            start = next(self._starts, None) if not self._budget or remaining > 0 else None
+            if start is None:
+                self.exhausted = True
+                break
+            self._try(start, remaining)
+            tried += 1
+        return self.done
+
+    def finish(self) -> int:
+        """Leaves the best candidate in the solver (output buffer and warm start), with the
+        iterations and evaluations of the whole search; returns its status code."""
+        best = list(self._best)
+        nx = self.solver.nx
+        best[nx + _ITER], best[nx + _EVALS] = float(self._iterations), float(self._evaluations)
+        self.solver.adopt(best)
+        return int(best[nx + _STATUS])
+
+    # -- internals ---------------------------------------------------------------------------
+    def _try(self, start: np.ndarray, max_evaluations: int) -> None:
+        solver, nx = self.solver, self.solver.nx
+        code = solver.solve_from(start, self.reference, max_evaluations)
+        self.starts_tried += 1
+        out = tuple(solver.raw_output())
+        self._iterations += int(out[nx + _ITER])
+        self._evaluations += int(out[nx + _EVALS])
+        if code >= SolveStatus.INVALID_NUMBER:
+            return
+        if code == SolveStatus.OK or self._error(out) < self._error(self._best):
+            self._best = out
+
+    def _error(self, out: Sequence[float]) -> float:
+        nx = self.solver.nx
+        return pose_error_mm(out[nx + _POS], out[nx + _ORI], self._length)
+
+    def _generate(self, restarts: int, seed: int) -> Iterator[np.ndarray]:
+        nx = self.solver.nx
+        target = self.solver.last_target()
+        for config in (self.reference, np.array(self._best[:nx])):
+            angle = self._azimuth_turn(config, target)
+            if angle is not None:
+                yield turned(config, angle)
+        rng = np.random.default_rng(seed)
+        limits = np.array(self.solver.robot.max_bending_rad())
+        for _ in range(restarts):
+            x = np.empty(nx)
+            x[0::2] = rng.uniform(-limits, limits)
+            x[1::2] = rng.uniform(-math.pi, math.pi, nx // 2)
+            yield x
+
+    def _azimuth_turn(self, config: np.ndarray, target: np.ndarray) -> float | None:
+        tip = self.solver.tip_position_mm(config)
+        floor = _ON_AXIS * self._length
+        if math.hypot(tip[0], tip[1]) < floor or math.hypot(target[0], target[1]) < floor:
+            return None
+        return math.atan2(target[1], target[0]) - math.atan2(tip[1], tip[0])

@@ -20,11 +20,17 @@ COMMANDS = {
     "solver": "per-solve timing along the paper's circle, PDQ and IJ in the same run",
     "paper": "the paper's evaluation: paths, metrics, Tables I-IV, Fig. 3 and Fig. 4",
     "loop": "server loop benchmark: tick lateness, receive-to-publish, round trip, accounting",
+    "robustness": "far jumps, phi-free departures, unreachable episodes: success, truth, continuity",
 }
 
 
 #: The module of each sub-command (with ``add_arguments(parser)`` and ``run(args) -> int``).
-MODULES = {"solver": "pdqik.bench.solver", "paper": "pdqik.bench.paper.command", "loop": "pdqik.bench.loop"}
+MODULES = {
+    "solver": "pdqik.bench.solver",
+    "paper": "pdqik.bench.paper.command",
+    "loop": "pdqik.bench.loop",
+    "robustness": "pdqik.bench.robustness",
+}
 
 
 def _module(name: str):

@@ -53,7 +53,9 @@ def dq_divide(a: Sequence, b: Sequence) -> list:
     return dq_mul(a, dq_conj(b))
 
 
-def dq_from_pose(position_mm: Sequence[float], orientation_wxyz: Sequence[float]) -> np.ndarray:
+def dq_from_pose(
+    position_mm: Sequence[float] | np.ndarray, orientation_wxyz: Sequence[float] | np.ndarray
+) -> np.ndarray:
     """Unit dual quaternion of a pose (position in mm, unit quaternion w, x, y, z)."""
     r = [float(v) for v in orientation_wxyz]
     t = [0.0, float(position_mm[0]), float(position_mm[1]), float(position_mm[2])]

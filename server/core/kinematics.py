@@ -134,7 +134,7 @@ def section_transform(theta: float, phi: float, length_mm: float) -> np.ndarray:
     return t
 
 
-def _checked_config(robot: RobotModel, config: Sequence[float]) -> np.ndarray:
+def _checked_config(robot: RobotModel, config: Sequence[float] | np.ndarray) -> np.ndarray:
     x = np.asarray(config, dtype=float).reshape(-1)
     if x.shape != (2 * robot.n_sections,):
         raise InvalidConfigurationError(
@@ -146,7 +146,7 @@ def _checked_config(robot: RobotModel, config: Sequence[float]) -> np.ndarray:
     return x
 
 
-def forward_transforms(robot: RobotModel, config: Sequence[float]) -> np.ndarray:
+def forward_transforms(robot: RobotModel, config: Sequence[float] | np.ndarray) -> np.ndarray:
     """Base-frame transform of every section's distal end, shape (n, 4, 4)."""
     x = _checked_config(robot, config)
     out = np.empty((robot.n_sections, 4, 4))
@@ -157,18 +157,20 @@ def forward_transforms(robot: RobotModel, config: Sequence[float]) -> np.ndarray
     return out
 
 
-def forward_dq(robot: RobotModel, config: Sequence[float]) -> np.ndarray:
+def forward_dq(robot: RobotModel, config: Sequence[float] | np.ndarray) -> np.ndarray:
     """Tip dual quaternion (8,) of a configuration, Eq. 8."""
     x = _checked_config(robot, config)
     return np.array([float(v) for v in chain_dq(list(x), robot.lengths_mm())])
 
 
-def tip_pose(robot: RobotModel, config: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+def tip_pose(robot: RobotModel, config: Sequence[float] | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Tip position (mm) and orientation quaternion (w, x, y, z) of a configuration."""
     return dq_to_pose(forward_dq(robot, config))
 
 
-def backbone_points(robot: RobotModel, config: Sequence[float], samples_per_section: int = 20) -> np.ndarray:
+def backbone_points(
+    robot: RobotModel, config: Sequence[float] | np.ndarray, samples_per_section: int = 20
+) -> np.ndarray:
     """Points along every arc, base frame, mm: shape (n, samples_per_section + 1, 3).
 
     Row i, column 0 is the base of section i and the last column its tip, so consecutive rows

@@ -47,6 +47,7 @@ OUTPUT_FIELDS: tuple[tuple[str, int], ...] = (
     ("evaluations", 1),
     ("at_bound_mask", 1),  # bit i: section i ends at its bending limit
     ("status", 1),
+    ("source", 1),  # which attempt found it: 0 the direct SQP, 1 the restoration, 2 the continuation
 )
 
 

@@ -33,6 +33,7 @@ _RES, _POS, _ORI = (
     OUTPUT_OFFSET["position_error_mm"],
     OUTPUT_OFFSET["orientation_error_rad"],
 )
+_SOURCE = OUTPUT_OFFSET["source"]
 _ITER, _EVALS, _MASK = (
     OUTPUT_OFFSET["iterations"],
     OUTPUT_OFFSET["evaluations"],
@@ -117,6 +118,12 @@ class IkResult:
     def at_bound_mask(self) -> int:
         """Bit i set when section i ends at its bending limit."""
         return int(self.values[self._nx + _MASK])
+
+    @property
+    def source(self) -> int:
+        """Which attempt found it: 0 the direct SQP (a path step), 1 the restoration (a jump),
+        2 the continuation."""
+        return int(self.values[self._nx + _SOURCE])
 
     @property
     def converged(self) -> bool:

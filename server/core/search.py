@@ -25,7 +25,7 @@ a far jump over several ticks; ``finish()`` leaves the best answer in the solver
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 
 import numpy as np
 
@@ -60,14 +60,24 @@ class Search:
         reference: The configuration the answers are kept near (the warm start of that solve).
         restarts: Random starts after the turned ones (default: the solver's options).
         seed: Seed of the random starts (default: the solver's options).
+        budget_evaluations: Model evaluations of the whole search, the solve before it included
+            (default: the options' max_evaluations; 0: none, each start bounded by that budget).
+        collect: Starts tried after the first solution, to choose among several (0: stop at
+            the first).
+        distance: How far a candidate's output row is from where the robot is; of several
+            solutions the nearest is kept (None: the first found).
     """
 
     def __init__(
         self,
         solver: IkSolver,
         reference: Sequence[float],
+        *,
         restarts: int | None = None,
         seed: int | None = None,
+        budget_evaluations: int | None = None,
+        collect: int = 0,
+        distance: Callable[[Sequence[float]], float] | None = None,
     ) -> None:
         self.solver = solver
         self.reference = np.array(reference, dtype=float)
@@ -79,8 +89,10 @@ class Search:
         self._starts = self._generate(
             opts.restarts if restarts is None else restarts, opts.search_seed if seed is None else seed
         )
-        self._budget = opts.max_evaluations
+        self._budget = opts.max_evaluations if budget_evaluations is None else budget_evaluations
         self.starts_tried = 0
+        self._collect, self._distance = collect, distance
+        self._found_at = 0 if self.found else -1
         # a certificate says no configuration reaches it: nothing to search for
         self.exhausted = int(self._best[solver.nx + _STATUS]) == SolveStatus.UNREACHABLE
 
@@ -91,25 +103,45 @@ class Search:
 
     @property
     def done(self) -> bool:
-        """True when found or every start was tried."""
-        return self.found or self.exhausted
+        """True when every start was tried, or a solution was found and ``collect`` more starts
+        were tried since."""
+        if self.exhausted:
+            return True
+        return self.found and self.starts_tried - self._found_at >= self._collect
 
-    def run(self, max_starts: int | None = None) -> bool:
-        """Tries up to ``max_starts`` more starts (all when None); returns ``done``.
+    def run(self, max_starts: int | None = None, max_evaluations: int = 0) -> bool:
+        """Tries up to ``max_starts`` more starts (all when None) within ``max_evaluations``
+        model evaluations (0: no limit for this call); returns ``done``.
 
-        The solver's evaluation budget (SolverOptions.max_evaluations, when not 0) bounds the
-        whole search, the solve it follows included: a spent budget ends it like its last start.
+        The whole search's budget (budget_evaluations, when not 0) bounds everything it does,
+        the solve it follows included: a spent budget ends it like its last start. A call's own
+        limit only pauses it (the last start gets what is left of it).
         """
-        tried = 0
+        tried, spent_before = 0, self._evaluations
         while not self.done and (max_starts is None or tried < max_starts):
             remaining = self._budget - self._evaluations if self._budget else 0
-            start = next(self._starts, None) if not self._budget or remaining > 0 else None
+            if self._budget and remaining <= 0:
+                self.exhausted = True
+                break
+            here = max_evaluations - (self._evaluations - spent_before) if max_evaluations else 0
+            if max_evaluations and here <= 0:
+                break
+            start = next(self._starts, None)
             if start is None:
                 self.exhausted = True
                 break
-            self._try(start, remaining)
+            self._try(start, min(v for v in (remaining, here) if v > 0) if remaining or here else 0)
             tried += 1
         return self.done
+
+    def retarget(self) -> None:
+        """Continues for the target of the solver's newest solve_raw: its result (from the best
+        point so far) becomes the best, and the remaining starts go on from there."""
+        self._best = tuple(self.solver.raw_output())
+        if not self.found:
+            self._found_at = -1
+        elif self._found_at < 0:
+            self._found_at = self.starts_tried
 
     def finish(self) -> int:
         """Leaves the best candidate in the solver (output buffer and warm start), with the
@@ -130,7 +162,12 @@ class Search:
         self._evaluations += int(out[nx + _EVALS])
         if code >= SolveStatus.INVALID_NUMBER:
             return
-        if code == SolveStatus.OK or self._error(out) < self._error(self._best):
+        if code == SolveStatus.OK:
+            if not self.found:
+                self._best, self._found_at = out, self.starts_tried
+            elif self._distance is not None and self._distance(out) < self._distance(self._best):
+                self._best = out
+        elif not self.found and self._error(out) < self._error(self._best):
             self._best = out
 
     def _error(self, out: Sequence[float]) -> float:

@@ -15,6 +15,7 @@ from __future__ import annotations
 import ctypes
 import math
 import struct
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -191,7 +192,7 @@ class IkSolver:
         self.reset()
 
     # -- state -----------------------------------------------------------------------------------
-    def reset(self, configuration: Sequence[float] | None = None) -> None:
+    def reset(self, configuration: Sequence[float] | np.ndarray | None = None) -> None:
         """Sets the warm start: the given configuration, or the paper's 0.01 rad for every angle.
 
         Raises:
@@ -217,6 +218,16 @@ class IkSolver:
     def library(self) -> ctypes.CDLL:
         """The compiled library (its functions take caller-owned buffers; see csrc/pdq_solver.h)."""
         return self._lib
+
+    @property
+    def parameters_address(self) -> int:
+        """Address of the parameter vector (layout.PARAMETERS) for calls into the library."""
+        return ctypes.addressof(self._params)
+
+    @property
+    def target_address(self) -> int:
+        """Address of the target buffer of the last solve_raw (7 doubles)."""
+        return ctypes.addressof(self._target)
 
     @property
     def nx(self) -> int:
@@ -245,6 +256,16 @@ class IkSolver:
     def configuration(self) -> tuple[float, ...]:
         """The warm start (the last solution), flat (theta_1, phi_1, ...), rad."""
         return tuple(self._state[0 : self._nx])
+
+    def evaluation_cost_ns(self, samples: int = 500) -> float:
+        """What one model evaluation costs here, ns: measured through the compiled forward
+        kinematics, Python call included (so rather more than inside a solve)."""
+        x = self.configuration
+        self.forward_dq(x)
+        start = time.perf_counter_ns()
+        for _ in range(samples):
+            self.forward_dq(x)
+        return max(1.0, (time.perf_counter_ns() - start) / samples)
 
     def forward_dq(self, configuration: Sequence[float] | np.ndarray) -> np.ndarray:
         """Tip dual quaternion (8,) of a configuration, through the compiled model."""

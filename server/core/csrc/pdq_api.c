@@ -78,16 +78,18 @@ static void align(const double* q, double* qdes) {
 /* What one solve found: the best point so far and its status (PDQ_BEST_NONE: nothing yet). */
 typedef struct {
   double x[NX], q[8], residual;
-  int status, iterations, evaluations;
+  int status, iterations, evaluations, source;
 } attempt;
 
-static void keep_if_better(attempt* best, const double* x, const double* q, const double* qdes, int st) {
+static void keep_if_better(attempt* best, const double* x, const double* q, const double* qdes, int st,
+                           int source) {
   double r = pose_residual(q, qdes);
   if (best->status >= 0 && !(r < best->residual)) return;
   memcpy(best->x, x, sizeof best->x);
   memcpy(best->q, q, sizeof best->q);
   best->residual = r;
   best->status = st;
+  best->source = source;
 }
 
 /* Restoration from start, then the cost's polish from the feasible point it reached; updates best. */
@@ -101,7 +103,7 @@ static void restore_and_polish(const double* params, const double* qdes_in, cons
   best->iterations += lr.iterations;
   best->evaluations += lr.evaluations;
   if (st == ST_BAD_NUMBER) return;
-  keep_if_better(best, x, lr.q, qdes, st);
+  keep_if_better(best, x, lr.q, qdes, st, SRC_RESTORE);
   if (st != ST_CONVERGED || (int)params[P_MODE] == MODE_IJ) return;
   /* feasible: move along the solutions towards ref (Eq. 11), a few iterations at most */
   memcpy(pol, params, sizeof pol);
@@ -113,7 +115,7 @@ static void restore_and_polish(const double* params, const double* qdes_in, cons
   best->evaluations += pr.evaluations;
   if (sp != ST_BAD_NUMBER && pose_residual(pr.q, qdes) <= params[P_TOL_CON]) {
     best->status = -1; /* the polished point replaces the restored one */
-    keep_if_better(best, x, pr.q, qdes, ST_CONVERGED);
+    keep_if_better(best, x, pr.q, qdes, ST_CONVERGED, SRC_RESTORE);
   }
 }
 
@@ -135,7 +137,7 @@ int pdq_solve_from(const double* params, const double* target, const double* sta
   out[O_STATUS] = (double)st;
   if (st != ST_CONVERGED) return st;
   int budget = params[P_MAX_EVALS] > 0.0 ? (int)params[P_MAX_EVALS] : 0x7fffffff;
-  attempt best = {.status = -1, .residual = INFINITY};
+  attempt best = {.status = -1, .residual = INFINITY, .source = SRC_DIRECT};
   int restore = (flags & PDQ_RESTORE) && mode != MODE_IJ;
   /* a jump rather than a path step: restoring first finds a nearby solution in a fraction of the
    * SQP's iterations (the SQP's cost-only Hessian converges linearly over long distances) */
@@ -151,7 +153,7 @@ int pdq_solve_from(const double* params, const double* target, const double* sta
     best.iterations += res.iterations;
     best.evaluations += res.evaluations;
     if (sd == ST_BAD_NUMBER) { out[O_STATUS] = sd; return sd; } /* broken warm start: caller resets */
-    keep_if_better(&best, x, res.q, qdes, sd);
+    keep_if_better(&best, x, res.q, qdes, sd, SRC_DIRECT);
   }
   if (best.residual > params[P_TOL_CON] && restore && !restored && best.evaluations < budget)
     restore_and_polish(params, qdes, start, ref, budget, &best);
@@ -165,7 +167,7 @@ int pdq_solve_from(const double* params, const double* target, const double* sta
                            &best.evaluations);
     /* a failed sub-target's residual is measured against that sub-target: only a finished
      * continuation is comparable with the other attempts */
-    if (stc == ST_CONVERGED) keep_if_better(&best, xc, rc.q, qdes, stc);
+    if (stc == ST_CONVERGED) keep_if_better(&best, xc, rc.q, qdes, stc, SRC_CONTINUATION);
   }
   if (best.status < 0) { out[O_STATUS] = ST_BAD_NUMBER; return ST_BAD_NUMBER; }
   st = final_status(&best, target, qdes, params[P_TOL_CON]);
@@ -174,6 +176,7 @@ int pdq_solve_from(const double* params, const double* target, const double* sta
   out[O_ITER] = (double)best.iterations;
   out[O_EVALS] = (double)best.evaluations;
   out[O_STATUS] = (double)st;
+  out[O_SOURCE] = (double)best.source;
   return st;
 }
 
@@ -184,6 +187,26 @@ int pdq_solve(const double* params, const double* target, double* state, double*
   memcpy(x, state + S_X, sizeof x);
   int flags = PDQ_DIRECT | PDQ_CONTINUATION | (params[P_RESTORE] != 0.0 ? PDQ_RESTORE : 0);
   return pdq_solve_from(params, target, x, x, state, out, flags);
+}
+
+/* The output row of configuration x against target, as a solve that ended at x would write it:
+ * tip pose, residual and errors, bound mask; iterations and evaluations 0; status OK when x meets
+ * the tolerance, else NOT_CONVERGED. How the motion limiter's configurations are reported. */
+int pdq_evaluate(const double* params, const double* target, const double* x, double* out) {
+  double qdes[8], q[8], scratch[S_COUNT];
+  int st = target_dq(target, params[P_QUAT_TOL], qdes);
+  out[O_ITER] = 0.0;
+  out[O_EVALS] = 0.0;
+  out[O_STATUS] = (double)st;
+  if (st != ST_CONVERGED) return st;
+  pdq_forward(x, q);
+  align(q, qdes);
+  double r = pose_residual(q, qdes);
+  write_outputs(x, q, qdes, r, scratch, out);
+  st = r <= params[P_TOL_CON] ? ST_CONVERGED : ST_MAX_ITER;
+  out[O_STATUS] = (double)st;
+  out[O_SOURCE] = (double)SRC_DIRECT;
+  return st;
 }
 
 /* Forward kinematics of a configuration through the generated model: q[8]. */

@@ -10,7 +10,8 @@
  *   pdq_restore.c Levenberg-Marquardt on the pose residual: far starts, best effort;
  *   pdq_continuation.c  a far target approached through sub-targets;
  *   pdq_motion.c  the motion limiter of the published configuration (cable and bending speeds);
- *   pdq_api.c     the exported functions: pdq_solve, pdq_solve_from, pdq_forward, pdq_layout.
+ *   pdq_api.c     the exported functions: pdq_solve, pdq_solve_from, pdq_evaluate, pdq_forward,
+ *                 pdq_layout.
  *
  * pdq_config.h is generated per robot: NSEC (number of sections; NX = 2 NSEC unknowns theta_i,
  * phi_i, rad), THETA_MAX_INIT ({theta_max_1, ...}, rad), TOTAL_LENGTH_MM, the tendon layout
@@ -55,7 +56,8 @@ enum { O_X = 0, O_Q = NX + PDQ_OUT_TIP_DQ, O_TIP = NX + PDQ_OUT_TIP_POSITION_MM,
        O_RESIDUAL = NX + PDQ_OUT_RESIDUAL, O_POS_ERR = NX + PDQ_OUT_POSITION_ERROR_MM,
        O_ORI_ERR = NX + PDQ_OUT_ORIENTATION_ERROR_RAD, O_ITER = NX + PDQ_OUT_ITERATIONS,
        O_EVALS = NX + PDQ_OUT_EVALUATIONS, O_BOUND_MASK = NX + PDQ_OUT_AT_BOUND_MASK,
-       O_STATUS = NX + PDQ_OUT_STATUS, O_COUNT = NX + PDQ_OUT_EXTRA };
+       O_STATUS = NX + PDQ_OUT_STATUS, O_SOURCE = NX + PDQ_OUT_SOURCE, O_COUNT = NX + PDQ_OUT_EXTRA };
+enum { SRC_DIRECT = 0, SRC_RESTORE = 1, SRC_CONTINUATION = 2 };
 enum { ST_CONVERGED = 0, ST_AT_BOUND = 1, ST_UNREACHABLE = 2, ST_MAX_ITER = 3,
        ST_BAD_NUMBER = 4, ST_BAD_QUATERNION = 5 };
 enum { MODE_SUB = 0, MODE_DIV = 1, MODE_IJ = 2 };
@@ -164,6 +166,8 @@ enum { PDQ_DIRECT = 1, PDQ_RESTORE = 2, PDQ_CONTINUATION = 4 };
 int pdq_solve_from(const double* params, const double* target, const double* start, const double* ref,
                    double* state, double* out, int flags);
 int pdq_solve(const double* params, const double* target, double* state, double* out);
+/* The output row of configuration x against target, as if a solve had ended at x. */
+int pdq_evaluate(const double* params, const double* target, const double* x, double* out);
 /* The configuration to publish (pdq_motion.c): prev moved towards goal no faster than limits
  * (PDQ_LIMIT_*: cable mm/s, bending rad/s, dt s) allow; info gets the share taken and the largest
  * cable (mm) and bending (rad) changes of the step. Returns the share, 1 when goal was reached. */

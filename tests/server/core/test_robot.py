@@ -118,3 +118,44 @@ def test_robot_file_with_zero_sections_is_rejected(tmp_path):
     path.write_text('id = "empty"\nsections = []\n')
     with pytest.raises(RobotFileError, match=r"empty\.toml: field 'sections'"):
         load_robot(path)
+
+
+def test_motion_limits_come_from_the_motion_table_or_the_safe_defaults(robots_dir):
+    from pdqik.server.core.robot import DEFAULT_MAX_BENDING_SPEED_RAD_S, DEFAULT_MAX_CABLE_SPEED_MM_S
+
+    plain = robot_from_dict({"id": "r", "sections": [_section()]})
+    assert (plain.motion.max_cable_speed_mm_s, plain.motion.max_bending_speed_rad_s) == (
+        DEFAULT_MAX_CABLE_SPEED_MM_S,
+        DEFAULT_MAX_BENDING_SPEED_RAD_S,
+    )
+    fast = robot_from_dict(
+        {
+            "id": "r",
+            "sections": [_section()],
+            "motion": {"max_cable_speed_mm_s": 55.5, "max_bending_speed_rad_s": 4},
+        }
+    )
+    assert (fast.motion.max_cable_speed_mm_s, fast.motion.max_bending_speed_rad_s) == (55.5, 4.0)
+    for name in ("paper3", "uniform4", "uniform5", "uniform6", "uniform12", "unequal4"):
+        assert load_robot(robots_dir / f"{name}.toml").motion.max_cable_speed_mm_s > 0
+
+
+@pytest.mark.parametrize(
+    "motion, match",
+    [
+        (
+            {"max_cable_speed_mm_s": 0.0},
+            r"motion\.max_cable_speed_mm_s = 0\.0 is outside the allowed range \(0, 10000\]",
+        ),
+        (
+            {"max_bending_speed_rad_s": -1},
+            r"motion\.max_bending_speed_rad_s = -1 is outside the allowed range",
+        ),
+        ({"max_cable_speed_mm_s": "fast"}, r"expected a number in \(0, 10000\]"),
+        ({"max_speed": 3.0}, r"\[motion\] has unknown field\(s\) \['max_speed'\]"),
+        ("slow", r"\[motion\] must be a table"),
+    ],
+)
+def test_bad_motion_limits_are_rejected_naming_field_value_and_range(motion, match):
+    with pytest.raises(RobotFileError, match=match):
+        robot_from_dict({"id": "r", "sections": [_section()], "motion": motion})

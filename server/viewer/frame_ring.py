@@ -9,26 +9,36 @@ Layout of the segment: a 192-byte header, then ``capacity`` records of
 ``frame_dtype(max_sections, max_cables)``. The producer alone writes ``head`` and
 ``dropped``, the consumer alone ``tail`` and ``done``, each in its own 64-byte line so
 that the two processes do not share a cache line they both write. A record is published
-by writing its ``stamp`` (its sequence number + 1) and then ``head``; x86-64 keeps stores
-in order, and the reader still checks every stamp and stops at the first one not yet
-written, so a record is never read half-written.
+by copying it into its slot, then storing its ``stamp`` (its sequence number + 1) and then
+``head`` with release semantics; the reader loads ``head`` with acquire semantics before it
+copies, and stores ``tail`` with release semantics after, so on any CPU (aarch64 reorders
+plain stores; x86-64 does not) a record is never read half-written nor overwritten while it
+is read. Those accesses are compiled C11 atomics (csrc/pdq_ring.c). The reader still checks
+every stamp and stops at the first one not yet written.
 
 Writing costs one ``struct.pack_into`` of the whole record (a Struct precompiled per
-robot), no numpy call: see ``python -m pdqik.bench.viewer`` for the figures.
+robot) and one call into the compiled ring, no numpy call: see ``python -m
+pdqik.bench.viewer`` for the figures.
 """
 
 from __future__ import annotations
 
 import contextlib
+import ctypes
+import functools
+import hashlib
 import os
+import platform
 import struct
 from collections.abc import Sequence
 from dataclasses import dataclass
+from importlib import resources
 from multiprocessing import shared_memory
 from typing import NamedTuple
 
 import numpy as np
 
+from pdqik.server.core.codegen import CFLAGS, c_compiler, compile_cached
 from pdqik.server.core.robot import MAX_CABLES_PER_SECTION, MAX_SECTIONS
 from pdqik.server.viewer.errors import ViewerError
 
@@ -160,6 +170,43 @@ def _check_shm_room(layout: FrameLayout, folder: str = "/dev/shm") -> None:
         )
 
 
+_RING_SOURCE = "pdq_ring.c"
+
+
+def ring_source() -> str:
+    """The C source of the ring's ordered accesses."""
+    return resources.files("pdqik.server.viewer").joinpath("csrc", _RING_SOURCE).read_text(encoding="utf-8")
+
+
+@functools.cache
+def ring_library() -> ctypes.CDLL:
+    """The compiled ring accesses (compiled once per machine, cached on disk like the solver)."""
+    cc = c_compiler()
+    key = hashlib.sha256(
+        "\n".join([ring_source(), cc, " ".join(CFLAGS), platform.machine()]).encode()
+    ).hexdigest()[:20]
+    info = compile_cached(f"pdq_ring_{key}.so", key, lambda: {_RING_SOURCE: ring_source()}, cc=cc)
+    lib = ctypes.CDLL(str(info.library_path))
+    lib.pdq_ring_write.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+    lib.pdq_ring_write.restype = ctypes.c_int64
+    lib.pdq_ring_head.argtypes = [ctypes.c_void_p]
+    lib.pdq_ring_head.restype = ctypes.c_int64
+    lib.pdq_ring_set_tail.argtypes = [ctypes.c_void_p, ctypes.c_int64]
+    lib.pdq_ring_set_tail.restype = None
+    return lib
+
+
+class _RingState(ctypes.Structure):
+    """The producer's view of a ring, shared with pdq_ring_write (csrc/pdq_ring.c)."""
+
+    _fields_ = [
+        ("base", ctypes.c_void_p),
+        ("capacity", ctypes.c_int64),
+        ("record_bytes", ctypes.c_int64),
+        ("head", ctypes.c_int64),
+    ]
+
+
 def _open_buffer(shm: shared_memory.SharedMemory) -> memoryview:
     """The segment's buffer.
 
@@ -189,9 +236,15 @@ class FrameRing:
         self._records: np.ndarray = np.ndarray(
             (layout.capacity,), layout.dtype, buffer=buf, offset=HEADER_BYTES
         )
-        self._head = _I64.unpack_from(self._buf, _OFF_HEAD)[0]
+        head = _I64.unpack_from(self._buf, _OFF_HEAD)[0]
         self._dropped = _I64.unpack_from(self._buf, _OFF_DROPPED)[0]
         self._tail = _I64.unpack_from(self._buf, _OFF_TAIL)[0]
+        self._lib = ring_library()
+        # an export of the buffer (close drops it first): the segment's address for the C side
+        self._anchor = ctypes.c_char.from_buffer(buf)
+        self._base = ctypes.addressof(self._anchor)
+        self._state = _RingState(self._base, layout.capacity, layout.dtype.itemsize, head)
+        self._state_ptr = ctypes.addressof(self._state)
 
     @classmethod
     def create(cls, layout: FrameLayout) -> FrameRing:
@@ -298,7 +351,7 @@ class FrameRing:
         Returns a copy (the producer may reuse the slots at once); empty when nothing is new.
         """
         tail = self._tail
-        n = _I64.unpack_from(self._buf, _OFF_HEAD)[0] - tail
+        n = self._lib.pdq_ring_head(self._base) - tail
         if max_frames is not None:
             n = min(n, max_frames)
         if n <= 0:
@@ -313,7 +366,7 @@ class FrameRing:
         if unpublished.size:
             out = out[: unpublished[0]]
         self._tail = tail + len(out)
-        _I64.pack_into(self._buf, _OFF_TAIL, self._tail)
+        self._lib.pdq_ring_set_tail(self._base, self._tail)
         return out
 
     def mark_done(self, frames: int) -> None:
@@ -324,7 +377,7 @@ class FrameRing:
         """Detaches from the segment; the owner also unlinks it. Idempotent."""
         if self._shm is None:
             return
-        del self._records, self._buf
+        del self._records, self._anchor, self._buf
         shm, self._shm = self._shm, None
         shm.close()
         if self._owner:
@@ -341,7 +394,18 @@ class FrameRing:
 class FrameWriter:
     """Writes one robot's frames into a ring; never blocks, never waits, never raises when full."""
 
-    __slots__ = ("_n_cables", "_n_config", "_nan_cables", "_ring", "_robot", "_struct")
+    __slots__ = (
+        "_anchor",
+        "_n_cables",
+        "_n_config",
+        "_nan_cables",
+        "_rec",
+        "_rec_ptr",
+        "_ring",
+        "_robot",
+        "_struct",
+        "_write",
+    )
 
     def __init__(self, ring: FrameRing, robot_index: int, n_sections: int, n_cables: int) -> None:
         lay = ring.layout
@@ -363,6 +427,11 @@ class FrameWriter:
             f"<5q4d{2 * n_sections}d{pad_config}x{2 * POSE_VALUES}d{n_cables}d{pad_cables}x"
         )
         self._nan_cables = (float("nan"),) * n_cables
+        # the record is packed here, then copied into its slot and published by the C side
+        self._rec = bytearray(lay.dtype.itemsize)
+        self._anchor = ctypes.c_char.from_buffer(self._rec)
+        self._rec_ptr = ctypes.addressof(self._anchor)
+        self._write = ring._lib.pdq_ring_write
 
     def write(self, frame: Frame) -> bool:
         """Publishes one frame; returns False (and counts a drop) when the ring is full.
@@ -371,13 +440,6 @@ class FrameWriter:
             ViewerError: a sequence has the wrong length or a value is not a number.
         """
         ring = self._ring
-        buf = ring._buf
-        head = ring._head
-        if head - _I64.unpack_from(buf, _OFF_TAIL)[0] >= ring.layout.capacity:
-            ring._dropped += 1
-            _I64.pack_into(buf, _OFF_DROPPED, ring._dropped)
-            return False
-        off = HEADER_BYTES + (head % ring.layout.capacity) * ring._records.itemsize
         (
             tick,
             clock_ns,
@@ -394,8 +456,8 @@ class FrameWriter:
         ) = frame
         try:
             self._struct.pack_into(
-                buf,
-                off + 8,
+                self._rec,
+                8,
                 tick,
                 clock_ns,
                 self._robot,
@@ -412,10 +474,10 @@ class FrameWriter:
             )
         except struct.error as exc:
             raise self._shape_error(config, target_pose, achieved_pose, cables_mm) from exc
-        head += 1
-        _I64.pack_into(buf, off, head)
-        _I64.pack_into(buf, _OFF_HEAD, head)
-        ring._head = head
+        if self._write(ring._state_ptr, self._rec_ptr) < 0:  # full: dropped and counted, never waited for
+            ring._dropped += 1
+            _I64.pack_into(ring._buf, _OFF_DROPPED, ring._dropped)
+            return False
         return True
 
     def _shape_error(self, config, target_pose, achieved_pose, cables_mm) -> ViewerError:

@@ -19,8 +19,9 @@ import tempfile
 import time
 from pathlib import Path
 
+from debian import PackageUnavailable, ensure_program
+
 CHROMIUM_NAMES = ("chromium", "chromium-browser")
-INSTALL_TIMEOUT_S = 900.0
 
 
 class ChromiumUnavailable(RuntimeError):
@@ -42,30 +43,10 @@ def ensure_chromium() -> str:
     Raises:
         ChromiumUnavailable: apt-get is missing, fails, or installs no chromium binary.
     """
-    path = find_chromium()
-    if path:
-        return path
-    if shutil.which("apt-get") is None:
-        raise ChromiumUnavailable(
-            "chromium is not installed and apt-get is missing: install "
-            "Debian's chromium package (apt-get install chromium)"
-        )
-    env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
-    for cmd in (["apt-get", "update", "-qq"], ["apt-get", "install", "-y", "-qq", "chromium"]):
-        try:
-            done = subprocess.run(
-                cmd, env=env, capture_output=True, text=True, timeout=INSTALL_TIMEOUT_S, check=False
-            )
-        except subprocess.TimeoutExpired as exc:
-            raise ChromiumUnavailable(f"{' '.join(cmd)} did not finish in {INSTALL_TIMEOUT_S:.0f} s") from exc
-        if done.returncode != 0:
-            raise ChromiumUnavailable(
-                f"{' '.join(cmd)} failed ({done.returncode}): {(done.stderr or done.stdout)[-1500:]}"
-            )
-    path = find_chromium()
-    if not path:
-        raise ChromiumUnavailable("apt-get install chromium succeeded but no chromium binary is on PATH")
-    return path
+    try:
+        return ensure_program(CHROMIUM_NAMES, "chromium")
+    except PackageUnavailable as exc:
+        raise ChromiumUnavailable(str(exc)) from exc
 
 
 class HeadlessChromium:

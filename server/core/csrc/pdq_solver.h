@@ -143,7 +143,7 @@ typedef struct {
 
 /* Iterations of one restoration and of the cost's polish after it. */
 #define RESTORE_MAX_ITER 60
-#define POLISH_MAX_ITER 25
+#define POLISH_MAX_ITER 10
 /* A warm start whose tip is farther from the target than this share of the robot's length (in the
  * scaled residual, mm) is a jump: the restoration goes first. */
 #ifndef FAR_START_FRACTION

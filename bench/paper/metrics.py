@@ -9,7 +9,9 @@
   agree, is free of angle wrapping and does not depend on the quaternion sign.
 * Frequency (Eq. 13): path steps divided by computation time.
 * Sequential backbone smoothness (Eq. 14): mean absolute step of the
-  configuration angles theta and phi per section and path step.
+  configuration angles theta and phi per section and path step; and the
+  squared form, sum over sections of squared steps averaged over path steps,
+  which is the one that reproduces the paper's SBS values (see ``sbs.py``).
 * Timing percentiles for latency reports, in microseconds.
 """
 
@@ -136,28 +138,16 @@ def _prepend_start(
     return np.vstack([start_t, theta]), np.vstack([start_p, phi])
 
 
-def sequential_backbone_smoothness(
+def _angle_steps(
     theta_rad: np.ndarray,
     phi_rad: np.ndarray,
-    theta0_rad: np.ndarray | None = None,
-    phi0_rad: np.ndarray | None = None,
-) -> float:
-    """Sequential backbone smoothness, Eq. 14 of the paper.
+    theta0_rad: np.ndarray | None,
+    phi0_rad: np.ndarray | None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The (K, n) steps of theta and of phi (wrapped into (-pi, pi]) between consecutive rows, rad.
 
-    ``SBS = 1/(n K) sum_k sum_i (|dtheta_i(k)| + |dphi_i(k)|)`` where
-    ``dphi`` is wrapped into (-pi, pi] first (the "mod 2 pi" of Eq. 10), so
-    a phi step across +-pi counts as the short way round. With the initial
-    configuration ``(theta0, phi0)`` the first step compares with it and
-    K = P; without it the sum runs over the P - 1 differences and K = P - 1.
-
-    Args:
-        theta_rad: (P, n) bending angles per path step and section, rad.
-        phi_rad: (P, n) bending-plane angles, rad.
-        theta0_rad: (n,) initial bending angles, rad, or None.
-        phi0_rad: (n,) initial bending-plane angles, rad, or None.
-
-    Returns:
-        SBS, rad per section per step.
+    Raises:
+        MetricsError: bad shapes, non-finite angles, or fewer than one difference.
     """
     theta = np.asarray(theta_rad, dtype=np.float64)
     phi = np.asarray(phi_rad, dtype=np.float64)
@@ -174,9 +164,60 @@ def sequential_backbone_smoothness(
         )
     if not (np.all(np.isfinite(theta)) and np.all(np.isfinite(phi))):
         raise MetricsError("theta/phi contain NaN or inf; check the solver output.")
-    d_theta = np.abs(np.diff(theta, axis=0))
-    d_phi = np.abs(wrap_angle_rad(np.diff(phi, axis=0)))
-    return float((d_theta.sum() + d_phi.sum()) / d_theta.size)
+    return np.diff(theta, axis=0), np.asarray(wrap_angle_rad(np.diff(phi, axis=0)))
+
+
+def sequential_backbone_smoothness(
+    theta_rad: np.ndarray,
+    phi_rad: np.ndarray,
+    theta0_rad: np.ndarray | None = None,
+    phi0_rad: np.ndarray | None = None,
+) -> float:
+    """Sequential backbone smoothness, Eq. 14 of the paper as printed.
+
+    ``SBS = 1/(n K) sum_k sum_i (|dtheta_i(k)| + |dphi_i(k)|)`` where
+    ``dphi`` is wrapped into (-pi, pi] first (the "mod 2 pi" of Eq. 10), so
+    a phi step across +-pi counts as the short way round. With the initial
+    configuration ``(theta0, phi0)`` the first step compares with it and
+    K = P; without it the sum runs over the P - 1 differences and K = P - 1.
+
+    Args:
+        theta_rad: (P, n) bending angles per path step and section, rad.
+        phi_rad: (P, n) bending-plane angles, rad.
+        theta0_rad: (n,) initial bending angles, rad, or None.
+        phi0_rad: (n,) initial bending-plane angles, rad, or None.
+
+    Returns:
+        SBS, rad per section per step.
+    """
+    d_theta, d_phi = _angle_steps(theta_rad, phi_rad, theta0_rad, phi0_rad)
+    return float((np.abs(d_theta).sum() + np.abs(d_phi).sum()) / d_theta.size)
+
+
+def squared_backbone_smoothness(
+    theta_rad: np.ndarray,
+    phi_rad: np.ndarray,
+    theta0_rad: np.ndarray | None = None,
+    phi0_rad: np.ndarray | None = None,
+) -> float:
+    """SBS as sum over sections of squared steps, averaged over the path steps.
+
+    ``SBS2 = 1/K sum_k sum_i (dtheta_i(k)^2 + dphi_i(k)^2)``, with ``dphi``
+    wrapped and K counted as in ``sequential_backbone_smoothness``. Squared
+    steps are what the cost function Eq. 11 sums; this form reproduces the
+    paper's SBS values where Eq. 14 as printed cannot (``sbs.py``).
+
+    Args:
+        theta_rad: (P, n) bending angles per path step and section, rad.
+        phi_rad: (P, n) bending-plane angles, rad.
+        theta0_rad: (n,) initial bending angles, rad, or None.
+        phi0_rad: (n,) initial bending-plane angles, rad, or None.
+
+    Returns:
+        SBS2, rad^2 per step (summed over the sections).
+    """
+    d_theta, d_phi = _angle_steps(theta_rad, phi_rad, theta0_rad, phi0_rad)
+    return float((np.square(d_theta).sum() + np.square(d_phi).sum()) / d_theta.shape[0])
 
 
 def frequency_hz(steps: int, seconds: float) -> float:

@@ -143,6 +143,41 @@ def test_sbs_rejects_bad_input():
         metrics.sequential_backbone_smoothness(np.zeros((0, 2)), np.zeros((0, 2)))
 
 
+def test_squared_sbs_sums_sections_and_averages_over_steps_with_phi_wrapped():
+    # The hand case above: dtheta = (0.2, -0.1), dphi wrapped = (2 pi - 6.2, 6.1 - 2 pi).
+    # One difference row, so SBS2 = 0.04 + 0.01 + (2 pi - 6.2)^2 + (6.1 - 2 pi)^2.
+    theta = np.array([[0.1, 0.2], [0.3, 0.1]])
+    phi = np.array([[3.1, -3.1], [-3.1, 3.0]])
+    expected = 0.05 + (2 * math.pi - 6.2) ** 2 + (6.1 - 2 * math.pi) ** 2
+    assert metrics.squared_backbone_smoothness(theta, phi) == pytest.approx(expected, abs=1e-12)
+
+
+def test_squared_sbs_of_a_uniform_turn_is_n_times_the_squared_step():
+    # Three sections whose phi turn once in P equal steps: SBS2 = 3 (2 pi / P)^2 exactly.
+    steps = 400
+    phi = np.tile(np.linspace(0.0, 2 * math.pi, steps + 1)[:, None], (1, 3))
+    theta = np.full_like(phi, 0.7)
+    assert metrics.squared_backbone_smoothness(theta, phi) == pytest.approx(3 * (2 * math.pi / steps) ** 2)
+    # Eq. 14 of the same turn: 2 pi / P (the floor the paper's value sits far below).
+    assert metrics.sequential_backbone_smoothness(theta, phi) == pytest.approx(2 * math.pi / steps)
+
+
+def test_squared_sbs_with_initial_configuration_counts_the_first_step():
+    theta, phi = np.array([[0.1], [0.3]]), np.array([[0.2], [0.2]])
+    # steps from (0, 0): (0.1, 0.2) then (0.2, 0): (0.01 + 0.04 + 0.04) / 2
+    got = metrics.squared_backbone_smoothness(theta, phi, np.zeros(1), np.zeros(1))
+    assert got == pytest.approx(0.045, abs=1e-15)
+
+
+def test_squared_sbs_rejects_bad_input_like_eq14():
+    with pytest.raises(MetricsError, match="theta_rad has shape"):
+        metrics.squared_backbone_smoothness(np.zeros((3, 2)), np.zeros((3, 3)))
+    with pytest.raises(MetricsError, match="no differences"):
+        metrics.squared_backbone_smoothness(np.zeros((1, 2)), np.zeros((1, 2)))
+    with pytest.raises(MetricsError, match="NaN or inf"):
+        metrics.squared_backbone_smoothness(np.full((2, 1), np.nan), np.zeros((2, 1)))
+
+
 # ------------------------------------------------------------------ wrap, frequency, percentiles
 def test_wrap_angle_maps_into_half_open_interval_keeping_plus_pi():
     a = np.array([0.0, math.pi, -math.pi, 3 * math.pi, 2 * math.pi + 0.1, -0.1 - 4 * math.pi])

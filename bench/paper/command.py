@@ -4,7 +4,8 @@
     pdq-bench paper --out /tmp/paper-full              # the paper's setting, 3-12 sections: long
 
 Writes report.md (Tables I-IV, Fig. 4 data, targets, choices), runs.csv, results.json,
-run_info.json and PNG plots into the folder, and prints the headline figures.
+run_info.json, PNG and SVG plots and raw/ (every run's per-step data, .npz) into the folder, and
+prints the headline figures.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from pdqik.bench.paper.density import DensityOptions
 from pdqik.bench.paper.evaluation import EvaluationOptions
 from pdqik.bench.paper.plan import QUICK, PaperConfig, run_plan
 from pdqik.bench.paper.progress import ProgressBar
+from pdqik.bench.paper.rawdata import RAW_DIR_NAME
 from pdqik.bench.paper.report import REPORT_NAME, write_report
 from pdqik.bench.paper.text import target_rows
 
@@ -35,7 +37,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="coarse run that finishes in under a minute: 0.5 mm steps, 2 repetitions, 3-7 "
         "sections, the complex path aimed at (0, 0, L) on 3 sections only, a small Fig. 3 "
-        "map (default: the paper's 0.01 mm, 20 repetitions, 3-12 sections)",
+        "map (default: the paper's 0.01 mm, 20 repetitions, 3-12 sections; about 30 min)",
     )
     add(
         "--out",
@@ -81,17 +83,28 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--density-grid",
         type=int,
         metavar="G",
-        help="Fig. 3 map: grid points per axis (default 41; quick 17)",
+        help="Fig. 3 maps: grid points per axis (default 41; quick 17)",
     )
     add(
         "--density-starts",
         type=int,
         metavar="K",
-        help="Fig. 3 map: random starts per grid point (default 32; quick 6)",
+        help="Fig. 3 distinct-solution count: random starts per grid point (default 32; quick 6)",
+    )
+    add(
+        "--density-directions",
+        type=int,
+        metavar="K",
+        help="Fig. 3 map: tip directions tried per grid point (default 32; quick 12)",
     )
     add("--no-density", action="store_true", help="skip the Fig. 3 map")
     add("--seed", type=int, default=0, help="seed of the Fig. 3 random starts (default 0)")
-    add("--no-plots", action="store_true", help="write no PNG plots (no matplotlib needed)")
+    add("--no-plots", action="store_true", help="write no plots (no matplotlib needed)")
+    add(
+        "--no-raw",
+        action="store_true",
+        help=f"write no per-step data ({RAW_DIR_NAME}/*.npz; a full run's is about 2 GB)",
+    )
     add("--quiet", action="store_true", help="no progress bar on stderr")
 
 
@@ -108,7 +121,12 @@ def _density(base: DensityOptions | None, args: argparse.Namespace) -> DensityOp
     base = base or DensityOptions()
     changes = {
         k: v
-        for k, v in (("grid_points", args.density_grid), ("starts", args.density_starts), ("seed", args.seed))
+        for k, v in (
+            ("grid_points", args.density_grid),
+            ("starts", args.density_starts),
+            ("directions", args.density_directions),
+            ("seed", args.seed),
+        )
         if v is not None
     }
     return dataclasses.replace(base, **changes)
@@ -137,13 +155,46 @@ def config_from_args(args: argparse.Namespace) -> PaperConfig:
     )
 
 
+# (flag, attribute) of every option, in --help order, for the command line the report shows
+_FLAGS = (
+    ("--quick", "quick"),
+    ("--out", "out"),
+    ("--sections", "sections"),
+    ("--step-mm", "step_mm"),
+    ("--repetitions", "repetitions"),
+    ("--time-cap-s", "time_cap_s"),
+    ("--aim-at-repetitions", "aim_at_repetitions"),
+    ("--density-grid", "density_grid"),
+    ("--density-starts", "density_starts"),
+    ("--density-directions", "density_directions"),
+    ("--no-density", "no_density"),
+    ("--seed", "seed"),
+    ("--no-plots", "no_plots"),
+    ("--no-raw", "no_raw"),
+)
+
+
+def command_line(args: argparse.Namespace) -> str:
+    """The `pdq-bench paper` command that gives ``args`` (the defaults left out)."""
+    words = ["pdq-bench", "paper"]
+    for flag, name in _FLAGS:
+        value = getattr(args, name, None)
+        if value is True:
+            words.append(flag)
+        elif value not in (None, False) and not (name == "seed" and value == 0):
+            words += [flag, *map(str, value if isinstance(value, list) else [value])]
+    return " ".join(words)
+
+
 def run(args: argparse.Namespace) -> int:
     """Runs the evaluation, writes the report folder and prints the headline figures."""
     try:
         config = config_from_args(args)
         bar = ProgressBar(1, enabled=not args.quiet)
-        results = run_plan(config, bar)
+        raw_dir = None if args.no_raw else args.out / RAW_DIR_NAME
+        results = run_plan(config, bar, raw_dir)
         bar.close()
+        results = dataclasses.replace(results, command=command_line(args))
         written = write_report(results, args.out, plots=not args.no_plots)
     except (BenchError, OSError) as exc:
         print(f"pdq-bench paper: {exc}", file=sys.stderr)

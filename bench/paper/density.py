@@ -1,7 +1,11 @@
 """Fig. 3 (right) of the paper: the number of feasible IK solutions over the X-Y plane at 90 % height.
 
-The paper shows a density map without defining its count. Here it is defined as follows, and the
-report repeats the definition:
+The paper shows a density map without defining its count. Three counts are computed over the
+same grid, and the report repeats their definitions. The figure's left panel is the first:
+
+* feasible tip orientations per point (``orientation_map.py``), which thins out towards the
+  workspace boundary;
+* distinct feasible solutions with the tip along Z0, defined as follows:
 
     At every point of a square grid in the plane z = 0.9 L, with the tip held along Z0 (the
     primitive paths' orientation), K configurations are drawn at random (theta_i uniform in
@@ -18,10 +22,11 @@ zero where no start converges, which marks the edge of the reachable workspace. 
 solutions form a continuous family (the robot may turn about Z), so there every start finds its own.
 
 Because a fixed tip orientation leaves a 3-section robot (6 unknowns, 6 constraints) only isolated
-solutions, this count is nearly flat inside the workspace. A second map, ``configuration_density``,
-counts positions only: N configurations drawn uniformly as above are put through the forward
-kinematics, and the tips within +-``band_fraction`` L of z = 0.9 L are binned over the same grid.
-It thins out towards the workspace boundary, the gradient the paper's figure shows.
+solutions, this count is nearly flat inside the workspace (two solutions almost everywhere), so
+it is reported in numbers, not drawn. The third map, ``configuration_density`` (the figure's right
+panel), counts positions only: N configurations drawn uniformly as above are put through the
+forward kinematics, and the tips within +-``band_fraction`` L of z = 0.9 L are binned over the same
+grid. It thins out towards the workspace boundary, the gradient the paper's figure shows.
 """
 
 from __future__ import annotations
@@ -34,6 +39,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from pdqik.bench.errors import DensityError
+from pdqik.bench.paper.orientation_map import (
+    cap_directions,
+    direction_quaternions,
+    feasible_orientations,
+)
+from pdqik.bench.paper.orientation_map import solver_options as orientation_solver_options
 from pdqik.common.target_paths import HEIGHT_FRACTION
 from pdqik.server.core.robot import RobotModel
 from pdqik.server.core.solver import IkSolver, SolverOptions, SolveStatus
@@ -52,6 +63,9 @@ class DensityOptions:
         max_iterations: SQP steps allowed from a random start (far from the target).
         samples: Configurations drawn for the position-only map.
         band_fraction: Half-height of the slab around z = 0.9 L for that map, fraction of L.
+        directions: Tip directions K tried per grid point for the orientation map.
+        cone_deg: Largest angle of those directions from Z0, deg.
+        direction_tries: Starts per direction: the first guess, then random configurations.
     """
 
     grid_points: int = 41
@@ -62,6 +76,9 @@ class DensityOptions:
     max_iterations: int = 300
     samples: int = 2_000_000
     band_fraction: float = 0.01
+    directions: int = 32
+    cone_deg: float = 60.0
+    direction_tries: int = 4
 
     def __post_init__(self) -> None:
         for name, low, high in (
@@ -69,6 +86,8 @@ class DensityOptions:
             ("starts", 1, 1024),
             ("max_iterations", 1, 100_000),
             ("samples", 1, 100_000_000),
+            ("directions", 1, 4096),
+            ("direction_tries", 1, 64),
         ):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
@@ -76,12 +95,17 @@ class DensityOptions:
                     f"{name} = {value!r}, allowed an integer in [{low}, {high}]; "
                     "the defaults (41 points, 32 starts) take about a minute."
                 )
-        for name, top in (("extent_fraction", 2.0), ("distinct_rad", 1.0), ("band_fraction", 0.5)):
+        for name, top in (
+            ("extent_fraction", 2.0),
+            ("distinct_rad", 1.0),
+            ("band_fraction", 0.5),
+            ("cone_deg", 180.0),
+        ):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value <= top:
                 raise DensityError(
                     f"{name} = {value!r}, allowed a number in (0, {top}]; "
-                    "pass a fraction of the robot length L (or rad for distinct_rad)."
+                    "pass a fraction of the robot length L (rad for distinct_rad, deg for cone_deg)."
                 )
 
 
@@ -95,7 +119,10 @@ class DensityMap:
         z_mm: Height of the plane, mm.
         counts: (G, G) distinct feasible solutions, indexed [y, x].
         configurations: (G, G) sampled configurations whose tip lies in the slab, per grid cell.
+        orientations: (G, G) feasible tip orientations of the ``directions`` tried, [y, x].
         starts: Random starts per grid point.
+        directions: Tip directions tried per grid point.
+        cone_deg: Largest angle of those directions from Z0, deg.
         sections: Sections of the robot.
         pose_reach_mm: Workspace radius with the tip along Z0 (``reach_radius_mm``), mm.
         position_reach_mm: Largest sampled tip radius at 0.9 L, orientation free, mm.
@@ -107,7 +134,10 @@ class DensityMap:
     z_mm: float
     counts: np.ndarray
     configurations: np.ndarray
+    orientations: np.ndarray
     starts: int
+    directions: int
+    cone_deg: float
     sections: int
     pose_reach_mm: float
     position_reach_mm: float
@@ -152,32 +182,71 @@ def _random_starts(rng: np.random.Generator, robot: RobotModel, count: int) -> n
     return starts
 
 
-def feasible_solution_density(
-    robot: RobotModel, options: DensityOptions | None = None, progress: Callable[[int], None] | None = None
-) -> DensityMap:
-    """Computes the Fig. 3 map for ``robot`` (see the module docstring for the definition).
-
-    Args:
-        robot: The robot model.
-        options: Grid, starts and tolerances; DensityOptions() by default.
-        progress: Called with the number of grid points finished since the last call.
-    """
-    opts = options or DensityOptions()
-    solver = IkSolver(robot, SolverOptions(method="pdq", max_iterations=opts.max_iterations))
-    length = robot.total_length_mm
-    half = opts.extent_fraction * length
-    axis = np.linspace(-half, half, opts.grid_points)
-    z = HEIGHT_FRACTION * length
+def _distinct_map(
+    solver: IkSolver,
+    robot: RobotModel,
+    axis: np.ndarray,
+    opts: DensityOptions,
+    progress: Callable[[int], None],
+) -> np.ndarray:
+    """(G, G) distinct feasible solutions with the tip along Z0 (module docstring), [y, x]."""
     rng = np.random.default_rng(opts.seed)
-    counts = np.zeros((opts.grid_points, opts.grid_points), dtype=np.int64)
-    begin = time.perf_counter()
+    z = HEIGHT_FRACTION * robot.total_length_mm
+    counts = np.zeros((axis.size, axis.size), dtype=np.int64)
     for iy, y in enumerate(axis):
         for ix, x in enumerate(axis):
             starts = _random_starts(rng, robot, opts.starts)
             target = np.array([x, y, z, 1.0, 0.0, 0.0, 0.0])
             counts[iy, ix] = _solutions_at(solver, target, starts, opts.distinct_rad)
-        if progress is not None:
-            progress(opts.grid_points)
+        progress(axis.size * opts.starts)
+    return counts
+
+
+def _orientation_map(
+    solver: IkSolver,
+    robot: RobotModel,
+    axis: np.ndarray,
+    opts: DensityOptions,
+    progress: Callable[[int], None],
+) -> np.ndarray:
+    """(G, G) feasible tip orientations per grid point (``orientation_map.py``), [y, x]."""
+    rng = np.random.default_rng(opts.seed + 3)
+    length = robot.total_length_mm
+    return feasible_orientations(
+        IkSolver(robot, orientation_solver_options(), build=solver.build_info),
+        axis,
+        z_mm=HEIGHT_FRACTION * length,
+        length_mm=length,
+        quaternions=direction_quaternions(cap_directions(opts.directions, opts.cone_deg)),
+        random_starts=lambda: _random_starts(rng, robot, opts.direction_tries - 1),
+        progress=lambda points: progress(points * opts.directions),
+    )
+
+
+def work_units(options: DensityOptions) -> int:
+    """Solver targets the maps try (for a progress bar): grid points x (starts + directions)."""
+    return options.grid_points**2 * (options.starts + options.directions)
+
+
+def feasible_solution_density(
+    robot: RobotModel, options: DensityOptions | None = None, progress: Callable[[int], None] | None = None
+) -> DensityMap:
+    """Computes the Fig. 3 maps for ``robot`` (see the module docstring for the definitions).
+
+    Args:
+        robot: The robot model.
+        options: Grid, starts and tolerances; DensityOptions() by default.
+        progress: Called with the work units (``work_units``) finished since the last call.
+    """
+    opts = options or DensityOptions()
+    report = progress or (lambda _units: None)
+    solver = IkSolver(robot, SolverOptions(method="pdq", max_iterations=opts.max_iterations))
+    length = robot.total_length_mm
+    axis = np.linspace(-opts.extent_fraction * length, opts.extent_fraction * length, opts.grid_points)
+    z = HEIGHT_FRACTION * length
+    begin = time.perf_counter()
+    counts = _distinct_map(solver, robot, axis, opts, report)
+    orientations = _orientation_map(solver, robot, axis, opts, report)
     sampled, position_reach = configuration_density(robot, axis, opts)
     return DensityMap(
         axis,
@@ -185,7 +254,10 @@ def feasible_solution_density(
         z,
         counts,
         sampled,
+        orientations,
         opts.starts,
+        opts.directions,
+        opts.cone_deg,
         robot.n_sections,
         reach_radius_mm(robot, opts),
         position_reach,

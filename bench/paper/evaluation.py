@@ -4,7 +4,8 @@ One *run* solves every pose of a path in order, warm-started from the previous s
 starting from the paper's first guess (0.01 rad for every angle). It is timed as Eq. 13 asks:
 frequency = path steps / wall-clock time of the whole loop. The loop also keeps every step's own
 solve time (for p50/p99/max) and the solver's outputs, from which the errors and the sequential
-backbone smoothness (Eq. 14) are computed afterwards, outside the timed loop.
+backbone smoothness (Eq. 14 and its squared form, ``sbs.py``) are computed afterwards, outside
+the timed loop.
 
 A run that passes its time cap stops there and is recorded as not completed; a run is *converged*
 only when it completed and every step is feasible (tip error and orientation error within the
@@ -21,13 +22,13 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from pdqik.bench.errors import EvaluationError
-from pdqik.bench.paper import metrics
+from pdqik.bench.paper import metrics, sbs
 from pdqik.common.target_paths import TargetPath
 from pdqik.server.core.layout import OUTPUT_OFFSET
-from pdqik.server.core.solver import INITIAL_GUESS_RAD, IkSolver
+from pdqik.server.core.solver import IkSolver
 
 # offsets after the nx angles in the solver's output buffer
-_OUT_Q, _OUT_TIP, _OUT_ITER = (OUTPUT_OFFSET[k] for k in ("tip_dq", "tip_position_mm", "iterations"))
+OUT_Q, OUT_TIP, OUT_ITER = (OUTPUT_OFFSET[k] for k in ("tip_dq", "tip_position_mm", "iterations"))
 STATUS_NAMES = ("ok", "at_bound", "unreachable", "not_converged", "invalid")
 
 
@@ -145,7 +146,9 @@ def track_path(solver: IkSolver, path: TargetPath, time_cap_s: float) -> PathTra
 class RunRecord:
     """The measured figures of one run (one CSV row).
 
-    Errors are means over the solved steps unless named ``_max``. Units: mm, rad, Hz, us.
+    Errors are means over the solved steps unless named ``_max``. Units: mm, rad, Hz, us; the
+    SBS forms (``sbs.py``): ``sbs_eq14`` rad per section per step, ``sbs_squared`` and
+    ``sbs_squared_without_first_step`` rad^2 per step.
     """
 
     method: str
@@ -175,8 +178,9 @@ class RunRecord:
     yaw_rad: float
     roll_rad: float
     orientation_rad_max: float
-    sbs: float
-    sbs_along_path: float
+    sbs_eq14: float
+    sbs_squared: float
+    sbs_squared_without_first_step: float
     iterations_mean: float
 
     @classmethod
@@ -196,32 +200,54 @@ class RunLabel:
     repetition: int
 
 
+_STATUS_FIELDS = (
+    "status_ok",
+    "status_at_bound",
+    "status_unreachable",
+    "status_not_converged",
+    "status_invalid",
+)
+
+
 def _status_counts(status: np.ndarray) -> list[int]:
     counts = np.bincount(np.clip(status, 0, 4), minlength=5)
     return [int(counts[0]), int(counts[1]), int(counts[2]), int(counts[3]), int(counts[4:].sum())]
 
 
-def _smoothness(theta: np.ndarray, phi: np.ndarray) -> tuple[float, float]:
-    """SBS (Eq. 14) from the first guess, and along the path only (NaN below two steps)."""
-    start = np.full(theta.shape[1], INITIAL_GUESS_RAD)
-    sbs = metrics.sequential_backbone_smoothness(theta, phi, start, start)
-    along = metrics.sequential_backbone_smoothness(theta, phi) if theta.shape[0] >= 2 else math.nan
-    return sbs, along
+@dataclass(frozen=True)
+class StepErrors:
+    """Per-step errors of a run against the desired path (not the solver's own error fields).
+
+    Attributes:
+        tip_mm: (K,) distance of the achieved tip from the path point, mm; NaN where the
+            solver's output is not finite.
+        orientation_rad: (K, 3) |pitch|, |yaw|, |roll| of the rotation from desired to
+            achieved, rad (``metrics.orientation_error_rad``); NaN likewise.
+    """
+
+    tip_mm: np.ndarray
+    orientation_rad: np.ndarray
+
+    @property
+    def finite(self) -> np.ndarray:
+        """(K,) True where the step's output was finite."""
+        return np.isfinite(self.tip_mm)
 
 
-def _errors(trace: PathTrace, path: TargetPath) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Finite-output mask (K,), tip errors (F,) mm and |pitch, yaw, roll| (F, 3) rad of the
-    F finite steps, against the desired path (not the solver's own error fields)."""
+def step_errors(trace: PathTrace, path: TargetPath) -> StepErrors:
+    """Tip and orientation error of every solved step of ``trace`` against ``path``."""
     out, k, nx = trace.outputs, trace.outputs.shape[0], trace.angles
-    finite = np.all(np.isfinite(out[:, : nx + _OUT_TIP + 3]), axis=1)
-    if not finite.any():
-        return finite, np.empty(0), np.empty((0, 3))
-    good = out[finite]
-    tip = metrics.tip_error_mm(good[:, nx + _OUT_TIP : nx + _OUT_TIP + 3], path.positions_mm[:k][finite])
-    ori = metrics.orientation_error_rad(
-        good[:, nx + _OUT_Q : nx + _OUT_Q + 4], path.orientations_wxyz[:k][finite]
-    )
-    return finite, tip, ori
+    finite = np.all(np.isfinite(out[:, : nx + OUT_TIP + 3]), axis=1)
+    tip, ori = np.full(k, math.nan), np.full((k, 3), math.nan)
+    if finite.any():
+        good = out[finite]
+        tip[finite] = metrics.tip_error_mm(
+            good[:, nx + OUT_TIP : nx + OUT_TIP + 3], path.positions_mm[:k][finite]
+        )
+        ori[finite] = metrics.orientation_error_rad(
+            good[:, nx + OUT_Q : nx + OUT_Q + 4], path.orientations_wxyz[:k][finite]
+        )
+    return StepErrors(tip, ori)
 
 
 def _mean(values: np.ndarray) -> float:
@@ -232,33 +258,37 @@ def _max(values: np.ndarray) -> float:
     return float(np.max(values)) if values.size else math.nan
 
 
-def summarise(trace: PathTrace, path: TargetPath, label: RunLabel, options: EvaluationOptions) -> RunRecord:
+def _timing(trace: PathTrace) -> dict[str, float]:
+    if not trace.step_ns.size:
+        return {"p50": math.nan, "p99": math.nan, "max": math.nan}
+    return metrics.percentiles_us(trace.step_ns * 1e-3)
+
+
+def summarise(
+    trace: PathTrace,
+    path: TargetPath,
+    label: RunLabel,
+    options: EvaluationOptions,
+    errors: StepErrors | None = None,
+) -> RunRecord:
     """Computes the paper's metrics of one run against the desired path.
 
-    A step whose output is not finite counts as infeasible and is left out of the means.
+    A step whose output is not finite counts as infeasible and is left out of the means and
+    of the SBS (whose differences then bridge it). ``errors`` are ``step_errors(trace, path)``,
+    computed here when not given.
     """
     out, k, nx = trace.outputs, trace.outputs.shape[0], trace.angles
-    finite, tip, ori = _errors(trace, path)
+    errors = step_errors(trace, path) if errors is None else errors
+    finite = errors.finite
+    tip, ori = errors.tip_mm[finite], errors.orientation_rad[finite]
     feasible = np.zeros(k, dtype=bool)
     feasible[finite] = (tip <= options.feasible_tip_mm) & (
-        ori.max(axis=1, initial=0.0) <= options.feasible_orientation_rad
+        ori.max(axis=1) <= options.feasible_orientation_rad
     )
     bad = np.flatnonzero(~feasible)
-    sbs = along = math.nan
-    if finite.any():
-        sbs, along = _smoothness(out[finite, 0:nx:2], out[finite, 1:nx:2])
-    times = (
-        metrics.percentiles_us(trace.step_ns * 1e-3)
-        if k
-        else {"p50": math.nan, "p99": math.nan, "max": math.nan}
-    )
-    counts = dict(
-        zip(
-            ("status_ok", "status_at_bound", "status_unreachable", "status_not_converged", "status_invalid"),
-            _status_counts(trace.status),
-            strict=False,
-        )
-    )
+    smooth = sbs.smoothness(out[finite, 0:nx:2], out[finite, 1:nx:2])
+    times = _timing(trace)
+    counts = dict(zip(_STATUS_FIELDS, _status_counts(trace.status), strict=True))
     return RunRecord(
         method=label.method,
         constraint=label.constraint,
@@ -283,9 +313,10 @@ def summarise(trace: PathTrace, path: TargetPath, label: RunLabel, options: Eval
         yaw_rad=_mean(ori[:, 1]),
         roll_rad=_mean(ori[:, 2]),
         orientation_rad_max=_max(ori),
-        sbs=sbs,
-        sbs_along_path=along,
-        iterations_mean=_mean(out[:, nx + _OUT_ITER]),
+        sbs_eq14=smooth.eq14,
+        sbs_squared=smooth.squared,
+        sbs_squared_without_first_step=smooth.squared_without_first_step,
+        iterations_mean=_mean(out[:, nx + OUT_ITER]),
     )
 
 
@@ -305,111 +336,3 @@ def warm_up(solver: IkSolver, path: TargetPath, steps: int) -> None:
     for k in range(min(steps, poses.shape[0])):
         solver.solve_raw(poses[k])
     solver.reset()
-
-
-@dataclass(frozen=True)
-class Summary:
-    """The repetitions of one (method, constraint, sections, path) folded into one record.
-
-    Timing: ``frequency_hz`` is the median over repetitions (``_min``/``_max`` the extremes);
-    ``step_us_p50`` and ``step_us_p99`` are medians over repetitions of each run's percentile;
-    ``step_us_max`` is the largest step seen. Accuracy: means of the runs' means, and the
-    largest ``_max`` (runs start from the same first guess, so they repeat each other).
-    """
-
-    method: str
-    constraint: str
-    sections: int
-    path: str
-    repetitions: int
-    steps: int
-    completed: bool
-    converged: bool
-    infeasible_steps: int
-    first_infeasible_step: int
-    outcome: str
-    seconds_total: float
-    frequency_hz: float
-    frequency_hz_min: float
-    frequency_hz_max: float
-    step_us_p50: float
-    step_us_p99: float
-    step_us_max: float
-    tip_error_mm_mean: float
-    tip_error_mm_max: float
-    pitch_rad: float
-    yaw_rad: float
-    roll_rad: float
-    orientation_rad_max: float
-    sbs: float
-    sbs_along_path: float
-    iterations_mean: float
-
-
-def _outcome(runs: list[RunRecord], time_cap_s: float) -> str:
-    capped = [r for r in runs if not r.completed]
-    if capped:
-        r = capped[0]
-        return (
-            f"did not converge: time cap of {time_cap_s:g} s reached after {r.steps_solved} "
-            f"of {r.steps} steps"
-        )
-    worst = max(runs, key=lambda r: r.infeasible_steps)
-    if worst.infeasible_steps:
-        return f"did not converge: {worst.infeasible_steps} of {worst.steps} steps infeasible"
-    return "converged"
-
-
-def fold_runs(runs: list[RunRecord], time_cap_s: float) -> Summary:
-    """Folds the repetitions of one (method, constraint, sections, path) into a Summary.
-
-    Raises:
-        EvaluationError: ``runs`` is empty or mixes different methods, robots or paths.
-    """
-    if not runs:
-        raise EvaluationError("fold_runs needs at least one run; got none.")
-    keys = {(r.method, r.constraint, r.sections, r.path) for r in runs}
-    if len(keys) != 1:
-        raise EvaluationError(f"fold_runs got runs of {sorted(keys)}; pass one group at a time.")
-    col = {
-        name: np.array([getattr(r, name) for r in runs], dtype=float)
-        for name in RunRecord.field_names()
-        if name not in ("method", "constraint", "path")
-    }
-
-    def agg(name: str, fn) -> float:
-        values = col[name][np.isfinite(col[name])]
-        return float(fn(values)) if values.size else math.nan
-
-    first = runs[0]
-    return Summary(
-        method=first.method,
-        constraint=first.constraint,
-        sections=first.sections,
-        path=first.path,
-        repetitions=len(runs),
-        steps=first.steps,
-        completed=all(r.completed for r in runs),
-        converged=all(r.converged for r in runs),
-        infeasible_steps=max(r.infeasible_steps for r in runs),
-        first_infeasible_step=min(
-            (r.first_infeasible_step for r in runs if r.first_infeasible_step >= 0), default=-1
-        ),
-        outcome=_outcome(runs, time_cap_s),
-        seconds_total=agg("seconds", np.sum),
-        frequency_hz=agg("frequency_hz", np.median),
-        frequency_hz_min=agg("frequency_hz", np.min),
-        frequency_hz_max=agg("frequency_hz", np.max),
-        step_us_p50=agg("step_us_p50", np.median),
-        step_us_p99=agg("step_us_p99", np.median),
-        step_us_max=agg("step_us_max", np.max),
-        tip_error_mm_mean=agg("tip_error_mm_mean", np.mean),
-        tip_error_mm_max=agg("tip_error_mm_max", np.max),
-        pitch_rad=agg("pitch_rad", np.mean),
-        yaw_rad=agg("yaw_rad", np.mean),
-        roll_rad=agg("roll_rad", np.mean),
-        orientation_rad_max=agg("orientation_rad_max", np.max),
-        sbs=agg("sbs", np.mean),
-        sbs_along_path=agg("sbs_along_path", np.mean),
-        iterations_mean=agg("iterations_mean", np.mean),
-    )

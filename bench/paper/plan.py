@@ -14,9 +14,6 @@ slow spell of the shared machine hits all variants of a path alike and their rat
 
 from __future__ import annotations
 
-import os
-import platform
-import subprocess
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,8 +21,11 @@ from pathlib import Path
 import numpy as np
 
 from pdqik.bench.paper import evaluation as ev
-from pdqik.bench.paper.density import DensityMap, DensityOptions, feasible_solution_density
+from pdqik.bench.paper.density import DensityMap, DensityOptions, feasible_solution_density, work_units
 from pdqik.bench.paper.progress import ProgressBar
+from pdqik.bench.paper.provenance import load_average, machine_info
+from pdqik.bench.paper.rawdata import RunGroup, save_group
+from pdqik.bench.paper.summary import Summary, fold_runs
 from pdqik.common import target_paths as paths
 from pdqik.server.core.robot import RobotModel, uniform_robot
 from pdqik.server.core.solver import IkSolver, SolverOptions
@@ -69,7 +69,7 @@ QUICK = PaperConfig(
     step_mm=0.5,
     evaluation=ev.EvaluationOptions(repetitions=2, time_cap_s=20.0, warmup_steps=50),
     aim_at_sections=(3,),
-    density=DensityOptions(grid_points=17, starts=6, samples=100_000),
+    density=DensityOptions(grid_points=17, starts=6, samples=100_000, directions=12),
     label="quick",
 )
 
@@ -88,12 +88,16 @@ class PaperResults:
         build_seconds: sections -> time to build or load the compiled solver, s.
         solver_keys: sections -> cache key of the compiled solver (identifies its source code).
         elapsed_s: Wall-clock time of the whole evaluation, s.
-        machine: Where it ran (platform, CPU count, git revision).
+        machine: Where it ran (platform, CPU, git revision, load).
+        groups: (sections, path, method, constraint) -> the runs' per-step data, for the
+            robot of ``plot_sections`` only (the plots use it; every robot's is in ``raw_files``).
+        raw_files: The ``.npz`` files written, one per group (none without a raw folder).
+        command: The command line that ran the evaluation, for the report.
     """
 
     config: PaperConfig
     runs: tuple[ev.RunRecord, ...]
-    summaries: tuple[ev.Summary, ...]
+    summaries: tuple[Summary, ...]
     backbones: dict
     path_points: dict
     density: DensityMap | None
@@ -101,6 +105,14 @@ class PaperResults:
     solver_keys: dict
     elapsed_s: float
     machine: dict
+    groups: dict[tuple, RunGroup] = field(default_factory=dict)
+    raw_files: tuple[Path, ...] = ()
+    command: str = ""
+
+
+def plot_sections(config: PaperConfig) -> int:
+    """The robot whose runs are plotted step by step: the paper's 3 sections when run."""
+    return 3 if 3 in config.sections else config.sections[0]
 
 
 def variants_for(path_name: str) -> tuple[tuple[str, str], ...]:
@@ -157,6 +169,14 @@ def _solvers(robot: RobotModel) -> tuple[dict, float]:
     return solvers, time.perf_counter() - begin
 
 
+def _new_groups(config: PaperConfig, n: int, name: str, path: paths.TargetPath) -> dict[tuple, RunGroup]:
+    reps, length = _repetitions(config, name), uniform_robot(n).total_length_mm
+    return {
+        v: RunGroup.create(ev.RunLabel(v[0], v[1], n, name, 0), reps, len(path), config.step_mm, length)
+        for v in variants_for(name)
+    }
+
+
 def _run_path(
     solvers: dict,
     n: int,
@@ -169,78 +189,53 @@ def _run_path(
 ) -> None:
     """All repetitions of every variant on one path, interleaved; appends to ``store``."""
     opts = config.evaluation
-    variants = variants_for(name)
-    for variant in variants:
+    groups = _new_groups(config, n, name, path)
+    for variant in groups:
         ev.warm_up(solvers[variant], path, opts.warmup_steps)
-    runs: dict[tuple, list] = {v: [] for v in variants}
+    runs: dict[tuple, list] = {v: [] for v in groups}
     capped: set = set()
     reps = _repetitions(config, name)
     for rep in range(reps):
-        for variant in variants:
+        for variant in groups:
             if variant in capped:
                 continue  # a run that hit the time cap is not repeated: it is "did not converge"
             bar.note(f"{n} sections, {name}, {variant[0]}/{variant[1]}, repetition {rep + 1}/{reps}")
             trace = ev.track_path(solvers[variant], path, opts.time_cap_s)
+            errors = ev.step_errors(trace, path)
             label = ev.RunLabel(variant[0], variant[1], n, name, rep)
-            runs[variant].append(ev.summarise(trace, path, label, opts))
+            runs[variant].append(ev.summarise(trace, path, label, opts, errors))
+            groups[variant].add(rep, trace, errors)
             if rep == 0:
                 store["backbones"][(n, name, *variant)] = ev.backbone_sample(trace, opts.backbone_samples)
             if not trace.completed:
                 capped.add(variant)
             bar.advance(len(path) * (reps - rep if not trace.completed else 1))
-    for variant in variants:
+    for variant, group in groups.items():
         store["runs"].extend(runs[variant])
-        store["summaries"].append(ev.fold_runs(runs[variant], opts.time_cap_s))
+        store["summaries"].append(fold_runs(runs[variant], opts.time_cap_s))
+        if store["raw_dir"] is not None:
+            store["raw_files"].append(save_group(group, store["raw_dir"]))
+        if n == plot_sections(config):
+            store["groups"][(n, name, *variant)] = group
 
 
-def _git_revision() -> str:
-    try:
-        root = Path(__file__).resolve().parents[2]
-        rev = subprocess.run(
-            ["git", "-C", str(root), "describe", "--always", "--dirty"],
-            check=False,
-            capture_output=True,
-            text=True,
-            timeout=10,
-        )
-        return rev.stdout.strip() or "unknown"
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-
-
-def machine_info(load_at_start: tuple[float, ...]) -> dict:
-    """Platform, Python, CPU count, git revision and load averages (1 min) of this run."""
-    return {
-        "platform": platform.platform(),
-        "python": platform.python_version(),
-        "processor": platform.processor() or platform.machine(),
-        "cpus": os.cpu_count(),
-        "git": _git_revision(),
-        "numpy": np.__version__,
-        "load_average_start": load_at_start[0],
-        "load_average_end": _load()[0],
-    }
-
-
-def _load() -> tuple[float, ...]:
-    try:
-        return os.getloadavg()
-    except OSError:
-        return (float("nan"),) * 3
-
-
-def run_plan(config: PaperConfig, bar: ProgressBar | None = None) -> PaperResults:
+def run_plan(
+    config: PaperConfig, bar: ProgressBar | None = None, raw_dir: Path | None = None
+) -> PaperResults:
     """Runs the whole evaluation.
 
     Args:
         config: What to run.
         bar: Progress bar; a disabled one by default.
+        raw_dir: Folder for the per-step data of every run (``rawdata.py``), written as each
+            path finishes; None writes none.
     """
-    begin, load_at_start = time.perf_counter(), _load()
-    density_units = config.density.grid_points**2 * config.density.starts if config.density else 0
+    begin, load_at_start = time.perf_counter(), load_average()
+    density_units = work_units(config.density) if config.density else 0
     bar = bar or ProgressBar(1, enabled=False)
     bar.total = float(planned_steps(config) + density_units)
-    store: dict = {"runs": [], "summaries": [], "backbones": {}, "path_points": {}}
+    store: dict = {"runs": [], "summaries": [], "backbones": {}, "path_points": {}, "groups": {}}
+    store.update(raw_dir=raw_dir, raw_files=[])
     build_seconds, keys = {}, {}
     for n in config.sections:
         bar.note(f"{n} sections: building or loading the compiled solver")
@@ -255,11 +250,11 @@ def run_plan(config: PaperConfig, bar: ProgressBar | None = None) -> PaperResult
     density = None
     map_options = config.density
     if map_options is not None:
-        bar.note(f"Fig. 3 map: {map_options.grid_points}^2 points x {map_options.starts} starts")
+        bar.note(f"Fig. 3 maps: {map_options.grid_points}^2 points")
         density = feasible_solution_density(
             uniform_robot(config.density_sections),
             map_options,
-            progress=lambda points: bar.advance(points * map_options.starts, "Fig. 3 map"),
+            progress=lambda units: bar.advance(units, "Fig. 3 map"),
         )
     return PaperResults(
         config,
@@ -272,4 +267,6 @@ def run_plan(config: PaperConfig, bar: ProgressBar | None = None) -> PaperResult
         keys,
         time.perf_counter() - begin,
         machine_info(load_at_start),
+        store["groups"],
+        tuple(store["raw_files"]),
     )

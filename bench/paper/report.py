@@ -1,12 +1,16 @@
-"""The report folder of `pdq-bench paper`: report.md, runs.csv, results.json, run_info.json, PNGs.
+"""The report folder of `pdq-bench paper`: report.md, runs.csv, results.json, run_info.json, plots.
 
 * ``report.md``: Tables I-IV and the data of Fig. 4, ours beside the paper's with the ratio,
-  the targets of issue 3 with what was measured, the same tables for every robot run, and every
-  choice the paper left open.
+  the targets with what was measured, the same tables for every robot run, the solve-time
+  spikes, the raw data's keys, every choice the paper left open, and the plots.
 * ``runs.csv``: one row per run (every repetition of every method, path and robot).
 * ``results.json``: a list of records, one per (method, sections, path, constraint), with the
-  fields of ``evaluation.Summary`` and the paper's values where it has them (``paper``).
-* ``run_info.json``: configuration, machine, solver build times and the Fig. 3 map.
+  fields of ``summary.Summary``, the run's ``step_mm``, ``sbs_compared`` (the SBS field compared
+  with the paper's) and the paper's values where it has them (``paper``, with ``sbs_at_step``:
+  its SBS scaled to this run's step, ``sbs.paper_at_step``).
+* ``run_info.json``: configuration, command, machine, solver build times and the Fig. 3 maps.
+* ``raw/``: the per-step data of every run (``rawdata.py``), written while the runs go.
+* PNG and SVG plots (``plots.py``).
 """
 
 from __future__ import annotations
@@ -18,8 +22,11 @@ from dataclasses import asdict
 from pathlib import Path
 
 from pdqik.bench.paper import reference as ref
+from pdqik.bench.paper import sbs
 from pdqik.bench.paper import tables as rt
-from pdqik.bench.paper.plan import COMPLEX, COMPLEX_AIM_AT_L, IJ, PDQ, PaperResults
+from pdqik.bench.paper.captions import plots_section
+from pdqik.bench.paper.plan import COMPLEX, COMPLEX_AIM_AT_L, IJ, PDQ, PaperResults, plot_sections
+from pdqik.bench.paper.rawdata import RAW_DIR_NAME, describe
 from pdqik.bench.paper.text import choices_section, header_section, targets_section
 
 REPORT_NAME, CSV_NAME, JSON_NAME, INFO_NAME = "report.md", "runs.csv", "results.json", "run_info.json"
@@ -31,7 +38,7 @@ def _finite_or_none(value):
     return value
 
 
-def _paper_row(summary) -> dict | None:
+def _paper_row(summary, step_mm: float) -> dict | None:
     if summary.sections != ref.PAPER_SECTIONS:
         return None
     if (
@@ -42,15 +49,18 @@ def _paper_row(summary) -> dict | None:
         row: ref.PaperRow | None = ref.TABLE_III["complex"]
     else:
         row = ref.table_for(summary.method, summary.constraint).get(summary.path)
-    return asdict(row) if row else None
+    return {**asdict(row), "sbs_at_step": sbs.paper_at_step(row.sbs, step_mm)} if row else None
 
 
 def result_records(results: PaperResults) -> list[dict]:
     """results.json: one record per summary, non-finite numbers as null, plus the paper's row."""
     records = []
+    step = results.config.step_mm
     for summary in results.summaries:
         record = {k: _finite_or_none(v) for k, v in asdict(summary).items()}
-        record["paper"] = _paper_row(summary)
+        record["step_mm"] = step
+        record["sbs_compared"] = sbs.compared_field(summary.path)
+        record["paper"] = _paper_row(summary, step)
         records.append(record)
     return records
 
@@ -71,6 +81,7 @@ def run_info(results: PaperResults) -> dict:
     config = asdict(results.config)
     info = {
         "config": config,
+        "command": results.command,
         "machine": results.machine,
         "elapsed_s": results.elapsed_s,
         "solver_build_or_load_s": {str(k): v for k, v in results.build_seconds.items()},
@@ -85,6 +96,9 @@ def run_info(results: PaperResults) -> dict:
             "x_mm": density.x_mm.tolist(),
             "y_mm": density.y_mm.tolist(),
             "distinct_feasible_solutions": density.counts.tolist(),
+            "feasible_orientations": density.orientations.tolist(),
+            "orientation_directions": density.directions,
+            "orientation_cone_deg": density.cone_deg,
             "sampled_configurations": density.configurations.tolist(),
             "pose_reach_mm": density.pose_reach_mm,
             "position_reach_mm": density.position_reach_mm,
@@ -98,6 +112,8 @@ def _paper_tables(results: PaperResults) -> list[str]:
     if n not in results.config.sections:
         return ["(The 3-section robot was not run, so Tables I-IV have no rows of ours.)"]
     return [
+        rt.sbs_note(results.config.step_mm),
+        "",
         "## Table I: three sections, PDQ (subtraction, Eq. 12)",
         "",
         rt.paper_table(results, PDQ, ref.TABLE_I),
@@ -108,9 +124,9 @@ def _paper_tables(results: PaperResults) -> list[str]:
         "",
         "## Table III: three sections, PDQ on the complex path",
         "",
-        f"`{COMPLEX}` is the report's complex path (tip z axis pointing away from the base "
-        f"origin); `{COMPLEX_AIM_AT_L}` follows the paper's wording (pointing at (0, 0, L)); both "
-        "are compared with the paper's single row. See *Choices*.",
+        f"`{COMPLEX}` is this report's complex path, the tip z axis pointing away from the base "
+        f"origin; `{COMPLEX_AIM_AT_L}` follows the paper's wording, pointing at (0, 0, L). Both "
+        "are compared with the paper's single row; see *Choice: the complex path's orientation*.",
         "",
         rt.complex_table(results),
         "",
@@ -157,16 +173,36 @@ def _per_robot_sections(results: PaperResults) -> list[str]:
     return lines
 
 
+def _spikes_section(results: PaperResults) -> list[str]:
+    if not results.groups:
+        return []
+    return [
+        f"## Solve-time spikes ({plot_sections(results.config)} sections)",
+        "",
+        "The `max / us` of nearly every row is a spike: a rare step that takes ten times the "
+        "run's median and more because the process was preempted (the machine's other work, the "
+        "kernel's timer tick), not because the solve was harder. Spikes are counted over all "
+        "repetitions; the interval is the median time between consecutive spikes of a run (a "
+        "steady interval is a periodic cause); the last column is the median time of the same "
+        "path points in the other repetitions, which the same solve takes there. See "
+        "`solve_time_trace` and `solve_time_cdf` under *Plots*.",
+        "",
+        rt.spikes_table(results),
+        "",
+    ]
+
+
 def markdown(results: PaperResults, plot_files: list[Path]) -> str:
     """The whole report.md text."""
     parts = header_section(results)
     parts += targets_section(results)
     parts += _paper_tables(results)
     parts += _fig4_section(results)
+    parts += _spikes_section(results)
     parts += _per_robot_sections(results)
+    parts += describe(results.raw_files, RAW_DIR_NAME) if results.raw_files else []
     parts += choices_section(results)
-    if plot_files:
-        parts += ["## Plots", ""] + [f"![{p.stem}]({p.name})" for p in plot_files] + [""]
+    parts += plots_section(plot_files)
     return "\n".join(parts) + "\n"
 
 

@@ -11,14 +11,35 @@ import math
 from collections.abc import Iterable, Sequence
 
 from pdqik.bench.paper import reference as ref
-from pdqik.bench.paper.evaluation import Summary
+from pdqik.bench.paper import sbs
 from pdqik.bench.paper.plan import COMPLEX, COMPLEX_AIM_AT_L, DIV, IJ, PDQ, PLAN_PATHS, PaperResults
+from pdqik.bench.paper.spikes import spike_stats
+from pdqik.bench.paper.summary import Summary
 
 DASH = "–"  # the paper gives no value here
 OURS, PAPER, RATIO = "ours", "paper", "ours/paper"
-METRICS = ("frequency_hz", "tip_error_mm", "pitch_rad", "yaw_rad", "roll_rad", "sbs")
-METRIC_HEADERS = ("Frequency / Hz", "Tip error / mm", "Pitch / rad", "Yaw / rad", "Roll / rad", "SBS")
+_PAPER_METRICS = ("frequency_hz", "tip_error_mm", "pitch_rad", "yaw_rad", "roll_rad")
+METRICS = (*_PAPER_METRICS, sbs.SQUARED, sbs.WITHOUT_FIRST, "sbs_eq14")
+METRIC_HEADERS = (
+    "Frequency / Hz",
+    "Tip error / mm",
+    "Pitch / rad",
+    "Yaw / rad",
+    "Roll / rad",
+    "SBS² / rad²",
+    "SBS² without step 1 / rad²",
+    "SBS Eq. 14 / rad",
+)
 _SUMMARY_FIELD = {"tip_error_mm": "tip_error_mm_mean"}  # our name for the paper's mean tip error
+SBS_NOTE = (
+    "SBS columns (see *Choices: SBS*): SBS² is the sum over sections of squared steps of theta "
+    "and phi, averaged over the path steps, the form the paper's values follow; *without step 1* "
+    "leaves out the first path step, and is the one compared for paths that start on the Z axis "
+    "(spiral, dual loop, complex), where the robot may turn freely about Z; Eq. 14 is the "
+    "formula as printed. The paper's row holds its one SBS value under all three, scaled to "
+    "this run's step ({step} mm: x {squared:g} for SBS², x {linear:g} for Eq. 14; 1 at the "
+    "paper's 0.01 mm)."
+)
 
 
 def fmt(value: float | None, integer: bool = False) -> str:
@@ -62,9 +83,24 @@ def mean_values(summaries: Sequence[Summary]) -> dict[str, float]:
     return {m: sum(values_of(s)[m] for s in summaries) / len(summaries) for m in METRICS}
 
 
-def triple(label: Sequence[str], ours: dict[str, float], paper: ref.PaperRow | None) -> list[list[str]]:
+def paper_values(paper: ref.PaperRow | None, step_mm: float) -> dict[str, float]:
+    """A row of the paper under our metric names, its SBS scaled to ``step_mm`` (``sbs.py``)."""
+    if paper is None:
+        return {}
+    values = {m: float(getattr(paper, m)) for m in _PAPER_METRICS}
+    values[sbs.SQUARED] = values[sbs.WITHOUT_FIRST] = sbs.paper_at_step(paper.sbs, step_mm)
+    values["sbs_eq14"] = sbs.paper_at_step(paper.sbs, step_mm, power=1)
+    return values
+
+
+def sbs_note(step_mm: float) -> str:
+    """The sentence under every table with SBS columns."""
+    squared, linear = sbs.paper_at_step(1.0, step_mm), sbs.paper_at_step(1.0, step_mm, power=1)
+    return SBS_NOTE.format(step=f"{step_mm:g}", squared=squared, linear=linear)
+
+
+def triple(label: Sequence[str], ours: dict[str, float], paper_values: dict[str, float]) -> list[list[str]]:
     """The ours / paper / ratio rows of one comparison, after the leading ``label`` cells."""
-    paper_values = {m: getattr(paper, m) for m in METRICS} if paper else {}
     rows = [[*label, OURS] + [fmt(ours[m], m == "frequency_hz") for m in METRICS]]
     rows.append([*label, PAPER] + [fmt(paper_values.get(m), m == "frequency_hz") for m in METRICS])
     rows.append([*label, RATIO] + [fmt(ratio(ours[m], paper_values.get(m))) for m in METRICS])
@@ -78,25 +114,42 @@ def paper_table(
     sections: int = ref.PAPER_SECTIONS,
 ) -> str:
     """Table I (PDQ) or II (IJ): the four primitive paths and their mean, beside the paper."""
-    rows, found = [], []
+    rows, found, step = [], [], results.config.step_mm
     for path in ref.PAPER_PATH_ORDER:
         summary = find(results, sections, path, variant)
         if summary is not None:
             found.append(summary)
-            rows += triple([path], values_of(summary), paper.get(path))
+            rows += triple([path], values_of(summary), paper_values(paper.get(path), step))
     if found:
-        rows += triple([ref.MEAN], mean_values(found), paper.get(ref.MEAN))
+        rows += triple([ref.MEAN], mean_values(found), paper_values(paper.get(ref.MEAN), step))
     return table(["Path", "Source", *METRIC_HEADERS], rows)
+
+
+def aim_text(summary: Summary) -> str:
+    """Which complex path a row is: where its tip z axis points, and how far it stays feasible."""
+    if summary.path == COMPLEX:
+        return "away from (0, 0, 0): this report's default, reachable throughout"
+    first = summary.first_infeasible_step
+    where = (
+        f"infeasible from step {first} of {summary.steps} ({100.0 * first / summary.steps:.1f} % of the path)"
+        if first >= 0
+        else "feasible throughout"
+    )
+    return f"at (0, 0, L): the paper's wording, {where}"
 
 
 def complex_table(results: PaperResults, sections: int = ref.PAPER_SECTIONS) -> str:
     """Table III: PDQ on the complex path (both aims), beside the paper's single row."""
     rows = []
+    paper = paper_values(ref.TABLE_III["complex"], results.config.step_mm)
     for path in (COMPLEX, COMPLEX_AIM_AT_L):
         summary = find(results, sections, path, PDQ)
         if summary is not None:
-            rows += triple([path], values_of(summary), ref.TABLE_III["complex"])
-    return table(["Path", "Source", *METRIC_HEADERS], rows)
+            found = triple([path, aim_text(summary)], values_of(summary), paper)
+            for row in found[1:]:  # the paper and ratio rows: the aim in short
+                row[1] = aim_text(summary).split(":")[0]
+            rows += found
+    return table(["Path", "Tip z axis points", "Source", *METRIC_HEADERS], rows)
 
 
 def _change_percent(sub: Summary, div: Summary) -> float:
@@ -120,7 +173,9 @@ def division_table(results: PaperResults, sections: int = ref.PAPER_SECTIONS) ->
             paper_change = (
                 ref.TABLE_IV_FREQUENCY_CHANGE_PERCENT.get(path) if paper_on and change is not None else None
             )
-            for source_row in triple([path, name], values_of(summary), paper):
+            for source_row in triple(
+                [path, name], values_of(summary), paper_values(paper, results.config.step_mm)
+            ):
                 source = source_row[2]
                 cell = {OURS: fmt(change), PAPER: fmt(paper_change), RATIO: DASH}[source]
                 rows.append([*source_row[:4], cell, *source_row[4:]])
@@ -231,8 +286,9 @@ def detail_table(results: PaperResults, sections: int) -> str:
         "Yaw / rad",
         "Roll / rad",
         "Orient. max / rad",
-        "SBS",
-        "SBS along path",
+        "SBS² / rad²",
+        "SBS² w/o step 1 / rad²",
+        "SBS Eq. 14 / rad",
         "Iterations",
         "Runs",
         "Outcome",
@@ -259,11 +315,48 @@ def detail_table(results: PaperResults, sections: int) -> str:
                     fmt(s.yaw_rad),
                     fmt(s.roll_rad),
                     fmt(s.orientation_rad_max),
-                    fmt(s.sbs),
-                    fmt(s.sbs_along_path),
+                    fmt(s.sbs_squared),
+                    fmt(s.sbs_squared_without_first_step),
+                    fmt(s.sbs_eq14),
                     fmt(s.iterations_mean),
                     str(s.repetitions),
                     s.outcome,
                 ]
             )
+    return table(headers, rows)
+
+
+def spikes_table(results: PaperResults) -> str:
+    """Solve-time spikes per path and variant of the plotted robot (``spikes.py``)."""
+    headers = [
+        "Path",
+        "Method",
+        "Constraint",
+        "Runs",
+        "Steps",
+        "Spikes",
+        "per 1000 steps",
+        "Median interval / ms",
+        "Max / us",
+        "Time in spikes / %",
+        "Same steps, other runs / us",
+    ]
+    rows = []
+    for (_n, path, method, constraint), group in results.groups.items():
+        stats = spike_stats(group.timed_runs())
+        rows.append(
+            [
+                path,
+                method,
+                constraint,
+                str(stats.runs),
+                str(stats.steps),
+                str(stats.spikes),
+                fmt(stats.per_1000_steps),
+                fmt(stats.interval_ms),
+                fmt(stats.max_us),
+                fmt(100.0 * stats.time_share),
+                fmt(stats.elsewhere_us),
+            ]
+        )
     return table(headers, rows)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import re
 import time
 
 import pytest
@@ -12,8 +13,9 @@ import pytest
 from pdqik.bench import cli as bench_cli
 from pdqik.bench.paper import command as bench_paper
 from pdqik.bench.paper import reference as ref
-from pdqik.bench.paper import report
+from pdqik.bench.paper import report, sbs
 from pdqik.bench.paper.plan import QUICK, plan_paths, variants_for
+from pdqik.bench.paper.rawdata import RAW_DIR_NAME, load_group
 from pdqik.bench.paper.tables import DASH, OURS, PAPER, RATIO
 
 SOURCES = (OURS, PAPER, RATIO)
@@ -63,17 +65,21 @@ def test_quick_run_succeeds_and_writes_every_file(quick):
     # how long --quick takes is measured and reported (benchmark figures), not asserted here
     code, _elapsed, out = quick
     assert code == 0
-    for name in (
-        report.REPORT_NAME,
-        report.JSON_NAME,
-        report.CSV_NAME,
-        report.INFO_NAME,
-        "paths_3d_3_sections.png",
-        "fig4_pdq_vs_ij.png",
-        "fig4_pdq_vs_ij_7_to_12.png",
-        "fig3_density.png",
-    ):
+    for name in (report.REPORT_NAME, report.JSON_NAME, report.CSV_NAME, report.INFO_NAME):
         assert (out / name).stat().st_size > 0, name
+    for stem in (
+        "paths_3d_3_sections",
+        "fig4_pdq_vs_ij",
+        "fig4_pdq_vs_ij_7",
+        "fig3_density",
+        "ours_vs_paper_pdq_3_sections",
+        "ours_vs_paper_ij_3_sections",
+        "solve_time_trace_3_sections",
+        "solve_time_cdf_3_sections",
+        "errors_along_path_3_sections",
+    ):
+        for suffix in ("png", "svg"):
+            assert (out / f"{stem}.{suffix}").stat().st_size > 5_000, (stem, suffix)
 
 
 def test_tables_i_to_iv_have_every_row_and_only_finite_numbers(quick):
@@ -85,10 +91,11 @@ def test_tables_i_to_iv_have_every_row_and_only_finite_numbers(quick):
         assert [(r[0], r[1]) for r in rows[1:]] == expected
         assert_numeric_cells_finite(rows, 2)
     table_iii = found["Table III: three sections, PDQ on the complex path"]
-    assert [(r[0], r[1]) for r in table_iii[1:]] == [
+    assert [(r[0], r[2]) for r in table_iii[1:]] == [
         (p, s) for p in ("complex", "complex_aim_at_L") for s in SOURCES
     ]
-    assert_numeric_cells_finite(table_iii, 2)
+    assert table_iii[1][1].startswith("away from (0, 0, 0)") and table_iii[4][1].startswith("at (0, 0, L)")
+    assert_numeric_cells_finite(table_iii, 3)
     table_iv = found["Table IV: three sections, PDQ subtraction (Eq. 12) vs division (Eq. 16)"]
     assert [tuple(r[:3]) for r in table_iv[1:]] == [
         (p, c, s) for p in ("circle", "square") for c in ("subtraction", "division") for s in SOURCES
@@ -111,7 +118,7 @@ def test_per_robot_tables_and_fig4_data_cover_every_robot_path_and_method(quick)
             )
         ]
         assert [tuple(r[:3]) for r in rows[1:]] == expected
-        assert_numeric_cells_finite(rows, 3, text_columns=(18,))
+        assert_numeric_cells_finite(rows, 3, text_columns=(19,))
     fig4 = found["Fig. 4 data: PDQ vs IJ per robot and path (same run)"]
     assert len(fig4) - 1 == sum(
         len([p for p in plan_paths(QUICK, n) if ("ij", "subtraction") in variants_for(p)])
@@ -136,13 +143,57 @@ def test_results_json_and_csv_hold_every_record_with_finite_numbers(quick):
             "pitch_rad",
             "yaw_rad",
             "roll_rad",
-            "sbs",
+            "sbs_eq14",
+            "sbs_squared",
+            "sbs_squared_without_first_step",
         ):
             assert isinstance(r[key], float) and math.isfinite(r[key]), (key, r)
+        assert r["sbs_compared"] in (sbs.SQUARED, sbs.WITHOUT_FIRST) and r["step_mm"] == QUICK.step_mm
         assert r["constraint"] in ("subtraction", "division") and isinstance(r["converged"], bool)
     with (out / report.CSV_NAME).open() as handle:
         runs = list(csv.DictReader(handle))
     assert len(runs) == sum(r["repetitions"] for r in records)
+
+
+def test_sbs_squared_meets_the_bar_the_paper_sets_at_this_run_step(quick):
+    # The circle's SBS² is at its floor n (2 pi / P)^2 (every phi turns once), and no primitive
+    # path is above the paper's value scaled to this step (first step left out where said).
+    records = json.loads((quick[2] / report.JSON_NAME).read_text())
+    pdq3 = {
+        r["path"]: r
+        for r in records
+        if (r["sections"], r["method"], r["constraint"]) == (3, "pdq", "subtraction")
+    }
+    circle = pdq3["circle"]
+    floor = 3 * (2 * math.pi / (circle["steps"] - 1)) ** 2
+    assert circle["sbs_squared"] == pytest.approx(floor, rel=0.05)
+    for path in ref.PAPER_PATH_ORDER:
+        r = pdq3[path]
+        bar = r["paper"]["sbs"] * (r["step_mm"] / 0.01) ** 2
+        assert r["paper"]["sbs_at_step"] == pytest.approx(bar)
+        assert r[r["sbs_compared"]] <= 1.05 * bar, (path, r[r["sbs_compared"]], bar)
+    assert pdq3["dual_loop"]["sbs_compared"] == sbs.WITHOUT_FIRST
+    assert pdq3["dual_loop"]["sbs_squared"] > 1.05 * pdq3["dual_loop"]["paper"]["sbs_at_step"]  # why
+
+
+def test_every_record_has_its_raw_per_step_data(quick):
+    out = quick[2]
+    records = json.loads((out / report.JSON_NAME).read_text())
+    files = sorted((out / RAW_DIR_NAME).glob("*.npz"))
+    assert len(files) == len(records)
+    for r in records:
+        data = load_group(
+            out / RAW_DIR_NAME / f"{r['sections']}s_{r['path']}_{r['method']}_{r['constraint']}.npz"
+        )
+        assert data["configuration_rad"].shape[1] == 2 * r["sections"]
+        assert data["step_ns"].shape == (data["wall_s"].size, r["steps"])
+        assert data["tip_error_mm"].shape[0] == data["steps_solved"][0]
+
+
+def test_the_report_has_no_internal_work_items_and_states_its_command(quick):
+    text = (quick[2] / report.REPORT_NAME).read_text()
+    assert not re.search(r"\bissues?\b", text, re.IGNORECASE)
+    assert f"- Command: `pdq-bench paper --quick --out {quick[2]}`" in text
 
 
 def test_primitive_paths_converge_in_the_quick_run(quick):
@@ -164,11 +215,32 @@ def test_help_explains_every_flag(capsys):
         "--time-cap-s",
         "--density-grid",
         "--density-starts",
+        "--density-directions",
         "--no-density",
         "--no-plots",
+        "--no-raw",
         "--quiet",
     ):
         assert flag in text
+
+
+def test_the_command_line_is_rebuilt_from_the_flags_given():
+    args = bench_cli.build_parser(["paper"]).parse_args(
+        ["paper", "--sections", "3", "4", "--step-mm", "0.1", "--no-raw", "--out", "x", "--seed", "2"]
+    )
+    assert (
+        bench_paper.command_line(args)
+        == "pdq-bench paper --out x --sections 3 4 --step-mm 0.1 --seed 2 --no-raw"
+    )
+    default = bench_cli.build_parser(["paper"]).parse_args(["paper"])
+    assert bench_paper.command_line(default) == "pdq-bench paper --out paper-report"
+
+
+def test_no_raw_and_no_plots_write_neither(tmp_path):
+    argv = ["paper", "--quiet", "--no-plots", "--no-raw", "--no-density", "--sections", "3"]
+    argv += ["--step-mm", "5", "--repetitions", "1", "--aim-at-repetitions", "1", "--out", str(tmp_path)]
+    assert bench_cli.main(argv) == 0
+    assert not (tmp_path / RAW_DIR_NAME).exists() and not list(tmp_path.glob("*.png"))
 
 
 @pytest.mark.parametrize(

@@ -58,8 +58,10 @@ def test_reach_with_tip_along_z0_is_the_s_shape_radius(robot3):
 
 
 def test_small_map_counts_solutions_inside_the_reach_and_none_outside(robot3):
-    opts = DensityOptions(grid_points=7, starts=4, samples=20_000)
-    density = sd.feasible_solution_density(robot3, opts)
+    opts = DensityOptions(grid_points=7, starts=4, samples=20_000, directions=8)
+    units = []
+    density = sd.feasible_solution_density(robot3, opts, progress=units.append)
+    assert sum(units) == sd.work_units(opts) == 49 * (4 + 8)
     xx, yy = np.meshgrid(density.x_mm, density.y_mm)
     radius = np.hypot(xx, yy)
     assert density.counts.shape == (7, 7) and density.counts.max() <= 4
@@ -67,11 +69,26 @@ def test_small_map_counts_solutions_inside_the_reach_and_none_outside(robot3):
     assert np.all(density.counts[radius < 0.8 * density.pose_reach_mm] >= 1)
     assert 0 < density.configurations.sum() <= opts.samples
     assert density.pose_reach_mm <= density.position_reach_mm  # fixing the orientation can only shrink it
+    # Feasible orientations: all or nearly all at the centre, none beyond the free reach, and
+    # (unlike the distinct count, 2 almost everywhere) fewer towards the boundary.
+    assert density.orientations.max() <= 8 and density.orientations[3, 3] >= 7
+    assert np.all(density.orientations[radius > density.position_reach_mm + 5.0] == 0)
+    ring = (radius > 0.6 * density.pose_reach_mm) & (radius <= density.position_reach_mm)
+    assert density.orientations[ring].mean() < density.orientations[3, 3]
 
 
 @pytest.mark.parametrize(
     "field, value",
-    [("grid_points", 2), ("starts", 0), ("extent_fraction", 0.0), ("samples", 0), ("band_fraction", 0.9)],
+    [
+        ("grid_points", 2),
+        ("starts", 0),
+        ("extent_fraction", 0.0),
+        ("samples", 0),
+        ("band_fraction", 0.9),
+        ("directions", 0),
+        ("direction_tries", 0),
+        ("cone_deg", 200.0),
+    ],
 )
 def test_density_options_reject_values_outside_their_range(field, value):
     with pytest.raises(DensityError, match=f"{field} = {value!r}"):

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
@@ -10,6 +9,7 @@ import pytest
 
 from pdqik.bench.paper import evaluation as ev
 from pdqik.bench.paper.evaluation import EvaluationError, EvaluationOptions, PathTrace, RunLabel
+from pdqik.bench.paper.summary import fold_runs
 from pdqik.common import target_paths as paths
 from pdqik.server.core.layout import OUTPUT_EXTRA
 from pdqik.server.core.robot import uniform_robot
@@ -77,9 +77,11 @@ def test_summary_of_hand_made_run_matches_hand_computed_errors_and_sbs():
     assert rec.roll_rad == pytest.approx(roll / 3, rel=1e-9)
     assert rec.pitch_rad == pytest.approx(0.0, abs=1e-15) and rec.yaw_rad == pytest.approx(0.0, abs=1e-15)
     assert rec.orientation_rad_max == pytest.approx(roll, rel=1e-9)
-    # Eq. 14 from the 0.01 rad first guess: (0 + 0.1 + 0.2) / (1 section * 3 steps).
-    assert rec.sbs == pytest.approx(0.1, abs=1e-12)
-    assert rec.sbs_along_path == pytest.approx(0.15, abs=1e-12)  # (0.1 + 0.2) / 2
+    # Over the path's 2 steps (the approach from the first guess is not one): Eq. 14 =
+    # (0.1 + 0.2) / (1 section * 2 steps), squared = (0.01 + 0.04) / 2, from step 2: 0.04.
+    assert rec.sbs_eq14 == pytest.approx(0.15, abs=1e-12)
+    assert rec.sbs_squared == pytest.approx(0.025, abs=1e-12)
+    assert rec.sbs_squared_without_first_step == pytest.approx(0.04, abs=1e-12)
     # Step 2 misses by 0.5 mm, step 3 by 1e-3 rad: both infeasible; the first is index 1.
     assert (rec.infeasible_steps, rec.first_infeasible_step, rec.converged) == (2, 1, False)
     assert rec.frequency_hz == pytest.approx(3 / 3e-3)
@@ -98,6 +100,15 @@ def test_summary_counts_statuses_and_treats_non_finite_output_as_infeasible():
     assert (rec.status_ok, rec.status_unreachable, rec.status_invalid) == (1, 1, 1)
     assert rec.infeasible_steps == 1 and rec.first_infeasible_step == 1
     assert rec.tip_error_mm_max == 0.0  # the NaN step is left out of the means, not turned into 0
+
+
+def test_step_errors_are_nan_exactly_where_the_output_is_not_finite():
+    tips = np.zeros((3, 3))
+    tips[2, 0] = np.inf
+    trace = fake_trace(np.full((3, 2), 0.01), tips, np.tile([1.0, 0, 0, 0], (3, 1)))
+    errors = ev.step_errors(trace, line_path(np.zeros((3, 3))))
+    assert errors.finite.tolist() == [True, True, False]
+    assert np.isnan(errors.orientation_rad[2]).all() and errors.tip_mm[:2].tolist() == [0.0, 0.0]
 
 
 # ------------------------------------------------------------------ real runs
@@ -127,7 +138,7 @@ def test_time_cap_stops_the_run_and_the_summary_says_did_not_converge(robot3, pd
     trace = ev.track_path(pdq3, path, time_cap_s=1e-9)
     assert not trace.completed and trace.outputs.shape[0] == 1
     rec = ev.summarise(trace, path, RunLabel("pdq", "subtraction", 3, "circle", 0), EvaluationOptions())
-    summary = ev.fold_runs([rec], time_cap_s=1e-9)
+    summary = fold_runs([rec], time_cap_s=1e-9)
     assert not summary.converged and not summary.completed
     assert summary.outcome.startswith("did not converge: time cap of 1e-09 s reached after 1 of")
 
@@ -136,38 +147,3 @@ def test_backbone_sample_picks_evenly_spaced_configurations():
     config = np.arange(20, dtype=float).reshape(10, 2)
     trace = fake_trace(config, np.zeros((10, 3)), np.tile([1.0, 0, 0, 0], (10, 1)))
     np.testing.assert_array_equal(ev.backbone_sample(trace, 4)[:, 0], [0.0, 6.0, 12.0, 18.0])
-
-
-# ------------------------------------------------------------------ folding repetitions
-def record(**changes) -> ev.RunRecord:
-    base = ev.summarise(
-        fake_trace(np.full((2, 2), 0.01), np.zeros((2, 3)), np.tile([1.0, 0, 0, 0], (2, 1))),
-        line_path(np.zeros((2, 3))),
-        LABEL,
-        EvaluationOptions(),
-    )
-    return dataclasses.replace(base, **changes)
-
-
-def test_fold_runs_takes_median_frequency_and_worst_errors():
-    runs = [
-        record(repetition=i, frequency_hz=f, tip_error_mm_max=t, step_us_p99=p)
-        for i, (f, t, p) in enumerate([(100.0, 1e-6, 5.0), (300.0, 3e-6, 9.0), (200.0, 2e-6, 7.0)])
-    ]
-    s = ev.fold_runs(runs, 600.0)
-    assert (s.frequency_hz, s.frequency_hz_min, s.frequency_hz_max) == (200.0, 100.0, 300.0)
-    assert s.tip_error_mm_max == 3e-6 and s.step_us_p99 == 7.0
-    assert s.repetitions == 3 and s.converged and s.outcome == "converged"
-
-
-def test_fold_runs_reports_infeasible_steps_as_did_not_converge():
-    s = ev.fold_runs([record(), record(infeasible_steps=5, converged=False, first_infeasible_step=1)], 600.0)
-    assert not s.converged and s.outcome == "did not converge: 5 of 2 steps infeasible"
-    assert s.first_infeasible_step == 1
-
-
-def test_fold_runs_refuses_empty_and_mixed_groups():
-    with pytest.raises(EvaluationError, match="at least one run"):
-        ev.fold_runs([], 1.0)
-    with pytest.raises(EvaluationError, match="one group at a time"):
-        ev.fold_runs([record(), record(path="other")], 1.0)

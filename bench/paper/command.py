@@ -5,7 +5,8 @@
 
 Writes report.md (Tables I-IV, Fig. 4 data, targets, choices), runs.csv, results.json,
 run_info.json, PNG and SVG plots and raw/ (every run's per-step data, .npz) into the folder, and
-prints the headline figures.
+prints the headline figures. `python -m pdqik.bench.paper.publish DIR docs/paper` copies a full
+run's report into the repository.
 """
 
 from __future__ import annotations

@@ -8,6 +8,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from pdqik.bench.paper.plan import PDQ, PLAN_PATHS, PaperResults, plot_sections, variants_for
@@ -39,10 +41,14 @@ def _trace_panel(ax, group) -> None:
     ax.set_yscale("log")
     plain_log_ticks(ax.yaxis)
     stats = spike_stats(runs)
+    apart = (
+        f"median {fmt(stats.interval_ms)} ms apart"
+        if math.isfinite(stats.interval_ms)
+        else "never two in one run"
+    )
     ax.set_title(
-        f"{group.label.path}: {int(mask.sum())} spikes in {times.size} steps (circled); all "
-        f"{stats.runs} runs: {fmt(stats.per_1000_steps)} per 1000 steps, median "
-        f"{fmt(stats.interval_ms)} ms apart",
+        f"{group.label.path}: {int(mask.sum())} spikes in {times.size} steps (circled)\n"
+        f"all {stats.runs} runs: {fmt(stats.per_1000_steps)} per 1000 steps, {apart}",
         fontsize=8,
     )
     ax.set_xlabel("time along the run / ms")

@@ -39,6 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pdqik.bench.errors import DensityError
+from pdqik.bench.paper.evaluation import paper_options
 from pdqik.bench.paper.orientation_map import (
     cap_directions,
     direction_quaternions,
@@ -47,7 +48,7 @@ from pdqik.bench.paper.orientation_map import (
 from pdqik.bench.paper.orientation_map import solver_options as orientation_solver_options
 from pdqik.common.target_paths import HEIGHT_FRACTION
 from pdqik.server.core.robot import RobotModel
-from pdqik.server.core.solver import IkSolver, SolverOptions, SolveStatus
+from pdqik.server.core.solver import IkSolver, SolveStatus
 
 
 @dataclass(frozen=True)
@@ -240,7 +241,7 @@ def feasible_solution_density(
     """
     opts = options or DensityOptions()
     report = progress or (lambda _units: None)
-    solver = IkSolver(robot, SolverOptions(method="pdq", max_iterations=opts.max_iterations))
+    solver = IkSolver(robot, paper_options(method="pdq", max_iterations=opts.max_iterations))
     length = robot.total_length_mm
     axis = np.linspace(-opts.extent_fraction * length, opts.extent_fraction * length, opts.grid_points)
     z = HEIGHT_FRACTION * length
@@ -338,7 +339,7 @@ def reach_radius_mm(robot: RobotModel, options: DensityOptions | None = None, bi
         bisections: Halvings of the bracket [0, L]; 24 gives L / 2^24 (~1e-5 mm for 165 mm).
     """
     opts = options or DensityOptions()
-    solver = IkSolver(robot, SolverOptions(method="pdq", max_iterations=opts.max_iterations))
+    solver = IkSolver(robot, paper_options(method="pdq", max_iterations=opts.max_iterations))
     rng = np.random.default_rng(opts.seed + 2)
     length = robot.total_length_mm
     low, high = 0.0, length

@@ -25,11 +25,19 @@ from pdqik.bench.errors import EvaluationError
 from pdqik.bench.paper import metrics, sbs
 from pdqik.common.target_paths import TargetPath
 from pdqik.server.core.layout import OUTPUT_OFFSET
-from pdqik.server.core.solver import IkSolver
+from pdqik.server.core.solver import IkSolver, SolverOptions
 
 # offsets after the nx angles in the solver's output buffer
 OUT_Q, OUT_TIP, OUT_ITER = (OUTPUT_OFFSET[k] for k in ("tip_dq", "tip_position_mm", "iterations"))
 STATUS_NAMES = ("ok", "at_bound", "unreachable", "not_converged", "invalid")
+
+
+def paper_options(**changes: object) -> SolverOptions:
+    """The method the paper evaluates: its SQP from the previous solution (0.01 rad first), with
+    the continuation fallback of this project's earlier reports for a first step the SQP misses,
+    and without the product's restoration and restarts (they would change which solution a path
+    starts on, and the figures would no longer be the paper's method)."""
+    return SolverOptions(**{"restore": False, "restarts": 0, "continuation_steps": 16, **changes})  # type: ignore[arg-type]
 
 
 def _check_positive(name: str, value: object, hint: str) -> None:

@@ -28,7 +28,7 @@ from pdqik.bench.paper.rawdata import RunGroup, save_group
 from pdqik.bench.paper.summary import Summary, fold_runs
 from pdqik.common import target_paths as paths
 from pdqik.server.core.robot import RobotModel, uniform_robot
-from pdqik.server.core.solver import IkSolver, SolverOptions
+from pdqik.server.core.solver import IkSolver
 
 COMPLEX = "complex"
 COMPLEX_AIM_AT_L = "complex_aim_at_L"
@@ -160,11 +160,11 @@ def planned_steps(config: PaperConfig) -> int:
 
 def _solvers(robot: RobotModel) -> tuple[dict, float]:
     begin = time.perf_counter()
-    first = IkSolver(robot, SolverOptions(method="pdq", constraint="subtraction"))
+    first = IkSolver(robot, ev.paper_options(method="pdq", constraint="subtraction"))
     solvers = {
         PDQ: first,
-        IJ: IkSolver(robot, SolverOptions(method="ij"), build=first.build_info),
-        DIV: IkSolver(robot, SolverOptions(method="pdq", constraint="division"), build=first.build_info),
+        IJ: IkSolver(robot, ev.paper_options(method="ij"), build=first.build_info),
+        DIV: IkSolver(robot, ev.paper_options(method="pdq", constraint="division"), build=first.build_info),
     }
     return solvers, time.perf_counter() - begin
 

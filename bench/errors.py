@@ -25,3 +25,7 @@ class PlotError(BenchError):
 
 class DensityError(BenchError):
     """The feasible-solution map was asked for something it cannot do."""
+
+
+class PublishError(BenchError):
+    """A run folder cannot be published: not a full run, not committed, or files missing."""

@@ -20,16 +20,12 @@ import shutil
 import sys
 from pathlib import Path
 
-from pdqik.bench.errors import BenchError
+from pdqik.bench.errors import PublishError
 from pdqik.bench.paper.report import CSV_NAME, INFO_NAME, JSON_NAME, REPORT_NAME
 
 DATA_FILES = (REPORT_NAME, JSON_NAME, INFO_NAME, CSV_NAME)
 FIGURE_SUFFIXES = (".png", ".svg")
 _LINK = re.compile(r"\]\(([^)\s]+\.(?:png|svg))\)")
-
-
-class PublishError(BenchError):
-    """A run folder cannot be published: not a full run, not committed, or files missing."""
 
 
 def _run_info(run_dir: Path) -> dict:

@@ -6,8 +6,8 @@ import json
 
 import pytest
 
+from pdqik.bench.errors import PublishError
 from pdqik.bench.paper import publish
-from pdqik.bench.paper.publish import PublishError
 from pdqik.bench.paper.report import CSV_NAME, INFO_NAME, JSON_NAME, REPORT_NAME
 
 

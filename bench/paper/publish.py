@@ -20,7 +20,7 @@ import shutil
 import sys
 from pathlib import Path
 
-from pdqik.bench.errors import PublishError
+from pdqik.bench.errors import BenchError, PublishError
 from pdqik.bench.paper.report import CSV_NAME, INFO_NAME, JSON_NAME, REPORT_NAME
 
 DATA_FILES = (REPORT_NAME, JSON_NAME, INFO_NAME, CSV_NAME)

@@ -16,7 +16,8 @@ from dataclasses import dataclass
 from typing import cast
 
 from pdqik.proto import pdqik_pb2 as pb
-from pdqik.proto.errors import InvalidTargetError, ProtocolError, UnknownRobotError
+from pdqik.proto.errors import InvalidTargetError, ProtocolError, TooLargeError, UnknownRobotError
+from pdqik.proto.limits import MAX_STRING_CHARS, check_payload_size, clip, validate_client_id
 from pdqik.proto.messages import (  # re-exported: codec is the one import callers need
     decode_robot_info,
     decode_server_status,
@@ -25,7 +26,13 @@ from pdqik.proto.messages import (  # re-exported: codec is the one import calle
     encode_server_status,
     encode_solution,
 )
-from pdqik.proto.parsing import check_version, decode_checked, parse_message, peek_sequence
+from pdqik.proto.parsing import (
+    check_version,
+    decode_checked,
+    parse_message,
+    peek_client_id,
+    peek_sequence,
+)
 from pdqik.proto.pose import QUATERNION_NORM_TOLERANCE, Pose
 from pdqik.proto.status import WireStatus
 from pdqik.proto.version import PROTOCOL_VERSION
@@ -44,6 +51,7 @@ __all__ = [
     "encode_solution",
     "encode_target",
     "error_reply_for",
+    "peek_client_id",
     "peek_sequence",
 ]
 
@@ -61,6 +69,7 @@ class DecodedTarget:
         client_send_time_ns: Client clock at send in ns; only to be echoed.
         pose: Tip pose; position in mm, orientation normalised to unit norm.
         protocol_version: The sender's protocol version.
+        client_id: The sending client (1..64 of [A-Za-z0-9_-]): whose target it is.
     """
 
     robot_id: str
@@ -68,6 +77,7 @@ class DecodedTarget:
     client_send_time_ns: int
     pose: Pose
     protocol_version: int
+    client_id: str
 
 
 def _check_pose_values(values: tuple[float, ...], sequence: int | None) -> float:
@@ -101,14 +111,18 @@ def _check_pose_values(values: tuple[float, ...], sequence: int | None) -> float
     return norm
 
 
-def encode_target(robot_id: str, sequence: int, pose: Pose, client_send_time_ns: int) -> bytes:
+def encode_target(
+    robot_id: str, sequence: int, pose: Pose, client_send_time_ns: int, client_id: str
+) -> bytes:
     """Serializes a Target at the current PROTOCOL_VERSION.
 
     Args:
         robot_id: Robot the target is for (the key's robot id).
-        sequence: Strictly increasing per client session, 0 <= sequence < 2**64.
+        sequence: Strictly increasing per client_id, 0 <= sequence < 2**64.
         pose: Tip pose; position in mm, quaternion within 1 ± tolerance of unit.
-        client_send_time_ns: Client clock in ns (any epoch); echoed back.
+        client_send_time_ns: Client monotonic clock in ns (any epoch); echoed back, and the
+            server ages the target by it.
+        client_id: The sending client, 1..64 of [A-Za-z0-9_-].
 
     Returns:
         The serialized Target.
@@ -116,7 +130,9 @@ def encode_target(robot_id: str, sequence: int, pose: Pose, client_send_time_ns:
     Raises:
         InvalidTargetError: non-finite pose, non-unit quaternion or a sequence
             outside uint64; checked here so the client fails before sending.
+        InvalidClientIdError, TooLargeError: a client_id that is not 1..64 of [A-Za-z0-9_-].
     """
+    validate_client_id(client_id, sequence)
     if not 0 <= sequence <= 0xFFFF_FFFF_FFFF_FFFF:
         raise InvalidTargetError(
             f"sequence {sequence} is outside 0..2**64-1; use a non-negative "
@@ -137,6 +153,7 @@ def encode_target(robot_id: str, sequence: int, pose: Pose, client_send_time_ns:
         qx=qx,
         qy=qy,
         qz=qz,
+        client_id=client_id,
     ).SerializeToString()
 
 
@@ -152,25 +169,40 @@ def decode_target(data: bytes, *, expected_robot_id: str | None = None) -> Decod
         The validated target.
 
     Raises:
+        TooLargeError: a payload over MAX_TARGET_PAYLOAD_BYTES (checked before parsing), or a
+            robot_id or client_id over MAX_STRING_CHARS.
         DecodeError: empty or undecodable bytes (``sequence`` is a best-effort
             hint recovered from the raw bytes, or None).
         UnsupportedVersionError: protocol_version is not supported.
         UnknownRobotError: robot_id differs from ``expected_robot_id``.
+        InvalidClientIdError: client_id missing or with other characters.
         InvalidTargetError: NaN/inf values or a quaternion norm outside
             1 ± QUATERNION_NORM_TOLERANCE.
+
+    Every error carries the sequence and, when it is valid, the client_id, so that the
+    ErrorReply reaches its client.
     """
+    check_payload_size(len(data))
     msg = parse_message(pb.Target, data)
     seq = msg.sequence
+    try:
+        client_id = validate_client_id(msg.client_id, seq)
+    except ProtocolError as err:
+        client_error: ProtocolError | None = err
+        client_id = ""
+    else:
+        client_error = None
     if msg.protocol_version != PROTOCOL_VERSION:
-        check_version(msg.protocol_version, "Target", seq)
-    if expected_robot_id is not None and msg.robot_id != expected_robot_id:
-        raise UnknownRobotError(
-            f"Target sequence {seq} is for robot {msg.robot_id!r}, but this server "
-            f"serves {expected_robot_id!r}; publish on that robot's key with its id",
-            sequence=seq,
-        )
+        check_version(msg.protocol_version, "Target", seq, client_id)
+    if client_error is not None:
+        raise client_error
+    _check_robot_id(msg.robot_id, expected_robot_id, seq, client_id)
     values = (msg.x_mm, msg.y_mm, msg.z_mm, msg.qw, msg.qx, msg.qy, msg.qz)
-    norm = _check_pose_values(values, seq)
+    try:
+        norm = _check_pose_values(values, seq)
+    except ProtocolError as err:
+        err.client_id = client_id
+        raise
     x, y, z, w, qx, qy, qz = values
     if norm != 1.0:
         w, qx, qy, qz = w / norm, qx / norm, qy / norm, qz / norm
@@ -180,10 +212,32 @@ def decode_target(data: bytes, *, expected_robot_id: str | None = None) -> Decod
         msg.client_send_time_ns,
         Pose((x, y, z), (w, qx, qy, qz)),
         msg.protocol_version,
+        client_id,
     )
 
 
-def encode_error_reply(robot_id: str, status: WireStatus, message: str, sequence: int | None = None) -> bytes:
+def _check_robot_id(robot_id: str, expected: str | None, seq: int, client_id: str) -> None:
+    """Raises TooLargeError for a robot_id over the cap, UnknownRobotError when it is not
+    ``expected`` (None: any id within the cap)."""
+    if len(robot_id) > MAX_STRING_CHARS:
+        raise TooLargeError(
+            f"Target sequence {seq}: robot_id {clip(robot_id)} is over the {MAX_STRING_CHARS}-character "
+            f"cap; send the id of the robot the key names",
+            sequence=seq,
+            client_id=client_id,
+        )
+    if expected is not None and robot_id != expected:
+        raise UnknownRobotError(
+            f"Target sequence {seq} is for robot {clip(robot_id)}, but this server "
+            f"serves {expected!r}; publish on that robot's key with its id",
+            sequence=seq,
+            client_id=client_id,
+        )
+
+
+def encode_error_reply(
+    robot_id: str, status: WireStatus, message: str, sequence: int | None = None, client_id: str = ""
+) -> bytes:
     """Serializes an ErrorReply; ``sequence`` None leaves the field absent.
 
     Args:
@@ -191,6 +245,7 @@ def encode_error_reply(robot_id: str, status: WireStatus, message: str, sequence
         status: Why the request was rejected.
         message: What was wrong and what to do.
         sequence: The rejected request's sequence, when known.
+        client_id: The rejected request's client id, when known ("" = not).
 
     Returns:
         The serialized ErrorReply.
@@ -200,6 +255,7 @@ def encode_error_reply(robot_id: str, status: WireStatus, message: str, sequence
         robot_id=robot_id,
         status=cast("pb.Status", int(status)),  # the wire enum is an int; the stub wants pb.Status
         message=message,
+        client_id=client_id,
     )
     if sequence is not None:
         reply.sequence = sequence
@@ -207,8 +263,8 @@ def encode_error_reply(robot_id: str, status: WireStatus, message: str, sequence
 
 
 def error_reply_for(robot_id: str, error: ProtocolError) -> bytes:
-    """Serializes the ErrorReply answering a ProtocolError (status, text, sequence)."""
-    return encode_error_reply(robot_id, error.status, str(error), error.sequence)
+    """Serializes the ErrorReply answering a ProtocolError (status, text, sequence, client id)."""
+    return encode_error_reply(robot_id, error.status, str(error), error.sequence, error.client_id)
 
 
 def decode_error_reply(data: bytes) -> pb.ErrorReply:

@@ -21,14 +21,17 @@ class ProtocolError(Exception):
         sequence: The request's sequence number when it could be read from the
             payload, else None. For undecodable payloads it is a best-effort
             recovery (see codec.peek_sequence), good for an ErrorReply only.
+        client_id: The request's client id when it could be read (a valid one only),
+            else "": the ErrorReply echoes it so that its client recognises it.
         status: The WireStatus to report to the sender.
     """
 
     status: WireStatus = WireStatus.DECODE_ERROR
 
-    def __init__(self, message: str, *, sequence: int | None = None) -> None:
+    def __init__(self, message: str, *, sequence: int | None = None, client_id: str = "") -> None:
         super().__init__(message)
         self.sequence = sequence
+        self.client_id = client_id
 
 
 class DecodeError(ProtocolError):
@@ -53,6 +56,30 @@ class UnknownRobotError(ProtocolError):
     """A Target names a robot other than the one it was sent to."""
 
     status = WireStatus.UNKNOWN_ROBOT
+
+
+class InvalidClientIdError(ProtocolError, ValueError):
+    """A Target's client_id is missing or has characters outside [A-Za-z0-9_-] (also a ValueError)."""
+
+    status = WireStatus.INVALID_TARGET
+
+
+class TooLargeError(ProtocolError, ValueError):
+    """A payload or a string field is longer than its cap (also a ValueError)."""
+
+    status = WireStatus.TOO_LARGE
+
+
+class OutOfOrderError(ProtocolError):
+    """A Target's sequence is not above the last one taken from its client."""
+
+    status = WireStatus.SUPERSEDED
+
+
+class BusyError(ProtocolError):
+    """The server is over a cap (clients per robot, queries per tick)."""
+
+    status = WireStatus.BUSY
 
 
 class InvalidRobotIdError(ProtocolError, ValueError):

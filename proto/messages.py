@@ -57,6 +57,7 @@ def encode_solution(
     superseded_sequences: Iterable[int] = (),
     message: str = "",
     server_send_time_ns: int | None = None,
+    target_age_us: float = 0.0,
 ) -> bytes:
     """Serializes the Solution answering ``target`` (its ids and time are echoed).
 
@@ -77,6 +78,7 @@ def encode_solution(
         message: Human-readable detail when status is not OK.
         server_send_time_ns: Send stamp on the same clock; None stamps
             time.monotonic_ns() now, as late as possible before publishing.
+        target_age_us: The target's estimated age when the server took it up, us.
 
     Returns:
         The serialized Solution.
@@ -99,6 +101,8 @@ def encode_solution(
         deadline_us=deadline_us,
         superseded_sequences=superseded_sequences,
         message=message,
+        client_id=target.client_id,
+        target_age_us=target_age_us,
         **_pose_fields(achieved_pose),
     ).SerializeToString()
 
@@ -140,6 +144,7 @@ def encode_server_status(
     ticks_skipped: int = 0,
     deadline_us: float = 0.0,
     stale_after_ms: float = 0.0,
+    v2: Any | None = None,
 ) -> bytes:
     """Serializes a ServerStatus health report.
 
@@ -167,10 +172,14 @@ def encode_server_status(
         ticks_skipped: Loop ticks skipped because the loop fell a period behind.
         deadline_us: The per-target time budget in µs.
         stale_after_ms: No target for this long makes the state STALE, ms.
+        v2: The counters new in protocol 2 (an object with expired, too_large, busy,
+            queries_busy, active_clients, server_id, out_of_order; e.g. StatusExtras);
+            None leaves them 0.
 
     Returns:
         The serialized ServerStatus.
     """
+    extras = {name: getattr(v2, name) for name in _STATUS_V2_FIELDS} if v2 is not None else {}
     return pb.ServerStatus(
         protocol_version=PROTOCOL_VERSION,
         robot_id=robot_id,
@@ -195,10 +204,38 @@ def encode_server_status(
         ticks_skipped=ticks_skipped,
         deadline_us=deadline_us,
         stale_after_ms=stale_after_ms,
+        **extras,
     ).SerializeToString()
 
 
-def encode_robot_info(*, robot_id: str, name: str, sections: Iterable[Any], key_prefix: str) -> bytes:
+_STATUS_V2_FIELDS = (
+    "expired",
+    "too_large",
+    "busy",
+    "queries_busy",
+    "active_clients",
+    "server_id",
+    "out_of_order",
+)
+_INFO_V2_FIELDS = (
+    "server_id",
+    "server_host",
+    "server_pid",
+    "server_start_unix_ns",
+    "max_cable_speed_mm_s",
+    "max_bending_speed_rad_s",
+    "max_target_payload_bytes",
+    "max_string_chars",
+    "max_clients",
+    "client_idle_s",
+    "deadline_us",
+    "stale_after_ms",
+)
+
+
+def encode_robot_info(
+    *, robot_id: str, name: str, sections: Iterable[Any], key_prefix: str, serving: Any | None = None
+) -> bytes:
     """Serializes RobotInfo; total_length_mm is the sum of the section lengths.
 
     Args:
@@ -208,10 +245,14 @@ def encode_robot_info(*, robot_id: str, name: str, sections: Iterable[Any], key_
             ``cable_count``, ``cable_radius_mm``, ``cable_offset_rad`` (e.g.
             SectionInfoValues or the robot model's own section class).
         key_prefix: The key prefix the server runs under, e.g. "pdq".
+        serving: Who serves the robot, its motion limits and caps: an object with the
+            RobotInfo fields new in protocol 2 (server_id ... stale_after_ms, e.g.
+            ServingInfo); None leaves them unset.
 
     Returns:
         The serialized RobotInfo.
     """
+    extras = {name: getattr(serving, name) for name in _INFO_V2_FIELDS} if serving is not None else {}
     infos = [
         pb.SectionInfo(
             length_mm=s.length_mm,
@@ -229,6 +270,7 @@ def encode_robot_info(*, robot_id: str, name: str, sections: Iterable[Any], key_
         sections=infos,
         total_length_mm=sum(s.length_mm for s in infos),
         key_prefix=key_prefix,
+        **extras,
     ).SerializeToString()
 
 

@@ -14,7 +14,7 @@ class ProtocolVersion(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
 
 class Status(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     __slots__ = ()
-    STATUS_OK: _ClassVar[Status]
+    STATUS_UNSPECIFIED: _ClassVar[Status]
     STATUS_DEADLINE_MISSED: _ClassVar[Status]
     STATUS_NOT_CONVERGED: _ClassVar[Status]
     STATUS_UNREACHABLE: _ClassVar[Status]
@@ -26,9 +26,15 @@ class Status(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     STATUS_STALE: _ClassVar[Status]
     STATUS_SUPERSEDED: _ClassVar[Status]
     STATUS_INTERNAL_ERROR: _ClassVar[Status]
+    STATUS_OK: _ClassVar[Status]
+    STATUS_LIMITED: _ClassVar[Status]
+    STATUS_SEARCHING: _ClassVar[Status]
+    STATUS_BUSY: _ClassVar[Status]
+    STATUS_TOO_LARGE: _ClassVar[Status]
+    STATUS_EXPIRED: _ClassVar[Status]
 PROTOCOL_VERSION_UNSPECIFIED: ProtocolVersion
 PROTOCOL_VERSION_CURRENT: ProtocolVersion
-STATUS_OK: Status
+STATUS_UNSPECIFIED: Status
 STATUS_DEADLINE_MISSED: Status
 STATUS_NOT_CONVERGED: Status
 STATUS_UNREACHABLE: Status
@@ -40,9 +46,15 @@ STATUS_DECODE_ERROR: Status
 STATUS_STALE: Status
 STATUS_SUPERSEDED: Status
 STATUS_INTERNAL_ERROR: Status
+STATUS_OK: Status
+STATUS_LIMITED: Status
+STATUS_SEARCHING: Status
+STATUS_BUSY: Status
+STATUS_TOO_LARGE: Status
+STATUS_EXPIRED: Status
 
 class Target(_message.Message):
-    __slots__ = ("protocol_version", "robot_id", "sequence", "client_send_time_ns", "x_mm", "y_mm", "z_mm", "qw", "qx", "qy", "qz")
+    __slots__ = ("protocol_version", "robot_id", "sequence", "client_send_time_ns", "x_mm", "y_mm", "z_mm", "qw", "qx", "qy", "qz", "client_id")
     PROTOCOL_VERSION_FIELD_NUMBER: _ClassVar[int]
     ROBOT_ID_FIELD_NUMBER: _ClassVar[int]
     SEQUENCE_FIELD_NUMBER: _ClassVar[int]
@@ -54,6 +66,7 @@ class Target(_message.Message):
     QX_FIELD_NUMBER: _ClassVar[int]
     QY_FIELD_NUMBER: _ClassVar[int]
     QZ_FIELD_NUMBER: _ClassVar[int]
+    CLIENT_ID_FIELD_NUMBER: _ClassVar[int]
     protocol_version: int
     robot_id: str
     sequence: int
@@ -65,7 +78,8 @@ class Target(_message.Message):
     qx: float
     qy: float
     qz: float
-    def __init__(self, protocol_version: _Optional[int] = ..., robot_id: _Optional[str] = ..., sequence: _Optional[int] = ..., client_send_time_ns: _Optional[int] = ..., x_mm: _Optional[float] = ..., y_mm: _Optional[float] = ..., z_mm: _Optional[float] = ..., qw: _Optional[float] = ..., qx: _Optional[float] = ..., qy: _Optional[float] = ..., qz: _Optional[float] = ...) -> None: ...
+    client_id: str
+    def __init__(self, protocol_version: _Optional[int] = ..., robot_id: _Optional[str] = ..., sequence: _Optional[int] = ..., client_send_time_ns: _Optional[int] = ..., x_mm: _Optional[float] = ..., y_mm: _Optional[float] = ..., z_mm: _Optional[float] = ..., qw: _Optional[float] = ..., qx: _Optional[float] = ..., qy: _Optional[float] = ..., qz: _Optional[float] = ..., client_id: _Optional[str] = ...) -> None: ...
 
 class SectionState(_message.Message):
     __slots__ = ("theta_rad", "phi_rad", "cable_displacement_mm")
@@ -78,7 +92,7 @@ class SectionState(_message.Message):
     def __init__(self, theta_rad: _Optional[float] = ..., phi_rad: _Optional[float] = ..., cable_displacement_mm: _Optional[_Iterable[float]] = ...) -> None: ...
 
 class Solution(_message.Message):
-    __slots__ = ("protocol_version", "robot_id", "sequence", "client_send_time_ns", "server_receive_time_ns", "server_send_time_ns", "status", "solve_status", "sections", "x_mm", "y_mm", "z_mm", "qw", "qx", "qy", "qz", "position_error_mm", "orientation_error_rad", "iterations", "solve_time_us", "deadline_us", "superseded_sequences", "message")
+    __slots__ = ("protocol_version", "robot_id", "sequence", "client_send_time_ns", "server_receive_time_ns", "server_send_time_ns", "status", "solve_status", "sections", "x_mm", "y_mm", "z_mm", "qw", "qx", "qy", "qz", "position_error_mm", "orientation_error_rad", "iterations", "solve_time_us", "deadline_us", "superseded_sequences", "message", "client_id", "target_age_us")
     PROTOCOL_VERSION_FIELD_NUMBER: _ClassVar[int]
     ROBOT_ID_FIELD_NUMBER: _ClassVar[int]
     SEQUENCE_FIELD_NUMBER: _ClassVar[int]
@@ -102,6 +116,8 @@ class Solution(_message.Message):
     DEADLINE_US_FIELD_NUMBER: _ClassVar[int]
     SUPERSEDED_SEQUENCES_FIELD_NUMBER: _ClassVar[int]
     MESSAGE_FIELD_NUMBER: _ClassVar[int]
+    CLIENT_ID_FIELD_NUMBER: _ClassVar[int]
+    TARGET_AGE_US_FIELD_NUMBER: _ClassVar[int]
     protocol_version: int
     robot_id: str
     sequence: int
@@ -125,7 +141,9 @@ class Solution(_message.Message):
     deadline_us: float
     superseded_sequences: _containers.RepeatedScalarFieldContainer[int]
     message: str
-    def __init__(self, protocol_version: _Optional[int] = ..., robot_id: _Optional[str] = ..., sequence: _Optional[int] = ..., client_send_time_ns: _Optional[int] = ..., server_receive_time_ns: _Optional[int] = ..., server_send_time_ns: _Optional[int] = ..., status: _Optional[_Union[Status, str]] = ..., solve_status: _Optional[_Union[Status, str]] = ..., sections: _Optional[_Iterable[_Union[SectionState, _Mapping]]] = ..., x_mm: _Optional[float] = ..., y_mm: _Optional[float] = ..., z_mm: _Optional[float] = ..., qw: _Optional[float] = ..., qx: _Optional[float] = ..., qy: _Optional[float] = ..., qz: _Optional[float] = ..., position_error_mm: _Optional[float] = ..., orientation_error_rad: _Optional[float] = ..., iterations: _Optional[int] = ..., solve_time_us: _Optional[float] = ..., deadline_us: _Optional[float] = ..., superseded_sequences: _Optional[_Iterable[int]] = ..., message: _Optional[str] = ...) -> None: ...
+    client_id: str
+    target_age_us: float
+    def __init__(self, protocol_version: _Optional[int] = ..., robot_id: _Optional[str] = ..., sequence: _Optional[int] = ..., client_send_time_ns: _Optional[int] = ..., server_receive_time_ns: _Optional[int] = ..., server_send_time_ns: _Optional[int] = ..., status: _Optional[_Union[Status, str]] = ..., solve_status: _Optional[_Union[Status, str]] = ..., sections: _Optional[_Iterable[_Union[SectionState, _Mapping]]] = ..., x_mm: _Optional[float] = ..., y_mm: _Optional[float] = ..., z_mm: _Optional[float] = ..., qw: _Optional[float] = ..., qx: _Optional[float] = ..., qy: _Optional[float] = ..., qz: _Optional[float] = ..., position_error_mm: _Optional[float] = ..., orientation_error_rad: _Optional[float] = ..., iterations: _Optional[int] = ..., solve_time_us: _Optional[float] = ..., deadline_us: _Optional[float] = ..., superseded_sequences: _Optional[_Iterable[int]] = ..., message: _Optional[str] = ..., client_id: _Optional[str] = ..., target_age_us: _Optional[float] = ...) -> None: ...
 
 class Percentiles(_message.Message):
     __slots__ = ("p50_us", "p99_us", "p999_us", "max_us", "count")
@@ -142,7 +160,7 @@ class Percentiles(_message.Message):
     def __init__(self, p50_us: _Optional[float] = ..., p99_us: _Optional[float] = ..., p999_us: _Optional[float] = ..., max_us: _Optional[float] = ..., count: _Optional[int] = ...) -> None: ...
 
 class ServerStatus(_message.Message):
-    __slots__ = ("protocol_version", "robot_id", "server_time_ns", "uptime_s", "state", "received", "answered", "superseded", "rejected", "missed", "receive_to_publish", "solve_time", "tick_lateness", "rate_hz", "last_sequence", "message", "missed_gc", "missed_solver", "missed_scheduling", "queries", "ticks_skipped", "deadline_us", "stale_after_ms")
+    __slots__ = ("protocol_version", "robot_id", "server_time_ns", "uptime_s", "state", "received", "answered", "superseded", "rejected", "missed", "receive_to_publish", "solve_time", "tick_lateness", "rate_hz", "last_sequence", "message", "missed_gc", "missed_solver", "missed_scheduling", "queries", "ticks_skipped", "deadline_us", "stale_after_ms", "expired", "too_large", "busy", "queries_busy", "active_clients", "server_id", "out_of_order")
     PROTOCOL_VERSION_FIELD_NUMBER: _ClassVar[int]
     ROBOT_ID_FIELD_NUMBER: _ClassVar[int]
     SERVER_TIME_NS_FIELD_NUMBER: _ClassVar[int]
@@ -166,6 +184,13 @@ class ServerStatus(_message.Message):
     TICKS_SKIPPED_FIELD_NUMBER: _ClassVar[int]
     DEADLINE_US_FIELD_NUMBER: _ClassVar[int]
     STALE_AFTER_MS_FIELD_NUMBER: _ClassVar[int]
+    EXPIRED_FIELD_NUMBER: _ClassVar[int]
+    TOO_LARGE_FIELD_NUMBER: _ClassVar[int]
+    BUSY_FIELD_NUMBER: _ClassVar[int]
+    QUERIES_BUSY_FIELD_NUMBER: _ClassVar[int]
+    ACTIVE_CLIENTS_FIELD_NUMBER: _ClassVar[int]
+    SERVER_ID_FIELD_NUMBER: _ClassVar[int]
+    OUT_OF_ORDER_FIELD_NUMBER: _ClassVar[int]
     protocol_version: int
     robot_id: str
     server_time_ns: int
@@ -189,7 +214,14 @@ class ServerStatus(_message.Message):
     ticks_skipped: int
     deadline_us: float
     stale_after_ms: float
-    def __init__(self, protocol_version: _Optional[int] = ..., robot_id: _Optional[str] = ..., server_time_ns: _Optional[int] = ..., uptime_s: _Optional[float] = ..., state: _Optional[_Union[Status, str]] = ..., received: _Optional[int] = ..., answered: _Optional[int] = ..., superseded: _Optional[int] = ..., rejected: _Optional[int] = ..., missed: _Optional[int] = ..., receive_to_publish: _Optional[_Union[Percentiles, _Mapping]] = ..., solve_time: _Optional[_Union[Percentiles, _Mapping]] = ..., tick_lateness: _Optional[_Union[Percentiles, _Mapping]] = ..., rate_hz: _Optional[float] = ..., last_sequence: _Optional[int] = ..., message: _Optional[str] = ..., missed_gc: _Optional[int] = ..., missed_solver: _Optional[int] = ..., missed_scheduling: _Optional[int] = ..., queries: _Optional[int] = ..., ticks_skipped: _Optional[int] = ..., deadline_us: _Optional[float] = ..., stale_after_ms: _Optional[float] = ...) -> None: ...
+    expired: int
+    too_large: int
+    busy: int
+    queries_busy: int
+    active_clients: int
+    server_id: str
+    out_of_order: int
+    def __init__(self, protocol_version: _Optional[int] = ..., robot_id: _Optional[str] = ..., server_time_ns: _Optional[int] = ..., uptime_s: _Optional[float] = ..., state: _Optional[_Union[Status, str]] = ..., received: _Optional[int] = ..., answered: _Optional[int] = ..., superseded: _Optional[int] = ..., rejected: _Optional[int] = ..., missed: _Optional[int] = ..., receive_to_publish: _Optional[_Union[Percentiles, _Mapping]] = ..., solve_time: _Optional[_Union[Percentiles, _Mapping]] = ..., tick_lateness: _Optional[_Union[Percentiles, _Mapping]] = ..., rate_hz: _Optional[float] = ..., last_sequence: _Optional[int] = ..., message: _Optional[str] = ..., missed_gc: _Optional[int] = ..., missed_solver: _Optional[int] = ..., missed_scheduling: _Optional[int] = ..., queries: _Optional[int] = ..., ticks_skipped: _Optional[int] = ..., deadline_us: _Optional[float] = ..., stale_after_ms: _Optional[float] = ..., expired: _Optional[int] = ..., too_large: _Optional[int] = ..., busy: _Optional[int] = ..., queries_busy: _Optional[int] = ..., active_clients: _Optional[int] = ..., server_id: _Optional[str] = ..., out_of_order: _Optional[int] = ...) -> None: ...
 
 class SectionInfo(_message.Message):
     __slots__ = ("length_mm", "max_bending_rad", "cable_count", "cable_radius_mm", "cable_offset_rad")
@@ -206,31 +238,57 @@ class SectionInfo(_message.Message):
     def __init__(self, length_mm: _Optional[float] = ..., max_bending_rad: _Optional[float] = ..., cable_count: _Optional[int] = ..., cable_radius_mm: _Optional[float] = ..., cable_offset_rad: _Optional[float] = ...) -> None: ...
 
 class RobotInfo(_message.Message):
-    __slots__ = ("protocol_version", "robot_id", "name", "sections", "total_length_mm", "key_prefix")
+    __slots__ = ("protocol_version", "robot_id", "name", "sections", "total_length_mm", "key_prefix", "server_id", "server_host", "server_pid", "server_start_unix_ns", "max_cable_speed_mm_s", "max_bending_speed_rad_s", "max_target_payload_bytes", "max_string_chars", "max_clients", "client_idle_s", "deadline_us", "stale_after_ms")
     PROTOCOL_VERSION_FIELD_NUMBER: _ClassVar[int]
     ROBOT_ID_FIELD_NUMBER: _ClassVar[int]
     NAME_FIELD_NUMBER: _ClassVar[int]
     SECTIONS_FIELD_NUMBER: _ClassVar[int]
     TOTAL_LENGTH_MM_FIELD_NUMBER: _ClassVar[int]
     KEY_PREFIX_FIELD_NUMBER: _ClassVar[int]
+    SERVER_ID_FIELD_NUMBER: _ClassVar[int]
+    SERVER_HOST_FIELD_NUMBER: _ClassVar[int]
+    SERVER_PID_FIELD_NUMBER: _ClassVar[int]
+    SERVER_START_UNIX_NS_FIELD_NUMBER: _ClassVar[int]
+    MAX_CABLE_SPEED_MM_S_FIELD_NUMBER: _ClassVar[int]
+    MAX_BENDING_SPEED_RAD_S_FIELD_NUMBER: _ClassVar[int]
+    MAX_TARGET_PAYLOAD_BYTES_FIELD_NUMBER: _ClassVar[int]
+    MAX_STRING_CHARS_FIELD_NUMBER: _ClassVar[int]
+    MAX_CLIENTS_FIELD_NUMBER: _ClassVar[int]
+    CLIENT_IDLE_S_FIELD_NUMBER: _ClassVar[int]
+    DEADLINE_US_FIELD_NUMBER: _ClassVar[int]
+    STALE_AFTER_MS_FIELD_NUMBER: _ClassVar[int]
     protocol_version: int
     robot_id: str
     name: str
     sections: _containers.RepeatedCompositeFieldContainer[SectionInfo]
     total_length_mm: float
     key_prefix: str
-    def __init__(self, protocol_version: _Optional[int] = ..., robot_id: _Optional[str] = ..., name: _Optional[str] = ..., sections: _Optional[_Iterable[_Union[SectionInfo, _Mapping]]] = ..., total_length_mm: _Optional[float] = ..., key_prefix: _Optional[str] = ...) -> None: ...
+    server_id: str
+    server_host: str
+    server_pid: int
+    server_start_unix_ns: int
+    max_cable_speed_mm_s: float
+    max_bending_speed_rad_s: float
+    max_target_payload_bytes: int
+    max_string_chars: int
+    max_clients: int
+    client_idle_s: float
+    deadline_us: float
+    stale_after_ms: float
+    def __init__(self, protocol_version: _Optional[int] = ..., robot_id: _Optional[str] = ..., name: _Optional[str] = ..., sections: _Optional[_Iterable[_Union[SectionInfo, _Mapping]]] = ..., total_length_mm: _Optional[float] = ..., key_prefix: _Optional[str] = ..., server_id: _Optional[str] = ..., server_host: _Optional[str] = ..., server_pid: _Optional[int] = ..., server_start_unix_ns: _Optional[int] = ..., max_cable_speed_mm_s: _Optional[float] = ..., max_bending_speed_rad_s: _Optional[float] = ..., max_target_payload_bytes: _Optional[int] = ..., max_string_chars: _Optional[int] = ..., max_clients: _Optional[int] = ..., client_idle_s: _Optional[float] = ..., deadline_us: _Optional[float] = ..., stale_after_ms: _Optional[float] = ...) -> None: ...
 
 class ErrorReply(_message.Message):
-    __slots__ = ("protocol_version", "robot_id", "sequence", "status", "message")
+    __slots__ = ("protocol_version", "robot_id", "sequence", "status", "message", "client_id")
     PROTOCOL_VERSION_FIELD_NUMBER: _ClassVar[int]
     ROBOT_ID_FIELD_NUMBER: _ClassVar[int]
     SEQUENCE_FIELD_NUMBER: _ClassVar[int]
     STATUS_FIELD_NUMBER: _ClassVar[int]
     MESSAGE_FIELD_NUMBER: _ClassVar[int]
+    CLIENT_ID_FIELD_NUMBER: _ClassVar[int]
     protocol_version: int
     robot_id: str
     sequence: int
     status: Status
     message: str
-    def __init__(self, protocol_version: _Optional[int] = ..., robot_id: _Optional[str] = ..., sequence: _Optional[int] = ..., status: _Optional[_Union[Status, str]] = ..., message: _Optional[str] = ...) -> None: ...
+    client_id: str
+    def __init__(self, protocol_version: _Optional[int] = ..., robot_id: _Optional[str] = ..., sequence: _Optional[int] = ..., status: _Optional[_Union[Status, str]] = ..., message: _Optional[str] = ..., client_id: _Optional[str] = ...) -> None: ...

@@ -4,7 +4,8 @@ A session is configured in three layers, later ones winning:
 
 1. defaults for this project: peer mode, multicast scouting off (a haptic loop
    on loopback must not depend on, or be disturbed by, multicast traffic), a
-   deeper transmit queue (TX_QUEUE_DATA_BATCHES), and a loopback endpoint (a server
+   deeper transmit queue (TX_QUEUE_DATA_BATCHES), for a server a 64 KiB cap on
+   received messages (SERVER_MAX_MESSAGE_BYTES), and a loopback endpoint (a server
    listens on ``tcp/127.0.0.1:7447``, a client connects there) so that nothing binds
    every interface unless asked;
 2. an optional Zenoh JSON5 configuration file (``--zenoh-config``), which
@@ -41,6 +42,11 @@ DEFAULT_OPEN_TIMEOUT_S = 10.0
 #: with 16. The batches are allocated lazily.
 TX_QUEUE_DATA_BATCHES = 16
 _TX_QUEUE_DATA_KEY = "transport/link/tx/queue/size/data"
+#: The largest message a server's session takes in (Zenoh drops a larger one on arrival and
+#: keeps the link up: checked on a peer link and on a router link). 64 KiB, one batch: a
+#: Target takes about 220 bytes, and nothing a server receives needs more.
+SERVER_MAX_MESSAGE_BYTES = 65536
+_RX_MAX_MESSAGE_KEY = "transport/link/rx/max_message_size"
 _RETRY_INTERVAL_S = 0.1
 
 
@@ -183,6 +189,10 @@ def zenoh_config(options: TransportOptions) -> zenoh.Config:
     if config.get_json(_TX_QUEUE_DATA_KEY) == zenoh.Config().get_json(_TX_QUEUE_DATA_KEY):
         # a file's own value wins, unless it is Zenoh's default (indistinguishable here)
         _insert(config, _TX_QUEUE_DATA_KEY, TX_QUEUE_DATA_BATCHES)
+    if options.role == "server" and config.get_json(_RX_MAX_MESSAGE_KEY) == zenoh.Config().get_json(
+        _RX_MAX_MESSAGE_KEY
+    ):  # a file's own value wins, unless it is Zenoh's default
+        _insert(config, _RX_MAX_MESSAGE_KEY, SERVER_MAX_MESSAGE_BYTES)
     listen, connect = list(options.listen), list(options.connect)
     file_listens = from_file and _has_endpoints(config, "listen/endpoints")
     file_connects = from_file and _has_endpoints(config, "connect/endpoints")

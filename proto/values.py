@@ -42,3 +42,49 @@ class SectionInfoValues:
     cable_count: int
     cable_radius_mm: float
     cable_offset_rad: float = 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class ServingInfo:
+    """The RobotInfo fields new in protocol 2: who serves the robot, its motion limits, the caps.
+
+    Attributes:
+        server_id: "<host>:<pid>:<start unix ns>", unique per server process.
+        server_host: Host name of the server process.
+        server_pid: Its process id.
+        server_start_unix_ns: Its start, wall clock, ns since 1970.
+        max_cable_speed_mm_s: Fastest cable displacement rate the robot follows, mm/s.
+        max_bending_speed_rad_s: Fastest bending rate, rad/s.
+        max_target_payload_bytes: Largest Target payload accepted, bytes.
+        max_string_chars: Largest robot_id and client_id, characters.
+        max_clients: Clients served at once per robot.
+        client_idle_s: A client that sent nothing this long is forgotten, s.
+        deadline_us: A target's time budget from its client send (plus the floor), us.
+        stale_after_ms: No target for this long: state STALE, ms.
+    """
+
+    server_id: str
+    server_host: str
+    server_pid: int
+    server_start_unix_ns: int
+    max_cable_speed_mm_s: float
+    max_bending_speed_rad_s: float
+    max_target_payload_bytes: int
+    max_string_chars: int
+    max_clients: int
+    client_idle_s: float
+    deadline_us: float
+    stale_after_ms: float
+
+
+@dataclass(frozen=True, slots=True)
+class StatusExtras:
+    """The ServerStatus fields new in protocol 2 (see pdqik.proto for each)."""
+
+    expired: int = 0
+    too_large: int = 0
+    busy: int = 0
+    queries_busy: int = 0
+    active_clients: int = 0
+    server_id: str = ""
+    out_of_order: int = 0

@@ -4,17 +4,17 @@ The version changes only on a breaking change of pdqik.proto (a field renumbered
 retyped or given a new meaning). Adding fields or appending Status values does
 not change it: receivers ignore unknown fields. The same number is the proto enum
 value ``PROTOCOL_VERSION_CURRENT``, so C++/Rust clients read it from the contract;
-tests/test_proto_generated.py checks the two agree.
+tests/proto/test_generated.py checks the two agree.
 """
 
 from __future__ import annotations
 
 #: The version this package speaks and writes into every message.
-PROTOCOL_VERSION: int = 1
+PROTOCOL_VERSION: int = 2
 
 #: Versions a receiver built from this package accepts.
 SUPPORTED_PROTOCOL_VERSIONS: frozenset[int] = frozenset({PROTOCOL_VERSION})
 
 #: The proto package name; also the prefix of every message's full name, which a
-#: sender may put into the Zenoh encoding schema (e.g. "pdqik.v1.Solution").
-PROTO_PACKAGE: str = "pdqik.v1"
+#: sender may put into the Zenoh encoding schema (e.g. "pdqik.v2.Solution").
+PROTO_PACKAGE: str = "pdqik.v2"

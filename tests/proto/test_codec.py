@@ -17,8 +17,10 @@ from pdqik.proto.codec import (
 )
 from pdqik.proto.errors import (
     DecodeError,
+    InvalidClientIdError,
     InvalidTargetError,
     ProtocolError,
+    TooLargeError,
     UnknownRobotError,
     UnsupportedVersionError,
 )
@@ -31,7 +33,7 @@ POSE_FIELDS = ("x_mm", "y_mm", "z_mm", "qw", "qx", "qy", "qz")
 def _raw_target(**overrides) -> bytes:
     """A Target built field by field, bypassing encode_target's own checks."""
     fields = dict(
-        protocol_version=1,
+        protocol_version=2,
         robot_id="arm1",
         sequence=41,
         client_send_time_ns=9,
@@ -39,6 +41,7 @@ def _raw_target(**overrides) -> bytes:
         y_mm=-20.0,
         z_mm=150.0,
         qw=1.0,
+        client_id="c1",
     )
     fields.update(overrides)
     return pb.Target(**fields).SerializeToString()
@@ -58,10 +61,10 @@ def test_random_targets_round_trip():
         robot_id = "".join(rng.choices("abcXYZ019_-", k=rng.randint(1, 64)))
         sequence = rng.randrange(2**64)
         sent_ns = rng.randrange(-(2**63), 2**63)
-        decoded = decode_target(encode_target(robot_id, sequence, pose, sent_ns))
+        decoded = decode_target(encode_target(robot_id, sequence, pose, sent_ns, client_id="c1"))
         assert (decoded.robot_id, decoded.sequence) == (robot_id, sequence)
         assert decoded.client_send_time_ns == sent_ns
-        assert decoded.protocol_version == 1
+        assert decoded.protocol_version == 2
         assert decoded.pose.position_mm == pose.position_mm  # doubles travel exactly
         assert decoded.pose.orientation_wxyz == pytest.approx(pose.orientation_wxyz, abs=1e-15)
 
@@ -114,7 +117,7 @@ def test_finite_positions_whose_sum_overflows_are_accepted():
 
 
 def test_garbage_bytes_raise_decode_error_without_sequence():
-    expected = r"16-byte payload is not a valid pdqik\.v1\.Target"
+    expected = r"16-byte payload is not a valid pdqik\.v2\.Target"
     with pytest.raises(DecodeError, match=expected) as info:
         decode_target(b"\xff" * 16)
     assert info.value.sequence is None
@@ -122,23 +125,62 @@ def test_garbage_bytes_raise_decode_error_without_sequence():
 
 
 def test_truncated_bytes_raise_decode_error_with_the_recovered_sequence():
-    data = encode_target("arm1", 1234, Pose((1.0, 2.0, 3.0), (0.0, 0.0, 0.0, 1.0)), 5)
+    data = encode_target("arm1", 1234, Pose((1.0, 2.0, 3.0), (0.0, 0.0, 0.0, 1.0)), 5, client_id="c1")
     with pytest.raises(DecodeError, match=r"check for truncation") as info:
         decode_target(data[:-3])
     assert info.value.sequence == 1234
 
 
 def test_an_empty_payload_raises_decode_error():
-    with pytest.raises(DecodeError, match=r"empty payload where a pdqik\.v1\.Target was expected"):
+    with pytest.raises(DecodeError, match=r"empty payload where a pdqik\.v2\.Target was expected"):
         decode_target(b"")
 
 
 def test_another_protocol_version_is_rejected_naming_both_versions():
-    expected = r"protocol_version 2, .*speaks version 1"
+    expected = r"protocol_version 3, .*speaks version 2"
     with pytest.raises(UnsupportedVersionError, match=expected) as info:
-        decode_target(_raw_target(protocol_version=2))
+        decode_target(_raw_target(protocol_version=3))
     assert info.value.sequence == 41
     assert info.value.status is WireStatus.UNSUPPORTED_VERSION
+
+
+def test_a_v1_target_is_told_to_upgrade_to_protocol_2():
+    v1 = _raw_target(protocol_version=1, client_id="")  # a v1 client sends no client_id
+    with pytest.raises(
+        UnsupportedVersionError, match=r"protocol_version 1.*upgrade the client to protocol 2"
+    ):
+        decode_target(v1)
+
+
+def test_a_target_without_client_id_is_refused_naming_the_rule():
+    with pytest.raises(InvalidClientIdError, match=r"client_id is empty \(not set\); protocol 2 requires"):
+        decode_target(_raw_target(client_id=""))
+
+
+def test_a_client_id_with_other_characters_is_refused_and_not_echoed():
+    with pytest.raises(InvalidClientIdError, match=r"other characters") as info:
+        decode_target(_raw_target(client_id="a/b"))
+    assert info.value.client_id == ""
+
+
+def test_an_over_long_payload_is_refused_before_decoding():
+    with pytest.raises(TooLargeError, match=r"2000-byte Target payload is over the 1024-byte cap"):
+        decode_target(b"\x08" * 2000)
+
+
+def test_an_over_long_robot_id_is_too_large_and_echoed_cut_with_its_length():
+    with pytest.raises(TooLargeError, match=r"robot_id 'x{64}'… \(900 chars\) is over the 64-character cap"):
+        decode_target(_raw_target(robot_id="x" * 900), expected_robot_id="arm1")
+
+
+def test_every_error_carries_the_valid_client_id_so_its_client_recognises_it():
+    with pytest.raises(InvalidTargetError) as info:
+        decode_target(_raw_target(qw=math.nan, client_id="me"))
+    assert info.value.client_id == "me"
+    truncated = _raw_target(client_id="me", robot_id="arm1")[:-3]
+    with pytest.raises(DecodeError) as info2:
+        decode_target(truncated)
+    assert info2.value.client_id in ("me", "")  # best effort from the scan
 
 
 def test_an_unset_protocol_version_is_explained():
@@ -167,17 +209,17 @@ def test_unknown_fields_from_a_newer_client_are_ignored():
 @pytest.mark.parametrize("sequence", [-1, 2**64])
 def test_encode_rejects_a_sequence_outside_uint64(sequence):
     with pytest.raises(InvalidTargetError, match=rf"sequence {sequence} is outside 0\.\.2\*\*64-1"):
-        encode_target("arm1", sequence, Pose((0.0, 0.0, 0.0)), 0)
+        encode_target("arm1", sequence, Pose((0.0, 0.0, 0.0)), 0, client_id="c1")
 
 
 def test_encode_rejects_a_non_finite_pose_before_sending():
     with pytest.raises(InvalidTargetError, match=r"y_mm is nan"):
-        encode_target("arm1", 1, Pose((0.0, math.nan, 0.0)), 0)
+        encode_target("arm1", 1, Pose((0.0, math.nan, 0.0)), 0, client_id="c1")
 
 
 def test_encode_rejects_a_non_unit_quaternion_before_sending():
     with pytest.raises(InvalidTargetError, match=r"has norm 2"):
-        encode_target("arm1", 1, Pose((0.0, 0.0, 0.0), (2.0, 0.0, 0.0, 0.0)), 0)
+        encode_target("arm1", 1, Pose((0.0, 0.0, 0.0), (2.0, 0.0, 0.0, 0.0)), 0, client_id="c1")
 
 
 @pytest.mark.parametrize(
@@ -191,7 +233,7 @@ def test_every_rejection_becomes_an_error_reply_with_its_status(data):
     reply = decode_error_reply(error_reply_for("arm1", info.value))
     assert reply.status == info.value.status != WireStatus.OK
     assert reply.message == str(info.value)
-    assert reply.robot_id == "arm1" and reply.protocol_version == 1
+    assert reply.robot_id == "arm1" and reply.protocol_version == 2
     assert reply.HasField("sequence") == (info.value.sequence is not None)
     if reply.HasField("sequence"):
         assert reply.sequence == 41

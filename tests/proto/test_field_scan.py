@@ -15,7 +15,7 @@ SEQUENCE = 0xDEAD_BEEF_1234
 
 def _target_bytes(**overrides) -> bytes:
     fields = dict(
-        protocol_version=1,
+        protocol_version=2,
         robot_id="arm1",
         sequence=SEQUENCE,
         client_send_time_ns=-5,

@@ -77,7 +77,7 @@ def test_generated_module_imports_only_protobuf_so_it_works_under_any_package_pa
     assert pdqik_pb2.__name__ == "pdqik.proto.pdqik_pb2"
 
 
-def test_descriptor_is_registered_as_pdqik_proto_in_package_pdqik_v1():
+def test_descriptor_is_registered_as_pdqik_proto_in_package_pdqik_v2():
     assert pdqik_pb2.DESCRIPTOR.name == "pdqik.proto"
     assert pdqik_pb2.DESCRIPTOR.package == version.PROTO_PACKAGE
 

@@ -29,7 +29,7 @@ ACHIEVED = Pose((1.0, 2.0, 3.0), (0.0, 1.0, 0.0, 0.0))
 
 
 def _target():
-    return decode_target(encode_target("arm1", 77, Pose((1.0, 2.0, 3.1)), -123))
+    return decode_target(encode_target("arm1", 77, Pose((1.0, 2.0, 3.1)), -123, client_id="c1"))
 
 
 def _solution(**overrides) -> bytes:
@@ -65,7 +65,8 @@ def test_solution_echoes_the_target_and_carries_every_field():
     assert (sol.position_error_mm, sol.orientation_error_rad) == (0.1, 0.02)
     assert (sol.iterations, sol.solve_time_us, sol.deadline_us) == (7, 180.5, 800.0)
     assert list(sol.superseded_sequences) == [75, 76]
-    assert sol.message == "theta clamped" and sol.protocol_version == 1
+    assert sol.message == "theta clamped" and sol.protocol_version == 2
+    assert sol.client_id == "c1"
 
 
 def test_solution_send_time_defaults_to_the_monotonic_clock_at_encoding():
@@ -150,5 +151,5 @@ def test_server_messages_of_another_version_are_rejected(decode, cls):
     "decode", [decode_solution, decode_server_status, decode_robot_info, decode_error_reply]
 )
 def test_undecodable_server_messages_raise_decode_error(decode):
-    with pytest.raises(DecodeError, match=r"is not a valid pdqik\.v1\."):
+    with pytest.raises(DecodeError, match=r"is not a valid pdqik\.v2\."):
         decode(b"\x0a\xff\xff\xff")

@@ -61,3 +61,50 @@ class Answer(NamedTuple):
     def result(self) -> IkResult:
         """The solve's IkResult, read from the solver's output buffer (call before its next solve)."""
         return self.solver.result_of(self.code)
+
+
+class AnswerFacts:
+    """What the last solve established, kept in one reused object so that the hot path builds an
+    Answer only when someone needs it (the viewer's hook, a miss, a query)."""
+
+    __slots__ = ("cause", "code", "send_ns", "solve_ns", "solve_status", "solver", "status")
+
+    def __init__(self, solver: IkSolver) -> None:
+        self.status = self.solve_status = WireStatus.UNSPECIFIED
+        self.cause = MissCause.NONE
+        self.code = self.solve_ns = self.send_ns = 0
+        self.solver = solver
+
+    def answer(self, target: DecodedTarget, payload: bytes, receive_to_publish_ns: int) -> Answer:
+        """The Answer of the last solve of ``target``."""
+        return Answer(
+            target,
+            payload,
+            self.status,
+            self.solve_status,
+            self.cause,
+            self.code,
+            self.solver,
+            self.solve_ns,
+            self.send_ns,
+            receive_to_publish_ns,
+        )
+
+
+def miss_cause(gc_ran: bool, wait_ns: int, solve_ns: int, cpu_ns: int, deadline_ns: int) -> MissCause:
+    """Why a late answer was late (see the module docstring).
+
+    Args:
+        gc_ran: The collector ran between receipt and send.
+        wait_ns: The target's origin to the start of the solve, ns.
+        solve_ns: The solve's wall time, ns.
+        cpu_ns: The solve's CPU time, ns.
+        deadline_ns: The budget, ns.
+    """
+    if gc_ran:
+        return MissCause.GC
+    if wait_ns > deadline_ns:  # late before its solve: queued or not running
+        return MissCause.SCHEDULING
+    if wait_ns + solve_ns <= deadline_ns:  # on time after its solve: held up afterwards
+        return MissCause.SCHEDULING
+    return MissCause.SOLVER if 2 * cpu_ns >= solve_ns else MissCause.SCHEDULING

@@ -4,8 +4,9 @@
                [--rate 1000] [--deadline-us 1000] [--listen tcp/127.0.0.1:7447]
                [--rerun off|spawn|connect [URL]|serve|save FILE.rrd]
 
-Start-up order matters for clients: open the session, declare every robot's
-subscriber, publishers and queryables, warm each solver up through the whole answer
+Start-up order matters for clients: open the session, refuse to start when another server
+already serves one of the robots (single_server.py), declare every robot's subscriber,
+publishers and queryables, warm each solver up through the whole answer
 path, start the live viewer's logger process (when --rerun is not off), apply the
 optional CPU affinity / SCHED_FIFO, freeze the garbage collector, and only then declare
 the liveliness tokens ``<prefix>/<robot>/alive``. SIGINT and SIGTERM stop the loop
@@ -30,7 +31,7 @@ from pathlib import Path
 
 from pdqik.common.cli import add_version_argument
 from pdqik.proto.errors import ProtocolError
-from pdqik.proto.keys import DEFAULT_PREFIX
+from pdqik.proto.keys import DEFAULT_PREFIX, RobotKeys
 from pdqik.proto.transport import (
     TransportOptions,
     add_zenoh_arguments,
@@ -46,6 +47,7 @@ from pdqik.server.runtime.loop import ServerLoop
 from pdqik.server.runtime.options import ServerOptions
 from pdqik.server.runtime.realtime import apply_realtime
 from pdqik.server.runtime.service import RobotService
+from pdqik.server.runtime.single_server import ServerIdentity, check_not_served
 from pdqik.server.runtime.unknown_robots import UnknownRobotWatcher
 from pdqik.server.runtime.viewer_relay import attach_viewer
 from pdqik.server.viewer.options import ViewerOptions, add_rerun_arguments, viewer_options_from_args
@@ -195,9 +197,43 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="PATH",
         help="write whole-run statistics here at exit",
     )
+    _add_client_arguments(p, d)
     add_zenoh_arguments(p)
     add_rerun_arguments(p)
     return p
+
+
+def _add_client_arguments(p: argparse.ArgumentParser, d: ServerOptions) -> None:
+    """The caps on clients and queries (protocol 2)."""
+    g = p.add_argument_group("clients and queries")
+    g.add_argument(
+        "--max-clients",
+        type=int,
+        default=d.max_clients,
+        metavar="N",
+        help="clients served at once per robot; one more is answered BUSY (default %(default)d)",
+    )
+    g.add_argument(
+        "--client-idle-s",
+        type=float,
+        default=d.client_idle_s,
+        metavar="S",
+        help="a client silent this long is forgotten, its slot freed (default %(default)g)",
+    )
+    g.add_argument(
+        "--queries-per-tick",
+        type=int,
+        default=d.queries_per_tick,
+        metavar="N",
+        help="info and solve queries answered per tick and robot (default %(default)d)",
+    )
+    g.add_argument(
+        "--query-budget-us",
+        type=float,
+        default=d.query_budget_us,
+        metavar="US",
+        help="time per tick and robot for queries; the rest are answered BUSY (default %(default)g)",
+    )
 
 
 def _idle_latency(text: str) -> int | None:
@@ -222,6 +258,10 @@ def _options(args: argparse.Namespace) -> ServerOptions:
         channel_capacity=args.channel_capacity,
         warmup_solves=args.warmup_solves,
         prefix=args.prefix,
+        max_clients=args.max_clients,
+        client_idle_s=args.client_idle_s,
+        queries_per_tick=args.queries_per_tick,
+        query_budget_us=args.query_budget_us,
     )
 
 
@@ -285,9 +325,14 @@ def _serve(
     gc_monitor = GcMonitor().install()
     try:
         with open_from_options(transport) as session:
+            for robot in robots:  # before anything of ours is declared: one server per robot
+                check_not_served(session, RobotKeys.for_robot(robot.robot_id, options.prefix))
             start_ns = time.monotonic_ns()
+            identity = ServerIdentity.of_this_process()
             services = [
-                RobotService(session, robot, options, gc_monitor, index=i, start_ns=start_ns)
+                RobotService(
+                    session, robot, options, gc_monitor, index=i, start_ns=start_ns, identity=identity
+                )
                 for i, robot in enumerate(robots)
             ]
             unknown = UnknownRobotWatcher(session, options.prefix, tuple(r.robot_id for r in robots))

@@ -28,6 +28,7 @@ from pdqik.proto.version import PROTOCOL_VERSION
 from pdqik.server.core.codegen import CFLAGS, BuildInfo, c_compiler, compile_cached
 from pdqik.server.core.layout import c_defines
 from pdqik.server.core.robot import RobotModel
+from pdqik.server.runtime.errors import WireCodecError
 
 if TYPE_CHECKING:
     from _ctypes import CFuncPtr
@@ -35,10 +36,11 @@ if TYPE_CHECKING:
 #: No fused multiply-add: the decoder must normalise a quaternion to the same bits as Python.
 WIRE_CFLAGS = (*CFLAGS, "-ffp-contract=off")
 _SOURCE = "pdq_wire.c"
-_HEADER = struct.Struct("<Qqqqqqdd")  # pdqw_header
-#: (receive_ns, send_ns, status, solve_status, solve_time_us, deadline_us) of one Solution.
-SolutionHeader = tuple[int, int, int, int, float, float]
-_TARGET = struct.Struct("<Qq7d")  # pdqw_target
+_HEADER = struct.Struct("<Qqqqqqddd")  # pdqw_header
+#: (receive_ns, send_ns, status, solve_status, solve_time_us, deadline_us, target_age_us) of one
+#: Solution.
+SolutionHeader = tuple[int, int, int, int, float, float, float]
+_TARGET = struct.Struct("<Qq7dqq")  # pdqw_target
 _I64, _F64, _U64 = ctypes.c_int64, ctypes.c_double, ctypes.c_uint64
 _P = ctypes.c_void_p
 
@@ -111,7 +113,10 @@ class WireCodec:
         )
         self._decode = _bind(lib, "pdqw_decode_target", [_P, ctypes.c_char_p, _I64, _P], ctypes.c_int)
         self._encode = _bind(
-            lib, "pdqw_encode_solution", [_P, _P, _P, _P, _I64, ctypes.c_char_p, _I64, _P, _I64], _I64
+            lib,
+            "pdqw_encode_solution",
+            [_P, _P, _P, _P, _I64, ctypes.c_char_p, _I64, ctypes.c_char_p, _I64, _P, _I64],
+            _I64,
         )
         self._capacity = _bind(lib, "pdqw_solution_capacity", [_P, _I64, _I64], _I64)
         self._robot_ptr = ctypes.addressof(self._robot)
@@ -133,8 +138,11 @@ class WireCodec:
         proto.codec.decode_target decides: it accepts it or names what is wrong)."""
         if self._decode(self._robot_ptr, data, len(data), self._target_ptr):
             return None
-        seq, stamp, x, y, z, w, qx, qy, qz = _TARGET.unpack_from(self._target)
-        return DecodedTarget(self._robot_id, seq, stamp, Pose((x, y, z), (w, qx, qy, qz)), PROTOCOL_VERSION)
+        seq, stamp, x, y, z, w, qx, qy, qz, id_at, id_len = _TARGET.unpack_from(self._target)
+        client_id = data[id_at : id_at + id_len].decode("ascii")
+        return DecodedTarget(
+            self._robot_id, seq, stamp, Pose((x, y, z), (w, qx, qy, qz)), PROTOCOL_VERSION, client_id
+        )
 
     def encode_solution(
         self,
@@ -143,20 +151,24 @@ class WireCodec:
         header: SolutionHeader,
         superseded: Sequence[int] = (),
         message: str = "",
+        client_id: bytes | None = None,
     ) -> bytes:
         """The serialized Solution answering ``target`` from a solver's output buffer.
 
         Args:
             output: IkSolver.raw_output() after its solve (configuration, tip, errors).
-            target: The target answered (sequence and client time are echoed).
-            header: (receive_ns, send_ns, status, solve_status, solve_time_us, deadline_us):
-                when the target was taken in and the send stamp (server monotonic ns), the
-                wire status for the client and the solver's own, solver wall time (us) and the
-                target's time budget (us). A plain tuple: the hot path builds one per answer.
-            superseded: Sequences of the older targets skipped for this one.
+            target: The target answered (sequence, client time and client id are echoed).
+            header: (receive_ns, send_ns, status, solve_status, solve_time_us, deadline_us,
+                target_age_us): when the target was taken in and the send stamp (server
+                monotonic ns), the wire status for the client and the solver's own, solver wall
+                time (us), the target's time budget (us) and its estimated age when taken up
+                (us). A plain tuple: the hot path builds one per answer.
+            superseded: Sequences of the older targets of the same client skipped for this one.
             message: Detail when status is not OK.
+            client_id: target.client_id as ASCII bytes, when the caller has them at hand
+                (None: encoded here).
         """
-        receive_ns, send_ns, status, solve_status, solve_time_us, deadline_us = header
+        receive_ns, send_ns, status, solve_status, solve_time_us, deadline_us, age_us = header
         _HEADER.pack_into(
             self._header,
             0,
@@ -168,7 +180,9 @@ class WireCodec:
             solve_status,
             solve_time_us,
             deadline_us,
+            age_us,
         )
+        ident = target.client_id.encode("ascii") if client_id is None else client_id
         n_sup = len(superseded)
         if n_sup:
             if n_sup > len(self._superseded):
@@ -176,7 +190,19 @@ class WireCodec:
             # mypy's ctypes plugin types a slice assignment as taking a list; ctypes takes any sequence
             self._superseded[:n_sup] = superseded  # type: ignore[call-overload]  # plugin too strict
         text = message.encode("utf-8") if message else b""
-        size = self._encode(
+        size = self._write(output, n_sup, text, ident)
+        if size < 0:  # a long superseded list or message: grow once and write again
+            self._grow(self._capacity(self._robot_ptr, n_sup, len(text)))
+            size = self._write(output, n_sup, text, ident)
+        if size < 0:
+            raise WireCodecError(
+                f"client id {target.client_id[:80]!r} is not 1..64 ASCII characters; it cannot be "
+                f"echoed (the decoders accept no such Target)"
+            )
+        return ctypes.string_at(self._buf_ptr, size)
+
+    def _write(self, output: ctypes.Array, n_sup: int, text: bytes, ident: bytes) -> int:
+        return self._encode(
             self._robot_ptr,
             self._header_ptr,
             output,
@@ -184,20 +210,8 @@ class WireCodec:
             n_sup,
             text,
             len(text),
+            ident,
+            len(ident),
             self._buf_ptr,
             self._buf_size,
         )
-        if size < 0:  # a long superseded list or message: grow once and write again
-            self._grow(self._capacity(self._robot_ptr, n_sup, len(text)))
-            size = self._encode(
-                self._robot_ptr,
-                self._header_ptr,
-                output,
-                self._superseded,
-                n_sup,
-                text,
-                len(text),
-                self._buf_ptr,
-                self._buf_size,
-            )
-        return ctypes.string_at(self._buf_ptr, size)

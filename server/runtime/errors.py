@@ -15,3 +15,11 @@ class ServerOptionsError(ServerError):
 
 class ServerStartError(ServerError):
     """The server cannot start: robot ids clash, or the transport cannot be opened."""
+
+
+class WireCodecError(ServerError):
+    """The compiled wire codec was asked to write what it cannot (a client id over 64 bytes)."""
+
+
+class RobotAlreadyServedError(ServerStartError):
+    """Another server already holds the robot's liveliness token: one server per robot."""

@@ -6,7 +6,14 @@ import math
 from dataclasses import dataclass
 
 from pdqik.proto.keys import DEFAULT_PREFIX, validate_prefix
+from pdqik.server.runtime.clients import DEFAULT_CLIENT_IDLE_S, DEFAULT_MAX_CLIENTS
 from pdqik.server.runtime.errors import ServerOptionsError
+from pdqik.server.runtime.queries import (
+    DEFAULT_BUSY_PER_TICK,
+    DEFAULT_QUERIES_PER_TICK,
+    DEFAULT_QUERY_BUDGET_US,
+    QUEUE_DEPTH,
+)
 
 _NS_PER_US = 1000
 
@@ -57,6 +64,13 @@ class ServerOptions:
             this size is counted, not dropped).
         warmup_solves: Solves run per robot before its liveliness token appears.
         prefix: Key prefix of every robot's keys.
+        max_clients: Clients served at once per robot; a target from one more is answered BUSY.
+        client_idle_s: A client that sent nothing this long is forgotten (its slot freed), s.
+        queries_per_tick: Info and solve queries answered per tick and robot.
+        query_budget_us: Time per tick and robot for answering queries (the first always
+            runs), us.
+        busy_queries_per_tick: Queries answered BUSY per tick and robot beyond those.
+        query_queue: Queries waiting for their tick at most per robot; one more is BUSY.
     """
 
     rate_hz: float = 1000.0
@@ -72,6 +86,12 @@ class ServerOptions:
     channel_capacity: int = 16384
     warmup_solves: int = 200
     prefix: str = DEFAULT_PREFIX
+    max_clients: int = DEFAULT_MAX_CLIENTS
+    client_idle_s: float = DEFAULT_CLIENT_IDLE_S
+    queries_per_tick: int = DEFAULT_QUERIES_PER_TICK
+    query_budget_us: float = DEFAULT_QUERY_BUDGET_US
+    busy_queries_per_tick: int = DEFAULT_BUSY_PER_TICK
+    query_queue: int = QUEUE_DEPTH
 
     def __post_init__(self) -> None:
         _check("rate_hz", self.rate_hz, 0.0, 20_000.0, "pass e.g. --rate 1000", low_open=True)
@@ -101,6 +121,12 @@ class ServerOptions:
         _check("drain_budget_us", self.drain_budget_us, 1.0, 1e6, "pass e.g. 200")
         _check("channel_capacity", self.channel_capacity, 1, 1 << 24, "pass e.g. 16384", integer=True)
         _check("warmup_solves", self.warmup_solves, 0, 1_000_000, "pass e.g. 200", integer=True)
+        _check("max_clients", self.max_clients, 1, 1024, "pass e.g. --max-clients 8", integer=True)
+        _check("client_idle_s", self.client_idle_s, 0.0, 86400.0, "pass e.g. 10", low_open=True)
+        _check("queries_per_tick", self.queries_per_tick, 1, 1000, "pass e.g. 4", integer=True)
+        _check("query_budget_us", self.query_budget_us, 0.0, 1e6, "pass e.g. 200")
+        _check("query_queue", self.query_queue, 1, 100_000, "pass e.g. 64", integer=True)
+        _check("busy_queries_per_tick", self.busy_queries_per_tick, 0, 10_000, "pass e.g. 32", integer=True)
         try:
             validate_prefix(self.prefix)
         except ValueError as exc:

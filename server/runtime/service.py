@@ -1,10 +1,11 @@
 """One robot's service on a Zenoh session: its keys, its solver, its counters and its deadlines.
 
-Every receive handle is a Zenoh FIFO channel polled with ``try_recv`` from the loop's
-one thread: no Python callback threads compete with the loop for the GIL, and the
-solver (not thread-safe) is only ever called from that thread. Targets are taken in
-as soon as the loop polls (see loop.py); queries and the status report are served at
-ticks.
+Every receive handle is a Zenoh channel polled with ``try_recv`` from the loop's one
+thread: no Python callback threads compete with the loop for the GIL, and the solver (not
+thread-safe) is only ever called from that thread. Targets are taken in as soon as the loop
+polls (see loop.py), a payload over the cap without being read; queries (queries.py) and the
+status report are served at ticks. Every put carries its message's encoding (the publishers
+are declared with it).
 """
 
 from __future__ import annotations
@@ -16,37 +17,59 @@ import time
 import zenoh
 
 from pdqik.common.statistics import EMPTY, Percentiles
-from pdqik.proto.codec import (
-    decode_target,
-    encode_robot_info,
-    encode_server_status,
-    error_reply_for,
-)
-from pdqik.proto.errors import DecodeError, InvalidTargetError, ProtocolError
+from pdqik.proto import encoding
+from pdqik.proto.codec import DecodedTarget, encode_robot_info, encode_server_status
 from pdqik.proto.keys import RobotKeys
+from pdqik.proto.limits import MAX_STRING_CHARS, MAX_TARGET_PAYLOAD_BYTES
 from pdqik.proto.status import WireStatus
-from pdqik.proto.values import SectionInfoValues
+from pdqik.proto.values import SectionInfoValues, ServingInfo, StatusExtras
 from pdqik.server.core.robot import RobotModel
 from pdqik.server.core.solver import IkSolver, SolverOptions
+from pdqik.server.runtime.clients import ClientTable
 from pdqik.server.runtime.gc_monitor import GcMonitor
 from pdqik.server.runtime.options import ServerOptions
+from pdqik.server.runtime.queries import QueryServer
 from pdqik.server.runtime.responder import Responder
+from pdqik.server.runtime.single_server import ServerIdentity
 from pdqik.server.runtime.telemetry import LatencyWindow, LogLineInputs, format_log_line
 
 _log = logging.getLogger("pdqik.server")
 _mono = time.monotonic_ns
-_QUERY_CAPACITY = 256
 
 
-def robot_info_bytes(robot: RobotModel, prefix: str) -> bytes:
-    """The serialized RobotInfo of ``robot`` (the reply of its info queryable)."""
+def robot_info_bytes(
+    robot: RobotModel,
+    prefix: str,
+    options: ServerOptions | None = None,
+    identity: ServerIdentity | None = None,
+) -> bytes:
+    """The serialized RobotInfo of ``robot`` (the reply of its info queryable): its geometry,
+    who serves it, its motion limits and the caps (``options`` None: the defaults)."""
     sections = [
         SectionInfoValues(
             s.length_mm, s.max_bending_rad, s.tendons.count, s.tendons.radius_mm, s.tendons.offset_rad
         )
         for s in robot.sections
     ]
-    return encode_robot_info(robot_id=robot.robot_id, name=robot.name, sections=sections, key_prefix=prefix)
+    opts = options or ServerOptions()
+    who = identity or ServerIdentity.of_this_process()
+    serving = ServingInfo(
+        server_id=who.server_id,
+        server_host=who.host,
+        server_pid=who.pid,
+        server_start_unix_ns=who.start_unix_ns,
+        max_cable_speed_mm_s=robot.motion.max_cable_speed_mm_s,
+        max_bending_speed_rad_s=robot.motion.max_bending_speed_rad_s,
+        max_target_payload_bytes=MAX_TARGET_PAYLOAD_BYTES,
+        max_string_chars=MAX_STRING_CHARS,
+        max_clients=opts.max_clients,
+        client_idle_s=opts.client_idle_s,
+        deadline_us=opts.deadline_ns / 1000.0,
+        stale_after_ms=opts.stale_ms,
+    )
+    return encode_robot_info(
+        robot_id=robot.robot_id, name=robot.name, sections=sections, key_prefix=prefix, serving=serving
+    )
 
 
 SOLVE_SHARE_OF_DEADLINE = 0.5  # a streamed solve may spend at most this share of its budget
@@ -100,6 +123,7 @@ class RobotService:
         gc_monitor: The process's garbage-collector monitor.
         index: Position among the process's robots; staggers the status reports.
         start_ns: time.monotonic_ns() the server started.
+        identity: Who this server process is (RobotInfo, ServerStatus); None = this process now.
     """
 
     def __init__(
@@ -111,6 +135,7 @@ class RobotService:
         *,
         index: int = 0,
         start_ns: int | None = None,
+        identity: ServerIdentity | None = None,
     ) -> None:
         self.robot = robot
         self.options = options
@@ -121,15 +146,18 @@ class RobotService:
         self.eval_budget = evaluation_budget(probe, options.deadline_ns)
         self.solver = IkSolver(robot, SolverOptions(max_evaluations=self.eval_budget), build=probe.build_info)
         # One-shot solves start from the stream's configuration but must not move its warm start;
-        # they have no deadline, so no evaluation budget either.
-        self._query_solver = IkSolver(robot, build=probe.build_info)
-        self._info = robot_info_bytes(robot, options.prefix)
+        # they have the stream's evaluation budget (a query's cost per tick is bounded).
+        self._query_solver = IkSolver(
+            robot, SolverOptions(max_evaluations=self.eval_budget), build=probe.build_info
+        )
+        self.identity = identity or ServerIdentity.of_this_process()
         keys = self.keys
         # Not express: an express message takes a transmit-queue slot of its own, and a burst
         # then overflows the queue and drops solutions (their superseded lists with them).
-        self._pub_solution = session.declare_publisher(keys.solution)
-        self._pub_error = session.declare_publisher(keys.error)
-        self._pub_status = session.declare_publisher(keys.status)
+        declare = session.declare_publisher
+        self._pub_solution = declare(keys.solution, encoding=encoding.SOLUTION)
+        self._pub_error = declare(keys.error, encoding=encoding.ERROR_REPLY)
+        self._pub_status = declare(keys.status, encoding=encoding.SERVER_STATUS)
         self.responder = Responder(
             robot,
             self.solver,
@@ -138,14 +166,21 @@ class RobotService:
             publish_error=self._pub_error.put,
             gc_monitor=gc_monitor,
             window_s=options.window_s,
+            clients=ClientTable(options.max_clients, round(options.client_idle_s * 1e9)),
         )
         self._targets = session.declare_subscriber(
             keys.target, zenoh.handlers.FifoChannel(options.channel_capacity)
         )
         self._try_target = self._targets.try_recv
-        self._info_queries = session.declare_queryable(keys.info, zenoh.handlers.FifoChannel(_QUERY_CAPACITY))
-        self._solve_queries = session.declare_queryable(
-            keys.solve, zenoh.handlers.FifoChannel(_QUERY_CAPACITY)
+        self.queries = QueryServer(
+            session,
+            keys,
+            robot_info_bytes(robot, options.prefix, options, self.identity),
+            self._solve_query,
+            per_tick=options.queries_per_tick,
+            budget_ns=round(options.query_budget_us * 1000),
+            busy_per_tick=options.busy_queries_per_tick,
+            queue_depth=options.query_queue,
         )
         self._token: zenoh.LivelinessToken | None = None
         # Robot i reports i ticks after robot 0, so that no tick encodes every status at once.
@@ -190,7 +225,12 @@ class RobotService:
         end_ns = _mono() + self.options.drain_budget_ns
         while sample is not None:
             now = _mono()
-            take(sample.payload.to_bytes(), now)
+            payload = sample.payload
+            size = len(payload)  # constant time: a large payload is never copied
+            if size <= MAX_TARGET_PAYLOAD_BYTES:
+                take(payload.to_bytes(), now)
+            else:
+                self.responder.take_too_large(size)
             if now >= end_ns:
                 break
             sample = try_recv()
@@ -217,7 +257,7 @@ class RobotService:
         Allocates nothing unless there is something to report (a query, a state
         change, the status due).
         """
-        self.serve_queries()
+        self.responder.count_queries(*self.queries.serve())
         self.responder.rotate(now_ns)
         state = WireStatus.OK if self.is_fresh(now_ns) else WireStatus.STALE
         if state != self._last_state:
@@ -278,6 +318,15 @@ class RobotService:
             ticks_skipped=ticks_skipped,
             deadline_us=self.options.deadline_ns / 1000.0,
             stale_after_ms=self.options.stale_ms,
+            v2=StatusExtras(
+                expired=c.expired,
+                too_large=c.too_large,
+                busy=c.busy,
+                queries_busy=c.queries_busy,
+                active_clients=r.clients.active(now_ns),
+                server_id=self.identity.server_id,
+                out_of_order=c.out_of_order,
+            ),
         )
 
     def log_line(self, now_ns: int, tick: Percentiles) -> str:
@@ -296,53 +345,9 @@ class RobotService:
         )
 
     # -- queries -----------------------------------------------------------------------------
-    def serve_queries(self) -> int:
-        """Answers the queued info and solve queries; returns how many."""
-        served = 0
-        query = self._info_queries.try_recv()
-        while query is not None:
-            try:
-                query.reply(self.keys.info, self._info)
-            finally:
-                query.drop()
-            served += 1
-            query = self._info_queries.try_recv()
-        query = self._solve_queries.try_recv()
-        while query is not None:
-            try:
-                self._answer_solve(query)
-            finally:
-                query.drop()
-            served += 1
-            query = self._solve_queries.try_recv()
-        self.responder.count_queries(served)
-        return served
-
-    def _answer_solve(self, query: zenoh.Query) -> None:
-        receive_ns = _mono()
-        payload = query.payload
-        try:
-            if payload is None:
-                raise DecodeError(
-                    "solve query without a payload; send a serialized Target as the query payload"
-                )
-            target = decode_target(payload.to_bytes(), expected_robot_id=self.robot.robot_id)
-        except ProtocolError as err:
-            query.reply_err(error_reply_for(self.robot.robot_id, err))
-            return
+    def _solve_query(self, target: DecodedTarget, receive_ns: int) -> bytes | None:
+        """A solve query's Solution, from the stream's configuration (its warm start unmoved)."""
         solver = self._query_solver
         solver.reset(self.solver.configuration)
         answer = self.responder.solve(solver, target, receive_ns)
-        if answer is None:  # the solver refused the pose; the ErrorReply went to the error key
-            query.reply_err(
-                error_reply_for(
-                    self.robot.robot_id,
-                    InvalidTargetError(
-                        f"Target sequence {target.sequence} was refused by the solver; see the "
-                        f"ErrorReply on {self.keys.error}",
-                        sequence=target.sequence,
-                    ),
-                )
-            )
-            return
-        query.reply(self.keys.solve, answer.payload)
+        return None if answer is None else answer.payload

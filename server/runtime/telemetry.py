@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pdqik.common.statistics import BUCKETS, Percentiles, bucket_index, count_over, sparse, summarize
+from pdqik.proto.status import WireStatus
 from pdqik.server.runtime.errors import TelemetryError
 
 
@@ -129,16 +130,22 @@ class Counters:
     """Target accounting of one robot since start (mutable: the loop increments it).
 
     Attributes:
-        received: Targets taken from the transport (decodable or not).
-        answered: Solutions published for streamed targets.
-        superseded: Valid targets skipped for a newer one.
-        rejected: Targets answered with an ErrorReply.
-        missed: Answered targets whose solution was stamped after their deadline.
+        received: Targets taken from the transport (decodable or not). Once nothing is pending,
+            received = answered + superseded + rejected.
+        answered: Solutions published for streamed targets (expired ones included).
+        superseded: Valid targets skipped for a newer one of the same client.
+        rejected: Targets answered with an ErrorReply (too large, busy, out of order included).
+        missed: Answered targets whose solution was stamped after their deadline, or expired.
         missed_gc: Misses during which the garbage collector ran.
         missed_solver: Misses where the target was on time when its solve began.
         missed_scheduling: Misses where it was already late before its solve
             (queued behind other work, or the process was not scheduled).
         queries: One-shot solve and info queries answered.
+        expired: Targets answered EXPIRED: past their deadline when taken up, not solved.
+        too_large: Targets rejected TOO_LARGE (payload or string over its cap).
+        busy: Targets rejected BUSY (from one client more than max_clients).
+        out_of_order: Targets rejected SUPERSEDED (sequence not above its client's last).
+        queries_busy: Queries answered BUSY (over the per-tick cap or time budget).
         last_sequence: Sequence of the last answered target.
         last_target_ns: time.monotonic_ns() of the last valid target, 0 = none yet.
     """
@@ -152,8 +159,35 @@ class Counters:
     missed_solver: int = 0
     missed_scheduling: int = 0
     queries: int = 0
+    expired: int = 0
+    too_large: int = 0
+    busy: int = 0
+    out_of_order: int = 0
+    queries_busy: int = 0
     last_sequence: int = 0
     last_target_ns: int = 0
+
+    def count_miss(self, cause: int) -> None:
+        """Counts one answer that missed its deadline by ``cause`` (answer.MissCause; 0 = none)."""
+        if cause == 0:
+            return
+        self.missed += 1
+        if cause == 1:
+            self.missed_gc += 1
+        elif cause == 2:
+            self.missed_solver += 1
+        else:
+            self.missed_scheduling += 1
+
+    def count_rejection(self, status: int) -> None:
+        """Counts one target answered with an ErrorReply of ``status`` (a WireStatus)."""
+        self.rejected += 1
+        if status == WireStatus.TOO_LARGE:
+            self.too_large += 1
+        elif status == WireStatus.BUSY:
+            self.busy += 1
+        elif status == WireStatus.SUPERSEDED:
+            self.out_of_order += 1
 
 
 @dataclass(frozen=True, slots=True)
@@ -189,7 +223,7 @@ def format_log_line(v: LogLineInputs) -> str:
     c = v.counters
     return (
         f"pdq[{v.robot_id}] {v.uptime_s:.1f}s {v.state_name} rx={c.received} "
-        f"ans={c.answered} sup={c.superseded} rej={c.rejected} q={c.queries} "
+        f"ans={c.answered} sup={c.superseded} rej={c.rejected} exp={c.expired} q={c.queries} "
         f"miss={c.missed}({c.missed_gc}/{c.missed_solver}/{c.missed_scheduling}) "
         f"us p50/p99/p999/max: r2p={_pct(v.receive_to_publish)} "
         f"solve={_pct(v.solve_time)} tick={_pct(v.tick_lateness)}"

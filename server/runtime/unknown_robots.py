@@ -17,9 +17,11 @@ from __future__ import annotations
 
 import zenoh
 
-from pdqik.proto.codec import encode_error_reply, peek_sequence
+from pdqik.proto import encoding
+from pdqik.proto.codec import encode_error_reply, peek_client_id, peek_sequence
 from pdqik.proto.errors import InvalidRobotIdError
 from pdqik.proto.keys import RobotKeys, alive_wildcard, robot_id_from_key, target_wildcard
+from pdqik.proto.limits import SCAN_LIMIT_BYTES
 from pdqik.proto.status import WireStatus
 
 RING_CAPACITY = 256
@@ -92,7 +94,7 @@ class UnknownRobotWatcher:
             if replies >= MAX_REPLIES_PER_TICK:
                 self.unanswered += 1
                 continue
-            self._reply(robot_id, sample.payload.to_bytes())
+            self._reply(robot_id, sample.payload.to_bytes()[:SCAN_LIMIT_BYTES])
             replies += 1
         self.answered += replies
         return replies
@@ -103,8 +105,11 @@ class UnknownRobotWatcher:
             f"{self._served_text}); publish on {self._prefix}/<robot id>/target with a "
             f"served id, or start a server for {robot_id!r}"
         )
-        reply = encode_error_reply(robot_id, WireStatus.UNKNOWN_ROBOT, message, peek_sequence(data))
-        self._session.put(RobotKeys.for_robot(robot_id, self._prefix).error, reply)
+        reply = encode_error_reply(
+            robot_id, WireStatus.UNKNOWN_ROBOT, message, peek_sequence(data), peek_client_id(data)
+        )
+        key = RobotKeys.for_robot(robot_id, self._prefix).error
+        self._session.put(key, reply, encoding=encoding.ERROR_REPLY)
 
     def stats(self) -> dict:
         """Counters for --stats-json."""

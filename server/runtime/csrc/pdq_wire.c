@@ -1,11 +1,12 @@
-/* The fast path of the two hot wire messages: Target in, Solution out (proto/pdqik.proto).
+/* The fast path of the two hot wire messages: Target in, Solution out (proto/pdqik.proto, protocol 2).
  *
  * Python protobuf costs 20-35 us per answered target on this machine (parse, validate, fill a
  * message, cables, serialize); these two functions do the same work in about a microsecond.
  *
  * pdqw_decode_target only ACCEPTS: it reads a Target and returns 0 when every field it met is a
  * Target field of the expected wire type, the protocol version is current, the robot id is the
- * server's, the pose is finite and the quaternion norm is within tolerance (the quaternion is then
+ * server's, every client_id is 1..64 of [A-Za-z0-9_-] (the last one counts, as in protobuf), the
+ * pose is finite and the quaternion norm is within tolerance (the quaternion is then
  * normalised exactly as proto/codec.py does it). Anything else returns non-zero and the caller hands
  * the bytes to the Python decoder, which is the authority: it accepts what protobuf accepts and names
  * what is wrong. So this file never has to reproduce an error message.
@@ -46,7 +47,11 @@ typedef struct {
   uint64_t sequence;
   int64_t client_send_time_ns;
   double pose[7]; /* x_mm, y_mm, z_mm, qw, qx, qy, qz (unit norm) */
+  int64_t client_id_offset; /* where the client_id's bytes start in the payload */
+  int64_t client_id_len;    /* 1..64 */
 } pdqw_target;
+
+enum { MAX_CLIENT_ID = 64 };
 
 /* The Solution fields that do not come from the solver's output buffer. */
 typedef struct {
@@ -58,6 +63,7 @@ typedef struct {
   int64_t solve_status;
   double solve_time_us;
   double deadline_us;
+  double target_age_us;
 } pdqw_header;
 
 /* ---- reading ---------------------------------------------------------------------------------- */
@@ -90,6 +96,17 @@ static int skip_field(const uint8_t** p, const uint8_t* end, int wire_type) {
   }
 }
 
+/* 1..64 characters of [A-Za-z0-9_-]: a valid client id (proto/limits.py). */
+static int client_id_ok(const uint8_t* p, uint64_t n) {
+  if (n == 0 || n > MAX_CLIENT_ID) return 0;
+  for (uint64_t i = 0; i < n; i++) {
+    uint8_t c = p[i];
+    int ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' || c == '-';
+    if (!ok) return 0;
+  }
+  return 1;
+}
+
 static double read_double(const uint8_t* p) {
   double d;
   memcpy(&d, p, 8); /* little-endian hosts only, as the solver's buffers */
@@ -102,6 +119,7 @@ int pdqw_decode_target(const pdqw_robot* robot, const uint8_t* data, int64_t n, 
   uint32_t version = 0;
   int robot_ok = (robot->robot_id_len == 0);
   uint64_t seq = 0, stamp = 0;
+  int64_t id_offset = 0, id_len = 0;
   double v[7] = {0, 0, 0, 0, 0, 0, 0};
   while (p < end) {
     uint64_t key;
@@ -130,13 +148,21 @@ int pdqw_decode_target(const pdqw_robot* robot, const uint8_t* data, int64_t n, 
       if (end - p < 8) return 1;
       v[field - 5] = read_double(p);
       p += 8;
-    } else if (field <= 11) {
+    } else if (field == 12 && wt == 2) {
+      uint64_t len;
+      if (read_varint(&p, end, &len) || len > (uint64_t)(end - p)) return 1;
+      if (!client_id_ok(p, len)) return 5; /* missing, too long or other characters */
+      id_offset = (int64_t)(p - data);
+      id_len = (int64_t)len;
+      p += len;
+    } else if (field <= 12) {
       return 1; /* a Target field with another wire type: the Python decoder decides */
     } else if (skip_field(&p, end, wt)) {
       return 1;
     }
   }
   if (version != robot->protocol_version || !robot_ok) return 2;
+  if (id_len == 0) return 5; /* protocol 2 requires a client id */
   for (int i = 0; i < 7; i++)
     if (!isfinite(v[i])) return 3;
   /* The same operations, in the same order, as proto/codec.py: the same bits come out. */
@@ -152,6 +178,8 @@ int pdqw_decode_target(const pdqw_robot* robot, const uint8_t* data, int64_t n, 
   t->sequence = seq;
   t->client_send_time_ns = (int64_t)stamp;
   memcpy(t->pose, v, sizeof v);
+  t->client_id_offset = id_offset;
+  t->client_id_len = id_len;
   return 0;
 }
 
@@ -199,8 +227,8 @@ static uint8_t* put_bytes(uint8_t* p, int field, const char* s, int64_t n) {
 int64_t pdqw_solution_capacity(const pdqw_robot* robot, int64_t n_superseded, int64_t message_len) {
   int64_t cables = 0;
   for (int64_t i = 0; i < robot->n_sections; i++) cables += robot->cable_count[i];
-  return 256 + robot->robot_id_len + 40 * robot->n_sections + 8 * cables + 11 * n_superseded +
-         message_len;
+  return 256 + robot->robot_id_len + MAX_CLIENT_ID + 40 * robot->n_sections + 8 * cables +
+         11 * n_superseded + message_len;
 }
 
 static uint8_t* put_sections(const pdqw_robot* robot, const double* x, uint8_t* p) {
@@ -232,11 +260,14 @@ static uint8_t* put_sections(const pdqw_robot* robot, const double* x, uint8_t* 
 }
 
 /* Writes the Solution into buf (capacity cap bytes); returns its length, or -1 when cap is below
- * pdqw_solution_capacity. out is the solver's output buffer, nx = 2 n_sections. */
+ * pdqw_solution_capacity or the client id is over MAX_CLIENT_ID bytes. out is the solver's output
+ * buffer, nx = 2 n_sections. */
 int64_t pdqw_encode_solution(const pdqw_robot* robot, const pdqw_header* h, const double* out,
                              const uint64_t* superseded, int64_t n_superseded, const char* message,
-                             int64_t message_len, uint8_t* buf, int64_t cap) {
+                             int64_t message_len, const char* client_id, int64_t client_id_len,
+                             uint8_t* buf, int64_t cap) {
   if (cap < pdqw_solution_capacity(robot, n_superseded, message_len)) return -1;
+  if (client_id_len < 0 || client_id_len > MAX_CLIENT_ID) return -1;
   const double* e = out + 2 * robot->n_sections; /* what follows the configuration */
   uint8_t* p = buf;
   p = put_uint(p, 1, robot->protocol_version);
@@ -263,5 +294,7 @@ int64_t pdqw_encode_solution(const pdqw_robot* robot, const pdqw_header* h, cons
     for (int64_t i = 0; i < n_superseded; i++) p = put_varint(p, superseded[i]);
   }
   if (message_len > 0) p = put_bytes(p, 23, message, message_len);
+  if (client_id_len > 0) p = put_bytes(p, 24, client_id, client_id_len);
+  p = put_double(p, 25, h->target_age_us);
   return p - buf;
 }

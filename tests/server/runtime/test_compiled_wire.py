@@ -30,9 +30,17 @@ def codec(paper_robot):
 @pytest.fixture(scope="module")
 def solved(paper_robot):
     solver = IkSolver(paper_robot)
-    target = decode_target(encode_target("paper3", 42, Pose((19.8, 0.0, 148.5)), 777))
+    target = decode_target(encode_target("paper3", 42, Pose((19.8, 0.0, 148.5)), 777, client_id="c1"))
     result = solver.solve(target.pose)
     return target, result, solver.raw_output()
+
+
+_ID_CHARS = "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-"
+
+
+def _client_id(rng: random.Random) -> str:
+    """A random valid client id, 1..64 characters."""
+    return "".join(rng.choice(_ID_CHARS) for _ in range(rng.randint(1, 64)))
 
 
 def _encode(codec, target, output, **kw):
@@ -43,12 +51,20 @@ def _encode(codec, target, output, **kw):
         solve_status=WireStatus.OK,
         solve_time_us=4.5,
         deadline_us=1000.0,
+        target_age_us=12.5,
     )
     args.update(kw)
     superseded, message = args.pop("superseded", ()), args.pop("message", "")
-    header = tuple(
-        args[k] for k in ("receive_ns", "send_ns", "status", "solve_status", "solve_time_us", "deadline_us")
+    names = (
+        "receive_ns",
+        "send_ns",
+        "status",
+        "solve_status",
+        "solve_time_us",
+        "deadline_us",
+        "target_age_us",
     )
+    header = tuple(args[k] for k in names)
     return decode_solution(codec.encode_solution(output, target, header, superseded, message))
 
 
@@ -69,6 +85,7 @@ def test_solution_carries_the_echoes_times_configuration_cables_and_errors(paper
     assert sol.orientation_error_rad == result.orientation_error_rad
     assert sol.iterations == result.iterations
     assert (sol.solve_time_us, sol.deadline_us) == (4.5, 1000.0)
+    assert (sol.client_id, sol.target_age_us) == ("c1", 12.5)
 
 
 def test_solution_equals_the_protobuf_reference_encoder(paper_robot, codec, solved):
@@ -93,11 +110,12 @@ def test_solution_equals_the_protobuf_reference_encoder(paper_robot, codec, solv
         superseded_sequences=[2**64 - 1, 0, 300],
         message="late by 3 µs",
         server_send_time_ns=2**62,
+        target_age_us=321.5,
     )
     ours = codec.encode_solution(
         output,
         target,
-        (-3, 2**62, WireStatus.DEADLINE_MISSED, WireStatus.AT_BOUND, 7.25, 500.0),
+        (-3, 2**62, WireStatus.DEADLINE_MISSED, WireStatus.AT_BOUND, 7.25, 500.0, 321.5),
         [2**64 - 1, 0, 300],
         "late by 3 µs",
     )
@@ -124,7 +142,7 @@ def test_robots_without_cables_and_with_many_sections_encode(robots_dir):
     robot = load_robot(robots_dir / "uniform12.toml")
     solver = IkSolver(robot)
     target = decode_target(
-        encode_target(robot.robot_id, 1, Pose((10.0, 5.0, 0.9 * robot.total_length_mm)), 0)
+        encode_target(robot.robot_id, 1, Pose((10.0, 5.0, 0.9 * robot.total_length_mm)), 0, client_id="c1")
     )
     result = solver.solve(target.pose)
     sol = _encode(WireCodec(robot), target, solver.raw_output())
@@ -136,7 +154,9 @@ def _random_target(rng: random.Random, robot_id: str = "paper3") -> bytes:
     q = [rng.gauss(0.0, 1.0) for _ in range(4)]
     n = math.sqrt(sum(v * v for v in q)) * (1.0 + rng.uniform(-9e-4, 9e-4))
     pose = Pose(tuple(rng.uniform(-200.0, 200.0) for _ in range(3)), tuple(v / n for v in q))
-    return encode_target(robot_id, rng.getrandbits(64), pose, rng.randint(-(2**63), 2**63 - 1))
+    return encode_target(
+        robot_id, rng.getrandbits(64), pose, rng.randint(-(2**63), 2**63 - 1), client_id=_client_id(rng)
+    )
 
 
 def test_valid_targets_decode_to_the_same_values_as_the_python_decoder(codec):
@@ -191,7 +211,7 @@ def test_payloads_protobuf_rejects_are_never_accepted(codec, why, hex_bytes):
 
 
 def test_a_five_byte_tag_is_accepted_like_protobuf_does(codec):
-    data = bytes.fromhex("888080800001120670617065723341000000000000f03f")
+    data = bytes.fromhex("888080800002120670617065723341000000000000f03f62026331")
     assert codec.decode_target(data) == decode_target(data, expected_robot_id="paper3")
 
 
@@ -207,9 +227,10 @@ def test_a_five_byte_tag_is_accepted_like_protobuf_does(codec):
 )
 def test_invalid_targets_are_left_to_the_python_decoder(codec, why, pose, kw):
     msg = pb.Target(
-        protocol_version=kw.get("version", 1),
+        protocol_version=kw.get("version", 2),
         robot_id=kw.get("robot_id", "paper3"),
         sequence=5,
+        client_id=kw.get("client_id", "c1"),
         x_mm=pose.position_mm[0],
         y_mm=pose.position_mm[1],
         z_mm=pose.position_mm[2],

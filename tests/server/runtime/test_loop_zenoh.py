@@ -26,7 +26,8 @@ NEAR = Pose((19.8, 0.0, 148.5))
 def setup(paper_robot):
     port = free_port()
     server, client = listening_session(port), connecting_session(port)
-    options = ServerOptions(warmup_solves=5, status_hz=50.0, log_every_s=0.1)
+    # targets queue before the loop runs: a deadline long enough that they do not expire
+    options = ServerOptions(warmup_solves=5, status_hz=50.0, log_every_s=0.1, deadline_us=2e6)
     gc_monitor = GcMonitor()
     service = RobotService(server, paper_robot, options, gc_monitor)
     service.warm_up()
@@ -90,7 +91,7 @@ def test_late_ticks_are_counted_by_what_the_loop_did_before_them(setup):
 def test_queued_targets_are_answered_and_status_is_published_while_running(setup):
     loop, _service, publisher, subs = setup
     for seq in range(1, 4):
-        publisher.put(encode_target("paper3", seq, NEAR, seq))
+        publisher.put(encode_target("paper3", seq, NEAR, time.monotonic_ns(), client_id="c1"))
     time.sleep(0.1)
     loop.run(max_ticks=300)  # 0.3 s at 1 kHz, status at 50 Hz
     solutions = [decode_solution(s.payload.to_bytes()) for s in drain(subs["solution"], 1.0)]
@@ -132,10 +133,10 @@ def test_an_exception_in_a_robots_work_is_caught_and_the_loop_keeps_serving(setu
         real_publish(data)
 
     service.responder.publish_solution = publish_failing_once
-    publisher.put(encode_target("paper3", 1, NEAR, 1))
+    publisher.put(encode_target("paper3", 1, NEAR, time.monotonic_ns(), client_id="c1"))
     time.sleep(0.1)
     loop.run(max_ticks=100)
-    publisher.put(encode_target("paper3", 2, NEAR, 2))
+    publisher.put(encode_target("paper3", 2, NEAR, time.monotonic_ns(), client_id="c1"))
     time.sleep(0.1)
     loop.run(max_ticks=100)
     err = decode_error_reply(wait_for(subs["error"].try_recv, 2.0).payload.to_bytes())
@@ -149,7 +150,7 @@ def test_with_a_poll_sleep_the_loop_still_answers_and_ticks(paper_robot):
     port = free_port()
     server, client = listening_session(port), connecting_session(port)
     try:
-        options = ServerOptions(warmup_solves=5, poll_sleep_us=50.0, busy_hold_s=10.0)
+        options = ServerOptions(warmup_solves=5, poll_sleep_us=50.0, busy_hold_s=10.0, deadline_us=2e6)
         gc_monitor = GcMonitor()
         service = RobotService(server, paper_robot, options, gc_monitor)
         solutions = client.declare_subscriber(service.keys.solution, zenoh.handlers.FifoChannel(64))
@@ -157,7 +158,7 @@ def test_with_a_poll_sleep_the_loop_still_answers_and_ticks(paper_robot):
         assert wait_for(lambda: publisher.matching_status.matching, 5.0)
         assert wait_for(lambda: service._pub_solution.matching_status.matching, 5.0)
         loop = ServerLoop([service], options, gc_monitor)
-        publisher.put(encode_target("paper3", 1, NEAR, 1))
+        publisher.put(encode_target("paper3", 1, NEAR, time.monotonic_ns(), client_id="c1"))
         time.sleep(0.1)
         loop.run(max_ticks=200)
         assert decode_solution(wait_for(solutions.try_recv, 2.0).payload.to_bytes()).sequence == 1

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import gc
 import math
+import re
 import time
 
 import numpy as np
@@ -15,8 +16,10 @@ from pdqik.proto.pose import Pose
 from pdqik.proto.status import WireStatus
 from pdqik.server.core import kinematics as kin
 from pdqik.server.core.solver import IkSolver
+from pdqik.server.runtime.clients import ClientTable
+from pdqik.server.runtime.far import FAR_MAX_ITERATIONS
 from pdqik.server.runtime.gc_monitor import GcMonitor
-from pdqik.server.runtime.responder import FAR_MAX_ITERATIONS, Responder
+from pdqik.server.runtime.responder import Responder
 
 NEAR = Pose((19.8, 0.0, 148.5))
 
@@ -57,22 +60,27 @@ def responder(paper_robot, solver, wire):
     )
 
 
-def _target(seq, pose=NEAR, robot_id="paper3"):
-    return encode_target(robot_id, seq, pose, client_send_time_ns=1000 + seq)
+def _target(seq, pose=NEAR, robot_id="paper3", client="c1", stamp=None):
+    """A target sent now by the client's monotonic clock (or at ``stamp``)."""
+    sent = time.monotonic_ns() if stamp is None else stamp
+    return encode_target(robot_id, seq, pose, client_send_time_ns=sent, client_id=client)
 
 
 def _raw_target(**fields):
-    base = dict(protocol_version=1, robot_id="paper3", sequence=7, x_mm=19.8, z_mm=148.5, qw=1.0)
+    base = dict(
+        protocol_version=2, robot_id="paper3", sequence=7, x_mm=19.8, z_mm=148.5, qw=1.0, client_id="c1"
+    )
     base.update(fields)
     return pb.Target(**base).SerializeToString()
 
 
 def test_a_target_is_answered_with_a_configuration_that_reaches_it(paper_robot, responder, wire):
     now = time.monotonic_ns()
-    assert responder.answer([(_target(5), now)])
+    assert responder.answer([(_target(5, stamp=now - 40_000), now)])
     sol = wire.sol()
-    assert (sol.sequence, sol.client_send_time_ns, sol.server_receive_time_ns) == (5, 1005, now)
-    assert sol.status == WireStatus.OK and sol.message == ""
+    assert (sol.sequence, sol.client_send_time_ns, sol.server_receive_time_ns) == (5, now - 40_000, now)
+    assert sol.status == WireStatus.OK and sol.message == "" and sol.client_id == "c1"
+    assert 0.0 <= sol.target_age_us < 10_000.0  # its first target: the floor is its own delay
     config = [v for s in sol.sections for v in (s.theta_rad, s.phi_rad)]
     position, _ = kin.tip_pose(paper_robot, config)
     assert np.linalg.norm(position - np.array(NEAR.position_mm)) < 1e-5
@@ -142,51 +150,103 @@ def test_a_target_far_outside_the_workspace_is_best_effort_unreachable_with_the_
     )
 
 
-def test_a_tiny_budget_flags_every_answer_deadline_missed_and_counts_the_cause(paper_robot, solver, wire):
-    r = Responder(
+def _responder(paper_robot, solver, wire, deadline_ns, monitor=None, **kw):
+    return Responder(
         paper_robot,
         solver,
-        deadline_ns=1,
+        deadline_ns=deadline_ns,
         publish_solution=wire.solutions.append,
         publish_error=wire.errors.append,
-        gc_monitor=GcMonitor(),
+        gc_monitor=monitor or GcMonitor(),
+        **kw,
     )
-    for seq in range(1, 6):
-        r.answer([(_target(seq), time.monotonic_ns())])
-    assert [wire.sol(i).status for i in range(5)] == [WireStatus.DEADLINE_MISSED] * 5
-    assert all(wire.sol(i).solve_status == WireStatus.OK for i in range(5))
-    assert "deadline (cause: " in wire.sol().message
+
+
+def test_a_target_past_its_deadline_when_taken_up_expires_unsolved_holding_the_configuration(
+    paper_robot, solver, wire
+):
+    r = _responder(paper_robot, solver, wire, deadline_ns=1_000_000)
+    r.answer([(_target(1), time.monotonic_ns())])
+    held = [v for s in wire.sol().sections for v in (s.theta_rad, s.phi_rad)]
+    r.answer([(_target(2, Pose((0.0, 30.0, 140.0))), time.monotonic_ns() - 5_000_000)])  # taken 5 ms ago
+    sol = wire.sol()
+    assert (sol.status, sol.solve_status) == (WireStatus.EXPIRED, WireStatus.UNSPECIFIED)
+    assert [v for s in sol.sections for v in (s.theta_rad, s.phi_rad)] == pytest.approx(held)
+    assert math.isnan(sol.position_error_mm) and math.isnan(sol.orientation_error_rad)
+    assert sol.iterations == 0 and sol.target_age_us > 1000.0
+    assert re.search(r"target sequence 2 was \d+ us old when taken up \(deadline 1000 us", sol.message)
+    assert solver.configuration == pytest.approx(held)  # not solved: the robot holds it
     c = r.counters()
-    assert c.missed == 5 and c.missed_gc + c.missed_solver + c.missed_scheduling == 5
+    assert (c.answered, c.expired, c.missed, c.missed_scheduling) == (2, 1, 1, 1)
 
 
-def test_a_miss_while_the_collector_ran_is_put_down_to_gc(paper_robot, solver, wire):
+def test_an_expiry_while_the_collector_ran_is_put_down_to_gc(paper_robot, solver, wire):
     with GcMonitor() as monitor:
-        r = Responder(
-            paper_robot,
-            solver,
-            deadline_ns=1,
-            publish_solution=wire.solutions.append,
-            publish_error=wire.errors.append,
-            gc_monitor=monitor,
-        )
+        r = _responder(paper_robot, solver, wire, deadline_ns=1, monitor=monitor)
         received = time.monotonic_ns()
         gc.collect(0)
         r.answer([(_target(1), received)])
-    assert r.counters().missed_gc == 1 and "cause: gc" in wire.sol().message
+    assert r.counters().missed_gc == 1 and wire.sol().status == WireStatus.EXPIRED
 
 
-def test_a_target_already_late_before_its_solve_is_put_down_to_scheduling(paper_robot, solver, wire):
-    r = Responder(
-        paper_robot,
-        solver,
-        deadline_ns=1_000_000,
-        publish_solution=wire.solutions.append,
-        publish_error=wire.errors.append,
-        gc_monitor=GcMonitor(),
-    )
-    r.answer([(_target(1), time.monotonic_ns() - 5_000_000)])  # taken in 5 ms ago
-    assert r.counters().missed_scheduling == 1 and "cause: scheduling" in wire.sol().message
+def test_ages_come_from_the_clients_clock_not_from_when_the_loop_took_the_target(paper_robot, solver, wire):
+    r = _responder(paper_robot, solver, wire, deadline_ns=1_000_000)
+    now = time.monotonic_ns()
+    r.answer([(_target(1, stamp=now), now)])  # the best case seen: its delay is the floor
+    later = time.monotonic_ns()
+    # sent 2 s ago by the client's clock, taken in just now (a stalled server's queue)
+    r.answer([(_target(2, stamp=later - 2_000_000_000), later)])
+    assert wire.sol().status == WireStatus.EXPIRED
+    assert wire.sol().target_age_us == pytest.approx(2e6, rel=0.01)
+
+
+def test_each_client_is_answered_with_only_its_own_superseded_sequences(responder, wire):
+    now = time.monotonic_ns()
+    batch = [(_target(s, client="a"), now) for s in (1, 2, 3)] + [
+        (_target(s, client="b"), now) for s in (1, 2)
+    ]
+    responder.answer(batch)
+    by_client = {wire.sol(i).client_id: wire.sol(i) for i in range(len(wire.solutions))}
+    assert set(by_client) == {"a", "b"}
+    assert (by_client["a"].sequence, list(by_client["a"].superseded_sequences)) == (3, [1, 2])
+    assert (by_client["b"].sequence, list(by_client["b"].superseded_sequences)) == (2, [1])
+    c = responder.counters()
+    assert (c.received, c.answered, c.superseded) == (5, 2, 3)
+
+
+def test_a_sequence_that_does_not_increase_is_not_solved_and_answered_superseded(responder, wire):
+    now = time.monotonic_ns()
+    responder.answer([(_target(5), now)])
+    responder.answer([(_target(5), now), (_target(3), now)])
+    assert len(wire.solutions) == 1
+    assert [wire.err(i).status for i in range(2)] == [WireStatus.SUPERSEDED] * 2
+    assert "is not above its last one (5)" in wire.err().message and wire.err().client_id == "c1"
+    assert responder.counters().out_of_order == 2
+
+
+def test_one_client_more_than_the_cap_is_answered_busy_naming_the_cap(paper_robot, solver, wire):
+    r = _responder(paper_robot, solver, wire, deadline_ns=10_000_000, clients=ClientTable(max_clients=2))
+    now = time.monotonic_ns()
+    r.answer([(_target(1, client=c), now) for c in ("a", "b", "c")])
+    assert len(wire.solutions) == 2
+    err = wire.err()
+    assert (err.status, err.client_id, err.sequence) == (WireStatus.BUSY, "c", 1)
+    assert "already has 2 clients (the cap, --max-clients)" in err.message
+    assert r.counters().busy == 1
+
+
+def test_an_over_long_payload_is_rejected_too_large_without_decoding(responder, wire):
+    responder.take_too_large(16 << 20)
+    assert wire.err().status == WireStatus.TOO_LARGE
+    assert "16777216-byte Target payload is over the 1024-byte cap" in wire.err().message
+    assert responder.counters().too_large == 1
+
+
+def test_an_over_long_robot_id_is_never_echoed_back_whole(responder, wire):
+    responder.answer([(_raw_target(robot_id="x" * 900), time.monotonic_ns())])
+    err = wire.err()
+    assert err.status == WireStatus.TOO_LARGE and len(err.message) < 400
+    assert "(900 chars)" in err.message and err.robot_id == "paper3"
 
 
 def test_a_burst_of_10000_targets_is_fully_accounted_for(responder, wire):
@@ -203,11 +263,25 @@ def test_a_burst_of_10000_targets_is_fully_accounted_for(responder, wire):
     assert (c.received, c.answered + c.superseded, c.rejected) == (10_000, 10_000, 0)
 
 
-def test_abandon_answers_the_pending_target_with_internal_error(responder, wire):
-    responder.take(_target(9), time.monotonic_ns())
-    responder.abandon("internal server error: boom")
+def test_abandon_answers_the_target_whose_answer_failed_with_internal_error(paper_robot, solver, wire):
+    def broken(_payload):
+        raise RuntimeError("boom")
+
+    r = Responder(
+        paper_robot,
+        solver,
+        deadline_ns=10_000_000,
+        publish_solution=broken,
+        publish_error=wire.errors.append,
+        gc_monitor=GcMonitor(),
+    )
+    r.take(_target(9), time.monotonic_ns())
+    with pytest.raises(RuntimeError, match="boom"):
+        r.flush()
+    r.abandon("internal server error: boom")
     assert wire.err().status == WireStatus.INTERNAL_ERROR and wire.err().sequence == 9
-    assert responder.flush() is False
+    assert wire.err().client_id == "c1"
+    assert r.flush() is False
 
 
 def test_warm_up_publishes_nothing_and_leaves_fresh_counters_and_warm_start(responder, solver, wire):
@@ -218,8 +292,7 @@ def test_warm_up_publishes_nothing_and_leaves_fresh_counters_and_warm_start(resp
 
 
 def test_miss_causes_tell_the_collector_the_solver_and_the_scheduler_apart():
-    from pdqik.server.runtime.answer import MissCause
-    from pdqik.server.runtime.responder import miss_cause
+    from pdqik.server.runtime.answer import MissCause, miss_cause
 
     ms = 1_000_000
     assert miss_cause(True, 0, 5 * ms, 5 * ms, ms) == MissCause.GC

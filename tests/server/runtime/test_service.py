@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import time
 from dataclasses import dataclass
 
@@ -10,11 +11,9 @@ import numpy as np
 import pytest
 import zenoh
 
-from pdqik.proto import pdqik_pb2 as pb
 from pdqik.proto.codec import (
     decode_error_reply,
     decode_robot_info,
-    decode_server_status,
     decode_solution,
     encode_target,
 )
@@ -24,7 +23,6 @@ from pdqik.server.core import kinematics as kin
 from pdqik.server.runtime.gc_monitor import GcMonitor
 from pdqik.server.runtime.options import ServerOptions
 from pdqik.server.runtime.service import RobotService
-from pdqik.server.runtime.telemetry import LatencyWindow
 
 from loopback import connecting_session, drain, free_port, listening_session, wait_for
 
@@ -41,7 +39,8 @@ class Rig:
     status: zenoh.Subscriber
 
     def send(self, seq, pose=NEAR):
-        self.target.put(encode_target("paper3", seq, pose, client_send_time_ns=seq))
+        stamp = time.monotonic_ns()
+        self.target.put(encode_target("paper3", seq, pose, client_send_time_ns=stamp, client_id="c1"))
 
     def poll_until_taken(self, timeout_s=5.0):
         assert wait_for(self.service.poll, timeout_s), "the service never received the target"
@@ -120,7 +119,7 @@ def test_undecodable_bytes_over_zenoh_get_an_error_reply(rig):
     rig.target.put(b"\x08\x01\x1a")  # truncated: field 3 (sequence) without its value
     rig.poll_until_taken()
     err = rig.error()
-    assert err.status == WireStatus.DECODE_ERROR and "not a valid pdqik.v1.Target" in err.message
+    assert err.status == WireStatus.DECODE_ERROR and "not a valid pdqik.v2.Target" in err.message
     assert rig.service.responder.counters().rejected == 1
 
 
@@ -128,7 +127,7 @@ def _query(rig, key, payload=None):
     querier = rig.client.declare_querier(key, timeout=5.0)
     assert wait_for(lambda: querier.matching_status.matching, 5.0), f"no queryable on {key}"
     replies = querier.get(payload=payload)
-    assert wait_for(rig.service.serve_queries, 5.0), "the query never reached the service"
+    assert wait_for(lambda: rig.service.queries.serve()[0], 5.0), "the query never reached the service"
     reply = wait_for(replies.try_recv, 5.0)
     assert reply is not None, "no reply"
     return reply
@@ -139,43 +138,35 @@ def test_info_query_returns_the_robot_geometry(paper_robot, rig):
     assert info.robot_id == "paper3" and info.key_prefix == "pdq"
     assert [s.length_mm for s in info.sections] == [55.0, 55.0, 55.0]
     assert info.sections[1].cable_offset_rad == pytest.approx(math.radians(40.0))
-    assert rig.service.responder.counters().queries == 1
+    assert rig.service.responder.counters().queries == 0  # counted at the tick
 
 
-def test_solve_query_answers_without_moving_the_streams_warm_start(rig):
-    before = rig.service.solver.configuration
-    payload = encode_target("paper3", 77, NEAR, 5)
-    sol = decode_solution(_query(rig, rig.service.keys.solve, payload).ok.payload.to_bytes())
-    assert sol.sequence == 77 and sol.status == WireStatus.OK and sol.position_error_mm < 1e-5
-    assert rig.service.solver.configuration == before
-    assert rig.service.responder.counters().answered == 0  # queries are not stream answers
+def test_info_tells_the_server_the_motion_limits_and_the_caps(paper_robot, rig):
+    info = decode_robot_info(_query(rig, rig.service.keys.info).ok.payload.to_bytes())
+    assert info.server_id == rig.service.identity.server_id and info.server_pid == os.getpid()
+    assert info.max_cable_speed_mm_s == paper_robot.motion.max_cable_speed_mm_s
+    assert info.max_bending_speed_rad_s == paper_robot.motion.max_bending_speed_rad_s
+    assert (info.max_target_payload_bytes, info.max_string_chars, info.max_clients) == (1024, 64, 8)
+    assert info.deadline_us == 1000.0 and info.client_idle_s == 10.0
 
 
-def test_solve_query_with_a_bad_payload_gets_reply_err(rig):
-    bad = pb.Target(protocol_version=1, robot_id="paper3", sequence=3, qw=0.0).SerializeToString()
-    reply = _query(rig, rig.service.keys.solve, bad)
-    assert reply.ok is None
-    err = decode_error_reply(reply.err.payload.to_bytes())
-    assert err.status == WireStatus.INVALID_TARGET and err.sequence == 3
-    empty = _query(rig, rig.service.keys.solve)
-    assert decode_error_reply(empty.err.payload.to_bytes()).status == WireStatus.DECODE_ERROR
-
-
-def test_status_reports_stale_before_any_target_then_ok_with_the_counters(rig):
-    service, tick = rig.service, LatencyWindow(1.0)
-    tick.record_ns(20_000)
-    now = time.monotonic_ns()
-    service.on_tick(now + 10**9, tick, ticks_skipped=2)
-    first = decode_server_status(wait_for(rig.status.try_recv, 5.0).payload.to_bytes())
-    assert first.state == WireStatus.STALE and "no target received yet" in first.message
-    assert first.tick_lateness.max_us == 20.0 and first.ticks_skipped == 2
-    assert first.deadline_us == 1000.0 and first.stale_after_ms == 100.0
-    rig.send(1)
-    rig.poll_until_taken()
-    service.on_tick(time.monotonic_ns() + 2 * 10**9, tick, ticks_skipped=2)  # status due again
-    late = decode_server_status(wait_for(rig.status.try_recv, 5.0).payload.to_bytes())
-    assert late.received == 1 and late.answered == 1 and late.last_sequence == 1
-    assert late.receive_to_publish.count == 1 and late.solve_time.count == 1
+def test_queries_over_the_per_tick_cap_are_answered_busy_at_once(paper_robot):
+    rig, server = _rig(paper_robot, queries_per_tick=1, query_queue=1, query_budget_us=1e5)
+    try:
+        querier = rig.client.declare_querier(rig.service.keys.info, timeout=5.0)
+        assert wait_for(lambda: querier.matching_status.matching, 5.0)
+        replies = [querier.get() for _ in range(5)]
+        time.sleep(0.2)  # all five reach the ring before the tick
+        assert rig.service.queries.serve() == (1, 4)
+        got = [wait_for(r.try_recv, 5.0) for r in replies]
+        assert sum(1 for g in got if g is not None and g.ok is not None) == 1
+        errors = [g.err for g in got if g is not None and g.err is not None]
+        busy = [decode_error_reply(e.payload.to_bytes()) for e in errors]
+        assert len(busy) == 4
+        assert all(b.status == WireStatus.BUSY and "over its query cap" in b.message for b in busy)
+    finally:
+        rig.client.close()
+        server.close()
 
 
 def test_no_target_for_longer_than_the_stale_time_is_stale_holding_the_configuration(paper_robot):
@@ -193,17 +184,18 @@ def test_no_target_for_longer_than_the_stale_time_is_stale_holding_the_configura
         server.close()
 
 
-def test_a_tiny_budget_flags_solutions_and_counts_the_misses(paper_robot):
+def test_a_tiny_budget_expires_every_target_and_counts_the_misses(paper_robot):
     rig, server = _rig(paper_robot, deadline_us=1.0)
     try:
         for seq in (1, 2, 3):
             rig.send(seq)
             rig.poll_until_taken()
             sol = rig.solution()
-            assert sol.status == WireStatus.DEADLINE_MISSED and sol.deadline_us == 1.0
-            assert sol.solve_status == WireStatus.OK and "deadline" in sol.message
+            assert sol.status == WireStatus.EXPIRED and sol.deadline_us == 1.0
+            assert sol.solve_status == WireStatus.UNSPECIFIED and "not solved" in sol.message
         c = rig.service.responder.counters()
-        assert c.missed == 3 and c.missed_gc + c.missed_solver + c.missed_scheduling == 3
+        assert c.missed == 3 and c.expired == 3
+        assert c.missed_gc + c.missed_solver + c.missed_scheduling == 3
     finally:
         rig.client.close()
         server.close()
@@ -222,12 +214,29 @@ def test_liveliness_token_appears_and_disappears(rig):
     assert gone is not None and gone.kind == zenoh.SampleKind.DELETE
 
 
-def test_recover_answers_the_pending_target_with_internal_error(rig):
-    rig.service.responder.take(encode_target("paper3", 12, NEAR, 0), time.monotonic_ns())
-    rig.service.recover(RuntimeError("boom"))
-    err = rig.error()
-    assert err.status == WireStatus.INTERNAL_ERROR and err.sequence == 12 and "boom" in err.message
+def test_recover_counts_the_error_and_the_pending_target_is_still_answered(rig):
+    rig.service.responder.take(
+        encode_target("paper3", 12, NEAR, time.monotonic_ns(), "c1"), time.monotonic_ns()
+    )
+    rig.service.recover(RuntimeError("boom"))  # it did not fail while answering that target
     assert rig.service.internal_errors == 1
+    assert rig.service.responder.flush()
+    assert rig.solution().sequence == 12
+
+
+def test_an_over_long_payload_is_answered_too_large_without_being_read(rig):
+    rig.target.put(b"\x08" * 60_000)  # under Zenoh's 64 KiB cap, over ours
+    rig.poll_until_taken()
+    err = rig.error()
+    assert err.status == WireStatus.TOO_LARGE and "60000-byte Target payload" in err.message
+    assert rig.service.responder.counters().too_large == 1
+
+
+def test_every_put_carries_the_protobuf_encoding_with_the_message_name(rig):
+    rig.send(1)
+    rig.poll_until_taken()
+    sample = wait_for(rig.solutions.try_recv, 5.0)
+    assert str(sample.encoding) == "application/protobuf;pdqik.v2.Solution"
 
 
 def test_the_streamed_solver_gets_an_evaluation_budget_within_half_the_deadline():

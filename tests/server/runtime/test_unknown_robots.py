@@ -30,7 +30,7 @@ def sessions():
 
 
 def _target(robot_id: str, seq: int) -> bytes:
-    return encode_target(robot_id, seq, Pose((0.0, 0.0, 100.0)), 0)
+    return encode_target(robot_id, seq, Pose((0.0, 0.0, 100.0)), 0, client_id="c1")
 
 
 def _serve_until(watcher: UnknownRobotWatcher, count: int, timeout_s: float = 3.0) -> None:

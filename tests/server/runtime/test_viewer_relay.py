@@ -36,7 +36,7 @@ GAP_S = 0.015  # between two targets: each is answered on its own, ticks apart
 def served(paper_robot):
     port = free_port()
     server, client = listening_session(port), connecting_session(port)
-    options = ServerOptions(warmup_solves=5, log_every_s=0.0)
+    options = ServerOptions(warmup_solves=5, log_every_s=0.0, deadline_us=2e6)
     gc_monitor = GcMonitor()
     service = RobotService(server, paper_robot, options, gc_monitor)
     service.warm_up()
@@ -52,11 +52,15 @@ def served(paper_robot):
 def _send_paced(publisher) -> None:
     """TARGETS targets GAP_S apart, then one bad payload and a pair sent back to back."""
     for seq in range(1, TARGETS + 1):
-        publisher.put(encode_target("paper3", seq, Pose((19.8, 0.1 * seq, 148.5)), seq))
+        publisher.put(
+            encode_target("paper3", seq, Pose((19.8, 0.1 * seq, 148.5)), time.monotonic_ns(), client_id="c1")
+        )
         time.sleep(GAP_S)
     publisher.put(b"\xff")  # rejected: an ErrorReply, no frame
     for seq in (TARGETS + 1, TARGETS + 2):  # the first is likely superseded: no frame for it
-        publisher.put(encode_target("paper3", seq, Pose((19.8, 0.0, 148.5)), seq))
+        publisher.put(
+            encode_target("paper3", seq, Pose((19.8, 0.0, 148.5)), time.monotonic_ns(), client_id="c1")
+        )
 
 
 def test_every_answered_target_is_one_frame_at_the_loops_tick(served, tmp_path):

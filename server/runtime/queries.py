@@ -1,0 +1,170 @@
+"""One robot's queries (info and one-shot solve), served at the loop's ticks within a cap and a budget.
+
+Both queryables hand their queries to a Zenoh ring channel: when it is full, Zenoh drops the
+oldest query, which ends at its querier without a reply, and Zenoh's receive thread never
+waits (a full FIFO channel would block it, and with it every target of every client on that
+session). At each tick the queries are moved from the rings into one waiting queue of at most
+``queue_depth``; those that find it full are answered at once with an ErrorReply STATUS_BUSY (a
+reply_err that costs no solve; at most ``busy_per_tick`` per tick and within the tick's time
+budget ``budget_ns``, the rest stay in the rings). Then at most ``per_tick`` waiting queries are
+answered within what is left of the budget (the first always runs); the others wait for the
+next tick. A solve query runs with the stream's evaluation budget, from the stream's
+configuration, without moving the stream's warm start. So a query flood costs the loop a
+bounded time per tick, and the stream's deadline does not pay for it.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from collections.abc import Callable
+
+import zenoh
+
+from pdqik.proto import encoding
+from pdqik.proto.codec import DecodedTarget, decode_target, encode_error_reply, error_reply_for
+from pdqik.proto.errors import DecodeError, InvalidTargetError, ProtocolError
+from pdqik.proto.limits import check_payload_size
+from pdqik.proto.status import WireStatus
+
+_mono = time.monotonic_ns
+#: Queries the ring of each queryable holds.
+QUERY_RING_CAPACITY = 256
+#: Queries answered per tick and robot, by default.
+DEFAULT_QUERIES_PER_TICK = 2
+#: Time per tick and robot for answering queries, by default, us.
+DEFAULT_QUERY_BUDGET_US = 200.0
+#: Queries answered BUSY per tick and robot beyond the cap, by default.
+DEFAULT_BUSY_PER_TICK = 16
+#: Queries waiting for their tick at most, per robot (32 ticks' worth at the default cap).
+QUEUE_DEPTH = 64
+
+#: Solves one query's Target: (target, receive_ns) -> the Solution's payload, or None when the
+#: solver refused the pose.
+SolveQuery = Callable[[DecodedTarget, int], bytes | None]
+
+
+class QueryServer:
+    """The info and solve queryables of one robot.
+
+    Args:
+        session: The open session.
+        keys: The robot's keys (info, solve, error).
+        info: The serialized RobotInfo (the info reply).
+        solve: Solves a query's Target.
+        per_tick: Queries answered per tick, >= 1.
+        budget_ns: Time per tick for them, ns (the first query of a tick always runs).
+        busy_per_tick: Queries answered BUSY per tick beyond those.
+        queue_depth: Queries waiting for their tick at most; one more is answered BUSY.
+
+    Attributes:
+        served: Queries answered with a reply or an error of their own.
+        busy: Queries answered BUSY.
+    """
+
+    def __init__(
+        self,
+        session: zenoh.Session,
+        keys,
+        info: bytes,
+        solve: SolveQuery,
+        *,
+        per_tick: int = DEFAULT_QUERIES_PER_TICK,
+        budget_ns: int = round(DEFAULT_QUERY_BUDGET_US * 1000),
+        busy_per_tick: int = DEFAULT_BUSY_PER_TICK,
+        queue_depth: int = QUEUE_DEPTH,
+    ) -> None:
+        self.keys = keys
+        self._info = info
+        self._solve = solve
+        self.per_tick, self.budget_ns, self.busy_per_tick = per_tick, budget_ns, busy_per_tick
+        self.queue_depth = queue_depth
+        self._waiting: deque[tuple[zenoh.Query, bool]] = deque()
+        ring = zenoh.handlers.RingChannel
+        self._rings = (
+            session.declare_queryable(keys.info, ring(QUERY_RING_CAPACITY)),
+            session.declare_queryable(keys.solve, ring(QUERY_RING_CAPACITY)),
+        )
+        self._busy_reply = encode_error_reply(
+            keys.robot_id,
+            WireStatus.BUSY,
+            f"robot {keys.robot_id!r} is over its query cap ({queue_depth} waiting, {per_tick} per "
+            f"tick within {budget_ns / 1000:g} us): not answered; retry later, or stream targets on "
+            f"{keys.target}",
+        )
+        self.served = self.busy = 0
+        self._turn = 0
+
+    def serve(self) -> tuple[int, int]:
+        """Takes in the queued queries and answers those whose turn it is, within the tick's time
+        budget (the BUSY replies included; the first waiting query always runs); returns
+        (served, busy)."""
+        end_ns = _mono() + self.budget_ns
+        busy = self._take_in(end_ns)
+        served = 0
+        waiting = self._waiting
+        while waiting and served < self.per_tick and (served == 0 or _mono() < end_ns):
+            query, info = waiting.popleft()
+            self._answer(query, info)
+            served += 1
+        self.served += served
+        self.busy += busy
+        return served, busy
+
+    def _take_in(self, end_ns: int) -> int:
+        """Moves queries from the rings into the waiting queue (alternating, so that neither
+        queryable starves); answers BUSY those that find it full, until ``end_ns`` or
+        busy_per_tick; returns how many were BUSY."""
+        busy = 0
+        rings = (self._rings[self._turn], self._rings[1 - self._turn])
+        self._turn ^= 1
+        for ring in rings:
+            info = ring is self._rings[0]
+            while len(self._waiting) < self.queue_depth or (busy < self.busy_per_tick and _mono() < end_ns):
+                query = ring.try_recv()
+                if query is None:
+                    break
+                if len(self._waiting) < self.queue_depth:
+                    self._waiting.append((query, info))
+                    continue
+                try:
+                    query.reply_err(self._busy_reply, encoding=encoding.ERROR_REPLY)
+                finally:
+                    query.drop()
+                busy += 1
+        return busy
+
+    def _answer(self, query: zenoh.Query, info: bool) -> None:
+        try:
+            if info:
+                query.reply(self.keys.info, self._info, encoding=encoding.ROBOT_INFO)
+            else:
+                self._answer_solve(query)
+        finally:
+            query.drop()
+
+    def _answer_solve(self, query: zenoh.Query) -> None:
+        receive_ns = _mono()
+        robot_id = self.keys.robot_id
+        payload = query.payload
+        try:
+            if payload is None:
+                raise DecodeError(
+                    "solve query without a payload; send a serialized Target as the query payload"
+                )
+            check_payload_size(len(payload), "solve query")
+            target = decode_target(payload.to_bytes(), expected_robot_id=robot_id)
+        except ProtocolError as err:
+            query.reply_err(error_reply_for(robot_id, err), encoding=encoding.ERROR_REPLY)
+            return
+        data = self._solve(target, receive_ns)
+        if data is None:  # the solver refused the pose; the ErrorReply went to the error key
+            refused = InvalidTargetError(
+                f"Target sequence {target.sequence} was refused by the solver; see the ErrorReply on "
+                f"{self.keys.error}",
+                sequence=target.sequence,
+                client_id=target.client_id,
+            )
+            query.reply_err(error_reply_for(robot_id, refused), encoding=encoding.ERROR_REPLY)
+            return
+        query.reply(self.keys.solve, data, encoding=encoding.SOLUTION)

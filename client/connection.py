@@ -1,4 +1,4 @@
-"""`RobotClient`: one robot of a pdqik server, over Zenoh.
+"""`RobotClient`: one robot of a pdqik server, over Zenoh (protocol 2).
 
     with RobotClient.connect("paper3") as robot:
         robot.wait_for_server(timeout_s=5.0)
@@ -7,11 +7,15 @@
         once = robot.solve(Pose((10.0, 0.0, 150.0)))        # one-shot query, for tools
         robot.info().sections
 
-Callbacks (on_solution, on_presence, on_status) run on Zenoh's threads: keep them short.
+Each client has its own id (16 random hex digits unless given), sends it in every Target and
+takes as its own only the answers that carry it: several clients of one robot never take each
+other's answers. Its sequences start at 1. Callbacks (on_solution, on_presence, on_status) run
+on Zenoh's threads: keep them short.
 """
 
 from __future__ import annotations
 
+import secrets
 import threading
 import time
 from collections.abc import Callable
@@ -24,24 +28,35 @@ from pdqik.client.errors import (
     ClientError,
     ClientOptionsError,
     ProtocolMismatchError,
+    QueryDroppedError,
     RequestTimeoutError,
     ServerAbsentError,
     ServerRejectedError,
 )
+from pdqik.client.inbox import Inbox, rejected
+from pdqik.client.ledger import ANSWERED, DEFAULT_WINDOW, REJECTED, SequenceLedger
 from pdqik.client.solution import RobotDescription, Solution
-from pdqik.client.timing import RoundTripWindow
+from pdqik.client.timing import RoundTripStats
+from pdqik.proto import encoding
 from pdqik.proto import pdqik_pb2 as pb
 from pdqik.proto.codec import decode_error_reply, encode_target
 from pdqik.proto.errors import ProtocolError
 from pdqik.proto.keys import DEFAULT_PREFIX, RobotKeys
-from pdqik.proto.messages import decode_robot_info, decode_server_status, decode_solution
+from pdqik.proto.limits import validate_client_id
+from pdqik.proto.messages import decode_robot_info, decode_solution
 from pdqik.proto.pose import Pose
-from pdqik.proto.status import WireStatus
 from pdqik.proto.transport import TransportOptions, open_from_options
 from pdqik.proto.version import PROTOCOL_VERSION
 
 DEFAULT_QUERY_TIMEOUT_S = 1.0
-SEQUENCE_SPAN = 2**40  # sequence numbers one client may use
+#: A query that ends without a reply this much sooner than its timeout was dropped by the
+#: server (its query queue was full), not timed out.
+DROPPED_BEFORE_TIMEOUT_S = 0.05
+
+
+def new_client_id() -> str:
+    """A fresh client id: 16 random hex digits."""
+    return secrets.token_hex(8)
 
 
 @dataclass(frozen=True)
@@ -53,30 +68,32 @@ class ClientOptions:
         prefix: Key prefix the server serves under.
         transport: Zenoh settings (the shared config helper's options; role "client").
         open_timeout_s: How long to retry opening the session, s.
-        round_trip_window: Round trips kept for percentiles.
-        sequence_base: This client's sequence numbers are sequence_base + 1, + 2, ...; solutions
-            outside [sequence_base + 1, sequence_base + 2^40) belong to another client of the same
-            robot and are not taken as this client's (give each client of one robot its own base).
+        client_id: This client's id (1..64 of [A-Za-z0-9_-]); None = 16 random hex digits.
+        ledger_window: Targets whose fate is kept (answered, superseded, rejected); a fate that
+            arrives more than this many sends late is not counted.
     """
 
     robot_id: str
     prefix: str = DEFAULT_PREFIX
     transport: TransportOptions = field(default_factory=lambda: TransportOptions(role="client"))
     open_timeout_s: float = 10.0
-    round_trip_window: int = 10_000
-    sequence_base: int = 0
+    client_id: str | None = None
+    ledger_window: int = DEFAULT_WINDOW
 
     def __post_init__(self) -> None:
-        if not 0 <= self.sequence_base < 2**63:
-            raise ClientOptionsError(f"sequence_base = {self.sequence_base!r}, allowed [0, 2^63)")
         if not self.open_timeout_s >= 0.0:
             raise ClientOptionsError(f"open_timeout_s = {self.open_timeout_s!r}, allowed >= 0 s")
-        if self.round_trip_window < 1:
-            raise ClientOptionsError(f"round_trip_window = {self.round_trip_window!r}, allowed >= 1")
+        if self.ledger_window < 1:
+            raise ClientOptionsError(f"ledger_window = {self.ledger_window!r}, allowed >= 1")
+        if self.client_id is not None:
+            try:
+                validate_client_id(self.client_id)
+            except ProtocolError as exc:
+                raise ClientOptionsError(str(exc)) from None
 
 
 class RobotClient:
-    """Streams targets to one robot and receives its solutions, status and presence."""
+    """Streams targets to one robot and receives its own solutions, the status and presence."""
 
     def __init__(
         self,
@@ -89,29 +106,24 @@ class RobotClient:
     ) -> None:
         self.options = options
         self.keys = RobotKeys.for_robot(options.robot_id, options.prefix)
+        self.client_id = options.client_id or new_client_id()
         self._own_session = session is None
         self._session = session or open_from_options(options.transport, timeout_s=options.open_timeout_s)
-        self._on_solution, self._on_presence, self._on_status = on_solution, on_presence, on_status
-        self._latest: Solution | None = None
-        self._status: pb.ServerStatus | None = None
-        self._last_error: ServerRejectedError | ProtocolMismatchError | None = None
+        self._on_presence = on_presence
         self._present = threading.Event()
-        self._sequence = options.sequence_base
-        self._own = range(options.sequence_base + 1, options.sequence_base + SEQUENCE_SPAN)
-        self.answered: set[int] = set()
-        self.superseded: set[int] = set()
-        self.round_trips = RoundTripWindow(options.round_trip_window)
-        self.solutions_received = 0
-        self.errors_received = 0
-        self.deadline_missed = 0  # solutions flagged DEADLINE_MISSED
-        self.not_ok = 0  # solutions with any status other than OK
+        self.ledger = SequenceLedger(options.ledger_window)
+        self.inbox = Inbox(self.client_id, self.ledger, on_solution, on_status)
         self._publisher = self._session.declare_publisher(
-            self.keys.target, congestion_control=zenoh.CongestionControl.DROP, express=True
+            self.keys.target,
+            congestion_control=zenoh.CongestionControl.DROP,
+            express=True,
+            encoding=encoding.TARGET,
         )
+        inbox = self.inbox
         self._subs = [
-            self._session.declare_subscriber(self.keys.solution, self._solution_cb),
-            self._session.declare_subscriber(self.keys.error, self._error_cb),
-            self._session.declare_subscriber(self.keys.status, self._status_cb),
+            self._session.declare_subscriber(self.keys.solution, inbox.on_solution_sample),
+            self._session.declare_subscriber(self.keys.error, inbox.on_error_sample),
+            self._session.declare_subscriber(self.keys.status, inbox.on_status_sample),
             self._session.liveliness().declare_subscriber(self.keys.alive, self._alive_cb, history=True),
         ]
 
@@ -137,44 +149,53 @@ class RobotClient:
             self._publisher.undeclare()
 
     # -- the stream ------------------------------------------------------------------------------
-    def send_target(self, pose: Pose, sequence: int | None = None) -> int:
-        """Publishes one target; returns its sequence number (auto-incremented unless given).
+    def send_target(self, pose: Pose) -> int:
+        """Publishes one target; returns its sequence number (1, 2, ... per client).
 
         Raises:
             pdqik.proto.errors.InvalidTargetError: non-finite values or a non-unit quaternion.
         """
-        self._sequence = self._sequence + 1 if sequence is None else sequence
-        self._publisher.put(encode_target(self.options.robot_id, self._sequence, pose, time.monotonic_ns()))
-        return self._sequence
+        sequence = self.ledger.next_sequence()
+        self._publisher.put(
+            encode_target(self.options.robot_id, sequence, pose, time.monotonic_ns(), self.client_id)
+        )
+        return sequence
 
     def latest_solution(self) -> Solution | None:
         """The newest solution to this client's targets (non-blocking), or None."""
-        return self._latest
+        return self.inbox.latest
 
     @property
     def last_sequence(self) -> int:
-        """The sequence number of the last target sent (sequence_base before the first)."""
-        return self._sequence
+        """The sequence number of the last target sent (0 before the first)."""
+        return self.ledger.sent
+
+    @property
+    def round_trips(self) -> RoundTripStats:
+        """Round trips of every answered target of this client (whole run)."""
+        return self.inbox.round_trips
+
+    @property
+    def deadline_missed(self) -> int:
+        """This client's solutions flagged DEADLINE_MISSED."""
+        return self.inbox.counts["deadline_missed"]
+
+    @property
+    def not_ok(self) -> int:
+        """This client's solutions with any status other than OK."""
+        return self.inbox.counts["not_ok"]
 
     def accounting(self) -> dict[str, int]:
-        """sent, answered, superseded, lost for this client's targets so far (lost = the rest)."""
-        sent = self._sequence - self.options.sequence_base
-        answered = len(self.answered)
-        superseded = len(self.superseded - self.answered)
-        return {
-            "sent": sent,
-            "answered": answered,
-            "superseded": superseded,
-            "lost": sent - answered - superseded,
-        }
+        """sent, answered, superseded, rejected and lost (the rest) for this client's targets."""
+        return self.ledger.accounting()
 
     def latest_status(self) -> pb.ServerStatus | None:
         """The newest server health report, or None."""
-        return self._status
+        return self.inbox.status
 
     def last_error(self) -> ClientError | None:
-        """The newest ErrorReply (as an exception value, not raised) for a streamed target."""
-        return self._last_error
+        """The newest ErrorReply to this client (as an exception value, not raised)."""
+        return self.inbox.last_error
 
     @property
     def server_present(self) -> bool:
@@ -205,22 +226,30 @@ class RobotClient:
 
         Raises:
             RequestTimeoutError: no reply within timeout_s.
-            ServerRejectedError: the server answered with an ErrorReply.
+            QueryDroppedError: the server ended the query without a reply (its queue was full).
+            ServerRejectedError: the server answered with an ErrorReply (BUSY: over its cap).
             ProtocolMismatchError: the reply did not decode.
         """
-        self._sequence += 1
-        payload = encode_target(self.options.robot_id, self._sequence, pose, time.monotonic_ns())
-        data = self._query(self.keys.solve, payload, timeout_s)
+        sequence = self.ledger.next_sequence()
+        payload = encode_target(self.options.robot_id, sequence, pose, time.monotonic_ns(), self.client_id)
+        try:
+            data = self._query(self.keys.solve, payload, timeout_s, encoding.SOLUTION)
+        except ServerRejectedError:
+            self.ledger.mark(sequence, REJECTED)
+            raise
         msg = _decode(decode_solution, data, "Solution")
+        self.ledger.mark(sequence, ANSWERED)
         return Solution.from_message(msg, time.monotonic_ns())
 
     def info(self, timeout_s: float = DEFAULT_QUERY_TIMEOUT_S) -> RobotDescription:
-        """The robot's geometry, limits and tendon layout, from the server.
+        """The robot's geometry, limits, caps and server, from the server.
 
         Raises:
-            RequestTimeoutError, ServerRejectedError, ProtocolMismatchError: as for solve.
+            RequestTimeoutError, QueryDroppedError, ServerRejectedError, ProtocolMismatchError:
+                as for solve.
         """
-        msg = _decode(decode_robot_info, self._query(self.keys.info, None, timeout_s), "RobotInfo")
+        data = self._query(self.keys.info, None, timeout_s, encoding.ROBOT_INFO)
+        msg = _decode(decode_robot_info, data, "RobotInfo")
         if msg.protocol_version != PROTOCOL_VERSION:
             raise ProtocolMismatchError(
                 f"server speaks protocol version {msg.protocol_version}, this client "
@@ -228,57 +257,30 @@ class RobotClient:
             )
         return RobotDescription.from_message(msg)
 
-    def _query(self, key: str, payload: bytes | None, timeout_s: float) -> bytes:
-        for reply in self._session.get(key, payload=payload, timeout=timeout_s):
+    def _query(self, key: str, payload: bytes | None, timeout_s: float, expected: zenoh.Encoding) -> bytes:
+        start = time.monotonic()
+        query_encoding = encoding.TARGET if payload is not None else None
+        for reply in self._session.get(key, payload=payload, timeout=timeout_s, encoding=query_encoding):
             result = reply.result  # a Sample, or the ReplyError the queryable answered with
             if isinstance(result, zenoh.Sample):
+                if not encoding.matches(result.encoding, expected):
+                    raise ProtocolMismatchError(
+                        f"reply on {key!r} has encoding {result.encoding}, expected {expected}; "
+                        f"the server speaks another protocol version"
+                    )
                 return result.payload.to_bytes()
             err = _decode(decode_error_reply, result.payload.to_bytes(), "ErrorReply")
-            raise _rejected(err)
+            raise rejected(err)
+        elapsed = time.monotonic() - start
+        if self.server_present and elapsed < timeout_s - DROPPED_BEFORE_TIMEOUT_S:
+            raise QueryDroppedError(
+                f"the query on {key!r} ended without a reply after {elapsed * 1000:.0f} ms (its "
+                f"timeout was {timeout_s:g} s): the server's query queue was full; retry later"
+            )
         raise RequestTimeoutError(
             f"no reply on {key!r} within {timeout_s:g} s; is the server running "
             f"(server_present={self.server_present})?"
         )
-
-    # -- callbacks (Zenoh threads) -----------------------------------------------------------------
-    def _solution_cb(self, sample: zenoh.Sample) -> None:
-        now = time.monotonic_ns()
-        try:
-            msg = decode_solution(sample.payload.to_bytes())
-        except ProtocolError as exc:
-            self._last_error = ProtocolMismatchError(f"undecodable Solution on {self.keys.solution!r}: {exc}")
-            return
-        own = self._own
-        # another client's solution may have superseded this client's targets
-        self.superseded.update(q for q in msg.superseded_sequences if q in own)
-        if msg.sequence not in own:
-            return  # another client's target on the same robot
-        solution = Solution.from_message(msg, now)
-        self.solutions_received += 1
-        self.answered.add(msg.sequence)
-        self.deadline_missed += msg.status == WireStatus.DEADLINE_MISSED
-        self.not_ok += msg.status != WireStatus.OK
-        trip = solution.round_trip
-        assert trip is not None  # from_message was given the receive time
-        self.round_trips.add(trip)
-        self._latest = solution
-        if self._on_solution is not None:
-            self._on_solution(solution)
-
-    def _error_cb(self, sample: zenoh.Sample) -> None:
-        self.errors_received += 1
-        try:
-            self._last_error = _rejected(decode_error_reply(sample.payload.to_bytes()))
-        except ProtocolError as exc:
-            self._last_error = ProtocolMismatchError(f"undecodable ErrorReply on {self.keys.error!r}: {exc}")
-
-    def _status_cb(self, sample: zenoh.Sample) -> None:
-        try:
-            self._status = decode_server_status(sample.payload.to_bytes())
-        except ProtocolError:
-            return
-        if self._on_status is not None:
-            self._on_status(self._status)
 
     def _alive_cb(self, sample: zenoh.Sample) -> None:
         present = sample.kind == zenoh.SampleKind.PUT
@@ -303,8 +305,4 @@ def _decode(fn, data: bytes, what: str):
         raise ProtocolMismatchError(f"the server's {what} did not decode: {exc}") from exc
 
 
-def _rejected(err: pb.ErrorReply) -> ServerRejectedError:
-    seq = err.sequence if err.HasField("sequence") else None
-    return ServerRejectedError(
-        f"server rejected the request (status {err.status}): {err.message}", status=err.status, sequence=seq
-    )
+__all__ = ["ClientOptions", "RobotClient", "ServerRejectedError", "new_client_id"]

@@ -30,3 +30,7 @@ class ServerRejectedError(ClientError):
 
 class ClientOptionsError(ClientError):
     """A client setting is outside its allowed range."""
+
+
+class QueryDroppedError(ClientError):
+    """A one-shot query ended at once without a reply: the server's query queue was full."""

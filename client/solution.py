@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 from pdqik.client.timing import RoundTrip
 from pdqik.proto import pdqik_pb2 as pb
-from pdqik.proto.status import WireStatus
+from pdqik.proto.status import WireStatus, wire_status
 
 
 @dataclass(frozen=True, slots=True)
@@ -29,6 +29,11 @@ class Solution:
         superseded_sequences: Older targets the server skipped in favour of this one.
         message: Human-readable detail when status is not OK.
         round_trip: The four time stamps, when this client sent the target (else None).
+        client_id: Whose target this answers (echoed).
+        target_age_us: The target's age (from its send, on the client's clock plus the
+            server's floor estimate) when the server took it up, us.
+        client_send_ns: The target's send time, this client's monotonic clock, ns: the age of
+            the answer's target is ``time.monotonic_ns() - client_send_ns``.
     """
 
     sequence: int
@@ -46,6 +51,9 @@ class Solution:
     superseded_sequences: tuple[int, ...]
     message: str
     round_trip: RoundTrip | None
+    client_id: str = ""
+    target_age_us: float = 0.0
+    client_send_ns: int = 0
 
     @staticmethod
     def from_message(msg: pb.Solution, client_receive_ns: int | None = None) -> Solution:
@@ -62,8 +70,8 @@ class Solution:
         sections = msg.sections
         return Solution(
             sequence=msg.sequence,
-            status=_status(msg.status),
-            solve_status=_status(msg.solve_status),
+            status=wire_status(msg.status),
+            solve_status=wire_status(msg.solve_status),
             theta_rad=tuple(s.theta_rad for s in sections),
             phi_rad=tuple(s.phi_rad for s in sections),
             cable_displacement_mm=tuple(tuple(s.cable_displacement_mm) for s in sections),
@@ -76,6 +84,9 @@ class Solution:
             superseded_sequences=tuple(msg.superseded_sequences),
             message=msg.message,
             round_trip=trip,
+            client_id=msg.client_id,
+            target_age_us=msg.target_age_us,
+            client_send_ns=msg.client_send_time_ns,
         )
 
 
@@ -92,7 +103,8 @@ class SectionDescription:
 
 @dataclass(frozen=True, slots=True)
 class RobotDescription:
-    """The robot a server serves (from its `info` queryable)."""
+    """The robot a server serves (from its `info` queryable): geometry, the server that serves it,
+    its motion limits (mm/s, rad/s) and the caps (payload bytes, clients, deadline us)."""
 
     robot_id: str
     name: str
@@ -100,6 +112,12 @@ class RobotDescription:
     total_length_mm: float
     key_prefix: str
     sections: tuple[SectionDescription, ...]
+    server_id: str = ""
+    max_cable_speed_mm_s: float = 0.0
+    max_bending_speed_rad_s: float = 0.0
+    max_target_payload_bytes: int = 0
+    max_clients: int = 0
+    deadline_us: float = 0.0
 
     @staticmethod
     def from_message(msg: pb.RobotInfo) -> RobotDescription:
@@ -116,11 +134,10 @@ class RobotDescription:
                 )
                 for s in msg.sections
             ),
+            server_id=msg.server_id,
+            max_cable_speed_mm_s=msg.max_cable_speed_mm_s,
+            max_bending_speed_rad_s=msg.max_bending_speed_rad_s,
+            max_target_payload_bytes=msg.max_target_payload_bytes,
+            max_clients=msg.max_clients,
+            deadline_us=msg.deadline_us,
         )
-
-
-def _status(value: int) -> WireStatus:
-    try:
-        return WireStatus(value)
-    except ValueError:
-        return WireStatus.INTERNAL_ERROR  # a newer server's status this client does not know

@@ -10,16 +10,19 @@ t0 = client send, t1 = server receive, t2 = server send, t3 = client receive:
     clock offset    = ((t1 - t0) + (t2 - t3)) / 2 (server minus client, NTP's estimate)
     uplink  ~ t1 - t0 - offset, downlink ~ t3 - t2 + offset   (split evenly around the offset)
 
-The offset estimate is taken from the round trip with the smallest network time in the window,
-whose legs are least disturbed by queueing (NTP's minimum filter).
+The offset estimate is taken from the round trip with the smallest network time seen, whose
+legs are least disturbed by queueing (NTP's minimum filter). Percentiles cover the whole run
+(a histogram), never only the last N round trips.
 """
 
 from __future__ import annotations
 
-from collections import deque
+import threading
 from dataclasses import dataclass
 
 import numpy as np
+
+from pdqik.common.statistics import LatencyHistogram, Percentiles
 
 
 @dataclass(frozen=True, slots=True)
@@ -72,35 +75,47 @@ def tail_percentiles_us(values_us) -> dict[str, float]:
     return {"p50": float(p50), "p99": float(p99), "p999": float(p999), "max": float(arr.max())}
 
 
-class RoundTripWindow:
-    """The last `size` round trips with their percentiles and the clock-offset estimate."""
+def _as_dict(p: Percentiles) -> dict[str, float]:
+    return {"p50": p.p50_us, "p99": p.p99_us, "p999": p.p999_us, "max": p.max_us}
 
-    def __init__(self, size: int = 10_000) -> None:
-        self._trips: deque[RoundTrip] = deque(maxlen=size)
+
+class RoundTripStats:
+    """Every round trip of a run (a log-linear histogram: whole run, constant memory) and the
+    clock-offset estimate of the least-queued one. Thread-safe: Zenoh's threads add, any reads."""
+
+    def __init__(self) -> None:
+        self._histogram = LatencyHistogram()
+        self._best: RoundTrip | None = None
+        self._lock = threading.Lock()
 
     def add(self, trip: RoundTrip) -> None:
         """Adds one answered target."""
-        self._trips.append(trip)
+        with self._lock:
+            self._histogram.record_ns(max(0, trip.client_receive_ns - trip.client_send_ns))
+            if self._best is None or trip.network_us < self._best.network_us:
+                self._best = trip
 
     def __len__(self) -> int:
-        return len(self._trips)
-
-    def round_trips_us(self) -> np.ndarray:
-        """All round trips in the window, us."""
-        return np.array([t.round_trip_us for t in self._trips])
+        with self._lock:
+            return self._histogram.count
 
     def percentiles_us(self) -> dict[str, float]:
-        """p50, p99, p999 and max of the round trip, us (NaN when empty)."""
-        return tail_percentiles_us(self.round_trips_us())
+        """p50, p99, p999 and max of every round trip so far, us (NaN when none)."""
+        with self._lock:
+            return _as_dict(self._histogram.percentiles())
+
+    def histogram(self) -> dict:
+        """Every round trip so far as a sparse histogram (statistics.histogram_percentiles pools them)."""
+        with self._lock:
+            return self._histogram.sparse()
 
     def clock_offset_ns(self) -> float:
-        """Server minus client clock, ns, from the least-queued round trip (NaN when empty)."""
-        if not self._trips:
-            return float("nan")
-        return min(self._trips, key=lambda t: t.network_us).clock_offset_ns
+        """Server minus client clock, ns, from the least-queued round trip (NaN when none)."""
+        with self._lock:
+            return float("nan") if self._best is None else self._best.clock_offset_ns
 
     def one_way_us(self, trip: RoundTrip) -> tuple[float, float]:
-        """(uplink, downlink) estimates of one round trip, us, corrected by the window's offset."""
+        """(uplink, downlink) estimates of one round trip, us, corrected by the offset estimate."""
         off = self.clock_offset_ns()
         up = (trip.server_receive_ns - trip.client_send_ns - off) / 1e3
         down = (trip.client_receive_ns - trip.server_send_ns + off) / 1e3

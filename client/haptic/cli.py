@@ -2,9 +2,12 @@
 
 Connects to one robot, asks the server for its geometry, then runs the device loop at --rate:
 each tick reads the device pose, publishes it as a target, takes the newest solution and renders
-the virtual-spring force (k times the gap between the reached and the commanded tip, saturated,
-zero when no fresh solution has arrived or the server is gone). Prints a live line, a summary
-at exit, and writes --json PATH.
+the virtual-spring force (k times the gap between the reached and the commanded tip, saturated).
+Each answer is judged by the age of its target on this client's clock: an answer to a target
+older than --stale-ms renders no force, nor does any while the server is gone, and after any
+such gap the force ramps back in from 0 to full scale over --ramp-ms (default 250 ms), so a
+resumed stream never steps the force. Prints a live line, a whole-run summary at exit, and
+writes --json PATH.
 """
 
 from __future__ import annotations
@@ -74,7 +77,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--stale-ms",
         type=float,
         default=50.0,
-        help="no fresh solution for this long: zero force, ms (default: 50)",
+        help="an answer to a target older than this renders no force, ms (default: 50)",
+    )
+    p.add_argument(
+        "--ramp-ms",
+        type=float,
+        default=250.0,
+        help="after a gap the force ramps from 0 to full scale over this long, ms (default: 250)",
     )
     p.add_argument(
         "--server-timeout",
@@ -108,17 +117,18 @@ def print_summary(s: HapticSummary) -> None:
     rt = s.round_trip_us
     print(
         f"{s.ticks} ticks in {s.duration_s:.2f} s ({s.rate_hz:.1f} Hz): sent {s.sent}, answered {s.answered} "
-        f"({100 * s.answered_fraction:.2f}%), superseded {s.superseded}, lost {s.lost}, deadline missed "
-        f"{s.deadline_missed}"
+        f"({100 * s.answered_fraction:.2f}%), superseded {s.superseded}, rejected {s.rejected}, lost "
+        f"{s.lost}, deadline missed {s.deadline_missed}, expired {s.expired}; answers to other "
+        f"clients ignored {s.others_answers}"
     )
     print(
-        f"round trip p50 {rt['p50']:.0f} us, p99 {rt['p99']:.0f} us, p99.9 {rt['p999']:.0f} us, "
+        f"whole run: round trip p50 {rt['p50']:.0f} us, p99 {rt['p99']:.0f} us, p99.9 {rt['p999']:.0f} us, "
         f"max {rt['max']:.0f} us; tick lateness p99 {s.tick_lateness_us['p99']:.0f} us"
     )
     print(
         f"force max {s.force_max_n:.3f} N, mean {s.force_mean_n:.3f} N; "
         f"zero-force ticks {s.zero_force_ticks} "
-        f"(stale {s.stale_ticks}, server absent {s.server_absent_ticks})"
+        f"(stale {s.stale_ticks}, server absent {s.server_absent_ticks}), ramping {s.ramp_ticks}"
     )
 
 
@@ -128,7 +138,7 @@ def main(argv: list[str] | None = None) -> int:
     settings = HapticSettings(
         rate_hz=args.rate,
         seconds=args.seconds,
-        spring=SpringLaw(args.stiffness, args.max_force, args.stale_ms / 1e3),
+        spring=SpringLaw(args.stiffness, args.max_force, args.stale_ms / 1e3, args.ramp_ms / 1e3),
         line_every_s=0.0 if args.quiet else 1.0,
     )
     options = ClientOptions(robot_id=args.robot_id, transport=options_from_args(args, role="client"))

@@ -2,8 +2,16 @@
 
 Where the robot follows, the two coincide and the force is zero; where the target is out of
 reach or beyond the bending limits, the hand feels a pull back towards the reachable tip, which
-makes the workspace boundary tangible. The force is saturated for safety, and goes to zero as soon
-as the newest solution is older than `stale_after_s` or the server is gone.
+makes the workspace boundary tangible. Safety:
+
+* the force is saturated at ``max_force_n``;
+* an answer is judged by the age of its target (now minus the target's send time, both on this
+  client's clock), never by when it arrived: an answer to a target older than `stale_after_s`
+  renders no force, nor does any answer while the server is gone;
+* only answers whose configuration the robot holds for that target render (RENDERED_STATUSES);
+* after any gap (a tick without a fresh answer: start, stall, server gone, stale answers) the
+  force ramps back in (ForceRamp): its scale rises from 0 to 1 over ``ramp_in_s`` (250 ms by
+  default, at most two ticks' worth per tick), so a resumed stream never steps the force up.
 """
 
 from __future__ import annotations
@@ -12,8 +20,22 @@ import math
 from dataclasses import dataclass
 
 from pdqik.client.errors import ClientOptionsError
+from pdqik.proto.status import WireStatus
 
 ZERO_N = (0.0, 0.0, 0.0)
+#: Time for the force's scale to rise from 0 to 1 after a gap, by default, s.
+DEFAULT_RAMP_IN_S = 0.25
+#: Statuses whose configuration is the robot's answer to that very target: they render a force.
+#: NOT_CONVERGED, SEARCHING, EXPIRED, UNSPECIFIED and every unknown value do not.
+RENDERED_STATUSES = frozenset(
+    {
+        WireStatus.OK,
+        WireStatus.AT_BOUND,
+        WireStatus.UNREACHABLE,
+        WireStatus.DEADLINE_MISSED,
+        WireStatus.LIMITED,
+    }
+)
 
 
 @dataclass(frozen=True, slots=True)
@@ -23,18 +45,21 @@ class SpringLaw:
     Attributes:
         stiffness_n_per_mm: Spring constant, N/mm.
         max_force_n: Saturation of the force magnitude, N.
-        stale_after_s: No fresh solution for this long: zero force, s.
+        stale_after_s: An answer to a target older than this renders no force, s.
+        ramp_in_s: After a gap the force's scale rises from 0 to 1 over this long, s.
     """
 
     stiffness_n_per_mm: float = 0.2
     max_force_n: float = 3.0
     stale_after_s: float = 0.05
+    ramp_in_s: float = DEFAULT_RAMP_IN_S
 
     def __post_init__(self) -> None:
         for name, value in (
             ("stiffness_n_per_mm", self.stiffness_n_per_mm),
             ("max_force_n", self.max_force_n),
             ("stale_after_s", self.stale_after_s),
+            ("ramp_in_s", self.ramp_in_s),
         ):
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
                 raise ClientOptionsError(f"{name} = {value!r}, allowed a finite number >= 0")
@@ -43,18 +68,18 @@ class SpringLaw:
         self,
         commanded_mm: tuple[float, float, float],
         reached_mm: tuple[float, float, float],
-        solution_age_s: float,
+        target_age_s: float,
         server_present: bool = True,
     ) -> tuple[float, float, float]:
         """The force on the hand, N, base frame: k (reached - commanded), saturated; zero when stale.
 
         Args:
             commanded_mm: The tip position the device commands, mm.
-            reached_mm: The tip position of the newest solution, mm.
-            solution_age_s: Age of that solution, s.
+            reached_mm: The tip position of the answer, mm.
+            target_age_s: Age of the answer's target (now minus its send time), s.
             server_present: False when the server's liveliness token is gone.
         """
-        if not server_present or not solution_age_s <= self.stale_after_s:
+        if not server_present or not target_age_s <= self.stale_after_s:
             return ZERO_N
         k = self.stiffness_n_per_mm
         f = [k * (r - c) for r, c in zip(reached_mm, commanded_mm, strict=False)]
@@ -63,3 +88,32 @@ class SpringLaw:
             scale = self.max_force_n / norm
             f = [v * scale for v in f]
         return (f[0], f[1], f[2])
+
+
+class ForceRamp:
+    """The scale of the rendered force: 0 after any gap, then rising to 1 over ``ramp_in_s``.
+
+    Args:
+        ramp_in_s: Time from 0 to 1, s (0: no ramp).
+        period_s: The loop's tick period, s: one tick raises the scale by at most two periods'
+            worth, so that a late tick (the client's own stall) does not step it up either.
+    """
+
+    def __init__(self, ramp_in_s: float, period_s: float) -> None:
+        self.ramp_in_s = ramp_in_s
+        self._max_step_s = 2.0 * period_s
+        self.scale = 0.0
+        self._last_ns: int | None = None
+
+    def step(self, fresh: bool, now_ns: int) -> float:
+        """The scale for this tick: 0 (and the ramp restarts) unless ``fresh``."""
+        if not fresh:
+            self.scale, self._last_ns = 0.0, None
+            return 0.0
+        if self.ramp_in_s <= 0.0:
+            self.scale = 1.0
+        elif self._last_ns is not None:
+            dt_s = min((now_ns - self._last_ns) / 1e9, self._max_step_s)
+            self.scale = min(1.0, self.scale + dt_s / self.ramp_in_s)
+        self._last_ns = now_ns
+        return self.scale

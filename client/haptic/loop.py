@@ -1,7 +1,12 @@
 """The haptic-device loop: read the device, publish the target, take the newest solution,
 compute the force, write it to the device — on its own fixed-rate schedule (default 1 kHz).
 
-`pdq-haptic` is the entry point (see cli module haptic_cli); this module holds the loop.
+Each tick renders the newest answer whose status renders (force.RENDERED_STATUSES) and whose
+target is younger than the stale limit (its age on this client's own clock), as a spring from
+the tip that target commanded to the tip the robot reached for it (so a late answer never adds
+the hand's motion since); any other tick is a gap: zero force, and the force ramps back in
+after it (force.ForceRamp). Every figure of the
+summary covers the whole run. `pdq-haptic` is the entry point (cli.py); this module holds the loop.
 """
 
 from __future__ import annotations
@@ -14,11 +19,14 @@ import numpy as np
 
 from pdqik.client.connection import RobotClient
 from pdqik.client.haptic.devices import HapticDevice
-from pdqik.client.haptic.force import ZERO_N, SpringLaw
+from pdqik.client.haptic.force import RENDERED_STATUSES, ZERO_N, ForceRamp, SpringLaw
+from pdqik.client.solution import Solution
 from pdqik.client.timing import tail_percentiles_us
 from pdqik.common.clock import DEFAULT_SPIN_US, PeriodicSchedule  # no casadi behind this import
 
 _NS = 1_000_000_000
+#: Targets whose commanded position is kept (an answer to an older one renders no force).
+COMMANDED_RING = 1024
 
 
 @dataclass(frozen=True)
@@ -52,10 +60,13 @@ class HapticSummary:
     sent: int
     answered: int
     superseded: int
+    rejected: int
     lost: int
     answered_fraction: float
     deadline_missed: int
+    expired: int
     not_ok: int
+    others_answers: int
     round_trip_us: dict
     tick_lateness_us: dict
     force_max_n: float
@@ -63,6 +74,7 @@ class HapticSummary:
     zero_force_ticks: int
     stale_ticks: int
     server_absent_ticks: int
+    ramp_ticks: int
 
 
 class HapticLoop:
@@ -71,9 +83,14 @@ class HapticLoop:
     def __init__(self, client: RobotClient, device: HapticDevice, settings: HapticSettings) -> None:
         self.client, self.device, self.settings = client, device, settings
         self.forces: list[float] = []
+        self.tick_ns: list[int] = []  # when each tick ran (time.monotonic_ns()), beside its force
         self.lateness_ns: list[int] = []
-        self.stale = self.absent = 0
+        self.stale = self.absent = self.ramping = 0
         self._stopped = False
+        self._render: Solution | None = None  # the newest answer that renders
+        # (sequence, commanded tip position) of the last COMMANDED_RING targets sent
+        self._commanded: list[tuple[int, tuple[float, float, float]] | None] = [None] * COMMANDED_RING
+        self.ramp = ForceRamp(settings.spring.ramp_in_s, 1.0 / settings.rate_hz)
 
     def stop(self) -> None:
         """Ends the loop at the next tick (safe from a signal handler)."""
@@ -109,21 +126,39 @@ class HapticLoop:
         pose = self.device.read_pose(t_s)
         if pose is None:
             return False
-        self.client.send_target(pose)
-        force = ZERO_N
-        present = self.client.server_present
-        sol = self.client.latest_solution()
-        if sol is None or not present:
-            self.absent += not present
-        else:
-            trip = sol.round_trip
-            assert trip is not None  # RobotClient keeps only solutions it stamped on receipt
-            age_s = (now_ns - trip.client_receive_ns) / _NS
-            self.stale += age_s > self.settings.spring.stale_after_s
-            force = self.settings.spring.force_n(pose.position_mm, sol.tip_position_mm, age_s, present)
+        sequence = self.client.send_target(pose)
+        self._commanded[sequence % COMMANDED_RING] = (sequence, pose.position_mm)
+        force, fresh = self._spring_force(now_ns)
+        scale = self.ramp.step(fresh, now_ns)
+        if scale < 1.0 and fresh:
+            self.ramping += 1
+            force = (scale * force[0], scale * force[1], scale * force[2])
         self.device.write_force(force)
+        self.tick_ns.append(now_ns)
         self.forces.append((force[0] ** 2 + force[1] ** 2 + force[2] ** 2) ** 0.5)
         return True
+
+    def _spring_force(self, now_ns: int) -> tuple[tuple[float, float, float], bool]:
+        """(the spring force of the newest rendered answer, whether it is fresh).
+
+        The spring runs from the tip commanded by the answer's own target to the tip the robot
+        reached for it: the robot's shortfall for that target, never the hand's motion since.
+        """
+        present = self.client.server_present
+        sol = self.client.latest_solution()
+        if sol is not None and sol.status in RENDERED_STATUSES:
+            self._render = sol
+        sol = self._render
+        if sol is None or not present:
+            self.absent += not present
+            return ZERO_N, False
+        spring = self.settings.spring
+        age_s = (now_ns - sol.client_send_ns) / _NS  # the age of its target, on this clock
+        sent = self._commanded[sol.sequence % COMMANDED_RING]
+        if sent is None or sent[0] != sol.sequence or not age_s <= spring.stale_after_s:
+            self.stale += 1
+            return ZERO_N, False
+        return spring.force_n(sent[1], sol.tip_position_mm, age_s, present), True
 
     def live_line(self, t_s: float) -> str:
         """One compact status line: rate, round trip p50/p99, misses, force."""
@@ -149,6 +184,7 @@ class HapticLoop:
         pc = tail_percentiles_us(np.array(self.lateness_ns, dtype=float) / 1e3)
         forces = np.array(self.forces) if self.forces else np.zeros(1)
         ticks = len(self.forces)
+        counts = self.client.inbox.counts
         return HapticSummary(
             ticks=ticks,
             duration_s=duration_s,
@@ -156,10 +192,13 @@ class HapticLoop:
             sent=acc["sent"],
             answered=acc["answered"],
             superseded=acc["superseded"],
+            rejected=acc["rejected"],
             lost=acc["lost"],
             answered_fraction=acc["answered"] / acc["sent"] if acc["sent"] else 0.0,
             deadline_missed=self.client.deadline_missed,
+            expired=counts["expired"],
             not_ok=self.client.not_ok,
+            others_answers=counts["others"],
             round_trip_us=self.client.round_trips.percentiles_us(),
             tick_lateness_us=pc,
             force_max_n=float(forces.max()),
@@ -167,4 +206,5 @@ class HapticLoop:
             zero_force_ticks=int(np.sum(forces == 0.0)),
             stale_ticks=self.stale,
             server_absent_ticks=self.absent,
+            ramp_ticks=self.ramping,
         )

@@ -26,8 +26,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from pdqik.client.timing import tail_percentiles_us
 from pdqik.common.processes import free_loopback_port, stop_child
+from pdqik.common.statistics import histogram_percentiles
 
 if TYPE_CHECKING:
     from pdqik.proto import pdqik_pb2 as pb
@@ -60,12 +60,7 @@ def client_worker(job: ClientJob) -> dict:
     from pdqik.proto.transport import TransportOptions
 
     transport = TransportOptions(role="client", mode="client", connect=(job.endpoint,))
-    opts = ClientOptions(
-        robot_id=job.robot_id,
-        transport=transport,
-        sequence_base=(job.index + 1) << 40,
-        round_trip_window=max(1, int(job.rate_hz * job.seconds) + 10),
-    )
+    opts = ClientOptions(robot_id=job.robot_id, transport=transport, client_id=f"load{job.index}")
     poses = circle(job.total_length_mm, step_mm=0.01).poses().tolist()
     with RobotClient(opts) as client:
         client.wait_for_server(10.0)
@@ -85,7 +80,7 @@ def client_worker(job: ClientJob) -> dict:
             **acc,
             "missed": client.deadline_missed,
             "skipped_ticks": sched.skipped,
-            "round_trips_us": client.round_trips.round_trips_us().tolist(),
+            "round_trip_histogram": client.round_trips.histogram(),
         }
 
 
@@ -214,14 +209,14 @@ class StatusWatch:
 
 def summarise(results: list[dict], before: dict, after: dict) -> dict:
     """Per-client and total figures of one step; server counters as deltas over the step."""
-    keys = ("sent", "answered", "superseded", "lost", "missed")
+    keys = ("sent", "answered", "superseded", "rejected", "lost", "missed")
     clients = [
         {
             "index": r["index"],
             "robot_id": r["robot_id"],
             "rate_hz": r["rate_hz"],
             "targets": {k: r[k] for k in keys},
-            "round_trip_us": tail_percentiles_us(r["round_trips_us"]),
+            "round_trip_us": _percentiles_of([r["round_trip_histogram"]]),
             "skipped_ticks": r["skipped_ticks"],
         }
         for r in results
@@ -246,18 +241,26 @@ def summarise(results: list[dict], before: dict, after: dict) -> dict:
             },
             "receive_to_publish_us": a["receive_to_publish_us"],
         }
-    all_rt = [v for r in results for v in r["round_trips_us"]]
     return {
         "targets": total,
-        "round_trip_us": tail_percentiles_us(all_rt),
+        "round_trip_us": _percentiles_of([r["round_trip_histogram"] for r in results]),
         "clients": clients,
         "servers": servers,
         "accounting_closes": all(
             c["targets"]["sent"]
-            == c["targets"]["answered"] + c["targets"]["superseded"] + c["targets"]["lost"]
+            == c["targets"]["answered"]
+            + c["targets"]["superseded"]
+            + c["targets"]["rejected"]
+            + c["targets"]["lost"]
             for c in clients
         ),
     }
+
+
+def _percentiles_of(histograms: list[dict]) -> dict[str, float]:
+    """p50, p99, p999 and max (us) of pooled round-trip histograms (NaN when empty)."""
+    p = histogram_percentiles(histograms)
+    return {"p50": p.p50_us, "p99": p.p99_us, "p999": p.p999_us, "max": p.max_us}
 
 
 def run_step(

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import pytest
 
 from pdqik.client.errors import ClientOptionsError
-from pdqik.client.haptic.force import ZERO_N, SpringLaw
+from pdqik.client.haptic.force import ZERO_N, ForceRamp, SpringLaw
 
 
 def test_no_force_where_the_robot_reached_the_command():
@@ -16,7 +17,7 @@ def test_no_force_where_the_robot_reached_the_command():
 
 def test_force_pulls_the_hand_towards_the_reached_tip():
     law = SpringLaw(stiffness_n_per_mm=0.5, max_force_n=100.0)
-    f = law.force_n(commanded_mm=(10.0, 0.0, 150.0), reached_mm=(8.0, 1.0, 150.0), solution_age_s=0.0)
+    f = law.force_n(commanded_mm=(10.0, 0.0, 150.0), reached_mm=(8.0, 1.0, 150.0), target_age_s=0.0)
     assert f == pytest.approx((-1.0, 0.5, 0.0))
 
 
@@ -46,3 +47,39 @@ def test_force_goes_to_zero_when_the_solution_is_stale_or_the_server_is_gone():
 def test_bad_spring_parameters_are_named_errors(kwargs, match):
     with pytest.raises(ClientOptionsError, match=match):
         SpringLaw(**kwargs)
+
+
+def test_the_ramp_starts_at_zero_and_reaches_full_scale_after_its_time():
+    ramp = ForceRamp(ramp_in_s=0.25, period_s=0.001)
+    scales = [ramp.step(True, k * 1_000_000) for k in range(300)]
+    assert scales[0] == 0.0
+    assert all(b - a <= 0.004 + 1e-12 for a, b in itertools.pairwise(scales))
+    assert scales[249] == pytest.approx(0.996) and scales[251] == 1.0
+
+
+def test_any_gap_restarts_the_ramp_from_zero():
+    ramp = ForceRamp(ramp_in_s=0.25, period_s=0.001)
+    for k in range(400):
+        ramp.step(True, k * 1_000_000)
+    assert ramp.step(False, 400_000_000) == 0.0
+    assert ramp.step(True, 401_000_000) == 0.0
+
+
+def test_a_late_tick_of_the_client_itself_raises_the_scale_by_two_periods_only():
+    ramp = ForceRamp(ramp_in_s=0.25, period_s=0.001)
+    ramp.step(True, 0)
+    assert ramp.step(True, 2_000_000_000) == pytest.approx(0.008)  # 2 s late: still two ticks' worth
+
+
+def test_unfinished_and_unset_statuses_render_no_force():
+    from pdqik.client.haptic.force import RENDERED_STATUSES
+    from pdqik.proto.status import WireStatus
+
+    for status in (
+        WireStatus.UNSPECIFIED,
+        WireStatus.EXPIRED,
+        WireStatus.NOT_CONVERGED,
+        WireStatus.SEARCHING,
+    ):
+        assert status not in RENDERED_STATUSES
+    assert WireStatus.OK in RENDERED_STATUSES and WireStatus.UNREACHABLE in RENDERED_STATUSES

@@ -3,6 +3,9 @@
     pdq-bench solver [--sections N ...] [--json PATH]   per-solve timing, PDQ and IJ side by side
     pdq-bench paper [--quick] [--out DIR]               the paper's evaluation (Tables I-IV, Fig. 3-4)
     pdq-bench loop [--seconds S] [--rate HZ] [--json PATH]   the 1 kHz server loop over Zenoh
+    pdq-bench attack --kind stop|payload|strings|queries|two-clients [--json PATH]   faults and
+                                                        hostile input against a 1 kHz client
+    pdq-bench fuzz [--seconds S] [--seed N] [--json PATH]   seeded fuzz of Target payloads and keys
 
 Each sub-command lives in its own module (MODULES) with
 `add_arguments(parser)` and `run(args) -> int`; modules are imported only when chosen.
@@ -20,11 +23,19 @@ COMMANDS = {
     "solver": "per-solve timing along the paper's circle, PDQ and IJ in the same run",
     "paper": "the paper's evaluation: paths, metrics, Tables I-IV, Fig. 3 and Fig. 4",
     "loop": "server loop benchmark: tick lateness, receive-to-publish, round trip, accounting",
+    "attack": "a fault or hostile input against a real server while a 1 kHz client runs",
+    "fuzz": "seeded byte-level fuzz of Target payloads and keys under the robot's prefix",
 }
 
 
 #: The module of each sub-command (with ``add_arguments(parser)`` and ``run(args) -> int``).
-MODULES = {"solver": "pdqik.bench.solver", "paper": "pdqik.bench.paper.command", "loop": "pdqik.bench.loop"}
+MODULES = {
+    "solver": "pdqik.bench.solver",
+    "paper": "pdqik.bench.paper.command",
+    "loop": "pdqik.bench.loop",
+    "attack": "pdqik.bench.attack",
+    "fuzz": "pdqik.bench.fuzz",
+}
 
 
 def _module(name: str):

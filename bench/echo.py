@@ -24,6 +24,7 @@ from pathlib import Path
 import zenoh
 
 from pdqik.common.statistics import EMPTY
+from pdqik.proto import encoding
 from pdqik.proto.keys import RobotKeys
 from pdqik.proto.status import WireStatus
 from pdqik.proto.transport import TransportOptions, open_from_options
@@ -105,7 +106,7 @@ def main(argv: list[str] | None = None) -> int:
         open_from_options(TransportOptions(role="server", listen=(args.listen,))) as session,
     ):
         targets = session.declare_subscriber(keys.target, zenoh.handlers.FifoChannel(1 << 16))
-        put = session.declare_publisher(keys.solution).put
+        put = session.declare_publisher(keys.solution, encoding=encoding.SOLUTION).put
         token = session.liveliness().declare_token(keys.alive)
         try_recv = targets.try_recv
         while not stop:
@@ -119,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
                 continue  # the benchmark sends valid targets only
             put(
                 codec.encode_solution(
-                    output, target, (receive_ns, _mono(), WireStatus.OK, WireStatus.OK, 0.0, 1000.0)
+                    output, target, (receive_ns, _mono(), WireStatus.OK, WireStatus.OK, 0.0, 1000.0, 0.0)
                 )
             )
             r2p.record_ns(_mono() - receive_ns)

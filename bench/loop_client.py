@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import zenoh
 
 from pdqik.bench.errors import BenchError
+from pdqik.proto import encoding
 from pdqik.proto.codec import decode_error_reply, decode_solution, encode_target
 from pdqik.proto.keys import RobotKeys
 from pdqik.proto.pose import Pose
@@ -58,11 +59,19 @@ class BenchClient:
             busy-waits for its replies).
     """
 
-    def __init__(self, robot_id: str, connect: str, prefix: str = "pdq", receive: str = "callback") -> None:
+    def __init__(
+        self,
+        robot_id: str,
+        connect: str,
+        prefix: str = "pdq",
+        receive: str = "callback",
+        client_id: str = "bench",
+    ) -> None:
         if receive not in RECEIVE_MODES:
             raise ValueError(f"receive mode {receive!r} is not one of {RECEIVE_MODES}")
         self.keys = RobotKeys.for_robot(robot_id, prefix)
         self.robot_id = robot_id
+        self.client_id = client_id
         self.session = open_from_options(TransportOptions(role="client", connect=(connect,)))
         self._alive = self.session.liveliness().declare_subscriber(
             self.keys.alive, zenoh.handlers.FifoChannel(16), history=True
@@ -88,7 +97,10 @@ class BenchClient:
         )
         # BLOCK: a benchmark must not lose its own targets in a starved transmit queue.
         self._publisher = self.session.declare_publisher(
-            self.keys.target, express=True, congestion_control=zenoh.CongestionControl.BLOCK
+            self.keys.target,
+            express=True,
+            congestion_control=zenoh.CongestionControl.BLOCK,
+            encoding=encoding.TARGET,
         )
         self._thread: threading.Thread | None = None
         if receive == "thread":
@@ -135,7 +147,7 @@ class BenchClient:
     def send(self, sequence: int, pose: Pose) -> int:
         """Publishes one target; returns its client send time, ns."""
         now = _mono()
-        self._publisher.put(encode_target(self.robot_id, sequence, pose, now))
+        self._publisher.put(encode_target(self.robot_id, sequence, pose, now, self.client_id))
         return now
 
     def put_raw(self, payload: bytes) -> None:
@@ -171,12 +183,18 @@ class BenchClient:
         out = Received()
         for stamp, data in self._raw:
             try:
-                out.solutions.append((stamp, decode_solution(data)))
+                solution = decode_solution(data)
             except Exception:  # counted: a benchmark reports bad replies rather than dying
                 out.undecodable += 1
+                continue
+            if solution.client_id == self.client_id:  # another client's answer is not ours
+                out.solutions.append((stamp, solution))
         for data in errors:
             try:
-                out.errors.append(decode_error_reply(data))
+                error = decode_error_reply(data)
             except Exception:
                 out.undecodable += 1
+                continue
+            if error.client_id in (self.client_id, ""):
+                out.errors.append(error)
         return out

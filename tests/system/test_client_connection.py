@@ -15,6 +15,7 @@ from pdqik.client.errors import (
     ServerAbsentError,
     ServerRejectedError,
 )
+from pdqik.proto import encoding
 from pdqik.proto import pdqik_pb2 as pb
 from pdqik.proto.errors import InvalidTargetError
 from pdqik.proto.pose import Pose
@@ -85,9 +86,11 @@ def test_a_malformed_target_is_refused_before_it_is_sent(client):
 
 
 def test_a_query_the_server_rejects_raises_with_its_status_and_reason(client):
-    bad = pb.Target(protocol_version=PROTOCOL_VERSION, robot_id="paper3", sequence=77, z_mm=150.0, qw=2.0)
+    bad = pb.Target(
+        protocol_version=PROTOCOL_VERSION, robot_id="paper3", sequence=77, z_mm=150.0, qw=2.0, client_id="c1"
+    )
     with pytest.raises(ServerRejectedError, match=r"server rejected the request") as info:
-        client._query(client.keys.solve, bad.SerializeToString(), 5.0)
+        client._query(client.keys.solve, bad.SerializeToString(), 5.0, encoding.SOLUTION)
     assert info.value.status == WireStatus.INVALID_TARGET and info.value.sequence == 77
 
 
@@ -131,5 +134,5 @@ def test_no_server_is_a_named_error(tmp_path):
 def test_bad_client_options_are_named_errors():
     with pytest.raises(ClientOptionsError, match=r"open_timeout_s = -1"):
         ClientOptions("paper3", open_timeout_s=-1)
-    with pytest.raises(ClientOptionsError, match=r"sequence_base = -5"):
-        ClientOptions("paper3", sequence_base=-5)
+    with pytest.raises(ClientOptionsError, match=r"client_id is .*other characters"):
+        ClientOptions("paper3", client_id="a b")

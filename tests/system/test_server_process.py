@@ -117,7 +117,9 @@ class Robot:
         time.sleep(0.05)  # let the server learn of our subscribers too
 
     def send(self, seq: int, pose: Pose) -> None:
-        self.pub.put(encode_target(self.id, seq, pose, client_send_time_ns=time.monotonic_ns()))
+        self.pub.put(
+            encode_target(self.id, seq, pose, client_send_time_ns=time.monotonic_ns(), client_id="c1")
+        )
 
     def solution(self, timeout_s: float = 5.0):
         sample = wait_for(self.solutions.try_recv, timeout_s, interval_s=0.0002)
@@ -150,6 +152,8 @@ def server(tmp_path_factory):
         "300",
         "--status-hz",
         "20",
+        "--deadline-us",  # these tests check the answers, not their timing: none may expire
+        "100000",
     )
     try:
         srv.alive_keys = srv.wait_alive(2)
@@ -191,7 +195,9 @@ def test_tracks_the_papers_circle_checked_with_our_forward_kinematics(paper_robo
 
 
 def _raw(robot_id="paper3", **fields):
-    base = dict(protocol_version=1, robot_id=robot_id, sequence=900, x_mm=19.8, z_mm=148.5, qw=1.0)
+    base = dict(
+        protocol_version=2, robot_id=robot_id, sequence=900, x_mm=19.8, z_mm=148.5, qw=1.0, client_id="c1"
+    )
     base.update(fields)
     return pb.Target(**base).SerializeToString()
 
@@ -252,7 +258,7 @@ def test_a_burst_of_10000_targets_is_accounted_for_and_the_server_keeps_its_rate
     first = 10_000
     t0 = time.monotonic()
     for seq in range(first, first + 10_000):
-        paper.pub.put(encode_target("paper3", seq, Pose((19.8, 0.0, 148.5)), 0))
+        paper.pub.put(encode_target("paper3", seq, Pose((19.8, 0.0, 148.5)), 0, client_id="c1"))
     sent_s = time.monotonic() - t0
     answered, superseded = set(), set()
     deadline = time.monotonic() + 60.0
@@ -283,7 +289,7 @@ def test_info_and_solve_queries(paper_robot, paper, server):
     assert info.total_length_mm == pytest.approx(paper_robot.total_length_mm)
     other = decode_robot_info(paper.query(RobotKeys.for_robot("uniform4").info).ok.payload.to_bytes())
     assert other.robot_id == "uniform4" and len(other.sections) == 4
-    target = encode_target("paper3", 5000, Pose((0.0, 19.8, 148.5)), 0)
+    target = encode_target("paper3", 5000, Pose((0.0, 19.8, 148.5)), 0, client_id="c1")
     sol = decode_solution(paper.query(paper.keys.solve, target).ok.payload.to_bytes())
     assert sol.sequence == 5000 and sol.status == WireStatus.OK and sol.position_error_mm < 1e-5
     bad = paper.query(paper.keys.solve, _raw(sequence=5001, qz=0.7))
@@ -300,7 +306,7 @@ def test_each_robot_has_its_own_counters(server, paper):
     assert mine.robot_id == "paper3" and mine.received > 10_000
 
 
-def test_a_tiny_budget_flags_misses_and_sigterm_stops_within_a_second(tmp_path):
+def test_a_tiny_budget_expires_and_counts_misses_and_sigterm_stops_within_a_second(tmp_path):
     srv = Server(tmp_path, ["paper3.toml"], "--deadline-us", "1", "--status-hz", "50")
     try:
         srv.wait_alive(1)
@@ -308,9 +314,10 @@ def test_a_tiny_budget_flags_misses_and_sigterm_stops_within_a_second(tmp_path):
         for seq in range(1, 6):
             robot.send(seq, Pose((19.8, 0.0, 148.5)))
             sol = robot.solution()
-            assert sol.status == WireStatus.DEADLINE_MISSED and "deadline" in sol.message
+            assert sol.status == WireStatus.EXPIRED and "deadline" in sol.message
         status = wait_for(lambda: (s := robot.latest_status()).missed >= 5 and s, 5.0)
         assert status and status.missed_gc + status.missed_solver + status.missed_scheduling == 5
+        assert status.expired == 5
         drain(srv.alive)
         t0 = time.monotonic()
         srv.proc.send_signal(signal.SIGTERM)
@@ -351,7 +358,8 @@ def test_bad_start_up_arguments_exit_with_code_1_and_say_why(args, message):
 
 def test_rerun_save_records_one_frame_per_answered_target_with_the_reported_values(tmp_path, paper_robot):
     rrd = tmp_path / "run.rrd"
-    srv = Server(tmp_path, ["paper3.toml"], "--rerun", "save", str(rrd), group=True)
+    # a generous deadline: this test is about recording every solve (an expired target records none)
+    srv = Server(tmp_path, ["paper3.toml"], "--rerun", "save", str(rrd), "--deadline-us", "1e6", group=True)
     try:
         srv.wait_alive(1)
         robot = Robot(srv, "paper3")

@@ -1,0 +1,163 @@
+"""`pdq-bench attack`: one fault or hostile input against a real server while a 1 kHz client runs.
+
+    pdq-bench attack --kind stop|payload|strings|queries|two-clients [--json PATH]
+
+A pdq-server serves the paper's robot on a free loopback port; one victim (two for
+``two-clients``), pdq-haptic's loop on the circle in a process of its own, streams at 1 kHz.
+After ``--before-s`` of normal running the attack runs (attacks.py says what each does), then
+``--after-s`` more. Printed (and written with --json): the longest gap between the victim's
+solutions during the attack, its force before and after (no tick after the attack may exceed
+the normal maximum before it), its whole-run accounting, the attacker's replies by status and
+the server's counters.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import multiprocessing as mp
+import queue
+import time
+from pathlib import Path
+
+from pdqik.bench.attacks import ATTACKS, Attacker
+from pdqik.bench.errors import BenchError
+from pdqik.bench.served import ServedRobot
+from pdqik.bench.victim import VictimJob, run_victim
+from pdqik.client.haptic.force import RENDERED_STATUSES
+
+DEFAULT_ROBOT = Path(__file__).resolve().parents[1] / "robots" / "paper3.toml"
+#: The longest gap between a 1 kHz client's solutions that an attack may cause, ms.
+GAP_TARGET_MS = 20.0
+#: A victim's first ticks ramp its force in; the normal maximum is taken after them, s.
+RAMP_SKIP_S = 0.5
+#: A tick counts as above the normal maximum when it exceeds it by more than this, N (1 mN,
+#: far below what a hand feels: numerical noise of a force that is ~0 on a reachable path).
+FORCE_TOLERANCE_N = 0.001
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The flags of `pdq-bench attack`."""
+    p.add_argument("--kind", choices=sorted(ATTACKS), required=True, help="the attack")
+    p.add_argument("--robot", type=Path, default=DEFAULT_ROBOT, help="robot file (default paper3)")
+    p.add_argument("--before-s", type=float, default=2.0, help="normal running before the attack, s")
+    p.add_argument("--after-s", type=float, default=3.0, help="running after the attack, s")
+    p.add_argument("--stop-s", type=float, default=2.0, help="how long --kind stop stops the server, s")
+    p.add_argument("--queries", type=int, default=2000, help="concurrent solve queries of --kind queries")
+    p.add_argument("--json", type=Path, default=None, metavar="PATH", help="write the figures here")
+
+
+def _gaps_ms(arrivals: list[tuple[int, int]], start_ns: int, end_ns: int) -> float:
+    """The longest gap between consecutive rendered solutions arriving in [start, end], ms,
+    counting from start to the first and from the last to end."""
+    times = [t for t, status in arrivals if status in RENDERED_STATUSES and start_ns <= t <= end_ns]
+    edges = [start_ns, *times, end_ns]
+    return max(b - a for a, b in itertools.pairwise(edges)) / 1e6
+
+
+def victim_figures(result: dict, attack: dict) -> dict:
+    """What one victim saw: the gap during the attack, forces before and after, accounting."""
+    start, end = attack["start_ns"], attack["end_ns"]
+    ticks, forces = result["tick_ns"], result["forces_n"]
+    first = ticks[0] if ticks else start
+    before = [f for t, f in zip(ticks, forces, strict=True) if first + RAMP_SKIP_S * 1e9 <= t < start]
+    after = [f for t, f in zip(ticks, forces, strict=True) if t >= start]
+    normal_max = max(before, default=0.0)
+    s = result["summary"]
+    return {
+        "client_id": result["client_id"],
+        "longest_gap_ms": _gaps_ms(result["arrivals"], start, end + 500_000_000),
+        "force_max_before_n": normal_max,
+        "force_max_after_n": max(after, default=0.0),
+        "ticks_over_normal_max_after": sum(1 for f in after if f > normal_max + FORCE_TOLERANCE_N),
+        "accounting": {k: s[k] for k in ("sent", "answered", "superseded", "rejected", "lost", "expired")},
+        "others_answers_ignored": s["others_answers"],
+        "force_mean_n": s["force_mean_n"],
+        "ramp_ticks": s["ramp_ticks"],
+        "round_trip_us": s["round_trip_us"],
+    }
+
+
+def _collect(results, count: int, timeout_s: float) -> list[dict]:
+    out: list[dict] = []
+    deadline = time.monotonic() + timeout_s
+    while len(out) < count and time.monotonic() < deadline:
+        try:
+            out.append(results.get(timeout=0.5))
+        except queue.Empty:
+            continue
+    if len(out) < count:
+        raise BenchError(f"{count - len(out)} victim(s) sent no figures within {timeout_s:g} s")
+    return out
+
+
+def run_attack(args: argparse.Namespace) -> dict:
+    """Starts the server and the victims, runs the attack, returns every figure."""
+    from pdqik.server.core.robot import load_robot  # the robot file only: no solver is built here
+
+    robot = load_robot(args.robot)
+    victims = 2 if args.kind == "two-clients" else 1
+    ctx = mp.get_context("spawn")
+    with ServedRobot(args.robot, robot.robot_id) as served:
+        attacker = Attacker(served, args)
+        try:
+            ready, stop, results = [ctx.Event() for _ in range(victims)], ctx.Event(), ctx.Queue()
+            job = VictimJob(served.endpoint, robot.robot_id, robot.total_length_mm)
+            procs = [ctx.Process(target=run_victim, args=(job, r, stop, results)) for r in ready]
+            for p in procs:
+                p.start()
+            for r in ready:
+                if not r.wait(120.0):
+                    raise BenchError("a victim did not start streaming within 120 s")
+            time.sleep(args.before_s)
+            attack = attacker.run(args.kind)
+            time.sleep(args.after_s)
+            stop.set()
+            got = _collect(results, victims, 60.0)
+            for p in procs:
+                p.join(timeout=10.0)
+        finally:
+            attacker.close()
+        server = served.stop()
+    robot_stats = (server.get("robots") or {}).get(robot.robot_id, {})
+    return {
+        "kind": args.kind,
+        "attack": attack,
+        "victims": [victim_figures(r, attack) for r in got],
+        "server_counters": robot_stats.get("counters", {}),
+        "gap_target_ms": GAP_TARGET_MS,
+    }
+
+
+def _print(fig: dict) -> None:
+    a = fig["attack"]
+    print(f"pdq-bench attack --kind {fig['kind']}: {a['description']}")
+    print(f"  attacker's replies: {a['replies'] or 'none'}")
+    for v in fig["victims"]:
+        acc = v["accounting"]
+        print(
+            f"  victim {v['client_id']}: longest gap between its solutions {v['longest_gap_ms']:.1f} ms "
+            f"(target < {fig['gap_target_ms']:g} ms); force max before {v['force_max_before_n']:.4f} N, "
+            f"after {v['force_max_after_n']:.4f} N ({v['ticks_over_normal_max_after']} ticks above it "
+            f"by more than {FORCE_TOLERANCE_N * 1000:g} mN)"
+        )
+        print(
+            f"    sent {acc['sent']}, answered {acc['answered']}, superseded {acc['superseded']}, rejected "
+            f"{acc['rejected']}, lost {acc['lost']}, expired {acc['expired']}; others' answers ignored "
+            f"{v['others_answers_ignored']}; force mean {v['force_mean_n']:.4f} N; "
+            f"ramp ticks {v['ramp_ticks']}"
+        )
+    c = fig["server_counters"]
+    keys = ("received", "answered", "superseded", "rejected", "expired", "too_large", "busy", "queries_busy")
+    print("  server: " + ", ".join(f"{k} {c.get(k, 0)}" for k in keys))
+
+
+def run(args: argparse.Namespace) -> int:
+    """Entry point of the sub-command."""
+    figures = run_attack(args)
+    _print(figures)
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(figures, indent=2) + "\n", encoding="utf-8")
+    return 0

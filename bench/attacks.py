@@ -1,0 +1,152 @@
+"""The attacks of `pdq-bench attack`, each run from an attacker session of its own.
+
+* ``stop``: SIGSTOP the server for --stop-s (2 s), then SIGCONT;
+* ``payload``: a Target of one valid field repeated for 16 MB with its last byte cut off (the
+  server's Zenoh drops it: over its 64 KiB message cap), then the same at 60 KB (under Zenoh's
+  cap, over the server's 1 KiB payload cap: answered TOO_LARGE);
+* ``strings``: Targets with a 1 MB robot_id (dropped by Zenoh), a 900-character robot_id and a
+  900-character client_id (answered TOO_LARGE, echoed cut to 64 characters);
+* ``queries``: --queries (2000) concurrent solve queries, each with a valid Target;
+* ``two-clients``: no attacker: a second victim with pdq-haptic's defaults on the same robot.
+
+The attacker's replies (error replies on the robot's error key, query replies) are counted by
+status; a query that ended without any reply counts as "no reply".
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import os
+import signal
+import struct
+import time
+
+import zenoh
+
+from pdqik.proto import pdqik_pb2 as pb
+from pdqik.proto.codec import decode_error_reply, encode_target
+from pdqik.proto.pose import Pose
+from pdqik.proto.status import WireStatus
+
+ATTACKS = ("stop", "payload", "strings", "queries", "two-clients")
+#: How long the attacker listens for its replies after the attack, s.
+REPLY_WAIT_S = 1.5
+
+
+def crafted_payload(size: int) -> bytes:
+    """``size`` bytes of one valid Target field (x_mm, a double) repeated, the last byte cut off."""
+    field = b"\x29" + struct.pack("<d", 1.0)
+    return (field * (size // len(field) + 1))[: size - 1]
+
+
+def _status_name(value: int) -> str:
+    try:
+        return WireStatus(value).name
+    except ValueError:
+        return f"unknown {value}"
+
+
+class Attacker:
+    """A session of its own on the served robot, counting the replies it provokes.
+
+    Args:
+        served: The server.
+        args: The command line (stop_s, queries, robot).
+    """
+
+    def __init__(self, served, args: argparse.Namespace) -> None:
+        self.served, self.args = served, args
+        self.session = served.session()
+        served.wait_alive(self.session)
+        keys = served.keys
+        self._errors = self.session.declare_subscriber(keys.error, zenoh.handlers.FifoChannel(1 << 16))
+        self._target = self.session.declare_publisher(keys.target)
+        self.replies: collections.Counter[str] = collections.Counter()
+
+    def close(self) -> None:
+        """Closes the attacker's session."""
+        self.session.close()
+
+    def run(self, kind: str) -> dict:
+        """Runs one attack; returns its window (monotonic ns), description and the replies."""
+        start = time.monotonic_ns()
+        description = getattr(self, "_" + kind.replace("-", "_"))()
+        end = time.monotonic_ns()
+        if kind not in ("two-clients", "stop"):
+            time.sleep(REPLY_WAIT_S)
+            self._count_errors()
+        return {"start_ns": start, "end_ns": end, "description": description, "replies": dict(self.replies)}
+
+    def _count_errors(self) -> None:
+        sample = self._errors.try_recv()
+        while sample is not None:
+            err = decode_error_reply(sample.payload.to_bytes())
+            if err.client_id in ("", "attacker"):  # not the victims' own
+                self.replies[f"error {_status_name(err.status)} ({len(err.message)}-char message)"] += 1
+            sample = self._errors.try_recv()
+
+    def _stop(self) -> str:
+        pid = self.served.proc.pid
+        os.kill(pid, signal.SIGSTOP)
+        try:
+            time.sleep(self.args.stop_s)
+        finally:
+            os.kill(pid, signal.SIGCONT)
+        return f"SIGSTOP of the server (pid {pid}) for {self.args.stop_s:g} s, then SIGCONT"
+
+    def _payload(self) -> str:
+        self._target.put(crafted_payload(16 << 20))
+        time.sleep(0.5)
+        self._target.put(crafted_payload(60_000))
+        return "a 16 MB crafted Target (one field repeated, last byte cut), then the same at 60 KB"
+
+    def _strings(self) -> str:
+        pose = Pose((0.0, 0.0, 150.0))
+        big = pb.Target(
+            protocol_version=2, robot_id="r" * (1 << 20), sequence=1, qw=1.0, client_id="attacker"
+        )
+        self._target.put(big.SerializeToString())
+        long_robot = pb.Target(
+            protocol_version=2, robot_id="r" * 900, sequence=2, qw=1.0, client_id="attacker"
+        )
+        self._target.put(long_robot.SerializeToString())
+        payload = bytearray(
+            encode_target(self.served.keys.robot_id, 3, pose, time.monotonic_ns(), "attacker")
+        )
+        long_client = pb.Target.FromString(bytes(payload))
+        long_client.client_id = "c" * 900
+        self._target.put(long_client.SerializeToString())
+        return "Targets with a 1 MB robot_id, a 900-character robot_id and a 900-character client_id"
+
+    def _queries(self) -> str:
+        count = self.args.queries
+        pose = Pose((10.0, 0.0, 150.0))
+        robot_id = self.served.keys.robot_id
+        handlers = []
+        for i in range(count):
+            payload = encode_target(robot_id, i + 1, pose, time.monotonic_ns(), "attacker")
+            handlers.append(
+                self.session.get(
+                    self.served.keys.solve, payload=payload, handler=zenoh.handlers.FifoChannel(4)
+                )
+            )
+        deadline = time.monotonic() + 10.0
+        for h in handlers:
+            reply = None
+            while reply is None and time.monotonic() < deadline:
+                try:
+                    reply = h.recv()  # ends with an error once the query is finished without a reply
+                except zenoh.ZError:
+                    break
+            if reply is None:
+                self.replies["no reply"] += 1
+            elif reply.ok is not None:
+                self.replies["solution"] += 1
+            else:
+                err = decode_error_reply(reply.err.payload.to_bytes())
+                self.replies[f"reply_err {_status_name(err.status)}"] += 1
+        return f"{count} concurrent solve queries"
+
+    def _two_clients(self) -> str:
+        return "two pdq-haptic clients with the defaults on one robot (no attacker)"

@@ -24,12 +24,14 @@ from pathlib import Path
 import zenoh
 
 from pdqik.bench.served import ServedRobot
+from pdqik.proto import encoding
 from pdqik.proto.codec import encode_target
 from pdqik.proto.pose import Pose
 from pdqik.proto.transport import SERVER_MAX_MESSAGE_BYTES
 
 DEFAULT_ROBOT = Path(__file__).resolve().parents[1] / "robots" / "paper3.toml"
 CLIENT_ID = "fuzzer"
+MUTANT_ID = "mutant"
 _KEY_CHARS = "abcdefghijklmnopqrstuvwxyz0123456789_-"
 _LEAVES = ("target", "solution", "error", "status", "info", "solve", "alive")
 #: Puts per burst before a short pause (the server's queue is deep; this keeps it short).
@@ -67,12 +69,15 @@ def mutate(rng: random.Random, data: bytes) -> bytes:
 
 
 def fuzz_payloads(rng: random.Random, robot_id: str, count: int) -> list[bytes]:
-    """``count`` payloads: a third valid Targets of CLIENT_ID, the rest mutated ones."""
+    """``count`` payloads: a third valid Targets of CLIENT_ID, the rest mutated Targets of
+    MUTANT_ID (a mutated sequence cannot put CLIENT_ID's valid ones out of order)."""
     out = []
     for i in range(count):
         pose = Pose((rng.uniform(-40, 40), rng.uniform(-40, 40), rng.uniform(100, 170)))
-        valid = encode_target(robot_id, i + 1, pose, time.monotonic_ns(), CLIENT_ID)
-        out.append(valid if rng.random() < 0.33 else mutate(rng, valid))
+        if rng.random() < 0.33:
+            out.append(encode_target(robot_id, i + 1, pose, time.monotonic_ns(), CLIENT_ID))
+        else:
+            out.append(mutate(rng, encode_target(robot_id, i + 1, pose, time.monotonic_ns(), MUTANT_ID)))
     return out
 
 
@@ -148,11 +153,19 @@ def _send(session: zenoh.Session, keys, rng: random.Random, args: argparse.Names
 
 
 def _drain_replies(session: zenoh.Session, keys, subs: dict) -> dict:
-    seen = {}
+    """The server's answers and rejections the fuzzer saw (by their encoding: the fuzzed puts on
+    the same keys carry none), and the fuzzed puts seen there."""
+    expected = {"solutions": encoding.SOLUTION, "errors": encoding.ERROR_REPLY}
+    seen = {"fuzzed_puts_seen": 0}
     for name, sub in subs.items():
         n = 0
-        while sub.try_recv() is not None:
-            n += 1
+        sample = sub.try_recv()
+        while sample is not None:
+            if encoding.matches(sample.encoding, expected[name]):
+                n += 1
+            else:
+                seen["fuzzed_puts_seen"] += 1
+            sample = sub.try_recv()
         seen[name] = n
     return seen
 

@@ -25,3 +25,15 @@ def paper_robot():
     from pdqik.server.core.robot import load_robot
 
     return load_robot(ROBOTS / "paper3.toml")
+
+
+@pytest.fixture()
+def sessions():
+    """(listening, connecting) Zenoh peer sessions on a free loopback port, closed after the test."""
+    from loopback import connecting_session, free_port, listening_session
+
+    port = free_port()
+    server, client = listening_session(port), connecting_session(port)
+    yield server, client
+    client.close()
+    server.close()

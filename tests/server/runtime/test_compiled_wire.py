@@ -265,3 +265,44 @@ def test_mutated_bytes_are_never_accepted_with_other_values_than_the_python_deco
         accepted += 1
         assert fast == decode_target(data, expected_robot_id="paper3")
     assert accepted > 100 and rejected > 100  # both branches were exercised
+
+
+def _with_client_ids(*ids: str) -> bytes:
+    """A valid Target of paper3 whose client_id field occurs once per id (protobuf: the last wins)."""
+    base = pb.Target(
+        protocol_version=2, robot_id="paper3", sequence=5, z_mm=150.0, qw=1.0
+    ).SerializeToString()
+    return base + b"".join(bytes([0x62, len(i.encode())]) + i.encode() for i in ids)
+
+
+@pytest.mark.parametrize(
+    "ids, why",
+    [
+        ((), "missing"),
+        (("",), "empty"),
+        (("c" * 65,), "over 64"),
+        (("a/b",), "a slash"),
+        (("ok", "a b"), "the last one is bad"),
+        (("a b", "ok"), "an earlier one is bad: protobuf checks each, the C decoder refuses it"),
+    ],
+)
+def test_targets_without_a_valid_client_id_are_left_to_the_python_decoder(codec, ids, why):
+    data = _with_client_ids(*ids)
+    assert codec.decode_target(data) is None, why
+    try:
+        decoded = decode_target(data, expected_robot_id="paper3")
+    except ProtocolError:
+        return
+    assert decoded.client_id == "ok"  # the one Python accepts: an earlier bad id, a later good one
+
+
+def test_a_repeated_valid_client_id_decodes_to_the_last_in_both_decoders(codec):
+    data = _with_client_ids("first", "x" * 64)
+    fast = codec.decode_target(data)
+    assert fast is not None and fast.client_id == "x" * 64
+    assert fast == decode_target(data, expected_robot_id="paper3")
+
+
+def test_a_v1_target_is_never_accepted_by_the_compiled_decoder(codec):
+    v1 = pb.Target(protocol_version=1, robot_id="paper3", sequence=5, z_mm=150.0, qw=1.0).SerializeToString()
+    assert codec.decode_target(v1) is None

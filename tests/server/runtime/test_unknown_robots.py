@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import time
 
-import pytest
 import zenoh
 
 from pdqik.proto.codec import decode_error_reply, encode_target
@@ -14,19 +13,9 @@ from pdqik.proto.pose import Pose
 from pdqik.proto.status import WireStatus
 from pdqik.server.runtime.unknown_robots import MAX_REPLIES_PER_TICK, UnknownRobotWatcher
 
-from loopback import connecting_session, drain, free_port, listening_session, wait_for
+from loopback import drain, wait_for
 
 FIFO = zenoh.handlers.FifoChannel
-
-
-@pytest.fixture()
-def sessions():
-    port = free_port()
-    server = listening_session(port)
-    client = connecting_session(port)
-    yield server, client
-    client.close()
-    server.close()
 
 
 def _target(robot_id: str, seq: int) -> bytes:

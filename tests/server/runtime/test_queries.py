@@ -1,0 +1,83 @@
+"""The queries of one robot over real Zenoh sessions: the waiting queue, the per-tick cap and
+budget, BUSY at once when the queue is full, bad payloads answered with their error."""
+
+from __future__ import annotations
+
+import time
+
+from pdqik.proto.codec import decode_error_reply, encode_target
+from pdqik.proto.keys import RobotKeys
+from pdqik.proto.pose import Pose
+from pdqik.proto.status import WireStatus
+from pdqik.server.runtime.queries import QueryServer
+
+from loopback import wait_for
+
+KEYS = RobotKeys.for_robot("arm1")
+
+
+def _server(session, solved: list, **caps) -> QueryServer:
+    def solve(target, _receive_ns):
+        solved.append(target.sequence)
+        return b"solution"
+
+    return QueryServer(session, KEYS, b"info", solve, **caps)
+
+
+_QUERIERS = []  # a querier that is garbage-collected cancels its queries: keep them
+
+
+def _ask(client, key, count, payload=None):
+    querier = client.declare_querier(key, timeout=5.0)
+    _QUERIERS.append(querier)
+    assert wait_for(lambda: querier.matching_status.matching, 5.0)
+    replies = [querier.get(payload=payload) for _ in range(count)]
+    time.sleep(0.2)  # every query in the ring before the tick
+    return replies
+
+
+def test_queries_wait_for_their_tick_within_the_cap_and_are_all_answered(sessions):
+    server, client = sessions
+    solved: list[int] = []
+    queries = _server(server, solved, per_tick=2, budget_ns=10**9)
+    target = encode_target("arm1", 5, Pose((0.0, 0.0, 100.0)), 1, "c1")
+    replies = _ask(client, KEYS.solve, 5, target)
+    assert [queries.serve() for _ in range(4)] == [(2, 0), (2, 0), (1, 0), (0, 0)]
+    assert solved == [5] * 5
+    assert all(wait_for(r.try_recv, 5.0).ok.payload.to_bytes() == b"solution" for r in replies)
+
+
+def test_a_full_queue_answers_busy_at_once_naming_the_cap(sessions):
+    server, client = sessions
+    queries = _server(server, [], per_tick=1, budget_ns=10**9, queue_depth=2)
+    replies = _ask(client, KEYS.info, 6)
+    assert queries.serve() == (1, 4)
+    assert queries.serve() == (1, 0)  # the second waiting one, at the next tick
+    got = [wait_for(r.try_recv, 5.0) for r in replies]
+    busy = [decode_error_reply(g.err.payload.to_bytes()) for g in got if g.err is not None]
+    assert len(busy) == 4 and all(b.status == WireStatus.BUSY for b in busy)
+    assert "over its query cap (2 waiting, 1 per tick" in busy[0].message
+
+
+def test_busy_replies_stop_at_the_per_tick_bound_the_rest_stay_in_the_ring(sessions):
+    server, client = sessions
+    queries = _server(server, [], per_tick=1, budget_ns=10**9, queue_depth=1, busy_per_tick=2)
+    _ask(client, KEYS.info, 6)
+    assert queries.serve() == (1, 2)
+    assert queries.serve() == (1, 2)
+    assert queries.serve() == (0, 0)  # 1 + 2 + 1 + 2 = 6
+
+
+def test_an_oversized_or_bad_solve_payload_is_answered_with_its_error(sessions):
+    server, client = sessions
+    queries = _server(server, [], budget_ns=10**9)
+    (big,) = _ask(client, KEYS.solve, 1, b"\x08" * 5000)
+    queries.serve()
+    err = decode_error_reply(wait_for(big.try_recv, 5.0).err.payload.to_bytes())
+    assert err.status == WireStatus.TOO_LARGE and "5000-byte solve query payload" in err.message
+    (none,) = _ask(client, KEYS.solve, 1)
+    queries.serve()
+    assert (
+        decode_error_reply(wait_for(none.try_recv, 5.0).err.payload.to_bytes()).status
+        == WireStatus.DECODE_ERROR
+    )

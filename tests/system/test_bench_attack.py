@@ -1,0 +1,87 @@
+"""`pdq-bench attack`, shortened: each attack against a real server while a 1 kHz pdq-haptic
+client runs in a process of its own (the SIGSTOP is a real stop of the server process)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+pytestmark = pytest.mark.system
+
+TIMEOUT_S = 240.0
+SHORT = ("--before-s", "1.5", "--after-s", "1.5")
+
+
+def _attack(tmp_path, kind: str, *flags: str) -> dict:
+    out = tmp_path / f"{kind}.json"
+    cmd = [
+        sys.executable,
+        "-m",
+        "pdqik.bench.cli",
+        "attack",
+        "--kind",
+        kind,
+        *SHORT,
+        *flags,
+        "--json",
+        str(out),
+    ]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=TIMEOUT_S, check=False)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "longest gap between its solutions" in done.stdout
+    return json.loads(out.read_text())
+
+
+def _no_kick(victim: dict) -> None:
+    assert victim["ticks_over_normal_max_after"] == 0, victim
+    assert victim["accounting"]["lost"] >= 0
+
+
+def test_after_a_real_stop_of_the_server_the_force_never_exceeds_its_normal_maximum(tmp_path):
+    fig = _attack(tmp_path, "stop", "--stop-s", "1.0")
+    (victim,) = fig["victims"]
+    _no_kick(victim)
+    assert victim["longest_gap_ms"] >= 900.0  # the stop itself: no answers while it lasts
+    assert victim["accounting"]["expired"] + victim["accounting"]["superseded"] > 0  # the queue it left
+    assert victim["ramp_ticks"] > 200  # the start and the resume both ramped in
+
+
+def test_a_crafted_16_mb_payload_is_dropped_and_a_60_kb_one_answered_too_large(tmp_path):
+    fig = _attack(tmp_path, "payload")
+    (victim,) = fig["victims"]
+    _no_kick(victim)
+    assert victim["longest_gap_ms"] < 50.0  # the suite's machine is shared: the 20 ms target is the bench's
+    assert any("TOO_LARGE" in k for k in fig["attack"]["replies"])
+    assert fig["server_counters"]["too_large"] == 1
+
+
+def test_over_long_strings_are_answered_too_large_and_never_echoed_whole(tmp_path):
+    fig = _attack(tmp_path, "strings")
+    (victim,) = fig["victims"]
+    _no_kick(victim)
+    replies = fig["attack"]["replies"]
+    assert sum(n for k, n in replies.items() if "TOO_LARGE" in k) == 2
+    assert all(int(k.split("(")[1].split("-")[0]) < 400 for k in replies)  # messages stay short
+
+
+def test_a_query_flood_is_answered_busy_and_the_stream_keeps_its_answers(tmp_path):
+    fig = _attack(tmp_path, "queries", "--queries", "500")
+    (victim,) = fig["victims"]
+    _no_kick(victim)
+    assert victim["longest_gap_ms"] < 50.0
+    replies = fig["attack"]["replies"]
+    assert replies.get("reply_err BUSY", 0) > 0 and sum(replies.values()) == 500
+    assert fig["server_counters"]["queries_busy"] == replies["reply_err BUSY"]
+
+
+def test_two_haptic_clients_on_one_robot_each_account_only_their_own_answers(tmp_path):
+    fig = _attack(tmp_path, "two-clients")
+    a, b = fig["victims"]
+    assert a["client_id"] != b["client_id"]
+    for v in (a, b):
+        _no_kick(v)
+        assert v["accounting"]["lost"] == 0
+        assert v["others_answers_ignored"] > 500  # it saw the other's answers and took none

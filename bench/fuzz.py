@@ -105,9 +105,11 @@ def run_fuzz(args: argparse.Namespace) -> dict:
         session = served.session()
         try:
             served.wait_alive(session)
+            subs = _reply_subscribers(session, served.keys)
+            time.sleep(0.5)  # the server's publishers learn of the subscribers
             sent = _send(session, served.keys, rng, args)
             time.sleep(1.0)
-            seen = _drain_replies(session, served.keys, sent.pop("_subs"))
+            seen = _drain_replies(subs)
         finally:
             session.close()
         stats = served.stop()
@@ -122,12 +124,16 @@ def run_fuzz(args: argparse.Namespace) -> dict:
     }
 
 
-def _send(session: zenoh.Session, keys, rng: random.Random, args: argparse.Namespace) -> dict:
+def _reply_subscribers(session: zenoh.Session, keys) -> dict:
+    """Subscribers on the robot's solution and error keys, deep enough for the whole fuzz."""
     fifo = zenoh.handlers.FifoChannel
-    subs = {
+    return {
         "solutions": session.declare_subscriber(keys.solution, fifo(1 << 20)),
         "errors": session.declare_subscriber(keys.error, fifo(1 << 20)),
     }
+
+
+def _send(session: zenoh.Session, keys, rng: random.Random, args: argparse.Namespace) -> dict:
     target_key = zenoh.KeyExpr(keys.target)
     pub = session.declare_publisher(keys.target, congestion_control=zenoh.CongestionControl.BLOCK)
     counts = {"target_puts": 0, "dropped_by_zenoh": 0, "key_puts": 0, "key_puts_on_target": 0, "queries": 0}
@@ -148,11 +154,10 @@ def _send(session: zenoh.Session, keys, rng: random.Random, args: argparse.Names
             for _ in session.get(key, payload=payload, timeout=0.5):
                 pass
             counts["queries"] += 1
-    counts["_subs"] = subs  # type: ignore[assignment]  # popped by the caller
     return counts
 
 
-def _drain_replies(session: zenoh.Session, keys, subs: dict) -> dict:
+def _drain_replies(subs: dict) -> dict:
     """The server's answers and rejections the fuzzer saw (by their encoding: the fuzzed puts on
     the same keys carry none), and the fuzzed puts seen there."""
     expected = {"solutions": encoding.SOLUTION, "errors": encoding.ERROR_REPLY}

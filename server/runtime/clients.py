@@ -27,6 +27,7 @@ if TYPE_CHECKING:
 
 #: How fast a client's delay floor may rise, per unit of its clock: 100 ppm.
 FLOOR_RISE_PER_S = 1e-4
+_FLOOR_RISE_DIVISOR = round(1 / FLOOR_RISE_PER_S)
 #: Clients one robot serves at once, by default.
 DEFAULT_MAX_CLIENTS = 8
 #: A client that sent nothing this long is forgotten, by default, s.
@@ -65,7 +66,7 @@ class ClientState:
         self.id_bytes = client_id.encode("ascii")
         self.last_sequence = 0
         self.last_seen_ns = now_ns
-        self.pending: object | None = None
+        self.pending: DecodedTarget | None = None
         self.receive_ns = self.origin_ns = 0
         self.skipped: list[int] = []
         self._floor_ns: int | None = None
@@ -88,8 +89,9 @@ class ClientState:
         else:
             elapsed = client_send_ns - self._floor_client_ns
             if elapsed > 0:
-                floor += int(elapsed * FLOOR_RISE_PER_S)
-            floor = min(floor, delay)
+                floor += elapsed // _FLOOR_RISE_DIVISOR  # integer math: the hot path
+            if delay < floor:  # noqa: PLR1730 - hot path: a compare, not a call
+                floor = delay
         self._floor_ns, self._floor_client_ns = floor, client_send_ns
         return client_send_ns + floor
 

@@ -30,7 +30,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import replace
 
-from pdqik.common.statistics import Percentiles
+from pdqik.common.statistics import LatencyHistogram, Percentiles
 from pdqik.proto.codec import DecodedTarget, decode_target, error_reply_for
 from pdqik.proto.errors import InternalServerError, InvalidTargetError, ProtocolError, TooLargeError
 from pdqik.proto.limits import MAX_TARGET_PAYLOAD_BYTES, check_payload_size
@@ -112,7 +112,7 @@ class Responder:
         """Starts counters and windows afresh (after warm-up)."""
         self._counters = Counters()
         self._receive_to_publish = LatencyWindow(self._window_s, start_ns=now_ns)
-        self._age = LatencyWindow(self._window_s, start_ns=now_ns)
+        self._age = LatencyHistogram()  # whole run only: one bucket increment per answer
         self._solve_time = LatencyWindow(self._window_s, start_ns=now_ns)
 
     # -- statistics --------------------------------------------------------------------------
@@ -138,7 +138,6 @@ class Responder:
     def rotate(self, now_ns: int) -> None:
         """Moves the percentile windows on and forgets idle clients (called from the loop's tick)."""
         self._receive_to_publish.rotate(now_ns)
-        self._age.rotate(now_ns)
         self._solve_time.rotate(now_ns)
         self.clients.evict_idle(now_ns)
 
@@ -149,15 +148,17 @@ class Responder:
     def stats(self) -> dict:
         """Whole-run figures: counters, percentiles (us) and histograms of the latencies."""
         c = self._counters
-        windows = {
-            "receive_to_publish": self._receive_to_publish,
-            "age_at_publish": self._age,
-            "solve_time": self._solve_time,
-        }
+        r2p, solve = self._receive_to_publish, self._solve_time
         return {
             "counters": {name: getattr(c, name) for name in c.__slots__ if name != "last_target_ns"},
-            **{f"{name}_us": w.total().as_dict() for name, w in windows.items()},
-            "histograms": {name: w.total_histogram() for name, w in windows.items()},
+            "receive_to_publish_us": r2p.total().as_dict(),
+            "age_at_publish_us": self._age.percentiles().as_dict(),
+            "solve_time_us": solve.total().as_dict(),
+            "histograms": {
+                "receive_to_publish": r2p.total_histogram(),
+                "age_at_publish": self._age.sparse(),
+                "solve_time": solve.total_histogram(),
+            },
         }
 
     # -- the streaming path ------------------------------------------------------------------
@@ -189,7 +190,7 @@ class Responder:
         if client.pending is None:
             self.clients.pending.append(client)
         else:
-            client.skipped.append(client.pending.sequence)  # type: ignore[attr-defined]
+            client.skipped.append(client.pending.sequence)
         client.pending, client.receive_ns, client.origin_ns = target, receive_ns, origin
 
     def take_too_large(self, size: int) -> None:
@@ -244,9 +245,7 @@ class Responder:
         self._counters.superseded += len(client.skipped)  # skipped for it, before it failed
         client.skipped.clear()
         client.pending = None
-        self._reject(
-            InternalServerError(message, sequence=target.sequence, client_id=target.client_id)  # type: ignore[attr-defined]
-        )
+        self._reject(InternalServerError(message, sequence=target.sequence, client_id=target.client_id))
 
     def _reject(self, err: ProtocolError) -> None:
         self._counters.count_rejection(err.status)
@@ -259,7 +258,9 @@ class Responder:
             Its Answer (receive_to_publish_ns filled in only when needed), or None when the
             solver rejected the target (an ErrorReply went out) or nobody needs the record.
         """
-        target: DecodedTarget = client.pending  # type: ignore[assignment]
+        target = client.pending
+        if target is None:  # flush takes only clients with a pending target
+            return None
         payload = self._encode(self.solver, target, client)
         if payload is None:
             return None

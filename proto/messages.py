@@ -173,7 +173,8 @@ def encode_server_status(
         deadline_us: The per-target time budget in µs.
         stale_after_ms: No target for this long makes the state STALE, ms.
         v2: The counters new in protocol 2 (an object with expired, too_large, busy,
-            queries_busy, active_clients, server_id, out_of_order; e.g. StatusExtras);
+            queries_busy, active_clients, server_id, out_of_order, server_start_unix_ns;
+            e.g. StatusExtras);
             None leaves them 0.
 
     Returns:
@@ -216,6 +217,7 @@ _STATUS_V2_FIELDS = (
     "active_clients",
     "server_id",
     "out_of_order",
+    "server_start_unix_ns",
 )
 _INFO_V2_FIELDS = (
     "server_id",

@@ -160,7 +160,7 @@ class Percentiles(_message.Message):
     def __init__(self, p50_us: _Optional[float] = ..., p99_us: _Optional[float] = ..., p999_us: _Optional[float] = ..., max_us: _Optional[float] = ..., count: _Optional[int] = ...) -> None: ...
 
 class ServerStatus(_message.Message):
-    __slots__ = ("protocol_version", "robot_id", "server_time_ns", "uptime_s", "state", "received", "answered", "superseded", "rejected", "missed", "receive_to_publish", "solve_time", "tick_lateness", "rate_hz", "last_sequence", "message", "missed_gc", "missed_solver", "missed_scheduling", "queries", "ticks_skipped", "deadline_us", "stale_after_ms", "expired", "too_large", "busy", "queries_busy", "active_clients", "server_id", "out_of_order")
+    __slots__ = ("protocol_version", "robot_id", "server_time_ns", "uptime_s", "state", "received", "answered", "superseded", "rejected", "missed", "receive_to_publish", "solve_time", "tick_lateness", "rate_hz", "last_sequence", "message", "missed_gc", "missed_solver", "missed_scheduling", "queries", "ticks_skipped", "deadline_us", "stale_after_ms", "expired", "too_large", "busy", "queries_busy", "active_clients", "server_id", "out_of_order", "server_start_unix_ns")
     PROTOCOL_VERSION_FIELD_NUMBER: _ClassVar[int]
     ROBOT_ID_FIELD_NUMBER: _ClassVar[int]
     SERVER_TIME_NS_FIELD_NUMBER: _ClassVar[int]
@@ -191,6 +191,7 @@ class ServerStatus(_message.Message):
     ACTIVE_CLIENTS_FIELD_NUMBER: _ClassVar[int]
     SERVER_ID_FIELD_NUMBER: _ClassVar[int]
     OUT_OF_ORDER_FIELD_NUMBER: _ClassVar[int]
+    SERVER_START_UNIX_NS_FIELD_NUMBER: _ClassVar[int]
     protocol_version: int
     robot_id: str
     server_time_ns: int
@@ -221,7 +222,8 @@ class ServerStatus(_message.Message):
     active_clients: int
     server_id: str
     out_of_order: int
-    def __init__(self, protocol_version: _Optional[int] = ..., robot_id: _Optional[str] = ..., server_time_ns: _Optional[int] = ..., uptime_s: _Optional[float] = ..., state: _Optional[_Union[Status, str]] = ..., received: _Optional[int] = ..., answered: _Optional[int] = ..., superseded: _Optional[int] = ..., rejected: _Optional[int] = ..., missed: _Optional[int] = ..., receive_to_publish: _Optional[_Union[Percentiles, _Mapping]] = ..., solve_time: _Optional[_Union[Percentiles, _Mapping]] = ..., tick_lateness: _Optional[_Union[Percentiles, _Mapping]] = ..., rate_hz: _Optional[float] = ..., last_sequence: _Optional[int] = ..., message: _Optional[str] = ..., missed_gc: _Optional[int] = ..., missed_solver: _Optional[int] = ..., missed_scheduling: _Optional[int] = ..., queries: _Optional[int] = ..., ticks_skipped: _Optional[int] = ..., deadline_us: _Optional[float] = ..., stale_after_ms: _Optional[float] = ..., expired: _Optional[int] = ..., too_large: _Optional[int] = ..., busy: _Optional[int] = ..., queries_busy: _Optional[int] = ..., active_clients: _Optional[int] = ..., server_id: _Optional[str] = ..., out_of_order: _Optional[int] = ...) -> None: ...
+    server_start_unix_ns: int
+    def __init__(self, protocol_version: _Optional[int] = ..., robot_id: _Optional[str] = ..., server_time_ns: _Optional[int] = ..., uptime_s: _Optional[float] = ..., state: _Optional[_Union[Status, str]] = ..., received: _Optional[int] = ..., answered: _Optional[int] = ..., superseded: _Optional[int] = ..., rejected: _Optional[int] = ..., missed: _Optional[int] = ..., receive_to_publish: _Optional[_Union[Percentiles, _Mapping]] = ..., solve_time: _Optional[_Union[Percentiles, _Mapping]] = ..., tick_lateness: _Optional[_Union[Percentiles, _Mapping]] = ..., rate_hz: _Optional[float] = ..., last_sequence: _Optional[int] = ..., message: _Optional[str] = ..., missed_gc: _Optional[int] = ..., missed_solver: _Optional[int] = ..., missed_scheduling: _Optional[int] = ..., queries: _Optional[int] = ..., ticks_skipped: _Optional[int] = ..., deadline_us: _Optional[float] = ..., stale_after_ms: _Optional[float] = ..., expired: _Optional[int] = ..., too_large: _Optional[int] = ..., busy: _Optional[int] = ..., queries_busy: _Optional[int] = ..., active_clients: _Optional[int] = ..., server_id: _Optional[str] = ..., out_of_order: _Optional[int] = ..., server_start_unix_ns: _Optional[int] = ...) -> None: ...
 
 class SectionInfo(_message.Message):
     __slots__ = ("length_mm", "max_bending_rad", "cable_count", "cable_radius_mm", "cable_offset_rad")

@@ -88,3 +88,4 @@ class StatusExtras:
     active_clients: int = 0
     server_id: str = ""
     out_of_order: int = 0
+    server_start_unix_ns: int = 0

@@ -40,7 +40,7 @@ from pdqik.proto.transport import (
 )
 from pdqik.server.core.errors import ServerError
 from pdqik.server.core.robot import RobotModel, load_robot
-from pdqik.server.runtime.errors import ServerOptionsError, ServerStartError
+from pdqik.server.runtime.errors import RobotAlreadyServedError, ServerOptionsError, ServerStartError
 from pdqik.server.runtime.gc_monitor import GcMonitor
 from pdqik.server.runtime.idle_latency import DEFAULT_IDLE_LATENCY_US, IdleLatencyRequest, parse_idle_latency
 from pdqik.server.runtime.loop import ServerLoop
@@ -393,6 +393,8 @@ def _run(
     finally:
         for service in services:
             service.withdraw()
+    if loop.stop_reason is not None:
+        raise RobotAlreadyServedError(loop.stop_reason)
     stats = loop.stats()
     stats["realtime"] = realtime.as_dict()
     stats["options"] = asdict(options)

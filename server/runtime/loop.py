@@ -66,6 +66,11 @@ class Served(Protocol):
         """True while the robot's targets are fresh (it is being steered)."""
         ...
 
+    @property
+    def conflict(self) -> str | None:
+        """Why the server must stop (another server serves the robot), or None."""
+        ...
+
     def recover(self, exc: BaseException) -> None:
         """Cycle-boundary recovery after ``exc`` escaped poll or on_tick."""
         ...
@@ -125,6 +130,7 @@ class ServerLoop:
         self.unknown_robots = unknown_robots
         self._unknown_errors = 0
         self._stop = False
+        self.stop_reason: str | None = None  # set when a service must stop serving
         self._busy_until_ns = 0
         self._next_log_ns = 0
         self.started_ns = 0
@@ -222,6 +228,9 @@ class ServerLoop:
                 fresh = fresh or service.is_fresh(now_ns)
             except Exception as exc:
                 service.recover(exc)
+            if service.conflict is not None and self.stop_reason is None:
+                self.stop_reason = service.conflict
+                self._stop = True
         if self.unknown_robots is not None:
             try:
                 self.unknown_robots.serve()

@@ -30,7 +30,7 @@ from pdqik.server.runtime.gc_monitor import GcMonitor
 from pdqik.server.runtime.options import ServerOptions
 from pdqik.server.runtime.queries import QueryServer
 from pdqik.server.runtime.responder import Responder
-from pdqik.server.runtime.single_server import ServerIdentity
+from pdqik.server.runtime.single_server import DuplicateWatch, ServerIdentity
 from pdqik.server.runtime.telemetry import LatencyWindow, LogLineInputs, format_log_line
 
 _log = logging.getLogger("pdqik.server")
@@ -182,17 +182,24 @@ class RobotService:
             busy_per_tick=options.busy_queries_per_tick,
             queue_depth=options.query_queue,
         )
+        self.duplicates = DuplicateWatch(session, keys, self.identity)
         self._token: zenoh.LivelinessToken | None = None
         # Robot i reports i ticks after robot 0, so that no tick encodes every status at once.
         self._next_status_ns = self._start_ns + options.status_period_ns + index * options.period_ns
         self._last_state = WireStatus.STALE
         self.internal_errors = 0
+        self._told: set[str] = set()
         self.last_window: tuple[Percentiles, Percentiles] = (EMPTY, EMPTY)
 
     @property
     def robot_id(self) -> str:
         """The robot served."""
         return self.robot.robot_id
+
+    @property
+    def conflict(self) -> str | None:
+        """Why this server must stop serving (another server started first), or None."""
+        return self.duplicates.conflict
 
     # -- life cycle --------------------------------------------------------------------------
     def warm_up(self) -> None:
@@ -259,12 +266,16 @@ class RobotService:
         """
         self.responder.count_queries(*self.queries.serve())
         self.responder.rotate(now_ns)
+        for other in self.duplicates.later - self._told:
+            self._told.add(other)
+            _log.warning("pdq[%s] also served by %s, which started later: it stops", self.robot_id, other)
         state = WireStatus.OK if self.is_fresh(now_ns) else WireStatus.STALE
         if state != self._last_state:
             self._last_state = state
             message = self.state(now_ns)[1]
             _log.info("pdq[%s] %s%s", self.robot.robot_id, state.name, f": {message}" if message else "")
         if now_ns >= self._next_status_ns:
+            self.duplicates.check()
             self._next_status_ns += self.options.status_period_ns
             if self._next_status_ns <= now_ns:  # fell behind: keep the phase, skip the backlog
                 self._next_status_ns = now_ns + self.options.status_period_ns
@@ -326,6 +337,7 @@ class RobotService:
                 active_clients=r.clients.active(now_ns),
                 server_id=self.identity.server_id,
                 out_of_order=c.out_of_order,
+                server_start_unix_ns=self.identity.start_unix_ns,
             ),
         )
 

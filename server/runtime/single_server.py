@@ -6,8 +6,11 @@ for the liveliness token of each (``<p>/<r>/alive``, a bounded liveliness get); 
 held, it asks that server's info queryable who it is (RobotInfo.server_*) and refuses to start
 with an error naming the robot and the first server. The first server keeps serving untouched.
 
-Left open: two servers started within the same few milliseconds both see no token; the
-check narrows the window to the time between the get and the token's declaration.
+Two servers that pass the check together (started in the same few milliseconds, or on two
+networks that are joined later) find each other at run time: each watches its robot's status
+key (DuplicateWatch, at ticks), and the one that started later (larger start time, then larger
+server id) stops: it withdraws its token and exits with an error naming the other. The earlier
+one logs the other once and serves on.
 """
 
 from __future__ import annotations
@@ -19,7 +22,8 @@ from dataclasses import dataclass
 
 import zenoh
 
-from pdqik.proto.codec import decode_robot_info
+from pdqik.proto import encoding
+from pdqik.proto.codec import decode_robot_info, decode_server_status
 from pdqik.proto.errors import ProtocolError
 from pdqik.proto.keys import RobotKeys
 from pdqik.server.runtime.errors import RobotAlreadyServedError
@@ -84,3 +88,49 @@ def _describe_holder(session: zenoh.Session, keys: RobotKeys, timeout_s: float) 
             f"server {info.server_id} (host {info.server_host}, pid {info.server_pid}, started {started} UTC)"
         )
     return f"a server that did not answer on {keys.info} within {timeout_s:g} s"
+
+
+class DuplicateWatch:
+    """Watches one robot's status key for another server's reports (call ``check`` at ticks).
+
+    Args:
+        session: The open session.
+        keys: The robot's keys.
+        identity: This server.
+
+    Attributes:
+        conflict: Why this server must stop (an earlier server serves the robot), or None.
+        later: Ids of servers seen that started after this one (they stop themselves).
+    """
+
+    def __init__(self, session: zenoh.Session, keys: RobotKeys, identity: ServerIdentity) -> None:
+        self.keys, self.identity = keys, identity
+        self._status = session.declare_subscriber(keys.status, zenoh.handlers.RingChannel(16))
+        self.conflict: str | None = None
+        self.later: set[str] = set()
+
+    def check(self) -> str | None:
+        """Reads the status reports since the last call; returns ``conflict``."""
+        sample = self._status.try_recv()
+        while sample is not None:
+            if encoding.matches(sample.encoding, encoding.SERVER_STATUS):
+                self._seen(sample.payload.to_bytes())
+            sample = self._status.try_recv()
+        return self.conflict
+
+    def _seen(self, data: bytes) -> None:
+        try:
+            status = decode_server_status(data)
+        except ProtocolError:
+            return
+        me = self.identity
+        if not status.server_id or status.server_id == me.server_id:
+            return
+        if (status.server_start_unix_ns, status.server_id) < (me.start_unix_ns, me.server_id):
+            self.conflict = (
+                f"robot {self.keys.robot_id!r} is also served under {self.keys.prefix}/"
+                f"{self.keys.robot_id}/* by server {status.server_id}, which started first; one "
+                f"server per robot: this one ({me.server_id}) stops"
+            )
+        else:
+            self.later.add(status.server_id)

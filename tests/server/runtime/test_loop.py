@@ -53,6 +53,7 @@ class ScriptedService:
     ticks: list[int] = field(default_factory=list)
     recovered: list[str] = field(default_factory=list)
     last_target_ns: int = 0
+    conflict: str | None = None
 
     def poll(self) -> bool:
         if self.fail_polls:
@@ -207,3 +208,12 @@ def test_stale_robots_let_the_collector_run_and_fresh_ones_do_not(monkeypatch):
     fresh_until = max(arrivals) + 5 * MS
     assert collected, "no collection while stale"
     assert all(t > fresh_until or t < arrivals[0] for t in collected)
+
+
+def test_a_service_that_must_stop_serving_ends_the_run_with_its_reason():
+    clock = SimClock()
+    service = ScriptedService(clock)
+    loop = _loop(service, clock)
+    service.conflict = "robot 'sim' is also served by server X, which started first"
+    loop.run(max_ticks=1000)
+    assert len(service.ticks) == 1 and loop.stop_reason == service.conflict

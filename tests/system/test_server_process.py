@@ -220,6 +220,21 @@ def test_bad_input_gets_a_status_and_a_message(paper, payload, status):
     assert err.status == status and len(err.message) > 30, err
 
 
+def test_a_v1_client_is_told_to_upgrade_and_reads_the_status_with_its_own_numbers(paper):
+    v1 = pb.Target(protocol_version=1, robot_id="paper3", sequence=11, z_mm=150.0, qw=1.0)  # no client_id
+    paper.pub.put(v1.SerializeToString())
+    err = paper.error()
+    assert err.status == WireStatus.UNSUPPORTED_VERSION == 6  # 6 in protocol 1 as well
+    assert "protocol_version 1" in err.message and "upgrade the client to protocol 2" in err.message
+    assert err.sequence == 11 and err.client_id == ""
+
+
+def test_an_empty_payload_is_a_decode_error_never_an_ok(paper):
+    paper.pub.put(b"")
+    err = paper.error()
+    assert err.status == WireStatus.DECODE_ERROR and "empty payload" in err.message
+
+
 def test_a_target_for_a_robot_served_nowhere_is_answered_unknown_robot(server):
     ghost = Robot(server, "ghost")  # the server's wildcard subscriber matches this key
     ghost.send(77, Pose((0.0, 0.0, 100.0)))

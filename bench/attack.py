@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
+import math
 import multiprocessing as mp
 import queue
 import time
@@ -45,6 +46,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--after-s", type=float, default=3.0, help="running after the attack, s")
     p.add_argument("--stop-s", type=float, default=2.0, help="how long --kind stop stops the server, s")
     p.add_argument("--queries", type=int, default=2000, help="concurrent solve queries of --kind queries")
+    p.add_argument(
+        "--beyond-mm",
+        type=float,
+        default=0.0,
+        help="lift the victim's circle until it runs this far beyond the robot's reach, so that its "
+        "spring pulls (a force to watch through the attack); 0 = the paper's reachable circle",
+    )
     p.add_argument("--json", type=Path, default=None, metavar="PATH", help="write the figures here")
 
 
@@ -65,18 +73,42 @@ def victim_figures(result: dict, attack: dict) -> dict:
     after = [f for t, f in zip(ticks, forces, strict=True) if t >= start]
     normal_max = max(before, default=0.0)
     s = result["summary"]
+    pairs = list(zip(ticks, forces, strict=True))
+    gap = next((t for t, f in pairs if t >= start and f == 0.0), None)  # the first zero after the start
+    resumed = [(t, f) for t, f in pairs if gap is not None and t > gap and f > 0.0]
     return {
         "client_id": result["client_id"],
         "longest_gap_ms": _gaps_ms(result["arrivals"], start, end + 500_000_000),
         "force_max_before_n": normal_max,
         "force_max_after_n": max(after, default=0.0),
         "ticks_over_normal_max_after": sum(1 for f in after if f > normal_max + FORCE_TOLERANCE_N),
+        "first_forces_after_n": [f for _, f in resumed[:5]],
+        "ramp_after_ms": _ramp_ms(resumed, normal_max),
         "accounting": {k: s[k] for k in ("sent", "answered", "superseded", "rejected", "lost", "expired")},
         "others_answers_ignored": s["others_answers"],
         "force_mean_n": s["force_mean_n"],
         "ramp_ticks": s["ramp_ticks"],
         "round_trip_us": s["round_trip_us"],
     }
+
+
+def _lift(robot, args: argparse.Namespace) -> float:
+    """How far to lift the paper's circle (radius 0.12 L at z = 0.9 L) so that it runs
+    ``args.beyond_mm`` beyond the reach L, mm (0 when beyond_mm is 0)."""
+    if args.beyond_mm <= 0.0:
+        return 0.0
+    length = robot.total_length_mm
+    return math.sqrt((length + args.beyond_mm) ** 2 - (0.12 * length) ** 2) - 0.9 * length
+
+
+def _ramp_ms(resumed: list[tuple[int, float]], normal_max: float) -> float | None:
+    """From the first force after the attack's gap to the first within 1 % of the normal
+    maximum, ms (None without a force)."""
+    if not resumed or normal_max <= FORCE_TOLERANCE_N:
+        return None
+    first = resumed[0][0]
+    full = next((t for t, f in resumed if f >= 0.99 * normal_max), resumed[-1][0])
+    return (full - first) / 1e6
 
 
 def _collect(results, count: int, timeout_s: float) -> list[dict]:
@@ -103,7 +135,9 @@ def run_attack(args: argparse.Namespace) -> dict:
         attacker = Attacker(served, args)
         try:
             ready, stop, results = [ctx.Event() for _ in range(victims)], ctx.Event(), ctx.Queue()
-            job = VictimJob(served.endpoint, robot.robot_id, robot.total_length_mm)
+            job = VictimJob(
+                served.endpoint, robot.robot_id, robot.total_length_mm, lift_mm=_lift(robot, args)
+            )
             procs = [ctx.Process(target=run_victim, args=(job, r, stop, results)) for r in ready]
             for p in procs:
                 p.start()
@@ -142,6 +176,12 @@ def _print(fig: dict) -> None:
             f"after {v['force_max_after_n']:.4f} N ({v['ticks_over_normal_max_after']} ticks above it "
             f"by more than {FORCE_TOLERANCE_N * 1000:g} mN)"
         )
+        if v["ramp_after_ms"] is not None:
+            first = ", ".join(f"{f:.4f}" for f in v["first_forces_after_n"])
+            print(
+                f"    after the gap the force ramped back in: {first} N ... "
+                f"full in {v['ramp_after_ms']:.0f} ms"
+            )
         print(
             f"    sent {acc['sent']}, answered {acc['answered']}, superseded {acc['superseded']}, rejected "
             f"{acc['rejected']}, lost {acc['lost']}, expired {acc['expired']}; others' answers ignored "

@@ -23,6 +23,8 @@ class VictimJob:
         total_length_mm: The robot's length (the circle is sized by it).
         max_seconds: Longest run, s (the parent normally stops it earlier).
         client_id: Its client id (None: a random one, as pdq-haptic's default).
+        lift_mm: The circle is lifted along Z by this much (> 0 takes it beyond the robot's
+            reach, so that the spring pulls: a force to watch), mm.
     """
 
     endpoint: str
@@ -30,6 +32,7 @@ class VictimJob:
     total_length_mm: float
     max_seconds: float = 60.0
     client_id: str | None = None
+    lift_mm: float = 0.0
 
 
 def run_victim(job: VictimJob, ready, stop, results) -> None:
@@ -38,6 +41,7 @@ def run_victim(job: VictimJob, ready, stop, results) -> None:
     from pdqik.client.connection import ClientOptions, RobotClient
     from pdqik.client.haptic.devices import PathDevice
     from pdqik.client.haptic.loop import HapticLoop, HapticSettings
+    from pdqik.common.target_paths import make_path
     from pdqik.proto.transport import TransportOptions
 
     arrivals: list[tuple[int, int]] = []
@@ -49,7 +53,9 @@ def run_victim(job: VictimJob, ready, stop, results) -> None:
 
     with RobotClient(opts, on_solution=on_solution) as client:
         client.wait_for_server(60.0)
-        device = PathDevice.paper_path("circle", job.total_length_mm, 1000.0, 10.0, loop=True)
+        poses = make_path("circle", job.total_length_mm, step_mm=0.01).poses()  # 10 mm/s at 1 kHz
+        poses[:, 2] += job.lift_mm
+        device = PathDevice(poses, 1000.0, loop=True)
         loop = HapticLoop(client, device, HapticSettings(seconds=job.max_seconds, line_every_s=0.0))
 
         def watch() -> None:

@@ -40,13 +40,17 @@ def _no_kick(victim: dict) -> None:
     assert victim["accounting"]["lost"] >= 0
 
 
-def test_after_a_real_stop_of_the_server_the_force_never_exceeds_its_normal_maximum(tmp_path):
-    fig = _attack(tmp_path, "stop", "--stop-s", "1.0")
+def test_after_a_real_stop_of_the_server_the_force_ramps_back_in_and_never_exceeds_its_maximum(tmp_path):
+    # the circle runs 5 mm beyond the reach: the spring pulls about 1 N all along
+    fig = _attack(tmp_path, "stop", "--stop-s", "1.0", "--beyond-mm", "5")
     (victim,) = fig["victims"]
     _no_kick(victim)
+    assert victim["force_max_before_n"] > 0.5
     assert victim["longest_gap_ms"] >= 900.0  # the stop itself: no answers while it lasts
     assert victim["accounting"]["expired"] + victim["accounting"]["superseded"] > 0  # the queue it left
-    assert victim["ramp_ticks"] > 200  # the start and the resume both ramped in
+    first = victim["first_forces_after_n"]
+    assert first[0] < 0.01 * victim["force_max_before_n"] + 0.01  # no step: the ramp starts near 0
+    assert 200.0 <= victim["ramp_after_ms"] <= 400.0  # 250 ms from 0 to full (a late tick stretches it)
 
 
 def test_a_crafted_16_mb_payload_is_dropped_and_a_60_kb_one_answered_too_large(tmp_path):

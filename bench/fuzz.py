@@ -19,6 +19,7 @@ import argparse
 import json
 import random
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import zenoh
@@ -68,17 +69,16 @@ def mutate(rng: random.Random, data: bytes) -> bytes:
     return bytes(b)
 
 
-def fuzz_payloads(rng: random.Random, robot_id: str, count: int) -> list[bytes]:
-    """``count`` payloads: a third valid Targets of CLIENT_ID, the rest mutated Targets of
-    MUTANT_ID (a mutated sequence cannot put CLIENT_ID's valid ones out of order)."""
-    out = []
+def fuzz_payloads(rng: random.Random, robot_id: str, count: int) -> Iterator[bytes]:
+    """``count`` payloads, each made (and stamped) when it is taken: a third valid Targets of
+    CLIENT_ID, the rest mutated Targets of MUTANT_ID (a mutated sequence cannot put
+    CLIENT_ID's valid ones out of order)."""
     for i in range(count):
         pose = Pose((rng.uniform(-40, 40), rng.uniform(-40, 40), rng.uniform(100, 170)))
         if rng.random() < 0.33:
-            out.append(encode_target(robot_id, i + 1, pose, time.monotonic_ns(), CLIENT_ID))
+            yield encode_target(robot_id, i + 1, pose, time.monotonic_ns(), CLIENT_ID)
         else:
-            out.append(mutate(rng, encode_target(robot_id, i + 1, pose, time.monotonic_ns(), MUTANT_ID)))
-    return out
+            yield mutate(rng, encode_target(robot_id, i + 1, pose, time.monotonic_ns(), MUTANT_ID))
 
 
 def fuzz_keys(rng: random.Random, base: str, count: int) -> list[str]:

@@ -13,7 +13,7 @@ def test_the_same_seed_gives_the_same_mutations():
     a = [mutate(random.Random(3), b"\x08\x02\x12\x06paper3") for _ in range(1)]
     b = [mutate(random.Random(3), b"\x08\x02\x12\x06paper3") for _ in range(1)]
     assert a == b
-    assert len(fuzz_payloads(random.Random(1), "paper3", 50)) == 50
+    assert len(list(fuzz_payloads(random.Random(1), "paper3", 50))) == 50
 
 
 def test_every_fuzzed_key_is_a_zenoh_key_expression_under_the_robot():

@@ -3,6 +3,9 @@
     pdq-bench solver [--sections N ...] [--json PATH]   per-solve timing, PDQ and IJ side by side
     pdq-bench paper [--quick] [--out DIR]               the paper's evaluation (Tables I-IV, Fig. 3-4)
     pdq-bench loop [--seconds S] [--rate HZ] [--json PATH]   the 1 kHz server loop over Zenoh
+    pdq-bench attack --kind stop|payload|strings|queries|two-clients [--json PATH]   faults and
+                                                        hostile input against a 1 kHz client
+    pdq-bench fuzz [--seconds S] [--seed N] [--json PATH]   seeded fuzz of Target payloads and keys
 
 Each sub-command lives in its own module (MODULES) with
 `add_arguments(parser)` and `run(args) -> int`; modules are imported only when chosen.
@@ -21,6 +24,8 @@ COMMANDS = {
     "paper": "the paper's evaluation: paths, metrics, Tables I-IV, Fig. 3 and Fig. 4",
     "loop": "server loop benchmark: tick lateness, receive-to-publish, round trip, accounting",
     "robustness": "far jumps, phi-free departures, unreachable episodes: success, truth, continuity",
+    "attack": "a fault or hostile input against a real server while a 1 kHz client runs",
+    "fuzz": "seeded byte-level fuzz of Target payloads and keys under the robot's prefix",
 }
 
 
@@ -30,6 +35,8 @@ MODULES = {
     "paper": "pdqik.bench.paper.command",
     "loop": "pdqik.bench.loop",
     "robustness": "pdqik.bench.robustness",
+    "attack": "pdqik.bench.attack",
+    "fuzz": "pdqik.bench.fuzz",
 }
 
 

@@ -29,7 +29,7 @@ from pdqik.bench.robust_judge import Mover, backbone_bound_mm, status_is_true
 from pdqik.common.statistics import percentiles
 from pdqik.server.core.robot import RobotModel, load_robot
 from pdqik.server.core.solver import IkSolver, SolveStatus
-from pdqik.server.core.tracker import Motion, Tracker, streaming_tracker
+from pdqik.server.core.tracker import Motion, Tracker, TrackerOptions, streaming_tracker
 
 REPO_ROBOTS = Path(__file__).resolve().parents[1] / "robots"
 DEFAULT_ROBOTS = ("paper3", "uniform4", "uniform6", "uniform12", "unequal4")
@@ -128,9 +128,10 @@ def _run_family(family: str, robot: RobotModel, args: argparse.Namespace) -> Fam
     if family in ("far_straight", "far_warm", "nearby"):
         _single_solves(family, robot, rng, args.cases, rec)
     else:
-        rec.limit_cable_mm = robot.motion.max_cable_speed_mm_s * TICK_S
-        rec.limit_bending_rad = robot.motion.max_bending_speed_rad_s * TICK_S
-        rec.bound_backbone_mm = backbone_bound_mm(robot, TICK_S)
+        cap_s = TrackerOptions().max_dt_s  # one answer may spend what holding answers left unused
+        rec.limit_cable_mm = robot.motion.max_cable_speed_mm_s * cap_s
+        rec.limit_bending_rad = robot.motion.max_bending_speed_rad_s * cap_s
+        rec.bound_backbone_mm = backbone_bound_mm(robot, cap_s)
         if family == "departures":
             streams = list(cases.phi_free_departures(robot, args.directions))
         elif family == "figure_eight":
@@ -251,8 +252,9 @@ def _print_table(records: list[FamilyRecord]) -> None:
             f"{r.branch_flips:>6}"
         )
     print(
-        "per-tick limits: cable = max_cable_speed x 1 ms, bend = max_bending_speed x 1 ms; backbone bound = "
-        "n x bend limit x L"
+        f"per-tick limits: cable = max_cable_speed x {1e3 * TrackerOptions().max_dt_s:g} ms, bend = "
+        "max_bending_speed x the same (the tracker's max_dt_s: a step may spend what a holding "
+        "answer left); backbone bound = n x bend limit x L"
     )
 
 

@@ -25,6 +25,7 @@ from typing import cast
 import zenoh
 
 from pdqik.client.errors import (
+    ApproachTimeoutError,
     ClientError,
     ClientOptionsError,
     ProtocolMismatchError,
@@ -45,10 +46,15 @@ from pdqik.proto.keys import DEFAULT_PREFIX, RobotKeys
 from pdqik.proto.limits import validate_client_id
 from pdqik.proto.messages import decode_robot_info, decode_solution
 from pdqik.proto.pose import Pose
+from pdqik.proto.status import WireStatus
 from pdqik.proto.transport import TransportOptions, open_from_options
 from pdqik.proto.version import PROTOCOL_VERSION
 
 DEFAULT_QUERY_TIMEOUT_S = 1.0
+#: How long approach() streams its pose before it gives up, by default, s.
+DEFAULT_APPROACH_TIMEOUT_S = 5.0
+#: Answers after which approach() ends: the robot holds the server's answer for the pose.
+SETTLED_STATUSES = frozenset({WireStatus.OK, WireStatus.AT_BOUND, WireStatus.UNREACHABLE})
 #: A query that ends without a reply this much sooner than its timeout was dropped by the
 #: server (its query queue was full), not timed out.
 DROPPED_BEFORE_TIMEOUT_S = 0.05
@@ -160,6 +166,45 @@ class RobotClient:
             encode_target(self.options.robot_id, sequence, pose, time.monotonic_ns(), self.client_id)
         )
         return sequence
+
+    def approach(
+        self, pose: Pose, timeout_s: float = DEFAULT_APPROACH_TIMEOUT_S, rate_hz: float = 1000.0
+    ) -> Solution:
+        """Streams one pose until the robot has settled on its answer, and returns that answer.
+
+        Settled means the first answer OK, AT_BOUND or UNREACHABLE (SETTLED_STATUSES): the
+        robot holds the server's answer for this pose, no longer LIMITED or SEARCHING. The
+        server moves the robot within its motion limits (answers LIMITED on the way, or
+        SEARCHING while it looks for a far solution), so a first target far from where the
+        robot is takes many ticks. Call this before a loop that renders forces or judges
+        statuses, so that the loop starts where the robot is.
+
+        Args:
+            pose: The pose to reach.
+            timeout_s: Give up after this long, s.
+            rate_hz: How often the pose is sent, Hz (the server's limits are per second).
+
+        Raises:
+            ApproachTimeoutError: not settled within timeout_s (names the last status).
+            pdqik.proto.errors.InvalidTargetError: the pose is not a valid target.
+        """
+        if not (timeout_s >= 0.0 and rate_hz > 0.0):
+            raise ClientOptionsError(
+                f"approach(timeout_s={timeout_s!r}, rate_hz={rate_hz!r}): allowed timeout_s >= 0 s "
+                "and rate_hz > 0 Hz"
+            )
+        period_s = 1.0 / rate_hz
+        first = self.ledger.sent + 1
+        deadline = time.monotonic() + timeout_s
+        while True:
+            self.send_target(pose)
+            sol = self.inbox.latest
+            if sol is not None and sol.sequence >= first and sol.status in SETTLED_STATUSES:
+                return sol
+            if time.monotonic() >= deadline:
+                break
+            time.sleep(period_s)
+        raise ApproachTimeoutError(_approach_failure(pose, timeout_s, sol, first))
 
     def latest_solution(self) -> Solution | None:
         """The newest solution to this client's targets (non-blocking), or None."""
@@ -290,6 +335,20 @@ class RobotClient:
             self._present.clear()
         if self._on_presence is not None:
             self._on_presence(present)
+
+
+def _approach_failure(pose: Pose, timeout_s: float, sol: Solution | None, first: int) -> str:
+    where = f"tip position {tuple(round(v, 3) for v in pose.position_mm)} mm"
+    if sol is None or sol.sequence < first:
+        return (
+            f"no answer to the approach of {where} within {timeout_s:g} s; "
+            "check that the server is present (wait_for_server)"
+        )
+    return (
+        f"the approach of {where} did not settle within {timeout_s:g} s: last status "
+        f"{sol.status.name} ({sol.message or 'no message'}), position error "
+        f"{sol.position_error_mm:.3g} mm; allow longer or choose a reachable pose"
+    )
 
 
 def _matching(publisher: zenoh.Publisher) -> bool:

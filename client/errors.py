@@ -34,3 +34,7 @@ class ClientOptionsError(ClientError):
 
 class QueryDroppedError(ClientError):
     """A one-shot query ended at once without a reply: the server's query queue was full."""
+
+
+class ApproachTimeoutError(ClientError):
+    """The robot did not reach the approached pose (an OK answer) within the timeout."""

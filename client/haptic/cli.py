@@ -19,7 +19,7 @@ import sys
 from dataclasses import asdict
 from pathlib import Path
 
-from pdqik.client.connection import ClientOptions, RobotClient
+from pdqik.client.connection import DEFAULT_APPROACH_TIMEOUT_S, ClientOptions, RobotClient
 from pdqik.client.errors import ClientError
 from pdqik.client.haptic.devices import (
     BACKENDS,
@@ -91,6 +91,14 @@ def build_parser() -> argparse.ArgumentParser:
         default=10.0,
         help="how long to wait for the server to appear, s (default: 10)",
     )
+    p.add_argument(
+        "--approach-timeout-s",
+        type=float,
+        default=DEFAULT_APPROACH_TIMEOUT_S,
+        help="before the loop, bring the robot to the device's first pose with zero force, for "
+        "at most this long, s; the server moves it within its motion limits "
+        f"(default: {DEFAULT_APPROACH_TIMEOUT_S:g}; 0: start at once)",
+    )
     p.add_argument("--quiet", action="store_true", help="no live line")
     p.add_argument("--json", type=Path, metavar="PATH", help="write the summary as JSON to PATH")
     add_zenoh_arguments(p)
@@ -115,6 +123,7 @@ def make_device(args: argparse.Namespace, client: RobotClient) -> HapticDevice:
 def print_summary(s: HapticSummary) -> None:
     """The summary at exit."""
     rt = s.round_trip_us
+    print(f"approach of the first pose: {s.approach_s:.3f} s")
     print(
         f"{s.ticks} ticks in {s.duration_s:.2f} s ({s.rate_hz:.1f} Hz): sent {s.sent}, answered {s.answered} "
         f"({100 * s.answered_fraction:.2f}%), superseded {s.superseded}, rejected {s.rejected}, lost "
@@ -128,7 +137,8 @@ def print_summary(s: HapticSummary) -> None:
     print(
         f"force max {s.force_max_n:.3f} N, mean {s.force_mean_n:.3f} N; "
         f"zero-force ticks {s.zero_force_ticks} "
-        f"(stale {s.stale_ticks}, server absent {s.server_absent_ticks}), ramping {s.ramp_ticks}"
+        f"(stale {s.stale_ticks}, server absent {s.server_absent_ticks}), ramping {s.ramp_ticks}; "
+        f"stalls of the answers {s.stalls}"
     )
 
 
@@ -140,6 +150,7 @@ def main(argv: list[str] | None = None) -> int:
         seconds=args.seconds,
         spring=SpringLaw(args.stiffness, args.max_force, args.stale_ms / 1e3, args.ramp_ms / 1e3),
         line_every_s=0.0 if args.quiet else 1.0,
+        approach_timeout_s=args.approach_timeout_s,
     )
     options = ClientOptions(robot_id=args.robot_id, transport=options_from_args(args, role="client"))
     try:

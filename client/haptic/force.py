@@ -117,3 +117,54 @@ class ForceRamp:
             self.scale = min(1.0, self.scale + dt_s / self.ramp_in_s)
         self._last_ns = now_ns
         return self.scale
+
+
+class StallGuard:
+    """After the answers stall, the force may fall at once but rises back only gradually.
+
+    A stall: no new rendered answer for ``stall_ticks`` ticks while the last one is still fresh
+    (a server pause shorter than the stale limit, which the spring keeps rendering). The robot
+    did not move meanwhile; the answers after it show the lag while the robot catches up at its
+    motion limits. So that the lag never steps the force up, from the stall on the part of the
+    force above the level it had when the stall began is scaled by a ramp from 0 to 1 over
+    ``ramp_in_s`` (ForceRamp); the guard ends when the ramp is full.
+
+    Args:
+        stall_ticks: Ticks without a new answer that make a stall.
+        ramp_in_s: The ramp's time from 0 to 1, s (0: no guard).
+        period_s: The loop's tick period, s.
+    """
+
+    def __init__(self, stall_ticks: int, ramp_in_s: float, period_s: float) -> None:
+        self.stall_ticks = stall_ticks
+        self.ramp = ForceRamp(ramp_in_s, period_s)
+        self.active = False
+        self.level_n = 0.0  # the force's magnitude when the stall began, N
+        self.stalls = 0  # stalls seen (each starts a guard), for the summary
+        self._quiet = 0  # ticks since the last new answer
+
+    def apply(
+        self, force: tuple[float, float, float], new_answer: bool, now_ns: int
+    ) -> tuple[float, float, float]:
+        """The force to render this tick; ``new_answer``: the rendered answer is new this tick."""
+        self._quiet = 0 if new_answer else self._quiet + 1
+        norm = math.sqrt(force[0] ** 2 + force[1] ** 2 + force[2] ** 2)
+        if self._quiet >= self.stall_ticks and self.ramp.ramp_in_s > 0.0:
+            if not self.active:
+                self.active, self.level_n = True, norm
+                self.stalls += 1
+            self.ramp.step(False, now_ns)  # the ramp starts when the answers resume
+            return force if norm <= self.level_n else _scaled(force, self.level_n / norm)
+        if not self.active:
+            return force
+        scale = self.ramp.step(True, now_ns)
+        if scale >= 1.0:
+            self.active = False
+        if norm <= self.level_n:
+            return force
+        allowed = self.level_n + scale * (norm - self.level_n)
+        return _scaled(force, allowed / norm)
+
+
+def _scaled(f: tuple[float, float, float], k: float) -> tuple[float, float, float]:
+    return (k * f[0], k * f[1], k * f[2])

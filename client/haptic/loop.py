@@ -5,8 +5,10 @@ Each tick renders the newest answer whose status renders (force.RENDERED_STATUSE
 target is younger than the stale limit (its age on this client's own clock), as a spring from
 the tip that target commanded to the tip the robot reached for it (so a late answer never adds
 the hand's motion since); any other tick is a gap: zero force, and the force ramps back in
-after it (force.ForceRamp). Every figure of the
-summary covers the whole run. `pdq-haptic` is the entry point (cli.py); this module holds the loop.
+after it (force.ForceRamp). After a stall of the answers (a server pause shorter than the stale
+limit) the force may fall at once but rises back only gradually (force.StallGuard), so that the
+robot's catching up never steps it up. Every figure of the summary covers the whole run.
+`pdq-haptic` is the entry point (cli.py); this module holds the loop.
 """
 
 from __future__ import annotations
@@ -17,9 +19,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pdqik.client.connection import RobotClient
+from pdqik.client.connection import DEFAULT_APPROACH_TIMEOUT_S, RobotClient
+from pdqik.client.errors import ClientOptionsError
 from pdqik.client.haptic.devices import HapticDevice
-from pdqik.client.haptic.force import RENDERED_STATUSES, ZERO_N, ForceRamp, SpringLaw
+from pdqik.client.haptic.force import RENDERED_STATUSES, ZERO_N, ForceRamp, SpringLaw, StallGuard
 from pdqik.client.solution import Solution
 from pdqik.client.timing import tail_percentiles_us
 from pdqik.common.clock import DEFAULT_SPIN_US, PeriodicSchedule  # no casadi behind this import
@@ -40,6 +43,11 @@ class HapticSettings:
         spin_us: Busy-wait before each deadline, us.
         line_every_s: Live line period on stderr, s (0: none).
         drain_s: After the last tick, wait this long for outstanding solutions, s.
+        stall_ticks: This many ticks without a new answer (the last still fresh) make a stall:
+            after it the force may rise only gradually (force.StallGuard).
+        approach_timeout_s: Before the first tick, stream the device's first pose with zero
+            force until the robot has settled there (RobotClient.approach), for at most this
+            long, s (0: start at once, wherever the robot is).
     """
 
     rate_hz: float = 1000.0
@@ -48,6 +56,20 @@ class HapticSettings:
     spin_us: float = DEFAULT_SPIN_US
     line_every_s: float = 1.0
     drain_s: float = 0.2
+    approach_timeout_s: float = DEFAULT_APPROACH_TIMEOUT_S
+    stall_ticks: int = 3
+
+    def __post_init__(self) -> None:
+        if (
+            isinstance(self.stall_ticks, bool)
+            or not isinstance(self.stall_ticks, int)
+            or self.stall_ticks < 1
+        ):
+            raise ClientOptionsError(f"stall_ticks = {self.stall_ticks!r}, allowed an integer >= 1")
+        if not self.approach_timeout_s >= 0.0:
+            raise ClientOptionsError(
+                f"approach_timeout_s = {self.approach_timeout_s!r}, allowed >= 0 s (0: no approach)"
+            )
 
 
 @dataclass(frozen=True)
@@ -75,6 +97,8 @@ class HapticSummary:
     stale_ticks: int
     server_absent_ticks: int
     ramp_ticks: int
+    approach_s: float = 0.0
+    stalls: int = 0
 
 
 class HapticLoop:
@@ -86,19 +110,29 @@ class HapticLoop:
         self.tick_ns: list[int] = []  # when each tick ran (time.monotonic_ns()), beside its force
         self.lateness_ns: list[int] = []
         self.stale = self.absent = self.ramping = 0
+        self.approach_s = 0.0  # how long the approach of the first pose took, s
         self._stopped = False
         self._render: Solution | None = None  # the newest answer that renders
         # (sequence, commanded tip position) of the last COMMANDED_RING targets sent
         self._commanded: list[tuple[int, tuple[float, float, float]] | None] = [None] * COMMANDED_RING
         self.ramp = ForceRamp(settings.spring.ramp_in_s, 1.0 / settings.rate_hz)
+        self.guard = StallGuard(settings.stall_ticks, settings.spring.ramp_in_s, 1.0 / settings.rate_hz)
+        self._new_answer = False  # the rendered answer changed this tick
 
     def stop(self) -> None:
         """Ends the loop at the next tick (safe from a signal handler)."""
         self._stopped = True
 
     def run(self) -> HapticSummary:
-        """Runs until the device finishes, seconds elapse, or stop(); zero force on the way out."""
+        """Runs until the device finishes, seconds elapse, or stop(); zero force on the way out.
+
+        Raises:
+            pdqik.client.errors.ApproachTimeoutError: the robot did not settle at the device's
+                first pose within approach_timeout_s (the device holds zero force).
+        """
         s = self.settings
+        if s.approach_timeout_s > 0.0:
+            self._approach()
         sched = PeriodicSchedule(s.rate_hz)
         spin_ns = int(s.spin_us * 1e3)
         start = sched.next_deadline_ns
@@ -122,6 +156,16 @@ class HapticLoop:
         time.sleep(s.drain_s)
         return self.summary((time.monotonic_ns() - start) / _NS)
 
+    def _approach(self) -> None:
+        """Brings the robot to the device's first pose while the device holds zero force."""
+        self.device.write_force(ZERO_N)
+        pose = self.device.read_pose(0.0)
+        if pose is None:
+            return
+        begin = time.monotonic()
+        self.client.approach(pose, self.settings.approach_timeout_s, self.settings.rate_hz)
+        self.approach_s = time.monotonic() - begin
+
     def _tick(self, t_s: float, now_ns: int) -> bool:
         pose = self.device.read_pose(t_s)
         if pose is None:
@@ -133,6 +177,7 @@ class HapticLoop:
         if scale < 1.0 and fresh:
             self.ramping += 1
             force = (scale * force[0], scale * force[1], scale * force[2])
+        force = self.guard.apply(force, self._new_answer, now_ns)
         self.device.write_force(force)
         self.tick_ns.append(now_ns)
         self.forces.append((force[0] ** 2 + force[1] ** 2 + force[2] ** 2) ** 0.5)
@@ -146,8 +191,9 @@ class HapticLoop:
         """
         present = self.client.server_present
         sol = self.client.latest_solution()
-        if sol is not None and sol.status in RENDERED_STATUSES:
-            self._render = sol
+        self._new_answer = False
+        if sol is not None and sol.status in RENDERED_STATUSES and sol is not self._render:
+            self._render, self._new_answer = sol, True
         sol = self._render
         if sol is None or not present:
             self.absent += not present
@@ -207,4 +253,6 @@ class HapticLoop:
             stale_ticks=self.stale,
             server_absent_ticks=self.absent,
             ramp_ticks=self.ramping,
+            approach_s=self.approach_s,
+            stalls=self.guard.stalls,
         )

@@ -52,6 +52,9 @@ _ITER, _SOURCE = OUTPUT_OFFSET["iterations"], OUTPUT_OFFSET["source"]
 
 
 #: Shares of an answer's deadline for the solve and for the search (the rest is the loop's).
+#: The longest stream period whose answers may each spend their whole gap moving the robot, s
+#: (a 10 Hz stream): see TrackerOptions.max_dt_s.
+MAX_PERIOD_S = 0.1
 SOLVE_SHARE_OF_DEADLINE = 0.4
 SEARCH_SHARE_OF_DEADLINE = 0.3
 #: Enough for any path step (2-3 evaluations) and most jumps.
@@ -102,14 +105,21 @@ class TrackerOptions:
             nearest to what was sent (the least cable travel).
         research_distance_mm: An unreachable target farther than this (position, or L times
             the rotation angle) from the one the last search ended on starts a new search, mm.
-        max_dt_s: The longest time step the motion limiter grants, s.
+        max_dt_s: The most motion time one answer may spend, s, unless the stream's own
+            period is longer. Each answer may move the robot as far as the limits allow in the
+            time since the previous answer plus what earlier answers left unused, at most
+            max(max_dt_s, the gap before the previous answer, at most MAX_PERIOD_S): answers
+            that arrive close together after a longer gap (jitter) keep the robot's full speed,
+            a slower stream (100 Hz) moves it at full speed too, over any span of time the
+            motion stays within the limits times (the span + that cap), and a long pause never
+            grants a jump.
     """
 
     search_starts_per_answer: int = 2
     search_evaluations_per_answer: int = 0
     branch_starts: int = 6
     research_distance_mm: float = 2.0
-    max_dt_s: float = DEFAULT_MAX_DT_S
+    max_dt_s: float = 4 * DEFAULT_MAX_DT_S
 
     def __post_init__(self) -> None:
         for name, high in (
@@ -187,6 +197,8 @@ class Tracker:
         self._search: Search | None = None
         self._gave_up_at: np.ndarray | None = None  # the target the last exhausted search ended on
         self._episode = False  # the last answer was not OK
+        self._reserve_s = 0.0  # motion time granted and not yet used, s
+        self._last_gap_s = 0.0  # the time between the previous two answers, s
 
     # -- state -------------------------------------------------------------------------------
     @property
@@ -199,12 +211,13 @@ class Tracker:
         self.solver.reset(configuration)
         self._published[:] = list(self.solver.configuration)
         self._search, self._gave_up_at, self._episode = None, None, False
+        self._reserve_s = self._last_gap_s = 0.0
 
     # -- the stream --------------------------------------------------------------------------
     def answer(
         self, target: Pose | tuple[float, ...] | np.ndarray, dt_s: float | None = None
     ) -> TrackedAnswer:
-        """The configuration to send ``dt_s`` after the previous one (capped at max_dt_s).
+        """The configuration to send ``dt_s`` after the previous one (see TrackerOptions.max_dt_s).
 
         Raises:
             pdqik.server.core.errors.InvalidPoseError: the target does not have the shape of a pose.
@@ -225,7 +238,8 @@ class Tracker:
             opts = self.options
             done = self._search.run(opts.search_starts_per_answer, opts.search_evaluations_per_answer)
             code = self._search.finish()
-            if not done:  # hold what was sent while the search goes on
+            if not done:  # hold what was sent while the search goes on (its time is kept)
+                self._reserve_s = self._grant(dt_s)
                 return self._report(SolveStatus.NOT_CONVERGED, Motion.SEARCHING)
             if not self._search.found:
                 self._gave_up_at = solver.last_target()
@@ -259,12 +273,24 @@ class Tracker:
         if not self.limited:
             ctypes.memmove(self._published, solver.raw_output(), 8 * self.nx)
             return TrackedAnswer(code, code, Motion.ARRIVED, solver.raw_output())
-        self._lim[2] = self.options.max_dt_s if dt_s is None else min(self.options.max_dt_s, max(0.0, dt_s))
+        granted = self._lim[2] = self._grant(dt_s)
         share = self._limit(*self._limit_args)
+        lim, info = self._lim, self._info
+        used_s = max(info[1] / lim[0], info[2] / lim[1])  # the time the step takes at the limits
+        self._reserve_s = max(0.0, granted - used_s)
         ctypes.memmove(self._published, self._next, 8 * self.nx)
         if share >= 1.0:
             return TrackedAnswer(code, code, Motion.ARRIVED, solver.raw_output())
         return self._report(code, Motion.LIMITED)
+
+    def _grant(self, dt_s: float | None) -> float:
+        """The motion time this answer may spend (see TrackerOptions.max_dt_s), s."""
+        cap = max(self.options.max_dt_s, self._last_gap_s)
+        if dt_s is None:
+            return cap
+        dt = max(0.0, dt_s)
+        self._last_gap_s = min(dt, MAX_PERIOD_S)
+        return min(cap, self._reserve_s + dt)
 
     def _report(self, solve_code: int, motion: Motion) -> TrackedAnswer:
         """The answer for a configuration sent that is not the goal: its own row and status."""

@@ -8,12 +8,13 @@ builds one per answered target on the loop's thread.
 
 from __future__ import annotations
 
+import ctypes
 from enum import IntEnum
 from typing import NamedTuple
 
 from pdqik.proto.codec import DecodedTarget
 from pdqik.proto.status import WireStatus
-from pdqik.server.core.solver import IkResult, IkSolver
+from pdqik.server.core.result import IkResult, SolveStatus
 
 
 class MissCause(IntEnum):
@@ -34,8 +35,9 @@ class Answer(NamedTuple):
         status: The wire status sent to the client.
         solve_status: The solver's own outcome, as a wire status.
         cause: Why it missed its deadline (MissCause.NONE when it did not).
-        code: The solver's status code (SolveStatus value).
-        solver: The solver whose output buffer holds the result; valid until its next solve.
+        code: The status code (SolveStatus value) of the configuration sent.
+        row: The output row that was encoded (the configuration sent, its tip and errors;
+            layout.OUTPUT_FIELDS); a reused buffer, valid until the robot's next answer.
         solve_ns: Solver wall time, ns.
         send_ns: The Solution's server send stamp (monotonic clock), ns.
         receive_to_publish_ns: Receipt of the target to the return of its publish, ns (0 when
@@ -48,7 +50,7 @@ class Answer(NamedTuple):
     solve_status: WireStatus
     cause: MissCause
     code: int
-    solver: IkSolver
+    row: ctypes.Array
     solve_ns: int
     send_ns: int
     receive_to_publish_ns: int = 0
@@ -59,21 +61,21 @@ class Answer(NamedTuple):
         return self.cause != MissCause.NONE
 
     def result(self) -> IkResult:
-        """The solve's IkResult, read from the solver's output buffer (call before its next solve)."""
-        return self.solver.result_of(self.code)
+        """The IkResult of what was sent, read from its row (call before the robot's next answer)."""
+        return IkResult(SolveStatus(self.code), tuple(self.row))
 
 
 class AnswerFacts:
     """What the last solve established, kept in one reused object so that the hot path builds an
     Answer only when someone needs it (the viewer's hook, a miss, a query)."""
 
-    __slots__ = ("cause", "code", "send_ns", "solve_ns", "solve_status", "solver", "status")
+    __slots__ = ("cause", "code", "row", "send_ns", "solve_ns", "solve_status", "status")
 
-    def __init__(self, solver: IkSolver) -> None:
+    def __init__(self, row: ctypes.Array) -> None:
         self.status = self.solve_status = WireStatus.UNSPECIFIED
         self.cause = MissCause.NONE
         self.code = self.solve_ns = self.send_ns = 0
-        self.solver = solver
+        self.row = row
 
     def answer(self, target: DecodedTarget, payload: bytes, receive_to_publish_ns: int) -> Answer:
         """The Answer of the last solve of ``target``."""
@@ -84,7 +86,7 @@ class AnswerFacts:
             self.solve_status,
             self.cause,
             self.code,
-            self.solver,
+            self.row,
             self.solve_ns,
             self.send_ns,
             receive_to_publish_ns,

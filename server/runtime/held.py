@@ -1,8 +1,8 @@
 """The configuration a robot holds, as a solver output row: what an EXPIRED Solution carries.
 
 A target that was already past its deadline when the loop took it up is not solved; its
-Solution (status EXPIRED) carries the configuration the robot holds (the stream solver's warm
-start, i.e. its last answer), that configuration's tip pose, NaN for the two error fields (not
+Solution (status EXPIRED) carries the configuration the robot holds (the configuration sent
+last, core/tracker.py), that configuration's tip pose, NaN for the two error fields (not
 computed for this target) and 0 iterations. Building the row costs one forward kinematics: the
 cold path (after a stall), never the stream's.
 """
@@ -17,9 +17,10 @@ from pdqik.server.core.layout import OUTPUT_EXTRA, OUTPUT_OFFSET
 from pdqik.server.core.solver import IkSolver
 
 
-def held_output(solver: IkSolver) -> ctypes.Array[ctypes.c_double]:
-    """An output row (layout.OUTPUT_FIELDS after the configuration) of the solver's warm start."""
-    x = solver.configuration
+def held_output(solver: IkSolver, configuration: tuple[float, ...]) -> ctypes.Array[ctypes.c_double]:
+    """An output row (layout.OUTPUT_FIELDS after the configuration) of ``configuration`` (what the
+    robot holds: the configuration sent last), its tip through ``solver``'s compiled model."""
+    x = configuration
     nx = len(x)
     row = (ctypes.c_double * (nx + OUTPUT_EXTRA))()
     for k, value in enumerate(x):

@@ -6,7 +6,9 @@ The Solution itself is written by the compiled codec (wire_codec.py).
 from __future__ import annotations
 
 from pdqik.proto.status import WireStatus
+from pdqik.server.core.robot import MotionLimits
 from pdqik.server.core.solver import IkResult, SolveStatus
+from pdqik.server.core.tracker import Motion
 
 #: The wire status of each solver outcome.
 SOLVE_TO_WIRE = {
@@ -15,6 +17,39 @@ SOLVE_TO_WIRE = {
     SolveStatus.UNREACHABLE: WireStatus.UNREACHABLE,
     SolveStatus.NOT_CONVERGED: WireStatus.NOT_CONVERGED,
 }
+
+
+_CODE_TO_WIRE = tuple(SOLVE_TO_WIRE.get(s, WireStatus.INTERNAL_ERROR) for s in SolveStatus)
+
+
+def wire_status(code: int, motion: Motion) -> WireStatus:
+    """The wire status of what was sent: LIMITED or SEARCHING while not at the solution, else the
+    status of the configuration sent (OK only when it meets the tolerance)."""
+    if motion == Motion.LIMITED:
+        return WireStatus.LIMITED
+    if motion == Motion.SEARCHING:
+        return WireStatus.SEARCHING
+    return _CODE_TO_WIRE[code]
+
+
+def solve_wire_status(code: int) -> WireStatus:
+    """The wire status of a solver outcome (SolveStatus value)."""
+    return _CODE_TO_WIRE[code]
+
+
+def motion_message(motion: Motion, result: IkResult, limits: MotionLimits) -> str:
+    """What the client should know about a configuration held back from the solution."""
+    err, ori = result.position_error_mm, result.orientation_error_rad
+    if motion == Motion.SEARCHING:
+        return (
+            f"searching for a solution of a far target (it continues at the next answers); "
+            f"the robot holds, {err:.3f} mm and {ori:.4f} rad from the target"
+        )
+    return (
+        f"moving to the solution at the motion limits ({limits.max_cable_speed_mm_s:g} mm/s of "
+        f"cable, {limits.max_bending_speed_rad_s:g} rad/s of bending): {err:.3f} mm and "
+        f"{ori:.4f} rad from the target"
+    )
 
 
 def solve_message(result: IkResult, beyond_reach_mm: float) -> str:

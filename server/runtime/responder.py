@@ -35,19 +35,19 @@ from pdqik.proto.codec import DecodedTarget, decode_target, error_reply_for
 from pdqik.proto.errors import InternalServerError, InvalidTargetError, ProtocolError, TooLargeError
 from pdqik.proto.limits import MAX_TARGET_PAYLOAD_BYTES, check_payload_size
 from pdqik.proto.status import WireStatus
+from pdqik.server.core.result import IkResult
 from pdqik.server.core.robot import RobotModel
 from pdqik.server.core.solver import IkSolver, SolveStatus
+from pdqik.server.core.tracker import Motion, TrackedAnswer, Tracker
 from pdqik.server.runtime.answer import Answer, AnswerFacts, MissCause, miss_cause
 from pdqik.server.runtime.clients import ClientState, ClientTable, busy_error, out_of_order_error
 from pdqik.server.runtime.compiled_wire import WireCodec
-from pdqik.server.runtime.far import FarSolver
 from pdqik.server.runtime.gc_monitor import GcMonitor
 from pdqik.server.runtime.held import held_output
-from pdqik.server.runtime.outcome import SOLVE_TO_WIRE, solve_message
+from pdqik.server.runtime.outcome import motion_message, solve_message, solve_wire_status, wire_status
 from pdqik.server.runtime.telemetry import Counters, LatencyWindow
 from pdqik.server.runtime.warmup import warm_up
 
-_CODE_TO_WIRE = tuple(SOLVE_TO_WIRE.get(s, WireStatus.INTERNAL_ERROR) for s in SolveStatus)
 _FIRST_INVALID = SolveStatus.INVALID_NUMBER
 _mono = time.monotonic_ns
 _cpu = time.thread_time_ns
@@ -63,7 +63,8 @@ class Responder:
 
     Args:
         robot: The robot served.
-        solver: Its streaming solver (warm-started from the previous answer, whoever sent it).
+        tracker: What the robot is sent (core/tracker.py: the stream's solver, the search, the
+            nearest branch and the motion limits); one per robot, whoever sends the targets.
         deadline_ns: Budget from a target's origin (client send + floor) to its send stamp, ns.
         publish_solution: Sends a serialized Solution (e.g. a Zenoh publisher's put).
         publish_error: Sends a serialized ErrorReply.
@@ -82,7 +83,7 @@ class Responder:
     def __init__(
         self,
         robot: RobotModel,
-        solver: IkSolver,
+        tracker: Tracker,
         *,
         deadline_ns: int,
         publish_solution: Publish,
@@ -92,7 +93,8 @@ class Responder:
         clients: ClientTable | None = None,
     ) -> None:
         self.robot = robot
-        self.solver = solver
+        self.tracker = tracker
+        self.solver = tracker.solver
         self.deadline_ns = deadline_ns
         self._deadline_us = deadline_ns / 1000.0
         self.publish_solution = publish_solution
@@ -100,9 +102,9 @@ class Responder:
         self._gc = gc_monitor
         self._window_s = window_s
         self._codec = WireCodec(robot)
-        self._far = FarSolver(robot, solver)
         self._reach_mm = robot.total_length_mm
-        self._facts = AnswerFacts(solver)
+        self._last_publish_ns = 0
+        self._facts = AnswerFacts(self.solver.raw_output())
         self.clients = clients if clients is not None else ClientTable()
         self._current: ClientState | None = None  # the client being answered (for abandon)
         self.on_answer: AnswerHook | None = None
@@ -261,11 +263,11 @@ class Responder:
         target = client.pending
         if target is None:  # flush takes only clients with a pending target
             return None
-        payload = self._encode(self.solver, target, client)
+        payload = self._encode(target, client)
         if payload is None:
             return None
         self.publish_solution(payload)
-        now = _mono()
+        now = self._last_publish_ns = _mono()
         r2p_ns = now - client.receive_ns
         facts = self._facts
         self._receive_to_publish.record_ns(r2p_ns)
@@ -283,19 +285,31 @@ class Responder:
 
     # -- shared by streaming and one-shot solves ---------------------------------------------
     def solve(self, solver: IkSolver, target: DecodedTarget, receive_ns: int) -> Answer | None:
-        """Solves ``target`` with ``solver`` and serializes its Solution (nothing is published);
-        its origin is its receipt (a query).
+        """Solves ``target`` with ``solver`` alone (the exact answer, no motion limits, nothing
+        sent to the robot) and serializes its Solution, nothing published; its origin is its
+        receipt (a query).
 
         Returns None after publishing an ErrorReply when the solver itself rejects the target
         (cannot happen for a target that passed decode_target).
         """
         job = ClientState(target.client_id, receive_ns)
         job.receive_ns = job.origin_ns = receive_ns
-        payload = self._encode(solver, target, job)
+        payload = self._encode(target, job, solver)
         return None if payload is None else self._facts.answer(target, payload, 0)
 
-    def _encode(self, solver: IkSolver, target: DecodedTarget, job: ClientState) -> bytes | None:
-        """The solve step, in one place: expire, solve, status, deadline, encode.
+    def _solved(self, target: DecodedTarget, t0: int, solver: IkSolver | None) -> TrackedAnswer:
+        """The stream's answer (the tracker: what the robot is sent), or ``solver``'s own."""
+        if solver is None:
+            last = self._last_publish_ns
+            return self.tracker.answer(target.pose, (t0 - last) / 1e9 if last else None)
+        code = solver.solve_raw(target.pose)
+        return TrackedAnswer(code, code, Motion.ARRIVED, solver.raw_output())
+
+    def _encode(
+        self, target: DecodedTarget, job: ClientState, solver: IkSolver | None = None
+    ) -> bytes | None:
+        """The solve step, in one place: expire, solve (the tracker, or ``solver`` for a query),
+        status, deadline, encode.
 
         Returns the Solution's payload (the rest is left in ``self._facts``), or None when the
         solver rejected the pose (an ErrorReply went out). ``job`` gives the target's receipt,
@@ -303,12 +317,11 @@ class Responder:
         """
         t0 = _mono()
         if t0 - job.origin_ns > self.deadline_ns:
-            return self._expire(solver, target, job, t0)
+            return self._expire(target, job, t0)
         x, y, z = target.pose.position_mm
         beyond_mm = math.sqrt(x * x + y * y + z * z) - self._reach_mm
-        far = beyond_mm > 0.0
         c0 = _cpu()
-        code = self._far.solve_raw(solver, target.pose) if far else solver.solve_raw(target.pose)
+        code, solve_code, motion, row = self._solved(target, t0, solver)
         c1, t1 = _cpu(), _mono()
         if code >= _FIRST_INVALID:
             self._reject(
@@ -321,12 +334,16 @@ class Responder:
                 )
             )
             return None
-        used = self._far.solver if far else solver
         solve_ns = t1 - t0
-        status = solve_status = WireStatus.UNREACHABLE if far else _CODE_TO_WIRE[code]
+        status, solve_status = wire_status(code, motion), solve_wire_status(solve_code)
         message = ""
         if status != WireStatus.OK:
-            message = solve_message(used.result_of(code), beyond_mm)
+            result = IkResult(SolveStatus(code), tuple(row))
+            message = (
+                solve_message(result, beyond_mm)
+                if motion == Motion.ARRIVED
+                else motion_message(motion, result, self.robot.motion)
+            )
         stamp = _mono()
         late_ns = stamp - job.origin_ns - self.deadline_ns
         cause = MissCause.NONE
@@ -340,15 +357,13 @@ class Responder:
             message = f"{detail}; {message}" if message else detail
         age_us = (t0 - job.origin_ns) / 1000.0
         header = (job.receive_ns, stamp, status, solve_status, solve_ns / 1000.0, self._deadline_us, age_us)
-        data = self._codec.encode_solution(
-            used.raw_output(), target, header, job.skipped, message, job.id_bytes
-        )
+        data = self._codec.encode_solution(row, target, header, job.skipped, message, job.id_bytes)
         facts = self._facts
         facts.status, facts.solve_status, facts.cause, facts.code = status, solve_status, cause, code
-        facts.solver, facts.solve_ns, facts.send_ns = used, solve_ns, stamp
+        facts.row, facts.solve_ns, facts.send_ns = row, solve_ns, stamp
         return data
 
-    def _expire(self, solver: IkSolver, target: DecodedTarget, job: ClientState, now_ns: int) -> bytes:
+    def _expire(self, target: DecodedTarget, job: ClientState, now_ns: int) -> bytes:
         """The EXPIRED Solution of a target already past its deadline: not solved, the robot
         holds its configuration (held.py), the miss put down to GC or scheduling."""
         age_ns = now_ns - job.origin_ns
@@ -367,13 +382,12 @@ class Responder:
             self._deadline_us,
             age_ns / 1000.0,
         )
-        data = self._codec.encode_solution(
-            held_output(solver), target, header, job.skipped, message, job.id_bytes
-        )
+        row = held_output(self.solver, self.tracker.published)
+        data = self._codec.encode_solution(row, target, header, job.skipped, message, job.id_bytes)
         facts = self._facts
         facts.status, facts.solve_status, facts.code = WireStatus.EXPIRED, WireStatus.UNSPECIFIED, 0
         facts.cause = self._cause(job.origin_ns, now_ns, 0, 0)
-        facts.solver, facts.solve_ns, facts.send_ns = solver, 0, stamp
+        facts.row, facts.solve_ns, facts.send_ns = row, 0, stamp
         return data
 
     def _cause(self, origin_ns: int, solve_start_ns: int, solve_ns: int, cpu_ns: int) -> MissCause:
@@ -384,6 +398,7 @@ class Responder:
     def warm_up(self, solves: int) -> None:
         """Runs the whole answer path ``solves`` times (warmup.warm_up), then starts afresh."""
         warm_up(self, solves)
-        self.solver.reset()
+        self.tracker.reset()
+        self._last_publish_ns = 0
         self.clients = ClientTable(self.clients.max_clients, self.clients.idle_ns)
         self.reset_stats()

@@ -25,6 +25,7 @@ from pdqik.proto.status import WireStatus
 from pdqik.proto.values import SectionInfoValues, ServingInfo, StatusExtras
 from pdqik.server.core.robot import RobotModel
 from pdqik.server.core.solver import IkSolver, SolverOptions
+from pdqik.server.core.tracker import streaming_tracker
 from pdqik.server.runtime.clients import ClientTable
 from pdqik.server.runtime.gc_monitor import GcMonitor
 from pdqik.server.runtime.options import ServerOptions
@@ -70,25 +71,6 @@ def robot_info_bytes(
     return encode_robot_info(
         robot_id=robot.robot_id, name=robot.name, sections=sections, key_prefix=prefix, serving=serving
     )
-
-
-SOLVE_SHARE_OF_DEADLINE = 0.5  # a streamed solve may spend at most this share of its budget
-MIN_EVAL_BUDGET = 30  # enough for any path step (2-3 evaluations) and most jumps
-
-
-def evaluation_budget(solver: IkSolver, deadline_ns: int, samples: int = 500) -> int:
-    """Model evaluations that fit in SOLVE_SHARE_OF_DEADLINE of the deadline.
-
-    One evaluation's cost is measured here through the compiled forward kinematics, Python
-    call included, which overestimates it and so errs towards a smaller budget.
-    """
-    x = solver.configuration
-    solver.forward_dq(x)
-    start = time.perf_counter_ns()
-    for _ in range(samples):
-        solver.forward_dq(x)
-    per_eval_ns = max(1.0, (time.perf_counter_ns() - start) / samples)
-    return max(MIN_EVAL_BUDGET, int(SOLVE_SHARE_OF_DEADLINE * deadline_ns / per_eval_ns))
 
 
 def robot_state(
@@ -142,13 +124,16 @@ class RobotService:
         self.keys = RobotKeys.for_robot(robot.robot_id, options.prefix)
         self._session = session
         self._start_ns = _mono() if start_ns is None else start_ns
-        probe = IkSolver(robot)
-        self.eval_budget = evaluation_budget(probe, options.deadline_ns)
-        self.solver = IkSolver(robot, SolverOptions(max_evaluations=self.eval_budget), build=probe.build_info)
-        # One-shot solves start from the stream's configuration but must not move its warm start;
-        # they have the stream's evaluation budget (a query's cost per tick is bounded).
+        # What the robot is sent: the solver, the search, the nearest branch, the motion limits,
+        # with the solve's and the search's evaluation budgets fitted to the deadline
+        self.tracker = streaming_tracker(robot, options.deadline_ns)
+        self.solver = self.tracker.solver
+        self.eval_budget = self.solver.options.max_evaluations
+        # One-shot solves start from what the robot was sent but must not move the stream's warm
+        # start; they have the stream's evaluation budget and no search (a query's cost per tick
+        # is bounded), and they send nothing to the robot (no motion limits)
         self._query_solver = IkSolver(
-            robot, SolverOptions(max_evaluations=self.eval_budget), build=probe.build_info
+            robot, SolverOptions(max_evaluations=self.eval_budget, restarts=0), build=self.solver.build_info
         )
         self.identity = identity or ServerIdentity.of_this_process()
         keys = self.keys
@@ -160,7 +145,7 @@ class RobotService:
         self._pub_status = declare(keys.status, encoding=encoding.SERVER_STATUS)
         self.responder = Responder(
             robot,
-            self.solver,
+            self.tracker,
             deadline_ns=options.deadline_ns,
             publish_solution=self._pub_solution.put,
             publish_error=self._pub_error.put,
@@ -360,6 +345,6 @@ class RobotService:
     def _solve_query(self, target: DecodedTarget, receive_ns: int) -> bytes | None:
         """A solve query's Solution, from the stream's configuration (its warm start unmoved)."""
         solver = self._query_solver
-        solver.reset(self.solver.configuration)
+        solver.reset(self.tracker.published)
         answer = self.responder.solve(solver, target, receive_ns)
         return None if answer is None else answer.payload

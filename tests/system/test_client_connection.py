@@ -10,6 +10,7 @@ import pytest
 
 from pdqik.client.connection import ClientOptions, RobotClient
 from pdqik.client.errors import (
+    ApproachTimeoutError,
     ClientOptionsError,
     RequestTimeoutError,
     ServerAbsentError,
@@ -46,9 +47,11 @@ def client(server):
 
 
 def test_streamed_targets_come_back_as_solutions_that_reach_them(client, paper_robot):
-    sent = [
-        client.send_target(Pose((19.8 * math.cos(a), 19.8 * math.sin(a), 148.5))) for a in (0.0, 0.001, 0.002)
-    ]
+    client.approach(Pose((19.8, 0.0, 148.5)))
+    sent = []
+    for a in (0.0, 0.001, 0.002):  # 0.02 mm steps, paced (5 ms): within the motion limits
+        sent.append(client.send_target(Pose((19.8 * math.cos(a), 19.8 * math.sin(a), 148.5))))
+        time.sleep(0.005)
     assert wait_for(lambda: client.latest_solution() and client.latest_solution().sequence == sent[-1], 5.0)
     sol = client.latest_solution()
     assert sol.status == WireStatus.OK
@@ -59,6 +62,32 @@ def test_streamed_targets_come_back_as_solutions_that_reach_them(client, paper_r
     assert sol.position_error_mm < 1e-4
     assert len(sol.cable_displacement_mm) == 3 and all(len(row) == 3 for row in sol.cable_displacement_mm)
     assert sol.round_trip.round_trip_us > 0 and sol.round_trip.server_time_us >= 0
+
+
+def test_approach_streams_until_the_robot_has_moved_there_within_its_limits(client):
+    client.approach(Pose((19.8, 0.0, 148.5)))
+    first = client.last_sequence
+    sol = client.approach(Pose((-40.0, 0.0, 140.0)), timeout_s=10.0)
+    assert sol.status == WireStatus.OK and sol.position_error_mm < 1e-4
+    # 60 mm across at 20 mm/s of cable and 2 rad/s of bending takes many ticks, not one
+    assert client.last_sequence - first > 50
+
+
+def test_approach_settles_on_unreachable_where_the_robot_holds_the_nearest_tip(client):
+    sol = client.approach(Pose((0.0, 0.0, 200.0)), timeout_s=10.0)  # 35 mm above the straight tip
+    assert sol.status == WireStatus.UNREACHABLE
+    assert sol.position_error_mm == pytest.approx(35.0, abs=0.1)
+
+
+def test_an_approach_that_does_not_settle_in_time_names_the_last_status(client):
+    client.approach(Pose((19.8, 0.0, 148.5)), timeout_s=10.0)
+    with pytest.raises(
+        ApproachTimeoutError, match=r"did not settle within 0.05 s: last status (LIMITED|SEARCHING)"
+    ):
+        client.approach(Pose((-40.0, 0.0, 140.0)), timeout_s=0.05)
+    with pytest.raises(ClientOptionsError, match=r"allowed timeout_s >= 0 s and rate_hz > 0 Hz"):
+        client.approach(Pose((-40.0, 0.0, 140.0)), rate_hz=0.0)
+    client.approach(Pose((19.8, 0.0, 148.5)), timeout_s=10.0)
 
 
 def test_accounting_closes_after_a_short_stream(client):

@@ -7,6 +7,7 @@ import json
 import pytest
 
 from pdqik.client.connection import ClientOptions, RobotClient
+from pdqik.client.errors import ApproachTimeoutError, ClientOptionsError
 from pdqik.client.haptic.cli import main as haptic_main
 from pdqik.client.haptic.devices import NullDevice, PathDevice
 from pdqik.client.haptic.loop import HapticLoop, HapticSettings
@@ -36,6 +37,30 @@ def test_two_seconds_on_the_path_back_end_answer_at_least_95_percent_of_ticks(se
     assert summary.force_max_n < 0.1  # the circle is reachable: the spring stays slack
 
 
+def test_the_loop_first_brings_the_robot_to_the_devices_pose_with_zero_force(server):
+    with RobotClient(ClientOptions("paper3", transport=server.transport())) as client:
+        client.wait_for_server(STARTUP_S)
+        client.approach(Pose((-40.0, 0.0, 140.0)), timeout_s=10.0)  # far from the circle's start
+        device = PathDevice.paper_path("circle", 165.0, rate_hz=1000.0, speed_mm_s=10.0)
+        summary = HapticLoop(client, device, HapticSettings(seconds=0.5, line_every_s=0.0)).run()
+    assert summary.approach_s > 0.1  # ~60 mm at the motion limits
+    # the ticks start where the robot is: the spring stays slack on the reachable circle
+    assert summary.force_max_n < 0.1, summary
+
+
+def test_an_approach_that_times_out_is_a_named_error_and_the_device_holds_zero_force(server):
+    with RobotClient(ClientOptions("paper3", transport=server.transport())) as client:
+        client.wait_for_server(STARTUP_S)
+        client.approach(Pose((19.8, 0.0, 148.5)), timeout_s=10.0)
+        device = NullDevice(Pose((-40.0, 0.0, 140.0)))
+        settings = HapticSettings(seconds=0.5, line_every_s=0.0, approach_timeout_s=0.02)
+        with pytest.raises(ApproachTimeoutError, match=r"did not settle within 0.02 s"):
+            HapticLoop(client, device, settings).run()
+        assert device.last_force_n == (0.0, 0.0, 0.0)
+    with pytest.raises(ClientOptionsError, match=r"approach_timeout_s = -1, allowed >= 0 s"):
+        HapticSettings(approach_timeout_s=-1)
+
+
 def test_an_unreachable_command_is_felt_as_a_pull_back_towards_the_workspace(server):
     with RobotClient(ClientOptions("paper3", transport=server.transport())) as client:
         client.wait_for_server(STARTUP_S)
@@ -56,7 +81,8 @@ def test_the_force_goes_to_zero_when_the_server_disappears(tmp_path):
             assert loop.run().force_max_n > 0.0
             assert loop.forces[-1] > 0.0
             proc.stop()
-            tail = HapticLoop(client, device, HapticSettings(seconds=0.3, line_every_s=0.0))
+            no_approach = HapticSettings(seconds=0.3, line_every_s=0.0, approach_timeout_s=0.0)
+            tail = HapticLoop(client, device, no_approach)
             tail.run()
             assert max(tail.forces) == 0.0
             assert tail.absent + tail.stale > 0

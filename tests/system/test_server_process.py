@@ -41,6 +41,8 @@ pytestmark = pytest.mark.system
 REPO = Path(__file__).resolve().parents[2]
 STARTUP_S = 90.0  # a cold solver cache compiles C code first
 FIFO = zenoh.handlers.FifoChannel
+#: Statuses at which the robot holds the server's answer for the target (not moving there).
+SETTLED = (WireStatus.OK, WireStatus.AT_BOUND, WireStatus.UNREACHABLE)
 
 
 class Server:
@@ -113,6 +115,7 @@ class Robot:
         self.errors = s.declare_subscriber(self.keys.error, FIFO(1 << 16))
         self.status = s.declare_subscriber(self.keys.status, FIFO(1 << 10))
         self.session = s
+        self.settles = 0  # targets sent by settle(), under its own client id
         assert wait_for(lambda: self.pub.matching_status.matching, 10.0)
         time.sleep(0.05)  # let the server learn of our subscribers too
 
@@ -120,6 +123,20 @@ class Robot:
         self.pub.put(
             encode_target(self.id, seq, pose, client_send_time_ns=time.monotonic_ns(), client_id="c1")
         )
+
+    def settle(self, pose: Pose, max_ticks: int = 3000):
+        """Sends ``pose`` about every millisecond (client "settle", its own sequences) until the
+        robot holds the answer (SETTLED): the server moves it there within its motion limits,
+        LIMITED or SEARCHING on the way. Returns (that solution, the ticks it took)."""
+        for tick in range(1, max_ticks + 1):
+            self.settles += 1
+            self.pub.put(encode_target(self.id, self.settles, pose, time.monotonic_ns(), "settle"))
+            sol = self.solution()
+            assert sol.client_id == "settle", sol
+            if sol.status in SETTLED:
+                return sol, tick
+            time.sleep(0.001)
+        raise AssertionError(f"not settled at {pose} after {max_ticks} ticks: {sol.status} {sol.message}")
 
     def solution(self, timeout_s: float = 5.0):
         sample = wait_for(self.solutions.try_recv, timeout_s, interval_s=0.0002)
@@ -179,10 +196,11 @@ def test_both_robots_announce_liveliness_under_their_own_prefix(server):
 def test_tracks_the_papers_circle_checked_with_our_forward_kinematics(paper_robot, paper):
     path = circle(paper_robot.total_length_mm, step_mm=0.5)
     poses = path.poses()[::2]
-    for seq, row in enumerate(poses, start=1):
-        paper.send(seq, Pose(tuple(row[:3]), tuple(row[3:])))
-        sol = paper.solution()
-        assert sol.sequence == seq and sol.status == WireStatus.OK, sol.message
+    ticks = []
+    for row in poses:  # each pose held (OK), reached within the motion limits
+        sol, n = paper.settle(Pose(tuple(row[:3]), tuple(row[3:])))
+        ticks.append(n)
+        assert sol.status == WireStatus.OK, sol.message
         config = [v for s in sol.sections for v in (s.theta_rad, s.phi_rad)]
         position, quat = kin.tip_pose(paper_robot, config)
         assert np.linalg.norm(position - row[:3]) < 1e-4
@@ -192,6 +210,8 @@ def test_tracks_the_papers_circle_checked_with_our_forward_kinematics(paper_robo
         got = [list(s.cable_displacement_mm) for s in sol.sections]
         np.testing.assert_allclose(np.concatenate(got), np.concatenate(cables), atol=1e-9)
     assert len(poses) > 50
+    # 1 mm steps at the limits (~20 mm/s of cable) take tens of paced ticks, never a far search
+    assert max(ticks[1:]) <= 200, ticks
 
 
 def _raw(robot_id="paper3", **fields):
@@ -259,13 +279,12 @@ def test_a_robot_served_by_another_server_gets_no_unknown_robot_reply(server):
 
 
 def test_a_nearly_unit_quaternion_is_normalised_and_a_far_target_is_unreachable(paper):
+    paper.settle(Pose((19.8, 0.0, 148.5)))
     paper.pub.put(_raw(sequence=901, qw=1.0008))
     assert paper.solution().status == WireStatus.OK
-    paper.send(902, Pose((0.0, 400.0, 0.0)))
-    sol = paper.solution()
+    sol, _ = paper.settle(Pose((0.0, 400.0, 0.0)))
     assert sol.status == WireStatus.UNREACHABLE and "mm beyond the robot's reach" in sol.message
-    paper.send(903, Pose((19.8, 0.0, 148.5)))  # back to the workspace for the next tests
-    paper.solution()
+    paper.settle(Pose((19.8, 0.0, 148.5)))  # back to the workspace for the next tests
 
 
 def test_a_burst_of_10000_targets_is_accounted_for_and_the_server_keeps_its_rate(paper):
@@ -313,11 +332,11 @@ def test_info_and_solve_queries(paper_robot, paper, server):
 
 def test_each_robot_has_its_own_counters(server, paper):
     other = Robot(server, "uniform4")
-    other.send(1, Pose((0.0, 0.0, 210.0)))
-    assert other.solution().status == WireStatus.OK
-    theirs = wait_for(lambda: (s := other.latest_status()).received >= 1 and s, 5.0)
+    sol, n = other.settle(Pose((0.0, 0.0, 210.0)))  # from the paper's start guess of 0.01 rad
+    assert sol.status == WireStatus.OK
+    theirs = wait_for(lambda: (s := other.latest_status()).received >= n and s, 5.0)
     mine = paper.latest_status()
-    assert theirs and theirs.robot_id == "uniform4" and (theirs.received, theirs.answered) == (1, 1)
+    assert theirs and theirs.robot_id == "uniform4" and (theirs.received, theirs.answered) == (n, n)
     assert mine.robot_id == "paper3" and mine.received > 10_000
 
 

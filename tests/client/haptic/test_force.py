@@ -8,7 +8,7 @@ import math
 import pytest
 
 from pdqik.client.errors import ClientOptionsError
-from pdqik.client.haptic.force import ZERO_N, ForceRamp, SpringLaw
+from pdqik.client.haptic.force import ZERO_N, ForceRamp, SpringLaw, StallGuard
 
 
 def test_no_force_where_the_robot_reached_the_command():
@@ -83,3 +83,39 @@ def test_unfinished_and_unset_statuses_render_no_force():
     ):
         assert status not in RENDERED_STATUSES
     assert WireStatus.OK in RENDERED_STATUSES and WireStatus.UNREACHABLE in RENDERED_STATUSES
+
+
+def _tick_ns(k: int) -> int:
+    return 1_000_000 * k  # 1 kHz
+
+
+def test_after_a_stall_the_force_rises_back_only_along_the_ramp():
+    guard = StallGuard(stall_ticks=3, ramp_in_s=0.25, period_s=0.001)
+    small, large = (0.0, 0.0, 0.01), (0.0, 0.0, 0.06)
+    k = 0
+    for k in range(10):  # answers every tick: untouched
+        assert guard.apply(small, True, _tick_ns(k)) == small
+    for k in range(10, 25):  # the answers stall: the last one keeps rendering
+        assert guard.apply(small, False, _tick_ns(k)) == small
+    assert guard.active and guard.stalls == 1 and guard.level_n == pytest.approx(0.01)
+    # answers resume with the robot's lag: the excess over the level ramps in from 0
+    first = guard.apply(large, True, _tick_ns(25))
+    assert first[2] == pytest.approx(0.01, abs=1e-12)
+    rendered = [guard.apply(large, True, _tick_ns(k))[2] for k in range(26, 300)]
+    assert all(b >= a - 1e-15 for a, b in itertools.pairwise(rendered))  # rising, never stepping
+    assert rendered[9] == pytest.approx(0.01 + 0.05 * 10 * 0.001 / 0.25)
+    assert rendered[-1] == pytest.approx(0.06) and not guard.active
+
+
+def test_after_a_stall_a_smaller_force_is_rendered_at_once():
+    guard = StallGuard(stall_ticks=3, ramp_in_s=0.25, period_s=0.001)
+    for k in range(5):
+        guard.apply((0.0, 0.0, 1.0), k == 0, _tick_ns(k))
+    assert guard.apply((0.0, 0.0, 0.2), True, _tick_ns(5)) == (0.0, 0.0, 0.2)
+
+
+def test_answers_every_tick_never_start_the_guard():
+    guard = StallGuard(stall_ticks=3, ramp_in_s=0.25, period_s=0.001)
+    for k in range(100):
+        guard.apply((0.0, 0.0, 0.1 * (k % 7)), k % 3 != 2, _tick_ns(k))  # one tick in three quiet
+    assert guard.stalls == 0 and not guard.active

@@ -56,13 +56,18 @@ def test_a_far_jump_is_reached_continuously_within_the_motion_limits(robots):
     target = circle(robot.total_length_mm, 0.01).poses()[0]
     tracker.reset()  # the straight robot: the circle's first point is a far jump
     prev = np.array(tracker.published)
-    motions, cable_limit = [], robot.motion.max_cable_speed_mm_s * TICK_S
-    bend_limit = robot.motion.max_bending_speed_rad_s * TICK_S
-    for _ in range(5000):
+    cable_speed, bend_speed = robot.motion.max_cable_speed_mm_s, robot.motion.max_bending_speed_rad_s
+    cap_s = TrackerOptions().max_dt_s  # one step may spend what holding answers left unused
+    motions, cable_sum, bend_sum = [], 0.0, 0.0
+    for tick in range(1, 5001):
         answer = tracker.answer(target, TICK_S)
         x = np.array(tracker.published)
         _, cable, bend = mover.move(prev, x)
-        assert cable <= cable_limit * (1 + 1e-9) and bend <= bend_limit * (1 + 1e-9)
+        assert cable <= cable_speed * cap_s * (1 + 1e-9) and bend <= bend_speed * cap_s * (1 + 1e-9)
+        # over the whole run so far: the limits times (its time + the cap), never more
+        cable_sum, bend_sum = cable_sum + cable, bend_sum + bend
+        assert cable_sum <= cable_speed * (tick * TICK_S + cap_s) * (1 + 1e-9)
+        assert bend_sum <= bend_speed * (tick * TICK_S + cap_s) * (1 + 1e-9)
         # the status is of what is sent: OK exactly when it meets the tolerance
         assert (answer.code == SolveStatus.OK) == (residual(robot, x, target) <= TOL * (1 + 1e-6))
         pos_err, _ = errors(robot, x, target)
@@ -142,6 +147,39 @@ def test_a_malformed_target_is_answered_with_its_code_and_moves_nothing(robots):
     assert answer.code == SolveStatus.INVALID_NUMBER and tracker.published == before
 
 
+def _published_after(robot, pose, gaps_s):
+    """What was sent after each of the answers at the given gaps, from the same settled start."""
+    tracker = streaming_tracker(robot, 1_000_000)
+    _settle(tracker, circle(robot.total_length_mm, 0.01).poses()[0])
+    sent = [np.array(tracker.published)]
+    for dt in gaps_s:
+        motion = tracker.answer(pose, dt).motion
+        sent.append(np.array(tracker.published))
+    assert motion == Motion.LIMITED  # still on its way: every answer moved as far as it could
+    return sent
+
+
+def test_jittered_answers_keep_the_full_speed_and_a_long_pause_grants_no_jump(robots):
+    robot = robots["paper3"]
+    mover = Mover(robot)
+    far = circle(robot.total_length_mm, 0.01).poses()[0] + [10.0, 0, 0, 0, 0, 0, 0]  # 10 mm across
+
+    def travel(a, b):
+        return mover.move(a, b)[1]  # largest cable change, mm
+
+    steady = _published_after(robot, far, [None] + [TICK_S] * 40)
+    jittered = _published_after(robot, far, [None] + [1.6e-3, 0.4e-3] * 20)  # the same 40 ms
+    assert travel(jittered[0], jittered[-1]) == pytest.approx(travel(steady[0], steady[-1]), rel=1e-6)
+    # a 100 Hz stream moves the robot as fast: its last two answers (20 ms) as far as 20 at 1 kHz
+    slow = _published_after(robot, far, [None] + [10 * TICK_S] * 6)
+    assert travel(slow[-3], slow[-1]) == pytest.approx(travel(steady[-21], steady[-1]), rel=1e-6)
+    # a 10 s pause before an answer grants max_dt_s of motion, not 10 s of it
+    paused = _published_after(robot, far, [None] + [10.0] + [TICK_S] * 39)
+    cable_speed = robot.motion.max_cable_speed_mm_s
+    extra = travel(paused[0], paused[-1]) - travel(steady[0], steady[-1])
+    assert extra <= cable_speed * TrackerOptions().max_dt_s * (1 + 1e-9)
+
+
 def test_without_limits_the_goal_is_sent_as_soon_as_it_is_chosen(robots):
     robot = robots["paper3"]
     tracker = Tracker(IkSolver(robot), limited=False)
@@ -162,3 +200,12 @@ def test_bad_tracker_options_are_named_errors():
         TrackerOptions(search_starts_per_answer=-1)
     with pytest.raises(SolverOptionsError, match=r"research_distance_mm = 0.0, allowed a finite number > 0"):
         TrackerOptions(research_distance_mm=0.0)
+
+
+def test_the_solve_and_search_budgets_grow_with_the_deadline_from_a_floor(robots):
+    from pdqik.server.core.tracker import MIN_EVALUATIONS, streaming_budgets
+
+    solver = IkSolver(robots["paper3"])
+    short, long = streaming_budgets(solver, 100_000), streaming_budgets(solver, 10_000_000)
+    assert all(MIN_EVALUATIONS <= a <= b for a, b in zip(short, long, strict=True))
+    assert long[0] > 10 * MIN_EVALUATIONS  # a 10 ms deadline holds far more than the floor

@@ -14,10 +14,10 @@ from pdqik.server.core.solver import IkSolver
 from pdqik.server.runtime.held import held_output
 
 
-def test_the_row_holds_the_warm_start_its_tip_and_nan_errors(paper_robot):
+def test_the_row_holds_the_configuration_its_tip_and_nan_errors(paper_robot):
     solver = IkSolver(paper_robot)
     solver.solve(Pose((19.8, 0.0, 148.5)))
-    row = held_output(solver)
+    row = held_output(solver, solver.configuration)
     nx = 2 * paper_robot.n_sections
     assert list(row[:nx]) == list(solver.configuration)
     position, _ = kin.tip_pose(paper_robot, list(solver.configuration))
@@ -31,5 +31,5 @@ def test_the_row_holds_the_warm_start_its_tip_and_nan_errors(paper_robot):
 def test_the_row_does_not_move_the_warm_start(paper_robot):
     solver = IkSolver(paper_robot)
     before = solver.configuration
-    held_output(solver)
+    held_output(solver, (0.3, 0.1, -0.2, 1.0, 0.5, 2.0))
     assert solver.configuration == pytest.approx(before)

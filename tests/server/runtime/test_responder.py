@@ -16,8 +16,8 @@ from pdqik.proto.pose import Pose
 from pdqik.proto.status import WireStatus
 from pdqik.server.core import kinematics as kin
 from pdqik.server.core.solver import IkSolver
+from pdqik.server.core.tracker import Tracker
 from pdqik.server.runtime.clients import ClientTable
-from pdqik.server.runtime.far import FAR_MAX_ITERATIONS
 from pdqik.server.runtime.gc_monitor import GcMonitor
 from pdqik.server.runtime.responder import Responder
 
@@ -43,16 +43,25 @@ def wire():
 
 
 @pytest.fixture(scope="module")
-def solver(paper_robot):
-    return IkSolver(paper_robot)
+def near_config(paper_robot):
+    """A configuration that reaches NEAR: the stream starts there, so NEAR is a path step."""
+    return IkSolver(paper_robot).solve(NEAR).configuration()
 
 
 @pytest.fixture
-def responder(paper_robot, solver, wire):
-    solver.reset()
+def tracker(paper_robot, near_config):
+    """What the robot is sent, without motion limits (their stage has tests of its own, and the
+    responder's tests below are about supersede, bad input, ages and deadlines)."""
+    t = Tracker(IkSolver(paper_robot), limited=False)
+    t.reset(near_config)
+    return t
+
+
+@pytest.fixture
+def responder(paper_robot, tracker, wire):
     return Responder(
         paper_robot,
-        solver,
+        tracker,
         deadline_ns=10_000_000,
         publish_solution=wire.solutions.append,
         publish_error=wire.errors.append,
@@ -141,19 +150,20 @@ def test_a_target_far_outside_the_workspace_is_best_effort_unreachable_with_the_
     assert sol.status == sol.solve_status == WireStatus.UNREACHABLE
     assert f"{1000.0 - paper_robot.total_length_mm:.3f} mm beyond the robot's reach" in sol.message
     assert sol.position_error_mm > 800.0
-    assert sol.iterations <= FAR_MAX_ITERATIONS  # bounded: the loop keeps its rate
+    # bounded: a certificate says no configuration reaches it, so there is no search
+    assert sol.iterations <= 100
     config = [v for s in sol.sections for v in (s.theta_rad, s.phi_rad)]
-    assert responder.solver.configuration == pytest.approx(config)  # the stream goes on from it
+    assert responder.tracker.published == pytest.approx(config)  # the stream goes on from it
     assert all(
         abs(s.theta_rad) <= lim + 1e-12
         for s, lim in zip(sol.sections, paper_robot.max_bending_rad(), strict=True)
     )
 
 
-def _responder(paper_robot, solver, wire, deadline_ns, monitor=None, **kw):
+def _responder(paper_robot, tracker, wire, deadline_ns, monitor=None, **kw):
     return Responder(
         paper_robot,
-        solver,
+        tracker,
         deadline_ns=deadline_ns,
         publish_solution=wire.solutions.append,
         publish_error=wire.errors.append,
@@ -163,9 +173,9 @@ def _responder(paper_robot, solver, wire, deadline_ns, monitor=None, **kw):
 
 
 def test_a_target_past_its_deadline_when_taken_up_expires_unsolved_holding_the_configuration(
-    paper_robot, solver, wire
+    paper_robot, tracker, wire
 ):
-    r = _responder(paper_robot, solver, wire, deadline_ns=1_000_000)
+    r = _responder(paper_robot, tracker, wire, deadline_ns=1_000_000)
     r.answer([(_target(1), time.monotonic_ns())])
     held = [v for s in wire.sol().sections for v in (s.theta_rad, s.phi_rad)]
     r.answer([(_target(2, Pose((0.0, 30.0, 140.0))), time.monotonic_ns() - 5_000_000)])  # taken 5 ms ago
@@ -175,22 +185,22 @@ def test_a_target_past_its_deadline_when_taken_up_expires_unsolved_holding_the_c
     assert math.isnan(sol.position_error_mm) and math.isnan(sol.orientation_error_rad)
     assert sol.iterations == 0 and sol.target_age_us > 1000.0
     assert re.search(r"target sequence 2 was \d+ us old when taken up \(deadline 1000 us", sol.message)
-    assert solver.configuration == pytest.approx(held)  # not solved: the robot holds it
+    assert tracker.published == pytest.approx(held)  # not solved: the robot holds it
     c = r.counters()
     assert (c.answered, c.expired, c.missed, c.missed_scheduling) == (2, 1, 1, 1)
 
 
-def test_an_expiry_while_the_collector_ran_is_put_down_to_gc(paper_robot, solver, wire):
+def test_an_expiry_while_the_collector_ran_is_put_down_to_gc(paper_robot, tracker, wire):
     with GcMonitor() as monitor:
-        r = _responder(paper_robot, solver, wire, deadline_ns=1, monitor=monitor)
+        r = _responder(paper_robot, tracker, wire, deadline_ns=1, monitor=monitor)
         received = time.monotonic_ns()
         gc.collect(0)
         r.answer([(_target(1), received)])
     assert r.counters().missed_gc == 1 and wire.sol().status == WireStatus.EXPIRED
 
 
-def test_ages_come_from_the_clients_clock_not_from_when_the_loop_took_the_target(paper_robot, solver, wire):
-    r = _responder(paper_robot, solver, wire, deadline_ns=1_000_000)
+def test_ages_come_from_the_clients_clock_not_from_when_the_loop_took_the_target(paper_robot, tracker, wire):
+    r = _responder(paper_robot, tracker, wire, deadline_ns=1_000_000)
     now = time.monotonic_ns()
     r.answer([(_target(1, stamp=now), now)])  # the best case seen: its delay is the floor
     later = time.monotonic_ns()
@@ -224,8 +234,8 @@ def test_a_sequence_that_does_not_increase_is_not_solved_and_answered_superseded
     assert responder.counters().out_of_order == 2
 
 
-def test_one_client_more_than_the_cap_is_answered_busy_naming_the_cap(paper_robot, solver, wire):
-    r = _responder(paper_robot, solver, wire, deadline_ns=10_000_000, clients=ClientTable(max_clients=2))
+def test_one_client_more_than_the_cap_is_answered_busy_naming_the_cap(paper_robot, tracker, wire):
+    r = _responder(paper_robot, tracker, wire, deadline_ns=10_000_000, clients=ClientTable(max_clients=2))
     now = time.monotonic_ns()
     r.answer([(_target(1, client=c), now) for c in ("a", "b", "c")])
     assert len(wire.solutions) == 2
@@ -263,13 +273,13 @@ def test_a_burst_of_10000_targets_is_fully_accounted_for(responder, wire):
     assert (c.received, c.answered + c.superseded, c.rejected) == (10_000, 10_000, 0)
 
 
-def test_abandon_answers_the_target_whose_answer_failed_with_internal_error(paper_robot, solver, wire):
+def test_abandon_answers_the_target_whose_answer_failed_with_internal_error(paper_robot, tracker, wire):
     def broken(_payload):
         raise RuntimeError("boom")
 
     r = Responder(
         paper_robot,
-        solver,
+        tracker,
         deadline_ns=10_000_000,
         publish_solution=broken,
         publish_error=wire.errors.append,
@@ -284,11 +294,13 @@ def test_abandon_answers_the_target_whose_answer_failed_with_internal_error(pape
     assert r.flush() is False
 
 
-def test_warm_up_publishes_nothing_and_leaves_fresh_counters_and_warm_start(responder, solver, wire):
+def test_warm_up_publishes_nothing_and_leaves_fresh_counters_and_warm_start(responder, tracker, wire):
     responder.warm_up(20)
     assert wire.solutions == [] and wire.errors == []
     assert responder.counters().received == 0 and responder.window()[1].count == 0
-    assert solver.configuration == pytest.approx([0.01] * 6)
+    assert tracker.published == pytest.approx([0.01] * 6) and tracker.solver.configuration == pytest.approx(
+        [0.01] * 6
+    )
 
 
 def test_miss_causes_tell_the_collector_the_solver_and_the_scheduler_apart():

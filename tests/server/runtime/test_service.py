@@ -20,6 +20,7 @@ from pdqik.proto.codec import (
 from pdqik.proto.pose import Pose
 from pdqik.proto.status import WireStatus
 from pdqik.server.core import kinematics as kin
+from pdqik.server.core.solver import IkSolver
 from pdqik.server.runtime.gc_monitor import GcMonitor
 from pdqik.server.runtime.options import ServerOptions
 from pdqik.server.runtime.service import RobotService
@@ -62,6 +63,9 @@ def _rig(paper_robot, **options):
     opts = ServerOptions(warmup_solves=5, **options)
     service = RobotService(server, paper_robot, opts, GcMonitor())
     service.warm_up()
+    # the stream starts at the configuration that reaches NEAR (the tests' pose): the approach
+    # from the straight robot at the motion limits has tests of its own (core/test_tracker.py)
+    service.tracker.reset(IkSolver(paper_robot).solve(NEAR).configuration())
     keys = service.keys
     fifo = zenoh.handlers.FifoChannel
     rig = Rig(
@@ -237,17 +241,6 @@ def test_every_put_carries_the_protobuf_encoding_with_the_message_name(rig):
     rig.poll_until_taken()
     sample = wait_for(rig.solutions.try_recv, 5.0)
     assert str(sample.encoding) == "application/protobuf;pdqik.v2.Solution"
-
-
-def test_the_streamed_solver_gets_an_evaluation_budget_within_half_the_deadline():
-    from pdqik.server.core.robot import uniform_robot
-    from pdqik.server.core.solver import IkSolver
-    from pdqik.server.runtime.service import MIN_EVAL_BUDGET, evaluation_budget
-
-    solver = IkSolver(uniform_robot(3))
-    short, long = evaluation_budget(solver, 100_000), evaluation_budget(solver, 10_000_000)
-    assert MIN_EVAL_BUDGET <= short <= long
-    assert long > 10 * MIN_EVAL_BUDGET  # a 10 ms budget holds far more than the minimum
 
 
 def test_a_robot_is_stale_before_its_first_target_and_after_the_stale_time():

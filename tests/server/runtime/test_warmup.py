@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pdqik.server.core.solver import IkSolver
+from pdqik.server.core.tracker import Tracker
 from pdqik.server.runtime.gc_monitor import GcMonitor
 from pdqik.server.runtime.responder import Responder
 from pdqik.server.runtime.warmup import warm_up
@@ -12,7 +13,7 @@ def test_warm_up_answers_through_every_path_publishing_nothing(paper_robot):
     published: list[bytes] = []
     r = Responder(
         paper_robot,
-        IkSolver(paper_robot),
+        Tracker(IkSolver(paper_robot)),
         deadline_ns=10**9,
         publish_solution=published.append,
         publish_error=published.append,

@@ -32,6 +32,18 @@ PARAMETERS: tuple[str, ...] = (
 
 #: The motion limiter's input vector (pdq_limit): cable speed mm/s, bending speed rad/s, time step s.
 LIMITS: tuple[str, ...] = ("cable_mm_s", "bending_rad_s", "dt_s")
+#: The Tracker's motion state (pdq_track_step): the robot's limits, the cap on one answer's motion
+#: time, this answer's time since the previous one (< 0: unknown), the motion time left unused,
+#: the gap before the previous answer and the longest stream period (all s).
+TRACK_STATE: tuple[str, ...] = (
+    "cable_mm_s",
+    "bending_rad_s",
+    "max_dt_s",
+    "dt_s",
+    "reserve_s",
+    "last_gap_s",
+    "max_period_s",
+)
 #: What pdq_limit reports: the share of the way to the goal taken, the largest cable change (mm)
 #: and the largest bending-vector change (rad) of the step taken.
 LIMIT_INFO: tuple[str, ...] = ("share", "cable_change_mm", "bending_change_rad")
@@ -74,6 +86,7 @@ def c_defines() -> str:
     lines += [f"#define PDQ_P_{name.upper()} {i}" for i, name in enumerate(PARAMETERS)]
     lines.append(f"#define PDQ_P_COUNT {len(PARAMETERS)}")
     lines += [f"#define PDQ_LIMIT_{name.upper()} {i}" for i, name in enumerate(LIMITS)]
+    lines += [f"#define PDQ_TRACK_{name.upper()} {i}" for i, name in enumerate(TRACK_STATE)]
     lines += [f"#define PDQ_OUT_{name.upper()} {OUTPUT_OFFSET[name]}" for name, _ in OUTPUT_FIELDS]
     lines.append(f"#define PDQ_OUT_EXTRA {OUTPUT_EXTRA}")
     lines.append(f"#define PDQ_STATE_EXTRA {STATE_EXTRA}")

@@ -40,7 +40,7 @@ import numpy as np
 from pdqik.proto.pose import Pose
 from pdqik.server.core.codegen import BuildInfo
 from pdqik.server.core.errors import SolverOptionsError
-from pdqik.server.core.layout import LIMIT_INFO, LIMITS, OUTPUT_EXTRA, OUTPUT_OFFSET
+from pdqik.server.core.layout import LIMIT_INFO, OUTPUT_EXTRA, OUTPUT_OFFSET, TRACK_STATE
 from pdqik.server.core.motion import DEFAULT_MAX_DT_S
 from pdqik.server.core.result import IkResult, SolveStatus
 from pdqik.server.core.robot import RobotModel
@@ -48,6 +48,7 @@ from pdqik.server.core.search import Search
 from pdqik.server.core.solver import IkSolver, SolverOptions
 
 _STATUS = OUTPUT_OFFSET["status"]
+_DT, _RESERVE, _LAST_GAP = (TRACK_STATE.index(n) for n in ("dt_s", "reserve_s", "last_gap_s"))
 _ITER, _SOURCE = OUTPUT_OFFSET["iterations"], OUTPUT_OFFSET["source"]
 
 
@@ -90,6 +91,11 @@ class Motion(IntEnum):
     ARRIVED = 0  # the configuration sent is the goal (its status is the solver's)
     LIMITED = 1  # on its way to the goal at the motion limits
     SEARCHING = 2  # holding while the search for a far target goes on
+
+
+# looked up once: the hot path's values
+_ARRIVED = Motion.ARRIVED
+_OK, _INVALID = int(SolveStatus.OK), int(SolveStatus.INVALID_NUMBER)
 
 
 @dataclass(frozen=True, slots=True)
@@ -170,23 +176,28 @@ class Tracker:
         nx = self.nx = solver.nx
         lib = solver.library
         motion = solver.robot.motion
-        self._lim = (ctypes.c_double * len(LIMITS))(
-            motion.max_cable_speed_mm_s, motion.max_bending_speed_rad_s, self.options.max_dt_s
-        )
+        self._state = (ctypes.c_double * len(TRACK_STATE))()
+        for name, value in (
+            ("cable_mm_s", motion.max_cable_speed_mm_s),
+            ("bending_rad_s", motion.max_bending_speed_rad_s),
+            ("max_dt_s", self.options.max_dt_s),
+            ("max_period_s", MAX_PERIOD_S),
+        ):
+            self._state[TRACK_STATE.index(name)] = value
         self._info = (ctypes.c_double * len(LIMIT_INFO))()
         self._published = (ctypes.c_double * nx)(*solver.configuration)
-        self._next = (ctypes.c_double * nx)()
         self._row = (ctypes.c_double * (nx + OUTPUT_EXTRA))()
-        self._limit = lib.pdq_limit
-        self._limit.argtypes = [ctypes.c_void_p] * 5
-        self._limit.restype = ctypes.c_double
+        self._track = lib.pdq_track_step
+        self._track.argtypes = [ctypes.c_void_p] * 4
+        self._track.restype = ctypes.c_double
+        self._hold = lib.pdq_track_hold
+        self._hold.argtypes = [ctypes.c_void_p]
+        self._hold.restype = None
         self._evaluate = lib.pdq_evaluate
         self._evaluate.argtypes = [ctypes.c_void_p] * 4
         self._evaluate.restype = ctypes.c_int
         out = solver.raw_output()
-        self._limit_args = tuple(
-            ctypes.addressof(b) for b in (self._lim, self._published, out, self._next, self._info)
-        )
+        self._track_args = tuple(ctypes.addressof(b) for b in (self._state, self._published, out, self._info))
         self._eval_args = (
             solver.parameters_address,
             solver.target_address,
@@ -197,8 +208,6 @@ class Tracker:
         self._search: Search | None = None
         self._gave_up_at: np.ndarray | None = None  # the target the last exhausted search ended on
         self._episode = False  # the last answer was not OK
-        self._reserve_s = 0.0  # motion time granted and not yet used, s
-        self._last_gap_s = 0.0  # the time between the previous two answers, s
 
     # -- state -------------------------------------------------------------------------------
     @property
@@ -211,7 +220,7 @@ class Tracker:
         self.solver.reset(configuration)
         self._published[:] = list(self.solver.configuration)
         self._search, self._gave_up_at, self._episode = None, None, False
-        self._reserve_s = self._last_gap_s = 0.0
+        self._state[_RESERVE] = self._state[_LAST_GAP] = 0.0
 
     # -- the stream --------------------------------------------------------------------------
     def answer(
@@ -224,11 +233,11 @@ class Tracker:
         """
         solver = self.solver
         code = solver.solve_raw(target)
-        if code >= SolveStatus.INVALID_NUMBER:
-            return TrackedAnswer(code, code, Motion.ARRIVED, solver.raw_output())
+        if code >= _INVALID:
+            return TrackedAnswer(code, code, _ARRIVED, solver.raw_output())
         if self._search is not None:
             self._search.retarget()
-        elif code == SolveStatus.OK:
+        elif code == _OK:
             self._gave_up_at = None
             if self._episode or solver.raw_output()[self.nx + _SOURCE] != 0.0:
                 self._search = self._new_search(collect=self.options.branch_starts)  # nearest branch?
@@ -239,12 +248,13 @@ class Tracker:
             done = self._search.run(opts.search_starts_per_answer, opts.search_evaluations_per_answer)
             code = self._search.finish()
             if not done:  # hold what was sent while the search goes on (its time is kept)
-                self._reserve_s = self._grant(dt_s)
+                self._state[_DT] = -1.0 if dt_s is None else dt_s
+                self._hold(self._track_args[0])
                 return self._report(SolveStatus.NOT_CONVERGED, Motion.SEARCHING)
             if not self._search.found:
                 self._gave_up_at = solver.last_target()
             self._search = None
-        self._episode = code != SolveStatus.OK
+        self._episode = code != _OK
         return self._step(code, dt_s)
 
     # -- stages ------------------------------------------------------------------------------
@@ -273,24 +283,15 @@ class Tracker:
         if not self.limited:
             ctypes.memmove(self._published, solver.raw_output(), 8 * self.nx)
             return TrackedAnswer(code, code, Motion.ARRIVED, solver.raw_output())
-        granted = self._lim[2] = self._grant(dt_s)
-        share = self._limit(*self._limit_args)
-        lim, info = self._lim, self._info
-        used_s = max(info[1] / lim[0], info[2] / lim[1])  # the time the step takes at the limits
-        self._reserve_s = max(0.0, granted - used_s)
-        ctypes.memmove(self._published, self._next, 8 * self.nx)
-        if share >= 1.0:
-            return TrackedAnswer(code, code, Motion.ARRIVED, solver.raw_output())
+        self._state[_DT] = -1.0 if dt_s is None else dt_s
+        if self._track(*self._track_args) >= 1.0:  # moved within the limits (pdq_motion.c)
+            return TrackedAnswer(code, code, _ARRIVED, solver.raw_output())
         return self._report(code, Motion.LIMITED)
 
-    def _grant(self, dt_s: float | None) -> float:
-        """The motion time this answer may spend (see TrackerOptions.max_dt_s), s."""
-        cap = max(self.options.max_dt_s, self._last_gap_s)
-        if dt_s is None:
-            return cap
-        dt = max(0.0, dt_s)
-        self._last_gap_s = min(dt, MAX_PERIOD_S)
-        return min(cap, self._reserve_s + dt)
+    @property
+    def reserve_s(self) -> float:
+        """Motion time granted to earlier answers and not used, s (see TrackerOptions.max_dt_s)."""
+        return self._state[_RESERVE]
 
     def _report(self, solve_code: int, motion: Motion) -> TrackedAnswer:
         """The answer for a configuration sent that is not the goal: its own row and status."""

@@ -63,7 +63,7 @@ double pdq_limit(const double* limits, const double* prev, const double* goal, d
   if (s >= 1.0) {
     memcpy(out, goal, NX * sizeof(double));
   } else if (s <= 0.0) {
-    memcpy(out, prev, NX * sizeof(double)); /* no time: not even a rounding of prev */
+    if (out != prev) memcpy(out, prev, NX * sizeof(double)); /* no time: not even a rounding of prev */
   } else {
     for (int i = 0; i < NSEC; i++)
       from_bending(bpx[i] + s * dbx[i], bpy[i] + s * dby[i], prev[2 * i] != 0.0 ? prev[2 * i] : goal[2 * i],
@@ -72,5 +72,27 @@ double pdq_limit(const double* limits, const double* prev, const double* goal, d
   info[0] = s;
   info[1] = fmin(s, 1.0) * cable;
   info[2] = fmin(s, 1.0) * bend;
+  return s;
+}
+
+double pdq_track_grant(double* st) {
+  double cap = fmax(st[PDQ_TRACK_MAX_DT_S], st[PDQ_TRACK_LAST_GAP_S]), dt = st[PDQ_TRACK_DT_S];
+  if (!(dt >= 0.0)) return cap; /* unknown (first answer): one cap's worth */
+  st[PDQ_TRACK_LAST_GAP_S] = fmin(dt, st[PDQ_TRACK_MAX_PERIOD_S]);
+  return fmin(cap, st[PDQ_TRACK_RESERVE_S] + dt);
+}
+
+void pdq_track_hold(double* st) { st[PDQ_TRACK_RESERVE_S] = pdq_track_grant(st); }
+
+double pdq_track_step(double* st, double* sent, const double* goal, double* info) {
+  double limits[3], next[NX];
+  limits[PDQ_LIMIT_CABLE_MM_S] = st[PDQ_TRACK_CABLE_MM_S];
+  limits[PDQ_LIMIT_BENDING_RAD_S] = st[PDQ_TRACK_BENDING_RAD_S];
+  double granted = limits[PDQ_LIMIT_DT_S] = pdq_track_grant(st);
+  double s = pdq_limit(limits, sent, goal, next, info);
+  memcpy(sent, next, NX * sizeof(double));
+  /* the time the step takes at the limits; what is left of the grant is kept */
+  double used = fmax(info[1] / st[PDQ_TRACK_CABLE_MM_S], info[2] / st[PDQ_TRACK_BENDING_RAD_S]);
+  st[PDQ_TRACK_RESERVE_S] = fmax(0.0, granted - used);
   return s;
 }

@@ -172,6 +172,15 @@ int pdq_evaluate(const double* params, const double* target, const double* x, do
  * (PDQ_LIMIT_*: cable mm/s, bending rad/s, dt s) allow; info gets the share taken and the largest
  * cable (mm) and bending (rad) changes of the step. Returns the share, 1 when goal was reached. */
 double pdq_limit(const double* limits, const double* prev, const double* goal, double* out, double* info);
+/* The Tracker's step (pdq_motion.c), state laid out as PDQ_TRACK_*: the motion time this answer may
+ * spend is the time since the previous one plus what earlier answers left unused, at most
+ * max(max_dt, the gap before the previous answer, at most max_period); dt < 0 grants the cap.
+ * pdq_track_grant returns it (and records the gap); pdq_track_hold keeps it all for later (the
+ * robot holds); pdq_track_step moves sent towards goal in place within it, keeps what is left,
+ * fills info as pdq_limit does and returns the share. */
+double pdq_track_grant(double* state);
+void pdq_track_hold(double* state);
+double pdq_track_step(double* state, double* sent, const double* goal, double* info);
 void pdq_forward(const double* x, double* q);
 void pdq_layout(long* o);
 

@@ -2,14 +2,17 @@
 
 A session is configured in three layers, later ones winning:
 
-1. defaults for this project: peer mode, multicast scouting off (a haptic loop
-   on loopback must not depend on, or be disturbed by, multicast traffic), a
-   deeper transmit queue (TX_QUEUE_DATA_BATCHES), for a server a 64 KiB cap on
-   received messages (SERVER_MAX_MESSAGE_BYTES), and a loopback endpoint (a server
-   listens on ``tcp/127.0.0.1:7447``, a client connects there) so that nothing binds
-   every interface unless asked;
-2. an optional Zenoh JSON5 configuration file (``--zenoh-config``), which
-   replaces the default endpoints when it names its own;
+1. pdqik's own Zenoh configuration of the role, a JSON5 file shipped beside this module
+   (PROJECT_CONFIG_FILES: ``zenoh-server.json5``, ``zenoh-client.json5``): peer mode,
+   multicast scouting off (a haptic loop on loopback must not depend on, or be disturbed by,
+   multicast traffic), a deeper transmit queue (TX_QUEUE_DATA_BATCHES), for a server a 64 KiB
+   cap on received messages (SERVER_MAX_MESSAGE_BYTES), and a loopback endpoint (a server
+   listens on ``tcp/127.0.0.1:7447``, a client connects there) so that nothing binds every
+   interface unless asked. The client file is also the starting point for clients of
+   your own;
+2. an optional Zenoh JSON5 configuration file (``--zenoh-config``), which replaces the
+   project's file: every setting of the project's file that it leaves at Zenoh's default is
+   taken from the project's file (its own endpoints, queue depth, ... win);
 3. the command-line overrides ``--mode``, ``--listen``, ``--connect`` and
    ``--multicast-scouting``.
 
@@ -20,9 +23,11 @@ it without casadi or any server module.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
+import re
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -35,25 +40,37 @@ DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 MODES = ("peer", "client", "router")
 ROLES = ("server", "client")
 DEFAULT_OPEN_TIMEOUT_S = 10.0
-#: Transmit queue of the data priority, in batches (Zenoh's default: 2). An express message
+#: pdqik's own Zenoh configuration of each role (layer 1), shipped beside this module.
+PROJECT_CONFIG_FILES = {role: Path(__file__).resolve().parent / f"zenoh-{role}.json5" for role in ROLES}
+#: Transmit queue of the data priority in both project files, in batches (Zenoh's default: 2). An
+#: express message
 #: takes a batch of its own, so 2 batches overflow (and drop, under DROP congestion control)
 #: as soon as the transmit thread is held up for two messages: measured on the 2-vCPU
 #: machine, 5 load clients at 1 kHz lost 50 of 48,307 targets with 2 and none of 48,768
 #: with 16. The batches are allocated lazily.
 TX_QUEUE_DATA_BATCHES = 16
-_TX_QUEUE_DATA_KEY = "transport/link/tx/queue/size/data"
-#: The largest message a server's session takes in (Zenoh drops a larger one on arrival and
-#: keeps the link up: checked on a peer link and on a router link). 64 KiB, one batch: a
-#: Target takes about 220 bytes, and nothing a server receives needs more.
+#: The largest message a server's session takes in, bytes, in the server's project file (Zenoh
+#: drops a larger one on arrival and keeps the link up: checked on a peer link and on a router
+#: link). 64 KiB, one batch: a Target takes about 220 bytes, and nothing a server receives needs
+#: more.
 SERVER_MAX_MESSAGE_BYTES = 65536
-_RX_MAX_MESSAGE_KEY = "transport/link/rx/max_message_size"
 _RETRY_INTERVAL_S = 0.1
+#: Zenoh's error when a listen endpoint cannot be bound: "Can not create a new TCP listener bound
+#: to tcp/127.0.0.1:7447: [127.0.0.1:7447: Address already in use (os error 98) at ...".
+_LISTEN_FAILURE = re.compile(
+    r"create a new \w+ listener bound to (?P<endpoint>\S+?): \[[^\]]*?: (?P<why>[^\[\]]*?) \(os error"
+)
+_IN_USE = ("Address already in use", "address in use")
 
 
 class TransportError(ProtocolError):
     """A Zenoh configuration is invalid or a session cannot be opened."""
 
     status = WireStatus.INTERNAL_ERROR
+
+
+class ListenError(TransportError):
+    """A listen endpoint cannot be bound: it is in use, or not an address of this machine."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -105,7 +122,9 @@ def add_zenoh_arguments(parser: argparse.ArgumentParser) -> None:
         type=Path,
         default=None,
         metavar="FILE",
-        help="Zenoh JSON5 configuration file (the flags below override it)",
+        help="Zenoh JSON5 configuration file to use instead of pdqik's own (zenoh-server.json5 or "
+        "zenoh-client.json5, installed with pdqik.proto); what it leaves at Zenoh's defaults is "
+        "still taken from pdqik's, and the flags below override both",
     )
     group.add_argument(
         "--mode", choices=MODES, default=None, help="Zenoh session mode (default: the file's, else peer)"
@@ -166,46 +185,51 @@ def _load_file(path: Path) -> zenoh.Config:
         ) from None
 
 
-def _has_endpoints(config: zenoh.Config, key: str) -> bool:
-    """True when the file set endpoints of its own (not Zenoh's built-in defaults)."""
-    text = config.get_json(key)  # JSON text
-    if text == zenoh.Config().get_json(key):
-        return False
-    value = json.loads(text)
-    return any(value.values()) if isinstance(value, dict) else bool(value)
+def _differences(ours: object, theirs: object, key: str) -> Iterator[tuple[str, object]]:
+    """(key path, value) of every leaf of ``ours`` that differs from ``theirs``."""
+    if isinstance(ours, dict) and isinstance(theirs, dict):
+        for name, value in ours.items():
+            yield from _differences(value, theirs.get(name), f"{key}/{name}" if key else name)
+    elif ours != theirs:
+        yield key, ours
+
+
+@functools.cache
+def project_settings(role: str) -> tuple[tuple[str, str], ...]:
+    """What the project's file of ``role`` sets: (key path, JSON value) of every setting in it
+    that differs from Zenoh's default, e.g. ``("transport/link/tx/queue/size/data", "16")``."""
+    ours = json.loads(str(_load_file(PROJECT_CONFIG_FILES[role])))
+    theirs = json.loads(str(zenoh.Config()))
+    return tuple((key, json.dumps(value)) for key, value in _differences(ours, theirs, ""))
+
+
+def _fill_from_project(config: zenoh.Config, role: str) -> None:
+    """Takes every setting of the project's file that ``config`` leaves at Zenoh's default (a
+    value written out equal to the default cannot be told from one left out)."""
+    zenoh_default = zenoh.Config()
+    for key, value in project_settings(role):
+        if json.loads(config.get_json(key)) == json.loads(zenoh_default.get_json(key)):
+            _insert(config, key, json.loads(value))
 
 
 def zenoh_config(options: TransportOptions) -> zenoh.Config:
-    """Builds the Zenoh configuration for ``options``.
+    """Builds the Zenoh configuration for ``options`` (see the module docstring for the layers).
 
     Raises:
         TransportError: unreadable/invalid file or a value Zenoh rejects.
     """
-    from_file = options.config_file is not None
-    config = _load_file(options.config_file) if options.config_file is not None else zenoh.Config()
-    if options.mode is not None or not from_file:
-        _insert(config, "mode", options.mode or "peer")
+    if options.config_file is None:
+        config = _load_file(PROJECT_CONFIG_FILES[options.role])
+    else:
+        config = _load_file(options.config_file)
+        _fill_from_project(config, options.role)
+    if options.mode is not None:
+        _insert(config, "mode", options.mode)
     _insert(config, "scouting/multicast/enabled", options.multicast_scouting)
-    if config.get_json(_TX_QUEUE_DATA_KEY) == zenoh.Config().get_json(_TX_QUEUE_DATA_KEY):
-        # a file's own value wins, unless it is Zenoh's default (indistinguishable here)
-        _insert(config, _TX_QUEUE_DATA_KEY, TX_QUEUE_DATA_BATCHES)
-    if options.role == "server" and config.get_json(_RX_MAX_MESSAGE_KEY) == zenoh.Config().get_json(
-        _RX_MAX_MESSAGE_KEY
-    ):  # a file's own value wins, unless it is Zenoh's default
-        _insert(config, _RX_MAX_MESSAGE_KEY, SERVER_MAX_MESSAGE_BYTES)
-    listen, connect = list(options.listen), list(options.connect)
-    file_listens = from_file and _has_endpoints(config, "listen/endpoints")
-    file_connects = from_file and _has_endpoints(config, "connect/endpoints")
-    if not listen and not file_listens:
-        # Zenoh's own default (tcp/[::]:0) binds every interface: never by default.
-        listen = [DEFAULT_ENDPOINT] if options.role == "server" else []
-        _insert(config, "listen/endpoints", listen)
-    elif listen:
-        _insert(config, "listen/endpoints", listen)
-    if not connect and not file_connects and options.role == "client":
-        connect = [DEFAULT_ENDPOINT]
-    if connect:
-        _insert(config, "connect/endpoints", connect)
+    if options.listen:
+        _insert(config, "listen/endpoints", list(options.listen))
+    if options.connect:
+        _insert(config, "connect/endpoints", list(options.connect))
     return config
 
 
@@ -230,6 +254,7 @@ def open_session(
         The open session; close it (or use it in ``with``), or the process hangs at exit.
 
     Raises:
+        ListenError: a listen endpoint cannot be bound (at once, without retrying).
         TransportError: still failing after ``timeout_s``.
     """
     deadline = time.monotonic() + max(0.0, timeout_s)
@@ -237,6 +262,7 @@ def open_session(
         try:
             return zenoh.open(config)
         except zenoh.ZError as exc:
+            _raise_if_cannot_listen(str(exc))  # waiting would not help: say so at once
             if time.monotonic() >= deadline:
                 where = ", ".join(describe) or "the configured endpoints"
                 raise TransportError(
@@ -244,6 +270,24 @@ def open_session(
                     f"start the server first, or check --connect/--listen and the mode"
                 ) from None
             time.sleep(_RETRY_INTERVAL_S)
+
+
+def _raise_if_cannot_listen(text: str) -> None:
+    """Raises ListenError when Zenoh's error ``text`` says that a listen endpoint cannot be bound."""
+    found = _LISTEN_FAILURE.search(text)
+    if found is None:
+        return
+    endpoint, why = found["endpoint"], found["why"]
+    if any(phrase in why for phrase in _IN_USE):
+        raise ListenError(
+            f"cannot listen on {endpoint}: the address is in use (another pdq-server, or another "
+            f"program, listens there); stop that program, or pass --listen with a free port, "
+            f"e.g. --listen tcp/127.0.0.1:7448"
+        )
+    raise ListenError(
+        f"cannot listen on {endpoint}: {why}; pass --listen with an address of this machine and a "
+        f"port this user may bind, e.g. --listen {DEFAULT_ENDPOINT}"
+    )
 
 
 def open_from_options(

@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import fnmatch
 import json
 import subprocess
 import sys
 import time
+import tomllib
+from pathlib import Path
 
 import pytest
 import zenoh
@@ -14,13 +17,17 @@ import zenoh
 from pdqik.proto.errors import ProtocolError
 from pdqik.proto.transport import (
     DEFAULT_ENDPOINT,
+    PROJECT_CONFIG_FILES,
+    SERVER_MAX_MESSAGE_BYTES,
     TX_QUEUE_DATA_BATCHES,
+    ListenError,
     TransportError,
     TransportOptions,
     add_zenoh_arguments,
     open_from_options,
     open_session,
     options_from_args,
+    project_settings,
     zenoh_config,
 )
 
@@ -29,6 +36,12 @@ from loopback import endpoint, free_port, wait_for
 
 def _get(config, key):
     return json.loads(config.get_json(key))
+
+
+def _file(tmp_path, text: str):
+    path = tmp_path / "z.json5"
+    path.write_text(text)
+    return path
 
 
 def test_server_defaults_listen_on_loopback_only_with_multicast_off():
@@ -46,10 +59,10 @@ def test_client_defaults_connect_to_loopback_and_listen_nowhere():
 
 
 def test_flags_override_the_file_and_the_file_overrides_the_defaults(tmp_path):
-    path = tmp_path / "z.json5"
-    path.write_text(
+    path = _file(
+        tmp_path,
         '{ // JSON5: comments allowed\n mode: "client",\n'
-        ' connect: { endpoints: ["tcp/127.0.0.1:9001"] },\n}\n'
+        ' connect: { endpoints: ["tcp/127.0.0.1:9001"] },\n}\n',
     )
     from_file = zenoh_config(TransportOptions(role="server", config_file=path))
     assert _get(from_file, "mode") == "client"
@@ -78,6 +91,48 @@ def test_the_data_transmit_queue_is_deeper_by_default_and_a_files_own_depth_wins
     path = tmp_path / "z.json5"
     path.write_text("{ transport: { link: { tx: { queue: { size: { data: 5 } } } } } }")
     assert _get(zenoh_config(TransportOptions(role="client", config_file=path)), key) == 5
+
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+@pytest.mark.parametrize("role", ["server", "client"])
+def test_the_shipped_file_alone_gives_an_outside_program_the_projects_settings(role):
+    plain = zenoh.Config.from_file(str(PROJECT_CONFIG_FILES[role]))  # as a client of your own loads it
+    assert _get(plain, "mode") == "peer"
+    assert _get(plain, "scouting/multicast/enabled") is False
+    assert _get(plain, "transport/link/tx/queue/size/data") == TX_QUEUE_DATA_BATCHES == 16
+    ours = zenoh_config(TransportOptions(role=role))
+    for key, value in project_settings(role):
+        assert _get(ours, key) == _get(plain, key) == json.loads(value), key
+
+
+def test_the_server_file_caps_received_messages_and_the_client_file_connects_to_it():
+    server = zenoh.Config.from_file(str(PROJECT_CONFIG_FILES["server"]))
+    client = zenoh.Config.from_file(str(PROJECT_CONFIG_FILES["client"]))
+    assert _get(server, "transport/link/rx/max_message_size") == SERVER_MAX_MESSAGE_BYTES == 65536
+    assert _get(server, "listen/endpoints") == [DEFAULT_ENDPOINT] == _get(client, "connect/endpoints")
+    assert _get(client, "listen/endpoints") == []
+    keys = {key for key, _ in project_settings("client")}
+    assert "transport/link/rx/max_message_size" not in keys  # a client takes Zenoh's default
+
+
+def test_a_file_of_your_own_keeps_its_settings_and_takes_the_rest_from_the_projects(tmp_path):
+    own = '{ listen: { endpoints: ["tcp/127.0.0.1:9004"] }, transport: { link: { rx: { max_message_size: 4096'
+    own += " } } } }"
+    c = zenoh_config(TransportOptions(role="server", config_file=_file(tmp_path, own)))
+    assert _get(c, "listen/endpoints") == ["tcp/127.0.0.1:9004"]
+    assert _get(c, "transport/link/rx/max_message_size") == 4096
+    assert _get(c, "transport/link/tx/queue/size/data") == TX_QUEUE_DATA_BATCHES
+    assert _get(c, "mode") == "peer"
+
+
+def test_the_project_files_are_installed_with_the_package():
+    config = tomllib.loads((REPO / "pyproject.toml").read_text(encoding="utf-8"))
+    patterns = config["tool"]["setuptools"]["package-data"]["pdqik.proto"]
+    for path in PROJECT_CONFIG_FILES.values():
+        assert path.parent == REPO / "proto" and path.is_file()
+        assert any(fnmatch.fnmatch(path.name, p) for p in patterns), path.name
 
 
 def test_command_line_arguments_map_onto_the_options():
@@ -134,6 +189,17 @@ def test_a_client_mode_session_with_nothing_listening_fails_after_its_retries():
     with pytest.raises(TransportError, match=f"127.0.0.1:{port}"):
         open_from_options(options, timeout_s=0.3)
     assert 0.3 <= time.monotonic() - t0 < 5.0
+
+
+def test_a_listen_endpoint_in_use_is_a_named_error_at_once_without_retrying():
+    port = free_port()
+    with open_from_options(TransportOptions(listen=(endpoint(port),))):
+        t0 = time.monotonic()
+        with pytest.raises(
+            ListenError, match=f"cannot listen on tcp/127.0.0.1:{port}: the address is in use"
+        ):
+            open_from_options(TransportOptions(listen=(endpoint(port),)), timeout_s=10.0)
+        assert time.monotonic() - t0 < 2.0  # not the 10 s of retries meant for a missing server
 
 
 def test_a_client_started_before_its_server_connects_once_the_server_listens():

@@ -1,14 +1,9 @@
 """`pdq-bench`: the project's benchmarks, one sub-command each.
 
-    pdq-bench solver [--sections N ...] [--json PATH]   per-solve timing, PDQ and IJ side by side
-    pdq-bench paper [--quick] [--out DIR]               the paper's evaluation (Tables I-IV, Fig. 3-4)
-    pdq-bench loop [--seconds S] [--rate HZ] [--json PATH]   the 1 kHz server loop over Zenoh
-    pdq-bench attack --kind stop|payload|strings|queries|two-clients [--json PATH]   faults and
-                                                        hostile input against a 1 kHz client
-    pdq-bench fuzz [--seconds S] [--seed N] [--json PATH]   seeded fuzz of Target payloads and keys
-
-Each sub-command lives in its own module (MODULES) with
-`add_arguments(parser)` and `run(args) -> int`; modules are imported only when chosen.
+Each sub-command lives in its own module (MODULES) with ``add_arguments(parser)`` and
+``run(args) -> int``; only the chosen one is imported, so that ``--help`` stays fast. A
+sub-command raises BenchOptionsError for flags that do not go together or a value out of range:
+that is a usage error, answered with the sub-command's own usage (as is an unknown flag after it).
 """
 
 from __future__ import annotations
@@ -16,8 +11,25 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+from collections.abc import Sequence
 
-from pdqik.common.cli import add_version_argument
+from pdqik.bench.errors import BenchOptionsError
+from pdqik.common.cli import add_log_level_argument, add_standard_arguments, configure_logging
+from pdqik.proto.zenoh_logging import init_zenoh_logging
+
+PROGRAM = "pdq-bench"
+DESCRIPTION = """\
+The project's benchmarks, one sub-command each; `pdq-bench COMMAND --help` explains its flags.
+
+    pdq-bench solver [--sections N ...] [--json PATH]   per-solve timing, PDQ and IJ side by side
+    pdq-bench paper [--quick] [--out DIR]               the paper's evaluation (Tables I-IV, Fig. 3-4)
+    pdq-bench loop [--seconds S] [--rate HZ] [--json PATH]   the 1 kHz server loop over Zenoh
+    pdq-bench robustness [--json PATH]                  far jumps, phi-free departures, unreachable
+    pdq-bench attack --kind stop|payload|strings|queries|two-clients [--json PATH]   faults and
+                                                        hostile input against a 1 kHz client
+    pdq-bench fuzz [--payloads N] [--keys N] [--seed S] [--json PATH]   seeded fuzz of Targets
+
+Timing figures need a quiet machine: any other busy process moves the tails by milliseconds."""
 
 COMMANDS = {
     "solver": "per-solve timing along the paper's circle, PDQ and IJ in the same run",
@@ -44,16 +56,24 @@ def _module(name: str):
     return importlib.import_module(MODULES[name])
 
 
-def build_parser(argv: list[str]) -> argparse.ArgumentParser:
-    """The parser; only the chosen sub-command's module is imported (to keep --help fast)."""
+def build_parsers(argv: Sequence[str]) -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentParser]]:
+    """The parser and each sub-command's; only the chosen sub-command's module is imported."""
     parser = argparse.ArgumentParser(
-        prog="pdq-bench", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+        prog=PROGRAM, description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    add_version_argument(parser)
+    add_standard_arguments(parser)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     chosen = next((a for a in argv if a in COMMANDS), None)
+    subparsers = {}
     for name, text in COMMANDS.items():
-        p = sub.add_parser(name, help=text, description=text)
+        p = subparsers[name] = sub.add_parser(
+            name,
+            help=text,
+            description=text,
+            epilog=parser.epilog,
+            formatter_class=argparse.RawDescriptionHelpFormatter,
+        )
+        add_log_level_argument(p, inherited=True)
         if name == chosen:
             try:
                 _module(name).add_arguments(p)
@@ -61,14 +81,29 @@ def build_parser(argv: list[str]) -> argparse.ArgumentParser:
                 if exc.name != MODULES[name]:
                     raise
                 parser.error(f"benchmark {name!r} is not available in this build")
-    return parser
+    return parser, subparsers
+
+
+def build_parser(argv: Sequence[str]) -> argparse.ArgumentParser:
+    """The top-level parser of build_parsers."""
+    return build_parsers(argv)[0]
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of `pdq-bench`."""
+    """Entry point of `pdq-bench`; returns the process exit code (pdqik.common.cli)."""
     args_list = sys.argv[1:] if argv is None else argv
-    args = build_parser(args_list).parse_args(args_list)
-    return int(_module(args.command).run(args))
+    parser, subparsers = build_parsers(args_list)
+    args, unknown = parser.parse_known_args(args_list)
+    sub = subparsers[args.command]
+    if unknown:  # argparse would blame the top level for what follows the sub-command
+        after = args_list.index(unknown[0]) > args_list.index(args.command)
+        (sub if after else parser).error(f"unrecognized arguments: {' '.join(unknown)}")
+    configure_logging(args.log_level, f"{PROGRAM} {args.command}")
+    init_zenoh_logging()
+    try:
+        return int(_module(args.command).run(args))
+    except BenchOptionsError as exc:
+        sub.error(str(exc))  # exits with the sub-command's usage and EXIT_USAGE
 
 
 if __name__ == "__main__":

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import os
 import subprocess
 import sys
@@ -46,7 +47,7 @@ from pathlib import Path
 import numpy as np
 
 from pdqik.bench import rerun as bench_rerun
-from pdqik.bench.errors import BenchError
+from pdqik.bench.errors import BenchError, BenchOptionsError
 from pdqik.bench.figures import percentiles, side_by_side
 from pdqik.bench.loop_client import BenchClient, Received
 from pdqik.common.clock import PeriodicSchedule, sleep_until, spin_ns_from_us
@@ -56,6 +57,8 @@ from pdqik.proto.pose import Pose
 from pdqik.proto.status import WireStatus
 from pdqik.server.core.errors import ServerError
 from pdqik.server.core.robot import load_robot
+
+_log = logging.getLogger("pdqik.bench")
 
 DEFAULT_ROBOT = Path(__file__).resolve().parents[1] / "robots" / "paper3.toml"
 PRIME_TARGETS = 5
@@ -409,20 +412,17 @@ def _echo_report(c: dict) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Runs the benchmark (once, or off and on with --compare-rerun); returns 0, or 1 when it
-    could not measure."""
+    could not measure.
+
+    Raises:
+        BenchOptionsError: flags that do not go together or a value out of range (a usage error).
+    """
     if not args.seconds > 0 or not args.rate > 0 or args.pairs < 1:
-        print(
-            f"pdq-bench loop: --seconds ({args.seconds}) and --rate ({args.rate}) must be > 0 "
-            f"and --pairs ({args.pairs}) >= 1",
-            file=sys.stderr,
+        raise BenchOptionsError(
+            f"--seconds ({args.seconds}) and --rate ({args.rate}) must be > 0 and --pairs ({args.pairs}) >= 1"
         )
-        return 2
     if not args.compare_rerun and (args.pairs != 1 or args.plot is not None):
-        print(
-            "pdq-bench loop: --pairs and --plot belong to --compare-rerun; add it, or drop them",
-            file=sys.stderr,
-        )
-        return 2
+        raise BenchOptionsError("--pairs and --plot belong to --compare-rerun; add it, or drop them")
     with tempfile.TemporaryDirectory(prefix="pdq-bench-loop-") as tmp:
         try:
             if args.compare_rerun:
@@ -432,7 +432,7 @@ def run(args: argparse.Namespace) -> int:
             else:
                 result = _measure(args, Path(tmp))
         except RuntimeError as exc:
-            print(f"pdq-bench loop: {exc}", file=sys.stderr)
+            _log.error("%s", exc)
             return 1
     if args.compare_rerun:
         print(_report(result["off"]) + "\n" + _report(result["on"]))
@@ -448,6 +448,6 @@ def run(args: argparse.Namespace) -> int:
         try:
             print(f"  plot: {bench_rerun.plot_lateness(result, args.plot)}")
         except (BenchError, ServerError, OSError) as exc:
-            print(f"pdq-bench loop: no plot: {exc}", file=sys.stderr)
+            _log.error("no plot: %s", exc)
             return 1
     return 0

@@ -23,9 +23,9 @@ linear drift of the machine exactly.
 from __future__ import annotations
 
 import argparse
+import logging
 import math
 import os
-import sys
 from collections.abc import Callable
 from pathlib import Path
 
@@ -306,5 +306,5 @@ def plot_lateness(c: dict, path: Path) -> Path:
 
 
 def print_progress(text: str) -> None:
-    """Progress lines of a long comparison, on stderr."""
-    print(f"pdq-bench loop: {text}", file=sys.stderr, flush=True)
+    """Progress lines of a long comparison, as log lines."""
+    logging.getLogger("pdqik.bench").info("%s", text)

@@ -17,7 +17,7 @@ from __future__ import annotations
 import argparse
 import gc
 import json
-import sys
+import logging
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -25,11 +25,14 @@ from pathlib import Path
 import numpy as np
 
 from pdqik.bench import robust_cases as cases
+from pdqik.bench.errors import BenchOptionsError
 from pdqik.bench.robust_judge import Mover, backbone_bound_mm, status_is_true
 from pdqik.common.statistics import percentiles
 from pdqik.server.core.robot import RobotModel, load_robot
 from pdqik.server.core.solver import IkSolver, SolveStatus
 from pdqik.server.core.tracker import Motion, Tracker, TrackerOptions, streaming_tracker
+
+_log = logging.getLogger("pdqik.bench")
 
 REPO_ROBOTS = Path(__file__).resolve().parents[1] / "robots"
 DEFAULT_ROBOTS = ("paper3", "uniform4", "uniform6", "uniform12", "unequal4")
@@ -106,19 +109,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Runs the chosen families on the chosen robots; prints the table, writes --json."""
     if args.cases < 1 or args.directions < 1:
-        print("pdq-bench robustness: --cases and --directions must be >= 1", file=sys.stderr)
-        return 2
+        raise BenchOptionsError(f"--cases {args.cases}, --directions {args.directions}: both must be >= 1")
     records = []
     for name in args.robots:
         robot = load_robot(REPO_ROBOTS / f"{name}.toml")
         for family in args.families:
-            print(f"  {name}: {family} ...", file=sys.stderr, flush=True)
+            _log.info("%s: %s ...", name, family)
             records.append(_run_family(family, robot, args))
     _print_table(records)
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps([r.as_dict() for r in records], indent=2) + "\n")
-        print(f"wrote {args.json}", file=sys.stderr)
+        _log.info("wrote %s", args.json)
     return 0
 
 

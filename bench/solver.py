@@ -9,17 +9,21 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
+import logging
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 
+from pdqik.bench.errors import BenchOptionsError
 from pdqik.bench.paper.metrics import percentiles_us
+from pdqik.common.progress import Progress
 from pdqik.common.target_paths import circle
 from pdqik.server.core.robot import uniform_robot
 from pdqik.server.core.solver import IkSolver, SolverOptions, SolveStatus
+
+_log = logging.getLogger("pdqik.bench")
 
 DEFAULT_SECTIONS = tuple(range(3, 13))
 
@@ -97,17 +101,16 @@ def _bench(
         solvers.append(IkSolver(robot, opts))
         paths.append(np.ascontiguousarray(circle(robot.total_length_mm, step_mm).poses()))
         data.append(([], [], []))
-    total = passes * len(configs)
-    for k in range(passes):
-        for i, solver in enumerate(solvers):
-            times = np.empty(len(paths[i]), dtype=np.int64)
-            out = np.empty((len(paths[i]), 4))
-            wall = _one_pass(solver, paths[i], times, out)
-            data[i][0].append(times)
-            data[i][1].append(out)
-            data[i][2].append(wall)
-            print(f"\r  pass {k * len(configs) + i + 1}/{total}", end="", file=sys.stderr, flush=True)
-    print(file=sys.stderr)
+    with Progress(passes * len(configs), "pdq-bench solver", unit="pass") as bar:
+        for _ in range(passes):
+            for i, solver in enumerate(solvers):
+                times = np.empty(len(paths[i]), dtype=np.int64)
+                out = np.empty((len(paths[i]), 4))
+                wall = _one_pass(solver, paths[i], times, out)
+                data[i][0].append(times)
+                data[i][1].append(out)
+                data[i][2].append(wall)
+                bar.advance(1, f"{configs[i][0]}, {configs[i][1]} sections")
     return [_record(cfg, paths[i], *data[i], passes) for i, cfg in enumerate(configs)]
 
 
@@ -151,12 +154,14 @@ def _print_table(records: list[SolverBenchRecord]) -> None:
 def run(args: argparse.Namespace) -> int:
     """Runs the benchmark; prints the table and writes --json."""
     if args.step_mm <= 0 or args.passes < 1 or any(n < 1 for n in args.sections):
-        print("pdq-bench solver: --step-mm must be > 0, --passes >= 1, --sections >= 1", file=sys.stderr)
-        return 2
+        raise BenchOptionsError(
+            f"--step-mm {args.step_mm}, --passes {args.passes}, --sections {args.sections}: allowed "
+            f"--step-mm > 0, --passes >= 1, --sections >= 1"
+        )
     records: list[SolverBenchRecord] = []
     for n in args.sections:
         configs = [(m, n, SolverOptions(method=m)) for m in args.methods]
-        print(f"{n} sections: building/loading solvers, then {args.passes} passes each", file=sys.stderr)
+        _log.info("%d sections: building/loading solvers, then %d passes each", n, args.passes)
         records += _bench(configs, args.step_mm, args.passes)
     if args.tolerance_sweep:
         n = args.sections[0]
@@ -167,5 +172,5 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps([asdict(r) for r in records], indent=2))
-        print(f"wrote {args.json}", file=sys.stderr)
+        _log.info("wrote %s", args.json)
     return 0

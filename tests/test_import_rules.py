@@ -122,7 +122,7 @@ def test_the_contract_imports_nothing_of_the_server_the_clients_or_the_benchmark
     )
 
 
-def test_the_common_helpers_need_only_numpy_and_themselves():
+def test_the_common_helpers_need_only_numpy_tqdm_and_themselves():
     assert (
         _violations(
             ("pdqik.common",),

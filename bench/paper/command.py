@@ -13,17 +13,20 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import sys
+import logging
 from pathlib import Path
 
 from pdqik.bench.errors import BenchError, BenchOptionsError
 from pdqik.bench.paper.density import DensityOptions
 from pdqik.bench.paper.evaluation import EvaluationOptions
 from pdqik.bench.paper.plan import QUICK, PaperConfig, run_plan
-from pdqik.bench.paper.progress import ProgressBar
 from pdqik.bench.paper.rawdata import RAW_DIR_NAME
 from pdqik.bench.paper.report import REPORT_NAME, write_report
 from pdqik.bench.paper.text import target_rows
+from pdqik.common.cli import EXIT_FAILURE, EXIT_OK
+from pdqik.common.progress import Progress
+
+_log = logging.getLogger("pdqik.bench")
 
 DEFAULT_OUT = "paper-report"
 
@@ -106,7 +109,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help=f"write no per-step data ({RAW_DIR_NAME}/*.npz; a full run's is about 2 GB)",
     )
-    add("--quiet", action="store_true", help="no progress bar on stderr")
+    add("--quiet", action="store_true", help="no progress bar (drawn only on a terminal anyway)")
 
 
 def _evaluation(base: EvaluationOptions, args: argparse.Namespace) -> EvaluationOptions:
@@ -137,23 +140,26 @@ def config_from_args(args: argparse.Namespace) -> PaperConfig:
     """The run's configuration: --quick or the paper's, with the flags given on top.
 
     Raises:
-        BenchError: a flag's value is outside its allowed range (the message says which).
+        BenchOptionsError: a flag's value is outside its allowed range (the message says which).
     """
     base = QUICK if args.quick else PaperConfig()
     if args.sections is not None and not all(1 <= n <= 32 for n in args.sections):
         raise BenchOptionsError(f"--sections {args.sections}: every value must be in 1..32")
     if args.step_mm is not None and not 0.001 <= args.step_mm <= 10.0:
         raise BenchOptionsError(f"--step-mm {args.step_mm}: allowed 0.001..10 mm (the paper: 0.01)")
-    return dataclasses.replace(
-        base,
-        evaluation=_evaluation(base.evaluation, args),
-        density=_density(base.density, args),
-        sections=base.sections if args.sections is None else tuple(dict.fromkeys(args.sections)),
-        step_mm=base.step_mm if args.step_mm is None else args.step_mm,
-        aim_at_repetitions=(
-            base.aim_at_repetitions if args.aim_at_repetitions is None else args.aim_at_repetitions
-        ),
-    )
+    try:
+        return dataclasses.replace(
+            base,
+            evaluation=_evaluation(base.evaluation, args),
+            density=_density(base.density, args),
+            sections=base.sections if args.sections is None else tuple(dict.fromkeys(args.sections)),
+            step_mm=base.step_mm if args.step_mm is None else args.step_mm,
+            aim_at_repetitions=(
+                base.aim_at_repetitions if args.aim_at_repetitions is None else args.aim_at_repetitions
+            ),
+        )
+    except BenchError as exc:  # an option's own range check: a usage error like the ones above
+        raise BenchOptionsError(str(exc)) from None
 
 
 # (flag, attribute) of every option, in --help order, for the command line the report shows
@@ -188,22 +194,26 @@ def command_line(args: argparse.Namespace) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Runs the evaluation, writes the report folder and prints the headline figures."""
+    """Runs the evaluation, writes the report folder and prints the headline figures.
+
+    Raises:
+        BenchOptionsError: a flag's value is outside its allowed range (a usage error).
+    """
+    config = config_from_args(args)
     try:
-        config = config_from_args(args)
-        bar = ProgressBar(1, enabled=not args.quiet)
+        bar = Progress(None, "pdq-bench paper", unit="solve", enabled=not args.quiet)
         raw_dir = None if args.no_raw else args.out / RAW_DIR_NAME
         results = run_plan(config, bar, raw_dir)
         bar.close()
         results = dataclasses.replace(results, command=command_line(args))
         written = write_report(results, args.out, plots=not args.no_plots)
     except (BenchError, OSError) as exc:
-        print(f"pdq-bench paper: {exc}", file=sys.stderr)
-        return 2
+        _log.error("%s", exc)
+        return EXIT_FAILURE
     print(
         f"pdq-bench paper ({config.label}): {results.elapsed_s:.1f} s; report in "
         f"{args.out / REPORT_NAME} ({len(written)} files)"
     )
     for target, measured, met in target_rows(results):
         print(f"  {target}: {measured} [{met}]")
-    return 0
+    return EXIT_OK

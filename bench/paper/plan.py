@@ -22,11 +22,11 @@ import numpy as np
 
 from pdqik.bench.paper import evaluation as ev
 from pdqik.bench.paper.density import DensityMap, DensityOptions, feasible_solution_density, work_units
-from pdqik.bench.paper.progress import ProgressBar
 from pdqik.bench.paper.provenance import load_average, machine_info
 from pdqik.bench.paper.rawdata import RunGroup, save_group
 from pdqik.bench.paper.summary import Summary, fold_runs
 from pdqik.common import target_paths as paths
+from pdqik.common.progress import Progress
 from pdqik.server.core.robot import RobotModel, uniform_robot
 from pdqik.server.core.solver import IkSolver
 
@@ -184,7 +184,7 @@ def _run_path(
     path: paths.TargetPath,
     *,
     config: PaperConfig,
-    bar: ProgressBar,
+    bar: Progress,
     store: dict,
 ) -> None:
     """All repetitions of every variant on one path, interleaved; appends to ``store``."""
@@ -219,9 +219,7 @@ def _run_path(
             store["groups"][(n, name, *variant)] = group
 
 
-def run_plan(
-    config: PaperConfig, bar: ProgressBar | None = None, raw_dir: Path | None = None
-) -> PaperResults:
+def run_plan(config: PaperConfig, bar: Progress | None = None, raw_dir: Path | None = None) -> PaperResults:
     """Runs the whole evaluation.
 
     Args:
@@ -232,8 +230,8 @@ def run_plan(
     """
     begin, load_at_start = time.perf_counter(), load_average()
     density_units = work_units(config.density) if config.density else 0
-    bar = bar or ProgressBar(1, enabled=False)
-    bar.total = float(planned_steps(config) + density_units)
+    bar = bar or Progress(None, enabled=False)
+    bar.total = planned_steps(config) + density_units
     store: dict = {"runs": [], "summaries": [], "backbones": {}, "path_points": {}, "groups": {}}
     store.update(raw_dir=raw_dir, raw_files=[])
     build_seconds, keys = {}, {}

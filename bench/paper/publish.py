@@ -22,6 +22,7 @@ from pathlib import Path
 
 from pdqik.bench.errors import BenchError, PublishError
 from pdqik.bench.paper.report import CSV_NAME, INFO_NAME, JSON_NAME, REPORT_NAME
+from pdqik.common.cli import EXIT_FAILURE, EXIT_OK
 
 DATA_FILES = (REPORT_NAME, JSON_NAME, INFO_NAME, CSV_NAME)
 FIGURE_SUFFIXES = (".png", ".svg")
@@ -80,7 +81,8 @@ def publish(run_dir: Path, dest: Path, allow_quick: bool = False, allow_dirty: b
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point: ``python -m pdqik.bench.paper.publish RUN_DIR [DEST]``."""
+    """Entry point: ``python -m pdqik.bench.paper.publish RUN_DIR [DEST]``; returns the exit code
+    (pdqik.common.cli)."""
     parser = argparse.ArgumentParser(prog="python -m pdqik.bench.paper.publish", description=__doc__)
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
     parser.add_argument("run_dir", type=Path, help="the --out folder of a full `pdq-bench paper` run")
@@ -90,12 +92,12 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         written = publish(args.run_dir, args.dest, args.allow_quick, args.allow_dirty)
-    except (BenchError, OSError) as exc:
-        print(f"publish: {exc}", file=sys.stderr)
-        return 2
+    except (BenchError, OSError) as exc:  # the run folder is not one to publish: exit 1
+        print(f"publish: error: {exc}", file=sys.stderr)
+        return EXIT_FAILURE
     size_mb = sum(p.stat().st_size for p in written) / 1e6
     print(f"publish: {len(written)} files, {size_mb:.1f} MB, into {args.dest}")
-    return 0
+    return EXIT_OK
 
 
 if __name__ == "__main__":

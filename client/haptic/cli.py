@@ -14,13 +14,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import signal
 import sys
 from dataclasses import asdict
 from pathlib import Path
 
 from pdqik.client.connection import DEFAULT_APPROACH_TIMEOUT_S, ClientOptions, RobotClient
-from pdqik.client.errors import ClientError
+from pdqik.client.errors import ClientError, ClientOptionsError
 from pdqik.client.haptic.devices import (
     BACKENDS,
     HapticDevice,
@@ -31,17 +32,22 @@ from pdqik.client.haptic.devices import (
 )
 from pdqik.client.haptic.force import SpringLaw
 from pdqik.client.haptic.loop import HapticLoop, HapticSettings, HapticSummary
-from pdqik.common.cli import add_version_argument
+from pdqik.common.cli import EXIT_FAILURE, EXIT_OK, add_standard_arguments, configure_logging
+from pdqik.proto.errors import ProtocolError
 from pdqik.proto.pose import Pose
 from pdqik.proto.transport import add_zenoh_arguments, options_from_args
+from pdqik.proto.zenoh_logging import init_zenoh_logging
+
+PROGRAM = "pdq-haptic"
+_log = logging.getLogger("pdqik.client")
 
 
 def build_parser() -> argparse.ArgumentParser:
     """Flags of `pdq-haptic`."""
     p = argparse.ArgumentParser(
-        prog="pdq-haptic", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+        prog=PROGRAM, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    add_version_argument(p)
+    add_standard_arguments(p)
     p.add_argument("--robot-id", default="paper3", help="robot to steer (default: paper3)")
     p.add_argument(
         "--device",
@@ -99,7 +105,7 @@ def build_parser() -> argparse.ArgumentParser:
         "at most this long, s; the server moves it within its motion limits "
         f"(default: {DEFAULT_APPROACH_TIMEOUT_S:g}; 0: start at once)",
     )
-    p.add_argument("--quiet", action="store_true", help="no live line")
+    p.add_argument("--quiet", action="store_true", help="no live line (drawn only on a terminal anyway)")
     p.add_argument("--json", type=Path, metavar="PATH", help="write the summary as JSON to PATH")
     add_zenoh_arguments(p)
     return p
@@ -108,8 +114,6 @@ def build_parser() -> argparse.ArgumentParser:
 def make_device(args: argparse.Namespace, client: RobotClient) -> HapticDevice:
     """The chosen back-end; path and null ask the server for the robot's length."""
     if args.device == "replay":
-        if args.replay is None:
-            raise ClientError("--device replay needs --replay FILE")
         return ReplayDevice(args.replay)
     length = client.info().total_length_mm
     straight = Pose((0.0, 0.0, length))
@@ -143,33 +147,47 @@ def print_summary(s: HapticSummary) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of `pdq-haptic`."""
-    args = build_parser().parse_args(argv)
-    settings = HapticSettings(
-        rate_hz=args.rate,
-        seconds=args.seconds,
-        spring=SpringLaw(args.stiffness, args.max_force, args.stale_ms / 1e3, args.ramp_ms / 1e3),
-        line_every_s=0.0 if args.quiet else 1.0,
-        approach_timeout_s=args.approach_timeout_s,
-    )
-    options = ClientOptions(robot_id=args.robot_id, transport=options_from_args(args, role="client"))
+    """Entry point of `pdq-haptic`; returns the process exit code (pdqik.common.cli)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    configure_logging(args.log_level, PROGRAM)
+    init_zenoh_logging()
+    if args.device == "replay" and args.replay is None:
+        parser.error("--device replay needs --replay FILE (a CSV or JSON Lines file of poses)")
     try:
-        with RobotClient(options) as client:
-            client.wait_for_server(args.server_timeout)
-            device = make_device(args, client)
-            loop = HapticLoop(client, device, settings)
-            signal.signal(signal.SIGINT, lambda *_: loop.stop())
-            signal.signal(signal.SIGTERM, lambda *_: loop.stop())
-            summary = loop.run()
-            device.close()
-    except ClientError as exc:
-        print(f"pdq-haptic: {exc}", file=sys.stderr)
-        return 2
+        settings = HapticSettings(
+            rate_hz=args.rate,
+            seconds=args.seconds,
+            spring=SpringLaw(args.stiffness, args.max_force, args.stale_ms / 1e3, args.ramp_ms / 1e3),
+            line_every_s=0.0 if args.quiet else 1.0,
+            approach_timeout_s=args.approach_timeout_s,
+        )
+        options = ClientOptions(robot_id=args.robot_id, transport=options_from_args(args, role="client"))
+    except (ClientOptionsError, ProtocolError) as exc:
+        parser.error(str(exc))  # exits with the usage and EXIT_USAGE
+    try:
+        summary = _run(args, options, settings)
+    except (ClientError, ProtocolError) as exc:
+        _log.error("%s", exc)
+        return EXIT_FAILURE
     print_summary(summary)
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(asdict(summary), indent=2))
-    return 0
+    return EXIT_OK
+
+
+def _run(args: argparse.Namespace, options: ClientOptions, settings: HapticSettings) -> HapticSummary:
+    """Connects, waits for the server, runs the device loop; returns its summary."""
+    with RobotClient(options) as client:
+        client.wait_for_server(args.server_timeout)
+        device = make_device(args, client)
+        loop = HapticLoop(client, device, settings)
+        signal.signal(signal.SIGINT, lambda *_: loop.stop())
+        signal.signal(signal.SIGTERM, lambda *_: loop.stop())
+        summary = loop.run()
+        device.close()
+    return summary
 
 
 if __name__ == "__main__":

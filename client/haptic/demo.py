@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import signal
 import subprocess
 import sys
@@ -23,21 +24,25 @@ from pdqik.client.errors import ClientError, ServerAbsentError
 from pdqik.client.haptic.cli import print_summary
 from pdqik.client.haptic.devices import PathDevice
 from pdqik.client.haptic.loop import HapticLoop, HapticSettings, HapticSummary
-from pdqik.common.cli import add_version_argument
+from pdqik.common.cli import EXIT_FAILURE, EXIT_OK, add_standard_arguments, configure_logging
 from pdqik.common.processes import free_loopback_port, stop_child
+from pdqik.proto.errors import ProtocolError
 from pdqik.proto.transport import TransportOptions
+from pdqik.proto.zenoh_logging import init_zenoh_logging
 
 REPO = Path(__file__).resolve().parents[2]
 DEFAULT_ROBOT = REPO / "robots" / "paper3.toml"
 STARTUP_S = 120.0  # a cold cache compiles the solver first
+PROGRAM = "pdq-demo"
+_log = logging.getLogger("pdqik.client")
 
 
 def build_parser() -> argparse.ArgumentParser:
     """Flags of `pdq-demo`."""
     p = argparse.ArgumentParser(
-        prog="pdq-demo", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+        prog=PROGRAM, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    add_version_argument(p)
+    add_standard_arguments(p)
     p.add_argument(
         "--robot", type=Path, default=DEFAULT_ROBOT, help="robot file (default: robots/paper3.toml)"
     )
@@ -78,6 +83,8 @@ def _server_command(args: argparse.Namespace, endpoint: str, stats: Path, extra:
         str(stats),
         "--log-every-s",
         "5",
+        "--log-level",
+        args.log_level,
         "--rerun",
         *rerun,
         *extra,
@@ -89,27 +96,29 @@ def _stop(proc: subprocess.Popen) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of `pdq-demo`."""
+    """Entry point of `pdq-demo`; returns the process exit code (pdqik.common.cli)."""
     argv = sys.argv[1:] if argv is None else argv
     extra = argv[argv.index("--") + 1 :] if "--" in argv else []
     args = build_parser().parse_args(argv[: argv.index("--")] if "--" in argv else argv)
+    configure_logging(args.log_level, PROGRAM)
+    init_zenoh_logging()
     try:
         robot_id = _robot_id(args.robot)
     except DemoError as exc:
-        print(f"pdq-demo: {exc}", file=sys.stderr)
-        return 2
+        _log.error("%s", exc)
+        return EXIT_FAILURE
     endpoint = f"tcp/127.0.0.1:{free_loopback_port()}"
     stats_path = REPO / "out" / "demo-server-stats.json"
     stats_path.parent.mkdir(parents=True, exist_ok=True)
     cmd = _server_command(args, endpoint, stats_path, extra)
-    print("starting: " + " ".join(cmd[1:]), file=sys.stderr)
+    _log.info("starting: %s", " ".join(cmd[1:]))
     server = subprocess.Popen(cmd)
     try:
         summary = _run_client(args, robot_id, endpoint, server)
-    except DemoError as exc:
-        print(f"pdq-demo: {exc}", file=sys.stderr)
+    except (ClientError, ProtocolError) as exc:  # DemoError among them
+        _log.error("%s", exc)
         _stop(server)
-        return 1
+        return EXIT_FAILURE
     finally:
         code = _stop(server)
     print_summary(summary)
@@ -118,7 +127,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps({"client": summary.__dict__, "server": stats}, indent=2, default=str))
-    return 0 if code == 0 else 1
+    return EXIT_OK if code == 0 else EXIT_FAILURE
 
 
 class DemoError(ClientError):
@@ -170,9 +179,7 @@ def _run_client(
         loop = HapticLoop(client, device, HapticSettings(seconds=args.seconds))
         previous = signal.signal(signal.SIGINT, lambda *_: loop.stop())
         try:
-            print(
-                f"playing the {args.path} ({len(device)} ticks at 1 kHz) on robot {robot_id}", file=sys.stderr
-            )
+            _log.info("playing the %s (%d ticks at 1 kHz) on robot %s", args.path, len(device), robot_id)
             return loop.run()
         finally:
             signal.signal(signal.SIGINT, previous)

@@ -13,7 +13,6 @@ robot's catching up never steps it up. Every figure of the summary covers the wh
 
 from __future__ import annotations
 
-import sys
 import time
 from dataclasses import dataclass, field
 
@@ -26,6 +25,7 @@ from pdqik.client.haptic.force import RENDERED_STATUSES, ZERO_N, ForceRamp, Spri
 from pdqik.client.solution import Solution
 from pdqik.client.timing import tail_percentiles_us
 from pdqik.common.clock import DEFAULT_SPIN_US, PeriodicSchedule  # no casadi behind this import
+from pdqik.common.progress import Progress
 
 _NS = 1_000_000_000
 #: Targets whose commanded position is kept (an answer to an older one renders no force).
@@ -137,6 +137,8 @@ class HapticLoop:
         spin_ns = int(s.spin_us * 1e3)
         start = sched.next_deadline_ns
         next_line = start + int(s.line_every_s * _NS) if s.line_every_s > 0 else None
+        total = round(s.seconds * s.rate_hz) if s.seconds is not None else None
+        bar = Progress(total, "pdq-haptic", unit="tick", enabled=next_line is not None)
         try:
             while not self._stopped:
                 self.lateness_ns.append(sched.wait(spin_ns, yield_gil=True))
@@ -148,11 +150,10 @@ class HapticLoop:
                     break
                 if next_line is not None and now >= next_line:
                     next_line += int(s.line_every_s * _NS)
-                    print("\r" + self.live_line(t_s), end="", file=sys.stderr, flush=True)
+                    bar.advance(len(self.lateness_ns) - bar.done, self.live_line(t_s))
         finally:
             self.device.write_force(ZERO_N)
-        if next_line is not None:
-            print(file=sys.stderr)
+            bar.close()
         time.sleep(s.drain_s)
         return self.summary((time.monotonic_ns() - start) / _NS)
 

@@ -1,30 +1,43 @@
-"""`pdq-loadtest`: how far one server goes (see pdqik.client.loadtest.runner for the method).
+"""`pdq-loadtest`: how far one server goes, with every target accounted for.
 
-pdq-loadtest --clients 5 --robots 5 --rate 1000 --seconds 10 --json out/load.json
-pdq-loadtest --ramp --rate 500 --seconds 5
+    pdq-loadtest --clients 5 --robots 5 --rate 1000 --seconds 10 --json out/load.json
+    pdq-loadtest --ramp --rate 500 --seconds 5
+
+It starts its own pdq-server on a free loopback port serving --robots copies of the paper's
+robot (ids lt0, lt1, ...) and stops it at the end, or with --connect targets a server that runs
+already (robot ids from --robot-ids). Each client runs in its own process with its own Zenoh
+session and steers robot i mod N along the paper's circle at --rate. Per client and in total it
+prints sent = answered + superseded + lost, the round trip p50/p99/p99.9/max, and the server's
+own deadline figures. --ramp raises the rate step by step until a step is not sustainable (see
+the thresholds below) and reports the highest sustainable rate. Exits 1 when a step's
+accounting does not close.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import logging
 import sys
 from pathlib import Path
 
 from pdqik.client.loadtest.runner import OwnServer, StatusWatch, miss_fraction, run_step
-from pdqik.common.cli import add_version_argument
+from pdqik.common.cli import EXIT_FAILURE, EXIT_OK, add_standard_arguments, configure_logging
+from pdqik.proto.zenoh_logging import init_zenoh_logging
 
 MAX_SECONDS = 600.0
 MAX_CLIENTS = 16
 PAPER_LENGTH_MM = 165.0
+PROGRAM = "pdq-loadtest"
+_log = logging.getLogger("pdqik.client")
 
 
 def build_parser() -> argparse.ArgumentParser:
     """Flags of `pdq-loadtest`."""
     p = argparse.ArgumentParser(
-        prog="pdq-loadtest", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+        prog=PROGRAM, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    add_version_argument(p)
+    add_standard_arguments(p)
     p.add_argument(
         "--clients",
         type=int,
@@ -148,7 +161,7 @@ def judge_step(step: dict, args: argparse.Namespace) -> None:
 def _steps(args, endpoint: str, robot_ids: list[str], watch: StatusWatch) -> list[dict]:
     steps, rate = [], args.rate
     for _ in range(args.ramp_steps if args.ramp else 1):
-        print(f"step: {args.clients} clients x {rate:g} Hz x {args.seconds:g} s", file=sys.stderr)
+        _log.info("step: %d clients x %g Hz x %g s", args.clients, rate, args.seconds)
         step = run_step(
             endpoint,
             robot_ids,
@@ -168,12 +181,14 @@ def _steps(args, endpoint: str, robot_ids: list[str], watch: StatusWatch) -> lis
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of `pdq-loadtest`."""
-    args = build_parser().parse_args(argv)
+    """Entry point of `pdq-loadtest`; returns the process exit code (pdqik.common.cli)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    configure_logging(args.log_level, PROGRAM)
+    init_zenoh_logging()
     problem = _check(args)
     if problem:
-        print(f"pdq-loadtest: {problem}", file=sys.stderr)
-        return 2
+        parser.error(problem)  # exits with the usage and EXIT_USAGE
     server: OwnServer | None = None
     if args.connect:  # _check made sure that --robot-ids came with it
         endpoint, robot_ids = args.connect, args.robot_ids
@@ -199,7 +214,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(report, indent=2, allow_nan=True))
-    return 0 if all(s["accounting_closes"] for s in steps) else 1
+    return EXIT_OK if all(s["accounting_closes"] for s in steps) else EXIT_FAILURE
 
 
 if __name__ == "__main__":

@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from pdqik.common.processes import free_loopback_port, stop_child
+from pdqik.common.progress import Progress
 from pdqik.common.statistics import histogram_percentiles
 
 if TYPE_CHECKING:
@@ -58,7 +59,9 @@ def client_worker(job: ClientJob) -> dict:
     from pdqik.common.target_paths import circle
     from pdqik.proto.pose import Pose
     from pdqik.proto.transport import TransportOptions
+    from pdqik.proto.zenoh_logging import init_zenoh_logging
 
+    init_zenoh_logging()  # a process of its own: RUST_LOG reaches it through the environment
     transport = TransportOptions(role="client", mode="client", connect=(job.endpoint,))
     opts = ClientOptions(robot_id=job.robot_id, transport=transport, client_id=f"load{job.index}")
     poses = circle(job.total_length_mm, step_mm=0.01).poses().tolist()
@@ -143,16 +146,12 @@ def run_clients(jobs: list[ClientJob], progress: bool = True) -> list[dict]:
         pending = pool.map_async(client_worker, jobs)
         seconds = max(j.seconds for j in jobs)
         start = time.monotonic()
-        while not pending.ready():
-            pending.wait(0.5)
-            if progress:
-                done = min(1.0, (time.monotonic() - start) / (seconds + 3.0))
-                bar = "#" * int(30 * done)
-                print(
-                    f"\r  [{bar:<30}] {time.monotonic() - start:5.1f} s", end="", file=sys.stderr, flush=True
-                )
-        if progress:
-            print(file=sys.stderr)
+        # the clients' start-up and drain take about 3 s besides their run
+        with Progress(round(seconds + 3.0), "pdq-loadtest", unit="s", enabled=progress) as bar:
+            while not pending.ready():
+                pending.wait(0.5)
+                elapsed = min(round(time.monotonic() - start), round(seconds + 3.0))
+                bar.advance(elapsed - bar.done)
         return pending.get(timeout=5)
 
 

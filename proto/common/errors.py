@@ -17,3 +17,7 @@ class PathError(CommonError, ValueError):
 
 class StatisticsError(CommonError, ValueError):
     """Samples or histograms that cannot be summarised (also a ValueError)."""
+
+
+class ConfigFileError(CommonError):
+    """A program's config file is unreadable, or holds an unknown key or a value not allowed."""

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import json
+import os
+import subprocess
+import sys
 
 import pytest
 
@@ -13,6 +16,7 @@ from pdqik.client.haptic.devices import NullDevice, PathDevice
 from pdqik.client.haptic.loop import HapticLoop, HapticSettings
 from pdqik.proto.pose import Pose
 
+from loopback import endpoint, free_port
 from server_process import ServerProcess
 
 pytestmark = pytest.mark.system
@@ -99,3 +103,39 @@ def test_the_command_line_runs_and_writes_its_summary(server, tmp_path, capsys):
     data = json.loads(out.read_text())
     assert data["sent"] == data["answered"] + data["superseded"] + data["lost"]
     assert "round trip p50" in capsys.readouterr().out
+
+
+def test_no_server_found_is_a_runtime_failure_and_rust_log_shows_zenohs_own_lines():
+    port = free_port()  # nothing listens there: a peer session opens, no server ever appears
+    env = {**os.environ, "RUST_LOG": "info"}
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pdqik.client.haptic.cli",
+            "--connect",
+            endpoint(port),
+            "--server-timeout",
+            "0.5",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env=env,
+        check=False,
+    )
+    assert done.returncode == 1, done.stderr
+    assert "pdq-haptic ERROR no server serves robot 'paper3'" in done.stderr
+    assert "zenoh::net::runtime" in done.stdout  # Zenoh's log, on stdout as Zenoh writes it
+
+
+def test_a_usage_error_exits_with_code_2_and_the_usage():
+    done = subprocess.run(
+        [sys.executable, "-m", "pdqik.client.haptic.cli", "--device", "replay"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert done.returncode == 2 and done.stderr.startswith("usage: pdq-haptic")
+    assert "--device replay needs --replay FILE" in done.stderr

@@ -29,11 +29,20 @@ def test_a_small_load_test_closes_its_accounting_per_client_and_in_total(tmp_pat
     assert "closes" in capsys.readouterr().out
 
 
-def test_bad_arguments_are_refused_with_the_reason(capsys):
-    assert loadtest_main(["--clients", "99"]) == 2
-    assert "--clients 99 is outside 1..16" in capsys.readouterr().err
-    assert loadtest_main(["--connect", "tcp/10.0.0.1:7447", "--robot-ids", "x"]) == 2
-    assert "only loopback endpoints" in capsys.readouterr().err
+def _usage_error(argv: list[str], capsys) -> str:
+    with pytest.raises(SystemExit) as info:
+        loadtest_main(argv)
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert err.startswith("usage: pdq-loadtest")
+    return err
+
+
+def test_bad_arguments_are_refused_with_the_usage_and_the_reason(capsys):
+    assert "--clients 99 is outside 1..16" in _usage_error(["--clients", "99"], capsys)
+    assert "only loopback endpoints" in _usage_error(
+        ["--connect", "tcp/10.0.0.1:7447", "--robot-ids", "x"], capsys
+    )
 
 
 def _step(

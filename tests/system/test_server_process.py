@@ -7,7 +7,9 @@ import contextlib
 import json
 import math
 import os
+import re
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -366,28 +368,86 @@ def test_a_tiny_budget_expires_and_counts_misses_and_sigterm_stops_within_a_seco
         srv.close()
 
 
+def _run_server(*args: str, timeout_s: float = 60.0) -> subprocess.CompletedProcess:
+    return subprocess.run(  # noqa: PLW1510 - the exit code is what the tests read
+        [sys.executable, "-m", "pdqik.server.runtime.app", *args],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=timeout_s,
+    )
+
+
 @pytest.mark.parametrize(
     "args, message",
     [
         (["--robot", "robots/paper3.toml", "--robot", "robots/paper3.toml"], "robot id 'paper3' is in both"),
-        (["--robot", "robots/paper3.toml", "--rate", "0"], "rate_hz = 0.0; allowed"),
         (["--robot", "robots/missing.toml"], "cannot read robot file"),
-        (["--robot", "robots/paper3.toml", "--rerun", "save", "run.txt"], "needs a file ending in .rrd"),
         (
             ["--robot", "robots/paper3.toml", "--rerun", "save", "pyproject.toml/run.rrd"],
             "viewer logger (mode 'save') did not start",
         ),
     ],
 )
-def test_bad_start_up_arguments_exit_with_code_1_and_say_why(args, message):
-    done = subprocess.run(  # noqa: PLW1510 - the exit code is what the test reads
-        [sys.executable, "-m", "pdqik.server.runtime.app", "--listen", endpoint(free_port()), *args],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+def test_a_start_that_fails_exits_with_code_1_and_says_why_in_a_timestamped_log_line(args, message):
+    done = _run_server("--listen", endpoint(free_port()), *args)
     assert done.returncode == 1 and message in done.stderr, done.stderr
+    line = next(line for line in done.stderr.splitlines() if message in line)
+    assert re.match(r"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d\.\d{3} pdq-server ERROR ", line), line
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--robot", "robots/paper3.toml", "--rate", "0"], "rate_hz = 0.0; allowed"),
+        (["--robot", "robots/paper3.toml", "--rerun", "save", "run.txt"], "needs a file ending in .rrd"),
+        (["--robot", "robots/paper3.toml", "--listen", "127.0.0.1:7447"], "is not a Zenoh locator"),
+        (["--robot", "robots/paper3.toml", "--bogus"], "unrecognized arguments: --bogus"),
+        ([], "no robot to serve"),
+    ],
+    ids=["range", "viewer", "endpoint", "flag", "no-robot"],
+)
+def test_a_usage_error_exits_with_code_2_and_the_usage(args, message):
+    done = _run_server(*args)
+    assert done.returncode == 2 and message in done.stderr, done.stderr
+    assert done.stderr.startswith("usage: pdq-server")
+
+
+def test_a_listen_endpoint_in_use_is_a_named_error_at_once(tmp_path):
+    port = free_port()
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", port))
+        taken.listen()
+        t0 = time.monotonic()
+        done = _run_server("--listen", endpoint(port), "--robot", "robots/paper3.toml")
+        took_s = time.monotonic() - t0
+    assert done.returncode == 1, done.stderr
+    assert f"cannot listen on tcp/127.0.0.1:{port}: the address is in use" in done.stderr
+    assert "start the server first" not in done.stderr
+    assert took_s < 8.0  # start-up only (imports, robot file): not the 10 s of connect retries
+
+
+def test_a_config_file_sets_the_flags_and_the_command_line_overrides_it(tmp_path):
+    config = tmp_path / "server.toml"
+    config.write_text(
+        'robot = ["robots/paper3.toml"]\nprefix = "from-file"\nstatus_hz = 20\nlog_every_s = 0\n',
+        encoding="utf-8",
+    )
+    srv = Server(tmp_path, [], "--config", str(config), "--prefix", "lab")
+    try:
+        sub = srv.client.liveliness().declare_subscriber("lab/*/alive", FIFO(8), history=True)
+        sample = wait_for(sub.try_recv, STARTUP_S)
+        assert sample is not None and str(sample.key_expr) == "lab/paper3/alive", srv.log()
+    finally:
+        srv.close()
+
+
+def test_an_unknown_key_in_the_config_file_is_a_usage_error_naming_it(tmp_path):
+    config = tmp_path / "server.toml"
+    config.write_text('robot = ["robots/paper3.toml"]\ndeadline = 1000\n', encoding="utf-8")
+    done = _run_server("--config", str(config))
+    assert done.returncode == 2, done.stderr
+    assert "unknown key 'deadline'" in done.stderr and "did you mean 'deadline_us'?" in done.stderr
 
 
 def test_rerun_save_records_one_frame_per_answered_target_with_the_reported_values(tmp_path, paper_robot):

@@ -202,6 +202,17 @@ def test_primitive_paths_converge_in_the_quick_run(quick):
     assert primitive and all(r["converged"] for r in primitive)
 
 
+def test_an_unknown_flag_after_the_sub_command_gets_the_sub_commands_usage(capsys):
+    with pytest.raises(SystemExit) as info:
+        bench_cli.main(["paper", "--bogus"])
+    err = capsys.readouterr().err
+    assert info.value.code == 2
+    assert (
+        err.startswith("usage: pdq-bench paper")
+        and "pdq-bench paper: error: unrecognized arguments: --bogus" in err
+    )
+
+
 def test_help_explains_every_flag(capsys):
     with pytest.raises(SystemExit):
         bench_cli.main(["paper", "--help"])
@@ -251,8 +262,12 @@ def test_no_raw_and_no_plots_write_neither(tmp_path):
         (["--repetitions", "0"], "repetitions = 0"),
     ],
 )
-def test_bad_flags_are_refused_with_the_value_and_the_range(argv, text, capsys, tmp_path):
-    code = bench_cli.main(["paper", "--quiet", "--no-plots", "--out", str(tmp_path), *argv])
-    assert code == 2 and text in capsys.readouterr().err
+def test_bad_flags_are_refused_with_the_value_the_range_and_the_sub_commands_usage(
+    argv, text, capsys, tmp_path
+):
+    with pytest.raises(SystemExit) as info:
+        bench_cli.main(["paper", "--quiet", "--no-plots", "--out", str(tmp_path), *argv])
+    err = capsys.readouterr().err
+    assert info.value.code == 2 and text in err and err.startswith("usage: pdq-bench paper")
     assert not (tmp_path / report.REPORT_NAME).exists()
     assert bench_paper.DEFAULT_OUT == "paper-report"

@@ -62,7 +62,7 @@ def test_a_folder_without_run_info_is_named_as_not_a_run_folder(tmp_path):
 
 def test_the_command_line_publishes_a_quick_run_only_when_asked(tmp_path, capsys):
     run = run_folder(tmp_path, label="quick", git="abc-dirty")
-    assert publish.main([str(run), str(tmp_path / "a")]) == 2
+    assert publish.main([str(run), str(tmp_path / "a")]) == 1
     assert "publish a full run" in capsys.readouterr().err
     assert publish.main([str(run), str(tmp_path / "b"), "--allow-quick", "--allow-dirty"]) == 0
     assert "6 files" in capsys.readouterr().out

@@ -3,7 +3,6 @@ project's own encoders, its bytes decode to what they say, and it lists every st
 
 from __future__ import annotations
 
-import importlib.util
 import re
 from pathlib import Path
 
@@ -15,19 +14,13 @@ from pdqik.proto.codec import decode_target
 from pdqik.server.core.robot import load_robot
 from pdqik.server.core.tendons import cable_displacements_mm
 
+from docs_scripts import load_docs_script
+
 REPO = Path(__file__).resolve().parents[2]
 DOC = (REPO / "docs" / "protocol.md").read_text(encoding="utf-8")
 
 
-def _script():
-    spec = importlib.util.spec_from_file_location("protocol_bytes", REPO / "docs" / "protocol_bytes.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-SCRIPT = _script()
+SCRIPT = load_docs_script("protocol_bytes")
 ROBOT = load_robot(SCRIPT.ROBOT_FILE)
 
 

@@ -1,0 +1,90 @@
+"""zenoh-cli with pdqik's codec plugin (pdqik[tools]) against a real pdq-server: a Solution, the
+RobotInfo and the stream shown as JSON, a solve sent as JSON."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from pdqik.proto.transport import PROJECT_CONFIG_FILES
+
+from server_process import ServerProcess
+
+pytestmark = pytest.mark.system
+
+ZENOH = str(Path(sys.executable).with_name("zenoh"))
+SOLVE = '{"x_mm": 19.8, "z_mm": 148.5}'
+
+
+def _cli(server: ServerProcess, *args: str) -> list[str]:
+    return [ZENOH, "--config", str(PROJECT_CONFIG_FILES["client"]), "--connect", server.endpoint, *args]
+
+
+def _run(server: ServerProcess, *args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(_cli(server, *args), capture_output=True, text=True, timeout=60, check=False)
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    with ServerProcess(
+        tmp_path_factory.mktemp("zenoh-cli"), ["paper3.toml"], "--deadline-us", "100000"
+    ) as proc:
+        alive = _run(proc, "liveliness", "get", "-k", "pdq/*/alive", "-t", "2")
+        for _ in range(60):  # bounded: a cold solver cache compiles first
+            if "pdq/paper3/alive" in alive.stdout:
+                break
+            time.sleep(1.0)
+            alive = _run(proc, "liveliness", "get", "-k", "pdq/*/alive", "-t", "2")
+        assert "pdq/paper3/alive" in alive.stdout, proc.log()
+        yield proc
+
+
+def test_a_solve_sent_as_json_comes_back_as_a_solution_in_json(server):
+    done = _run(
+        server, "get", "-s", "pdq/paper3/solve", "--encoder", "pdqik", "--decoder", "pdqik", "-v", SOLVE
+    )
+    assert done.returncode == 0, done.stderr
+    solution = json.loads(done.stdout)
+    assert solution["status"] == "STATUS_OK" and solution["client_id"] == "zenoh-cli"
+    assert solution["x_mm"] == pytest.approx(19.8, abs=1e-5) and solution["z_mm"] == pytest.approx(
+        148.5, abs=1e-5
+    )
+    assert [len(s["cable_displacement_mm"]) for s in solution["sections"]] == [3, 3, 3]
+
+
+def test_the_robots_description_reads_as_json(server):
+    done = _run(server, "get", "-s", "pdq/paper3/info", "--decoder", "pdqik")
+    assert done.returncode == 0, done.stderr
+    info = json.loads(done.stdout)
+    assert info["robot_id"] == "paper3" and [s["length_mm"] for s in info["sections"]] == [55.0] * 3
+
+
+def test_subscribing_to_pdq_shows_the_servers_messages_as_json_and_a_put_target_is_answered(server):
+    line = "{key} {value}"
+    sub = subprocess.Popen(
+        _cli(server, "subscribe", "-k", "pdq/**", "--decoder", "pdqik", "--line", line),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        time.sleep(1.5)  # the subscriber's declaration reaches the server
+        put = _run(server, "put", "-k", "pdq/paper3/target", "--encoder", "pdqik", "-v", SOLVE)
+        assert put.returncode == 0, put.stderr
+        time.sleep(1.0)
+    finally:
+        sub.send_signal(signal.SIGINT)  # zenoh-cli's way out
+        out, err = sub.communicate(timeout=20)
+    messages = {}
+    for row in out.splitlines():
+        key, _, value = row.partition(" ")
+        messages.setdefault(key, []).append(json.loads(value))
+    assert messages.get("pdq/paper3/status"), err  # 10 Hz reports, as JSON
+    answers = [m for m in messages.get("pdq/paper3/solution", []) if m["client_id"] == "zenoh-cli"]
+    assert answers and answers[0]["status"].startswith("STATUS_"), (messages.keys(), err)

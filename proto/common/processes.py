@@ -6,6 +6,7 @@ from __future__ import annotations
 import signal
 import socket
 import subprocess
+import time
 
 
 def free_loopback_port() -> int:
@@ -28,3 +29,10 @@ def stop_child(proc: subprocess.Popen, timeout_s: float = 10.0, sig: int = signa
             proc.kill()
             proc.wait(timeout=5.0)
     return proc.returncode
+
+
+def kill_child(proc: subprocess.Popen) -> int:
+    """SIGKILL (the child says no goodbye), reaped; returns time.monotonic_ns() of the kill."""
+    killed = time.monotonic_ns()
+    stop_child(proc, 5.0, signal.SIGKILL)
+    return killed

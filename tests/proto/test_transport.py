@@ -14,7 +14,13 @@ import zenoh
 from pdqik.proto.errors import ProtocolError
 from pdqik.proto.transport import (
     DEFAULT_ENDPOINT,
+    RECONNECT_FACTOR,
+    RECONNECT_INIT_MS,
+    RECONNECT_MAX_MS,
+    ROLES,
     TX_QUEUE_DATA_BATCHES,
+    NothingListensError,
+    TlsFilesError,
     TransportError,
     TransportOptions,
     add_zenoh_arguments,
@@ -54,7 +60,7 @@ def test_flags_override_the_file_and_the_file_overrides_the_defaults(tmp_path):
     from_file = zenoh_config(TransportOptions(role="server", config_file=path))
     assert _get(from_file, "mode") == "client"
     assert _get(from_file, "connect/endpoints") == ["tcp/127.0.0.1:9001"]
-    assert _get(from_file, "listen/endpoints") == [DEFAULT_ENDPOINT]  # the file named none
+    assert _get(from_file, "listen/endpoints") == []  # the file named none, and client mode listens nowhere
     assert _get(from_file, "scouting/multicast/enabled") is False
     flagged = zenoh_config(
         TransportOptions(
@@ -70,6 +76,37 @@ def test_flags_override_the_file_and_the_file_overrides_the_defaults(tmp_path):
     assert _get(flagged, "connect/endpoints") == ["tcp/127.0.0.1:9002"]
     assert _get(flagged, "listen/endpoints") == ["tcp/127.0.0.1:9003"]
     assert _get(flagged, "scouting/multicast/enabled") is True
+
+
+def test_a_session_in_client_mode_connects_to_its_router_and_listens_nowhere_by_default():
+    for role in ROLES:
+        c = zenoh_config(TransportOptions(role=role, mode="client"))
+        assert (_get(c, "listen/endpoints"), _get(c, "connect/endpoints")) == ([], [DEFAULT_ENDPOINT])
+    routed = zenoh_config(TransportOptions(role="server", mode="router"))
+    assert _get(routed, "listen/endpoints") == [DEFAULT_ENDPOINT]
+
+
+def test_sessions_reconnect_quickly_by_default_and_a_files_own_back_off_wins(tmp_path):
+    retry = _get(zenoh_config(TransportOptions(role="client")), "connect/retry")
+    assert retry == {
+        "period_init_ms": RECONNECT_INIT_MS,
+        "period_max_ms": RECONNECT_MAX_MS,
+        "period_increase_factor": RECONNECT_FACTOR,
+    }
+    path = tmp_path / "z.json5"
+    path.write_text(
+        "{ connect: { retry: { period_init_ms: 2000, period_max_ms: 8000, period_increase_factor: 2 } } }"
+    )
+    own = _get(zenoh_config(TransportOptions(role="client", config_file=path)), "connect/retry")
+    assert own["period_init_ms"] == 2000 and own["period_max_ms"] == 8000
+
+
+def test_a_tls_file_that_does_not_exist_is_named_before_any_session_opens(tmp_path):
+    path = tmp_path / "z.json5"
+    missing = tmp_path / "nope" / "ca.pem"
+    path.write_text(f'{{ transport: {{ link: {{ tls: {{ root_ca_certificate: "{missing}" }} }} }} }}')
+    with pytest.raises(TlsFilesError, match=r"root_ca_certificate '.*nope/ca.pem'.* do not exist; generate"):
+        zenoh_config(TransportOptions(role="client", config_file=path))
 
 
 def test_the_data_transmit_queue_is_deeper_by_default_and_a_files_own_depth_wins(tmp_path):
@@ -131,7 +168,9 @@ def test_a_client_mode_session_with_nothing_listening_fails_after_its_retries():
     port = free_port()
     options = TransportOptions(role="client", mode="client", connect=(endpoint(port),))
     t0 = time.monotonic()
-    with pytest.raises(TransportError, match=f"127.0.0.1:{port}"):
+    with pytest.raises(
+        NothingListensError, match=f"nothing listens on 127.0.0.1:{port} \\(connection refused\\)"
+    ):
         open_from_options(options, timeout_s=0.3)
     assert 0.3 <= time.monotonic() - t0 < 5.0
 

@@ -33,12 +33,13 @@ from pdqik.client.errors import (
     RequestTimeoutError,
     ServerAbsentError,
     ServerRejectedError,
+    ServerUnreachableError,
 )
 from pdqik.client.inbox import Inbox, rejected
 from pdqik.client.ledger import ANSWERED, DEFAULT_WINDOW, REJECTED, SequenceLedger
 from pdqik.client.solution import RobotDescription, Solution
 from pdqik.client.timing import RoundTripStats
-from pdqik.proto import encoding
+from pdqik.proto import encoding, link_check
 from pdqik.proto import pdqik_pb2 as pb
 from pdqik.proto.codec import decode_error_reply, encode_target
 from pdqik.proto.errors import ProtocolError
@@ -47,7 +48,7 @@ from pdqik.proto.limits import validate_client_id
 from pdqik.proto.messages import decode_robot_info, decode_solution
 from pdqik.proto.pose import Pose
 from pdqik.proto.status import WireStatus
-from pdqik.proto.transport import TransportOptions, open_from_options
+from pdqik.proto.transport import TransportOptions, open_from_options, zenoh_config
 from pdqik.proto.version import PROTOCOL_VERSION
 
 DEFAULT_QUERY_TIMEOUT_S = 1.0
@@ -251,19 +252,33 @@ class RobotClient:
         """Blocks until the server is present.
 
         Raises:
+            ServerUnreachableError: this client's session reached no router or peer (the cause
+                is named: nothing listens, a TLS failure, a refused session).
             ServerAbsentError: not present within timeout_s.
         """
         deadline = time.monotonic() + timeout_s
         if not self._present.wait(timeout_s):
-            raise ServerAbsentError(
-                f"no server serves robot {self.options.robot_id!r} (no token on "
-                f"{self.keys.alive!r} within {timeout_s:g} s); start pdq-server "
-                "with this robot, or check --connect"
-            )
+            raise self._absent(timeout_s)
         # the token can arrive before the server's target subscriber is known here: targets put
         # before that would be dropped, so wait (bounded) until the publisher has a match
         while not _matching(self._publisher) and time.monotonic() < deadline:
             time.sleep(0.002)
+
+    def _absent(self, timeout_s: float) -> ServerAbsentError:
+        """Why no server is present: unreachable (with the link's cause), else absent."""
+        absent = (
+            f"no server serves robot {self.options.robot_id!r} (no token on {self.keys.alive!r} "
+            f"within {timeout_s:g} s)"
+        )
+        info = self._session.info
+        if not self._own_session or info.routers_zid() or info.peers_zid():
+            config = zenoh_config(self.options.transport) if self._own_session else None
+            user = link_check.LinkSettings.of(config).user if config is not None else None
+            denied = f", or that the router's access rules let user {user!r} see it" if user else ""
+            hint = f"start pdq-server with this robot, or check --connect{denied}"
+            return ServerAbsentError(f"{absent}; {hint}")
+        problem = link_check.explain_unconnected(zenoh_config(self.options.transport))
+        return ServerUnreachableError(f"{absent}: it reached no Zenoh router or peer: {problem.message}")
 
     # -- one-shot queries --------------------------------------------------------------------------
     def solve(self, pose: Pose, timeout_s: float = DEFAULT_QUERY_TIMEOUT_S) -> Solution:

@@ -11,6 +11,11 @@ class ServerAbsentError(ClientError):
     """No server holds the robot's liveliness token (it is not running, or not reachable)."""
 
 
+class ServerUnreachableError(ServerAbsentError):
+    """The client's session reached no Zenoh router or peer at all: the message names the cause
+    (nothing listens, a TLS failure, a refused session)."""
+
+
 class RequestTimeoutError(ClientError):
     """A one-shot query (solve, info) got no reply within its timeout."""
 

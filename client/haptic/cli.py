@@ -32,6 +32,7 @@ from pdqik.client.haptic.devices import (
 from pdqik.client.haptic.force import SpringLaw
 from pdqik.client.haptic.loop import HapticLoop, HapticSettings, HapticSummary
 from pdqik.common.cli import add_version_argument
+from pdqik.proto.errors import ProtocolError
 from pdqik.proto.pose import Pose
 from pdqik.proto.transport import add_zenoh_arguments, options_from_args
 
@@ -89,7 +90,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--server-timeout",
         type=float,
         default=10.0,
-        help="how long to wait for the server to appear, s (default: 10)",
+        help="how long to wait for the router or server to be reached and the server to appear, s "
+        "(default: 10)",
     )
     p.add_argument(
         "--approach-timeout-s",
@@ -152,7 +154,11 @@ def main(argv: list[str] | None = None) -> int:
         line_every_s=0.0 if args.quiet else 1.0,
         approach_timeout_s=args.approach_timeout_s,
     )
-    options = ClientOptions(robot_id=args.robot_id, transport=options_from_args(args, role="client"))
+    options = ClientOptions(
+        robot_id=args.robot_id,
+        transport=options_from_args(args, role="client"),
+        open_timeout_s=args.server_timeout,
+    )
     try:
         with RobotClient(options) as client:
             client.wait_for_server(args.server_timeout)
@@ -162,6 +168,9 @@ def main(argv: list[str] | None = None) -> int:
             signal.signal(signal.SIGTERM, lambda *_: loop.stop())
             summary = loop.run()
             device.close()
+    except ProtocolError as exc:  # the transport failed: no router, TLS, authentication
+        print(f"pdq-haptic: error: {exc}", file=sys.stderr)
+        return 1
     except ClientError as exc:
         print(f"pdq-haptic: {exc}", file=sys.stderr)
         return 2

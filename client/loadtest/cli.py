@@ -15,6 +15,11 @@ from pdqik.client.loadtest.runner import OwnServer, StatusWatch, miss_fraction, 
 from pdqik.common.cli import add_version_argument
 
 MAX_SECONDS = 600.0
+#: --connect takes loopback endpoints only (a load test must not hit a robot on the network),
+#: over TCP or TLS.
+LOOPBACK_PREFIXES = tuple(
+    f"{proto}/{host}" for proto in ("tcp", "tls") for host in ("127.", "localhost:", "[::1]")
+)
 MAX_CLIENTS = 16
 PAPER_LENGTH_MM = 165.0
 
@@ -74,7 +79,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--connect",
         metavar="ENDPOINT",
         help="target an existing deployment at ENDPOINT (loopback "
-        "only, e.g. tcp/127.0.0.1:7447) instead of starting a server",
+        "only, e.g. tcp/127.0.0.1:7447 or tls/localhost:7447) instead of starting a server",
+    )
+    p.add_argument(
+        "--zenoh-config",
+        type=Path,
+        metavar="FILE",
+        help="with --connect: the clients' Zenoh JSON5 configuration (TLS certificates, user and "
+        "password; see README, Secure deployment)",
     )
     p.add_argument("--robot-ids", nargs="+", help="with --connect: the robot ids to steer")
     p.add_argument(
@@ -93,7 +105,7 @@ def _check(args: argparse.Namespace) -> str | None:
         return f"--clients {args.clients} is outside 1..{MAX_CLIENTS}"
     if not (0 < args.seconds <= MAX_SECONDS) or not (0 < args.rate <= 20_000) or args.robots < 1:
         return "need 0 < --seconds <= 600, 0 < --rate <= 20000 Hz and --robots >= 1"
-    if args.connect and not args.connect.startswith(("tcp/127.", "tcp/localhost:", "tcp/[::1]")):
+    if args.connect and not args.connect.startswith(LOOPBACK_PREFIXES):
         return f"--connect {args.connect!r}: only loopback endpoints are load-tested here"
     if args.connect and not args.robot_ids:
         return "--connect needs --robot-ids"
@@ -157,6 +169,7 @@ def _steps(args, endpoint: str, robot_ids: list[str], watch: StatusWatch) -> lis
             args.seconds,
             total_length_mm=PAPER_LENGTH_MM,
             watch=watch,
+            config_file=args.zenoh_config,
         )
         steps.append(step)
         print_step(step)
@@ -180,7 +193,7 @@ def main(argv: list[str] | None = None) -> int:
     else:
         server = OwnServer(args.robots, max(1000.0, args.rate), args.server_arg)
         endpoint, robot_ids = server.endpoint, args.robot_ids or server.robot_ids
-    watch = StatusWatch(endpoint, robot_ids)
+    watch = StatusWatch(endpoint, robot_ids, args.zenoh_config)
     try:
         steps = _steps(args, endpoint, robot_ids, watch)
     finally:

@@ -49,6 +49,7 @@ class ClientJob:
     seconds: float
     total_length_mm: float
     drain_s: float = 0.5
+    config_file: Path | None = None  # a Zenoh configuration (TLS, user/password), or None
 
 
 def client_worker(job: ClientJob) -> dict:
@@ -59,7 +60,9 @@ def client_worker(job: ClientJob) -> dict:
     from pdqik.proto.pose import Pose
     from pdqik.proto.transport import TransportOptions
 
-    transport = TransportOptions(role="client", mode="client", connect=(job.endpoint,))
+    transport = TransportOptions(
+        role="client", mode="client", config_file=job.config_file, connect=(job.endpoint,)
+    )
     opts = ClientOptions(robot_id=job.robot_id, transport=transport, client_id=f"load{job.index}")
     poses = circle(job.total_length_mm, step_mm=0.01).poses().tolist()
     with RobotClient(opts) as client:
@@ -157,14 +160,18 @@ def run_clients(jobs: list[ClientJob], progress: bool = True) -> list[dict]:
 
 
 class StatusWatch:
-    """The newest ServerStatus of every robot, from a session of the load test's own."""
+    """The newest ServerStatus of every robot, from a session of the load test's own (configured
+    by ``config_file`` when given: TLS, user/password)."""
 
-    def __init__(self, endpoint: str, robot_ids: list[str]) -> None:
+    def __init__(self, endpoint: str, robot_ids: list[str], config_file: Path | None = None) -> None:
         from pdqik.proto.keys import RobotKeys
         from pdqik.proto.transport import TransportOptions, open_from_options
 
         self.latest: dict[str, pb.ServerStatus] = {}
-        self._session = open_from_options(TransportOptions(role="client", mode="client", connect=(endpoint,)))
+        transport = TransportOptions(
+            role="client", mode="client", config_file=config_file, connect=(endpoint,)
+        )
+        self._session = open_from_options(transport)
         self._subs = [
             self._session.declare_subscriber(RobotKeys.for_robot(r).status, self._cb) for r in robot_ids
         ]
@@ -273,11 +280,13 @@ def run_step(
     total_length_mm: float,
     watch: StatusWatch,
     progress: bool = True,
+    config_file: Path | None = None,
 ) -> dict:
     """One load step: every client at rate_hz for seconds; returns summarise()'s figures."""
+    robots = [robot_ids[i % len(robot_ids)] for i in range(clients)]
     jobs = [
-        ClientJob(i, robot_ids[i % len(robot_ids)], endpoint, rate_hz, seconds, total_length_mm)
-        for i in range(clients)
+        ClientJob(i, robot, endpoint, rate_hz, seconds, total_length_mm, config_file=config_file)
+        for i, robot in enumerate(robots)
     ]
     time.sleep(0.3)  # a status report per robot before the step
     before = watch.snapshot()

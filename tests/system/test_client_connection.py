@@ -13,8 +13,8 @@ from pdqik.client.errors import (
     ApproachTimeoutError,
     ClientOptionsError,
     RequestTimeoutError,
-    ServerAbsentError,
     ServerRejectedError,
+    ServerUnreachableError,
 )
 from pdqik.proto import encoding
 from pdqik.proto import pdqik_pb2 as pb
@@ -154,7 +154,7 @@ def test_no_server_is_a_named_error(tmp_path):
         "paper3", transport=TransportOptions(role="client", connect=(f"tcp/127.0.0.1:{free_port()}",))
     )
     with RobotClient(opts) as c:
-        with pytest.raises(ServerAbsentError, match=r"no server serves robot 'paper3'"):
+        with pytest.raises(ServerUnreachableError, match=r"no server serves robot 'paper3'.*nothing listens"):
             c.wait_for_server(0.2)
         with pytest.raises(RequestTimeoutError, match=r"no reply on 'pdq/paper3/info'"):
             c.info(timeout_s=0.2)

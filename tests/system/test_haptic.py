@@ -13,6 +13,7 @@ from pdqik.client.haptic.devices import NullDevice, PathDevice
 from pdqik.client.haptic.loop import HapticLoop, HapticSettings
 from pdqik.proto.pose import Pose
 
+from loopback import free_port
 from server_process import ServerProcess
 
 pytestmark = pytest.mark.system
@@ -99,3 +100,20 @@ def test_the_command_line_runs_and_writes_its_summary(server, tmp_path, capsys):
     data = json.loads(out.read_text())
     assert data["sent"] == data["answered"] + data["superseded"] + data["lost"]
     assert "round trip p50" in capsys.readouterr().out
+
+
+def test_nothing_listening_is_a_clear_error_with_exit_code_1_not_a_traceback(capsys):
+    port = free_port()
+    args = ["--mode", "client", "--connect", f"tcp/127.0.0.1:{port}", "--server-timeout", "0.3", "--quiet"]
+    assert haptic_main(args) == 1
+    err = capsys.readouterr().err
+    assert f"pdq-haptic: error: cannot reach tcp/127.0.0.1:{port}" in err
+    assert "nothing listens" in err and "Traceback" not in err
+
+
+def test_a_peer_that_reaches_nothing_says_why_instead_of_no_server(capsys):
+    port = free_port()
+    args = ["--connect", f"tcp/127.0.0.1:{port}", "--server-timeout", "0.3", "--quiet"]
+    assert haptic_main(args) == 2
+    err = capsys.readouterr().err
+    assert "it reached no Zenoh router or peer: nothing listens on" in err

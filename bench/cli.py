@@ -6,6 +6,7 @@
     pdq-bench attack --kind stop|payload|strings|queries|two-clients [--json PATH]   faults and
                                                         hostile input against a 1 kHz client
     pdq-bench fuzz [--seconds S] [--seed N] [--json PATH]   seeded fuzz of Target payloads and keys
+    pdq-bench reconnect [--outage-s S] [--json PATH]    router, server, client killed and restarted
 
 Each sub-command lives in its own module (MODULES) with
 `add_arguments(parser)` and `run(args) -> int`; modules are imported only when chosen.
@@ -26,6 +27,7 @@ COMMANDS = {
     "robustness": "far jumps, phi-free departures, unreachable episodes: success, truth, continuity",
     "attack": "a fault or hostile input against a real server while a 1 kHz client runs",
     "fuzz": "seeded byte-level fuzz of Target payloads and keys under the robot's prefix",
+    "reconnect": "router, server and a client killed and restarted through a router: time to a fresh answer",
 }
 
 
@@ -37,6 +39,7 @@ MODULES = {
     "robustness": "pdqik.bench.robustness",
     "attack": "pdqik.bench.attack",
     "fuzz": "pdqik.bench.fuzz",
+    "reconnect": "pdqik.bench.reconnect",
 }
 
 

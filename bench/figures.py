@@ -3,6 +3,9 @@ two results side by side."""
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import numpy as np
 
 
@@ -59,3 +62,10 @@ def side_by_side(a: dict, b: dict, names: tuple[str, str]) -> list[str]:
         x, y = a["targets"][key], b["targets"][key]
         lines.append(f"  {label:<28}{x:10d}{y:10d}{cell(ratio(y, x), '{:14.2f}')}")
     return lines
+
+
+def write_figures(path: Path | None, figures: object) -> None:
+    """Writes ``figures`` as indented JSON to ``path`` (its folder made); nothing when None."""
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(figures, indent=2) + "\n", encoding="utf-8")

@@ -62,6 +62,13 @@ class SequenceLedger:
         for q in sequences:
             self.mark(q, fate)
 
+    def unresolved(self) -> list[int]:
+        """The sequences still in the window without a fate (lost, or still in flight)."""
+        with self._lock:
+            first = max(1, self.sent - self._window + 1)
+            fate, window = self._fate, self._window
+            return [q for q in range(first, self.sent + 1) if fate[q % window] == UNKNOWN]
+
     def accounting(self) -> dict[str, int]:
         """sent, answered, superseded, rejected and lost (the rest, in flight included)."""
         with self._lock:

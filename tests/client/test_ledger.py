@@ -30,6 +30,16 @@ def test_fates_outside_the_window_or_never_sent_are_ignored_so_lost_never_goes_n
     assert ledger.out_of_window == 3 and ledger.accounting()["lost"] == 10
 
 
+def test_the_unresolved_sequences_are_those_in_the_window_without_a_fate():
+    ledger = SequenceLedger(window=4)
+    assert ledger.unresolved() == []
+    for _ in range(6):
+        ledger.next_sequence()
+    ledger.mark(4, ANSWERED)
+    ledger.mark(6, SUPERSEDED)
+    assert ledger.unresolved() == [3, 5]  # 1 and 2 left the window
+
+
 def test_concurrent_writers_count_each_sequence_once():
     ledger = SequenceLedger(window=1 << 16)
     for _ in range(20_000):

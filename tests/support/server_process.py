@@ -15,18 +15,24 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 class ServerProcess:
-    """Starts `python -m pdqik.server.runtime.app` serving the given robot files; always killed on close."""
+    """Starts `python -m pdqik.server.runtime.app` serving the given robot files; always killed on close.
 
-    def __init__(self, tmp: Path, robots: list[str], *extra: str, port: int | None = None) -> None:
+    With ``router`` (an endpoint) it runs in client mode connected to that router instead of
+    listening on a port of its own; ``endpoint`` is then the router's.
+    """
+
+    def __init__(
+        self, tmp: Path, robots: list[str], *extra: str, port: int | None = None, router: str | None = None
+    ) -> None:
         self.port = port or free_port()
-        self.endpoint = endpoint(self.port)
+        self.endpoint = router or endpoint(self.port)
         self.log_path = tmp / f"server-{self.port}.log"
+        where = ["--mode", "client", "--connect", router] if router else ["--listen", self.endpoint]
         args = [
             sys.executable,
             "-m",
             "pdqik.server.runtime.app",
-            "--listen",
-            self.endpoint,
+            *where,
             "--log-every-s",
             "0",
             *extra,

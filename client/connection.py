@@ -272,8 +272,7 @@ class RobotClient:
         )
         info = self._session.info
         if not self._own_session or info.routers_zid() or info.peers_zid():
-            config = zenoh_config(self.options.transport) if self._own_session else None
-            user = link_check.LinkSettings.of(config).user if config is not None else None
+            user = link_check.LinkSettings.of(zenoh_config(self.options.transport)).user
             denied = f", or that the router's access rules let user {user!r} see it" if user else ""
             hint = f"start pdq-server with this robot, or check --connect{denied}"
             return ServerAbsentError(f"{absent}; {hint}")

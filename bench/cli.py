@@ -7,6 +7,7 @@
                                                         hostile input against a 1 kHz client
     pdq-bench fuzz [--seconds S] [--seed N] [--json PATH]   seeded fuzz of Target payloads and keys
     pdq-bench reconnect [--outage-s S] [--json PATH]    router, server, client killed and restarted
+    pdq-bench soak --minutes N [--json PATH]            hours of 1 kHz in minutes: losses, misses, growth
 
 Each sub-command lives in its own module (MODULES) with
 `add_arguments(parser)` and `run(args) -> int`; modules are imported only when chosen.
@@ -28,6 +29,7 @@ COMMANDS = {
     "attack": "a fault or hostile input against a real server while a 1 kHz client runs",
     "fuzz": "seeded byte-level fuzz of Target payloads and keys under the robot's prefix",
     "reconnect": "router, server and a client killed and restarted through a router: time to a fresh answer",
+    "soak": "server and client processes at 1 kHz for minutes: accounting, misses, RSS, fds, threads",
 }
 
 
@@ -40,6 +42,7 @@ MODULES = {
     "attack": "pdqik.bench.attack",
     "fuzz": "pdqik.bench.fuzz",
     "reconnect": "pdqik.bench.reconnect",
+    "soak": "pdqik.bench.soak",
 }
 
 

@@ -154,7 +154,8 @@ def _figures(got: dict, stats: dict, resources: dict, robot_id: str, total_s: fl
             "lost": acc["lost"] <= TARGETS["lost"],
             "missed_fraction": missed_fraction <= TARGETS["missed_fraction"],
             "server_rss_growth_mb": growth["server"]["rss_mb"] < TARGETS["server_rss_growth_mb"],
-            "threads_and_fds_unchanged": all(g["fds"] == 0 and g["threads"] == 0 for g in growth.values()),
+            # Zenoh's runtime starts and ends worker threads as it goes: fewer is no leak
+            "threads_and_fds_not_grown": all(g["fds"] <= 0 and g["threads"] <= 0 for g in growth.values()),
         },
     }
 

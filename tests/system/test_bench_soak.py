@@ -27,7 +27,7 @@ def test_a_short_soak_reconciles_and_reports_the_resources_of_both_processes(cap
             r = fig["resources"][moment][who]
             assert 10.0 < r["rss_mb"] < 2000.0 and 3 <= r["fds"] < 1000 and 1 <= r["threads"] < 200, r
     assert abs(fig["growth_after_warmup"]["server"]["rss_mb"]) < 50.0
-    targets = {"lost", "missed_fraction", "server_rss_growth_mb", "threads_and_fds_unchanged"}
+    targets = {"lost", "missed_fraction", "server_rss_growth_mb", "threads_and_fds_not_grown"}
     assert set(fig["targets_met"]) == targets
 
 

@@ -28,6 +28,8 @@ The project's benchmarks, one sub-command each; `pdq-bench COMMAND --help` expla
     pdq-bench attack --kind stop|payload|strings|queries|two-clients [--json PATH]   faults and
                                                         hostile input against a 1 kHz client
     pdq-bench fuzz [--payloads N] [--keys N] [--seed S] [--json PATH]   seeded fuzz of Targets
+    pdq-bench reconnect [--outage-s S] [--json PATH]    router, server, client killed and restarted
+    pdq-bench soak --minutes N [--json PATH]            1 kHz for minutes: losses, misses, growth
 
 Timing figures need a quiet machine: any other busy process moves the tails by milliseconds."""
 
@@ -38,6 +40,8 @@ COMMANDS = {
     "robustness": "far jumps, phi-free departures, unreachable episodes: success, truth, continuity",
     "attack": "a fault or hostile input against a real server while a 1 kHz client runs",
     "fuzz": "seeded byte-level fuzz of Target payloads and keys under the robot's prefix",
+    "reconnect": "router, server and a client killed and restarted through a router: time to a fresh answer",
+    "soak": "server and client processes at 1 kHz for minutes: accounting, misses, RSS, fds, threads",
 }
 
 
@@ -49,6 +53,8 @@ MODULES = {
     "robustness": "pdqik.bench.robustness",
     "attack": "pdqik.bench.attack",
     "fuzz": "pdqik.bench.fuzz",
+    "reconnect": "pdqik.bench.reconnect",
+    "soak": "pdqik.bench.soak",
 }
 
 

@@ -6,9 +6,11 @@ A session is configured in three layers, later ones winning:
    (PROJECT_CONFIG_FILES: ``zenoh-server.json5``, ``zenoh-client.json5``): peer mode,
    multicast scouting off (a haptic loop on loopback must not depend on, or be disturbed by,
    multicast traffic), a deeper transmit queue (TX_QUEUE_DATA_BATCHES), for a server a 64 KiB
-   cap on received messages (SERVER_MAX_MESSAGE_BYTES), and a loopback endpoint (a server
+   cap on received messages (SERVER_MAX_MESSAGE_BYTES), a quick reconnect (RECONNECT_*), and
+   a loopback endpoint (a server
    listens on ``tcp/127.0.0.1:7447``, a client connects there) so that nothing binds every
-   interface unless asked. The client file is also the starting point for clients of
+   interface unless asked (a session in client mode only connects, to its router, and
+   listens nowhere unless told to). The client file is also the starting point for clients of
    your own;
 2. an optional Zenoh JSON5 configuration file (``--zenoh-config``), which replaces the
    project's file: every setting of the project's file that it leaves at Zenoh's default is
@@ -33,6 +35,7 @@ from pathlib import Path
 
 import zenoh
 
+from pdqik.proto import link_check
 from pdqik.proto.errors import ProtocolError
 from pdqik.proto.status import WireStatus
 
@@ -61,6 +64,21 @@ _LISTEN_FAILURE = re.compile(
     r"create a new \w+ listener bound to (?P<endpoint>\S+?): \[[^\]]*?: (?P<why>[^\[\]]*?) \(os error"
 )
 _IN_USE = ("Address already in use", "address in use")
+#: Reconnect back-off of every session (Zenoh's ``connect/retry``, set in both project files):
+#: first retry after RECONNECT_INIT_MS, each next one RECONNECT_FACTOR times later, at most RECONNECT_MAX_MS
+#: apart. Zenoh's own (1 s doubling to 4 s) left a client 1.5 s (router restarted after a
+#: 1 s outage) to 3.6 s (peer server restarted) without answers after the other side was
+#: ready again; with these, measured on the 2-vCPU machine (pdq-bench reconnect), the first
+#: fresh answer comes within about RECONNECT_MAX_MS of it. The cost while the other side is
+#: away: one refused TCP connect per 250 ms. A kill closes the socket and is seen at once
+#: (presence lost in ~4 ms); Zenoh's link lease (transport/link/tx/lease, 10 s) is left
+#: alone: it only detects a link that goes silent, and a shorter one would cut a server
+#: stalled for seconds (pdq-bench attack --kind stop) instead of letting it resume.
+RECONNECT_INIT_MS = 50
+RECONNECT_MAX_MS = 250
+RECONNECT_FACTOR = 1.5
+#: What Zenoh's error says when no connect endpoint could be reached (client mode).
+_CONNECT_FAILED = "Unable to connect"
 
 
 class TransportError(ProtocolError):
@@ -71,6 +89,35 @@ class TransportError(ProtocolError):
 
 class ListenError(TransportError):
     """A listen endpoint cannot be bound: it is in use, or not an address of this machine."""
+
+
+class NothingListensError(TransportError):
+    """No router or server listens on the endpoint (connection refused, no answer, bad name)."""
+
+
+class TlsHandshakeError(TransportError):
+    """A TLS link failed: unknown CA, self-signed or misnamed certificate, client certificate
+    required or refused."""
+
+
+class SessionRefusedError(TransportError):
+    """The link came up but the remote refused the Zenoh session (user/password authentication)."""
+
+
+class TlsFilesError(TransportError):
+    """The configuration names TLS certificate or key files that do not exist."""
+
+
+_LINK_ERRORS: dict[str, type[TransportError]] = {
+    link_check.NOTHING_LISTENS: NothingListensError,
+    link_check.TLS_FAILED: TlsHandshakeError,
+    link_check.SESSION_REFUSED: SessionRefusedError,
+}
+
+
+def link_error(problem: link_check.LinkProblem) -> TransportError:
+    """The named error of a link's problem."""
+    return _LINK_ERRORS[problem.kind](f"cannot reach {problem.endpoint}: {problem.message}")
 
 
 @dataclass(frozen=True, slots=True)
@@ -212,24 +259,48 @@ def _fill_from_project(config: zenoh.Config, role: str) -> None:
             _insert(config, key, json.loads(value))
 
 
+def _has_endpoints(config: zenoh.Config, key: str) -> bool:
+    """True when ``config`` names endpoints of its own (not Zenoh's built-in defaults)."""
+    text = config.get_json(key)  # JSON text
+    if text == zenoh.Config().get_json(key):
+        return False
+    value = json.loads(text)
+    return any(value.values()) if isinstance(value, dict) else bool(value)
+
+
 def zenoh_config(options: TransportOptions) -> zenoh.Config:
     """Builds the Zenoh configuration for ``options`` (see the module docstring for the layers).
 
     Raises:
         TransportError: unreadable/invalid file or a value Zenoh rejects.
+        TlsFilesError: a TLS certificate or key file it names does not exist.
     """
+    own_listen = False  # whether a file of the user's names listen endpoints of its own
     if options.config_file is None:
         config = _load_file(PROJECT_CONFIG_FILES[options.role])
     else:
         config = _load_file(options.config_file)
+        own_listen = _has_endpoints(config, "listen/endpoints")
         _fill_from_project(config, options.role)
     if options.mode is not None:
         _insert(config, "mode", options.mode)
     _insert(config, "scouting/multicast/enabled", options.multicast_scouting)
+    if json.loads(config.get_json("mode")) == "client":
+        # a session in client mode is reached through its router: it listens nowhere by default
+        if not own_listen:
+            _insert(config, "listen/endpoints", [])
+        if not _has_endpoints(config, "connect/endpoints"):
+            _insert(config, "connect/endpoints", [DEFAULT_ENDPOINT])
     if options.listen:
         _insert(config, "listen/endpoints", list(options.listen))
     if options.connect:
         _insert(config, "connect/endpoints", list(options.connect))
+    missing = link_check.missing_tls_files(config)
+    if missing:
+        raise TlsFilesError(
+            f"the TLS files {', '.join(missing)} do not exist; generate them "
+            "(docs/secure/make-certs) or fix the paths in the Zenoh configuration file"
+        )
     return config
 
 
@@ -243,7 +314,8 @@ def open_session(
 
     A client-mode session fails at once when its endpoint has no listener (a peer
     keeps trying in the background instead), so a client started before its
-    server retries here.
+    server retries here. A failed connect is probed for its cause (link_check): a TLS
+    failure or a refused session is raised at once, since retrying mends neither.
 
     Args:
         config: From zenoh_config.
@@ -255,21 +327,38 @@ def open_session(
 
     Raises:
         ListenError: a listen endpoint cannot be bound (at once, without retrying).
-        TransportError: still failing after ``timeout_s``.
+        NothingListensError: nothing listened on the endpoints within ``timeout_s``.
+        TlsHandshakeError: a TLS link failed (the message names the certificate problem).
+        SessionRefusedError: the link came up twice but the session was refused (authentication).
+        TransportError: any other failure, still there after ``timeout_s``.
     """
     deadline = time.monotonic() + max(0.0, timeout_s)
+    links_up = 0
     while True:
         try:
             return zenoh.open(config)
         except zenoh.ZError as exc:
-            _raise_if_cannot_listen(str(exc))  # waiting would not help: say so at once
-            if time.monotonic() >= deadline:
-                where = ", ".join(describe) or "the configured endpoints"
-                raise TransportError(
-                    f"cannot open a Zenoh session to {where} within {timeout_s:g} s: {exc}; "
-                    f"start the server first, or check --connect/--listen and the mode"
-                ) from None
-            time.sleep(_RETRY_INTERVAL_S)
+            failure = str(exc)
+        _raise_if_cannot_listen(failure)  # waiting would not help: say so at once
+        problem = link_check.diagnose(config) if _CONNECT_FAILED in failure else None
+        if problem is not None and problem.kind != link_check.NOTHING_LISTENS:
+            raise link_error(problem)
+        if problem is None and _CONNECT_FAILED in failure:
+            links_up += 1  # twice: not a server that came up between the attempt and the probe
+            if links_up >= 2:
+                endpoints = link_check.connect_endpoints(config)
+                raise link_error(link_check.refused_session(endpoints[0], link_check.LinkSettings.of(config)))
+        if time.monotonic() >= deadline:
+            if problem is not None:
+                raise NothingListensError(
+                    f"cannot reach {problem.endpoint} within {timeout_s:g} s: {problem.message}"
+                )
+            where = ", ".join(describe) or "the configured endpoints"
+            raise TransportError(
+                f"cannot open a Zenoh session to {where} within {timeout_s:g} s: {failure}; "
+                f"start the server first, or check --connect/--listen and the mode"
+            )
+        time.sleep(_RETRY_INTERVAL_S)
 
 
 def _raise_if_cannot_listen(text: str) -> None:

@@ -95,7 +95,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--server-timeout",
         type=float,
         default=10.0,
-        help="how long to wait for the server to appear, s (default: 10)",
+        help="how long to wait for the router or server to be reached and the server to appear, s "
+        "(default: 10)",
     )
     p.add_argument(
         "--approach-timeout-s",
@@ -162,7 +163,11 @@ def main(argv: list[str] | None = None) -> int:
             line_every_s=0.0 if args.quiet else 1.0,
             approach_timeout_s=args.approach_timeout_s,
         )
-        options = ClientOptions(robot_id=args.robot_id, transport=options_from_args(args, role="client"))
+        options = ClientOptions(
+            robot_id=args.robot_id,
+            transport=options_from_args(args, role="client"),
+            open_timeout_s=args.server_timeout,
+        )
     except (ClientOptionsError, ProtocolError) as exc:
         parser.error(str(exc))  # exits with the usage and EXIT_USAGE
     try:

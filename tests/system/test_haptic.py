@@ -139,3 +139,21 @@ def test_a_usage_error_exits_with_code_2_and_the_usage():
     )
     assert done.returncode == 2 and done.stderr.startswith("usage: pdq-haptic")
     assert "--device replay needs --replay FILE" in done.stderr
+
+
+def test_nothing_listening_is_a_clear_error_with_exit_code_1_not_a_traceback(capsys):
+    port = free_port()
+    args = ["--mode", "client", "--connect", f"tcp/127.0.0.1:{port}", "--server-timeout", "0.3", "--quiet"]
+    assert haptic_main(args) == 1
+    err = capsys.readouterr().err
+    assert f"pdq-haptic ERROR cannot reach tcp/127.0.0.1:{port}" in err
+    assert "nothing listens" in err and "Traceback" not in err
+
+
+def test_a_peer_that_reaches_nothing_says_why_instead_of_no_server(capsys):
+    port = free_port()
+    args = ["--connect", f"tcp/127.0.0.1:{port}", "--server-timeout", "0.3", "--quiet"]
+    assert haptic_main(args) == 1
+    err = capsys.readouterr().err
+    assert "pdq-haptic ERROR no server serves robot" in err
+    assert "it reached no Zenoh router or peer: nothing listens on" in err

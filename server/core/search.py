@@ -10,8 +10,19 @@ the first that meets the tolerance. The starts, in order:
 1. the reference turned about the base Z axis by the azimuth between its tip and the target:
    turning every phi by the same angle turns the whole robot, so the shape that reached the old
    tip reaches a point at the target's azimuth;
-2. the same for the local best effort;
-3. seeded random configurations within the bending limits (uniform theta and phi).
+2. when that start exists, the first seeded random configuration within the bending limits
+   (uniform theta and phi);
+3. the local best effort turned the same way;
+4. the remaining random configurations.
+
+Why the first random start comes before the turned best effort when the reference could be
+turned: once the turned reference fails, the best effort (a local minimum of the same basin)
+turned rarely succeeds. Measured on 1000 seeded far jumps from random configurations (the
+robustness benchmark's far_warm): of the jumps the turned reference did not solve, the turned best
+effort solved 1 of 15 (12 sections) and 0 of 69 (6 sections), the first random start most of the
+rest; trying it first took the slowest 1.5 % of the 12-section jumps from 3 starts to 2 (about
+2.1 ms to 1.5 ms). From the straight robot (on the axis, no azimuth) the turned best effort
+stays first: there it solves most of what the first solve missed.
 
 When no start meets the tolerance, the best effort is the candidate with the smallest pose error
 ``E = sqrt(|dp|^2 + (2 L sin(angle / 2))^2)`` (mm; L the robot's length), exactly the quantity the
@@ -24,6 +35,7 @@ a far jump over several ticks; ``finish()`` leaves the best answer in the solver
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable, Iterator, Sequence
 
@@ -177,10 +189,19 @@ class Search:
     def _generate(self, restarts: int, seed: int) -> Iterator[np.ndarray]:
         nx = self.solver.nx
         target = self.solver.last_target()
-        for config in (self.reference, np.array(self._best[:nx])):
-            angle = self._azimuth_turn(config, target)
-            if angle is not None:
-                yield turned(config, angle)
+        randoms = self._random_starts(restarts, seed)
+        reference_angle = self._azimuth_turn(self.reference, target)
+        if reference_angle is not None:
+            yield turned(self.reference, reference_angle)
+            yield from itertools.islice(randoms, 1)  # before the turned best effort: see the docstring
+        best = np.array(self._best[:nx])
+        best_angle = self._azimuth_turn(best, target)
+        if best_angle is not None:
+            yield turned(best, best_angle)
+        yield from randoms
+
+    def _random_starts(self, restarts: int, seed: int) -> Iterator[np.ndarray]:
+        nx = self.solver.nx
         rng = np.random.default_rng(seed)
         limits = np.array(self.solver.robot.max_bending_rad())
         for _ in range(restarts):

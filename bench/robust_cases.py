@@ -27,15 +27,6 @@ IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
 DOWN = np.array([0.0, 1.0, 0.0, 0.0])
 
 
-def random_config(robot: RobotModel, rng: np.random.Generator) -> np.ndarray:
-    """A configuration uniform within the bending limits (theta) and in (-pi, pi] (phi), rad."""
-    limits = np.array(robot.max_bending_rad())
-    x = np.empty(2 * robot.n_sections)
-    x[0::2] = rng.uniform(-limits, limits)
-    x[1::2] = rng.uniform(-math.pi, math.pi, robot.n_sections)
-    return x
-
-
 def clipped(robot: RobotModel, x: np.ndarray) -> np.ndarray:
     """x with every theta clipped into its bending limits."""
     limits = np.array(robot.max_bending_rad())

@@ -29,6 +29,7 @@ from pdqik.bench.errors import BenchOptionsError
 from pdqik.bench.robust_judge import Mover, backbone_bound_mm, status_is_true
 from pdqik.common.statistics import percentiles
 from pdqik.server.core.robot import RobotModel, load_robot
+from pdqik.server.core.search import random_configuration
 from pdqik.server.core.solver import IkSolver, SolveStatus
 from pdqik.server.core.tracker import Motion, Tracker, TrackerOptions, streaming_tracker
 
@@ -151,12 +152,12 @@ def _single_solves(
     solver = IkSolver(robot)
     tol = solver.options.tol_constraint
     for k in range(count):
-        goal = cases.random_config(robot, rng)
+        goal = random_configuration(robot, rng)
         target = cases.tip_pose_of(robot, goal)
         if family == "far_straight":
             solver.reset()
         elif family == "far_warm":
-            solver.reset(cases.random_config(robot, rng))
+            solver.reset(random_configuration(robot, rng))
         else:
             sigma = (0.05, 0.1, 0.2, 0.3)[k % 4]
             solver.reset(cases.clipped(robot, goal + rng.normal(scale=sigma, size=goal.size)))

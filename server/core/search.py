@@ -43,6 +43,7 @@ import numpy as np
 
 from pdqik.server.core.layout import OUTPUT_OFFSET
 from pdqik.server.core.result import SolveStatus
+from pdqik.server.core.robot import RobotModel
 from pdqik.server.core.solver import IkSolver
 
 _POS, _ORI = OUTPUT_OFFSET["position_error_mm"], OUTPUT_OFFSET["orientation_error_rad"]
@@ -55,6 +56,17 @@ _ON_AXIS = 1e-6
 def pose_error_mm(position_error_mm: float, orientation_error_rad: float, length_mm: float) -> float:
     """The best effort's objective: sqrt(|dp|^2 + (2 L sin(angle / 2))^2), mm."""
     return math.hypot(position_error_mm, 2.0 * length_mm * math.sin(0.5 * orientation_error_rad))
+
+
+def random_configuration(robot: RobotModel, rng: np.random.Generator, fraction: float = 1.0) -> np.ndarray:
+    """A configuration uniform within ``fraction`` of the bending limits (theta) and uniform in
+    [-pi, pi) (phi), rad: the search's random starts, and the seeded cases of its benchmarks and
+    tests."""
+    limits = fraction * np.array(robot.max_bending_rad())
+    x = np.empty(2 * robot.n_sections)
+    x[0::2] = rng.uniform(-limits, limits)
+    x[1::2] = rng.uniform(-math.pi, math.pi, robot.n_sections)
+    return x
 
 
 def turned(config: Sequence[float] | np.ndarray, angle_rad: float) -> np.ndarray:
@@ -201,14 +213,9 @@ class Search:
         yield from randoms
 
     def _random_starts(self, restarts: int, seed: int) -> Iterator[np.ndarray]:
-        nx = self.solver.nx
         rng = np.random.default_rng(seed)
-        limits = np.array(self.solver.robot.max_bending_rad())
         for _ in range(restarts):
-            x = np.empty(nx)
-            x[0::2] = rng.uniform(-limits, limits)
-            x[1::2] = rng.uniform(-math.pi, math.pi, nx // 2)
-            yield x
+            yield random_configuration(self.solver.robot, rng)
 
     def _azimuth_turn(self, config: np.ndarray, target: np.ndarray) -> float | None:
         tip = self.solver.tip_position_mm(config)

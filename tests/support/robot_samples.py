@@ -4,21 +4,10 @@ generated code."""
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from pdqik.server.core import kinematics as kin
 from pdqik.server.core.dual_quaternion import matrix_to_quat, rotation_angle_rad
-
-
-def random_config(robot, rng: np.random.Generator, fraction: float = 1.0) -> np.ndarray:
-    """A configuration uniform within ``fraction`` of the bending limits, phi uniform, rad."""
-    limits = fraction * np.array(robot.max_bending_rad())
-    x = np.empty(2 * robot.n_sections)
-    x[0::2] = rng.uniform(-limits, limits)
-    x[1::2] = rng.uniform(-math.pi, math.pi, robot.n_sections)
-    return x
 
 
 def pose_of(robot, x) -> np.ndarray:

@@ -9,11 +9,11 @@ import math
 
 import numpy as np
 import pytest
-from robot_samples import random_config
 
 from pdqik.server.core.errors import InvalidConfigurationError
 from pdqik.server.core.motion import DEFAULT_MAX_DT_S, MotionLimiter
 from pdqik.server.core.robot import MotionLimits, load_robot, uniform_robot
+from pdqik.server.core.search import random_configuration
 from pdqik.server.core.solver import IkSolver
 from pdqik.server.core.tendons import cable_displacements_mm
 
@@ -43,7 +43,7 @@ def test_a_step_towards_any_goal_stays_within_both_limits(robot, limiter):
     max_cable = robot.motion.max_cable_speed_mm_s * dt
     max_bend = robot.motion.max_bending_speed_rad_s * dt
     for _ in range(300):
-        prev, goal = random_config(robot, rng), random_config(robot, rng)
+        prev, goal = random_configuration(robot, rng), random_configuration(robot, rng)
         step = limiter.step(prev, goal, dt)
         cable = np.max(np.abs(_cables(robot, step.configuration) - _cables(robot, prev)))
         bend = np.max(np.linalg.norm(_bending(step.configuration) - _bending(prev), axis=1))
@@ -59,7 +59,7 @@ def test_a_far_goal_is_reached_along_a_straight_bending_line_in_as_many_steps_as
     robot, limiter
 ):
     rng = np.random.default_rng(8)
-    prev, goal = random_config(robot, rng), random_config(robot, rng)
+    prev, goal = random_configuration(robot, rng), random_configuration(robot, rng)
     dt = 0.001
     need = max(
         np.max(np.abs(_cables(robot, goal) - _cables(robot, prev)))
@@ -87,7 +87,7 @@ def test_a_far_goal_is_reached_along_a_straight_bending_line_in_as_many_steps_as
 
 def test_a_goal_within_one_step_is_published_as_it_is(limiter, robot):
     rng = np.random.default_rng(2)
-    prev = random_config(robot, rng)
+    prev = random_configuration(robot, rng)
     goal = prev + 1e-6
     step = limiter.step(prev, goal, 0.001)
     assert not step.limited and step.share == 1.0 and step.configuration == tuple(goal)
@@ -95,7 +95,7 @@ def test_a_goal_within_one_step_is_published_as_it_is(limiter, robot):
 
 def test_time_steps_are_capped_so_a_stall_never_buys_a_jump(robot, limiter):
     rng = np.random.default_rng(6)
-    prev, goal = random_config(robot, rng), random_config(robot, rng)
+    prev, goal = random_configuration(robot, rng), random_configuration(robot, rng)
     after_a_stall = limiter.step(prev, goal, dt_s=2.0)
     one_period = limiter.step(prev, goal, dt_s=DEFAULT_MAX_DT_S)
     assert after_a_stall.configuration == one_period.configuration

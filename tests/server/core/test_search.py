@@ -8,12 +8,12 @@ import math
 
 import numpy as np
 import pytest
-from robot_samples import pose_of, random_config, tip_errors
+from robot_samples import pose_of, tip_errors
 
 from pdqik.proto.pose import Pose
 from pdqik.server.core import kinematics as kin
 from pdqik.server.core.robot import load_robot, uniform_robot
-from pdqik.server.core.search import Search, pose_error_mm, turned
+from pdqik.server.core.search import Search, pose_error_mm, random_configuration, turned
 from pdqik.server.core.solver import IkSolver, SolverOptions, SolveStatus
 
 TIP_TOL_MM = 1e-4
@@ -33,7 +33,7 @@ def robots(robots_dir):
 
 def test_turning_every_phi_turns_the_whole_robot_about_the_base_z_axis(paper_robot):
     rng = np.random.default_rng(3)
-    x = random_config(paper_robot, rng)
+    x = random_configuration(paper_robot, rng)
     a = 0.7
     before, after = kin.forward_transforms(paper_robot, x), kin.forward_transforms(paper_robot, turned(x, a))
     rz = np.array([[math.cos(a), -math.sin(a), 0], [math.sin(a), math.cos(a), 0], [0, 0, 1]])
@@ -49,8 +49,8 @@ def test_seeded_far_jumps_are_all_reached_and_every_ok_is_true(robots, name, sta
     solver = IkSolver(robot)
     rng = np.random.default_rng(7 + len(name))
     for _ in range(25):
-        target = pose_of(robot, random_config(robot, rng))
-        warm = random_config(robot, rng)
+        target = pose_of(robot, random_configuration(robot, rng))
+        warm = random_configuration(robot, rng)
         solver.reset(None if start == "straight" else warm)
         result = solver.solve(target)
         dp, da = tip_errors(robot, np.array(result.configuration()), target)
@@ -65,7 +65,10 @@ def test_the_search_finds_a_jump_the_local_attempts_miss(paper_robot):
     solver = IkSolver(paper_robot, SolverOptions(restarts=0))
     rng = np.random.default_rng(11)
     for _ in range(200):  # the first jump that the warm start's own attempts miss
-        target, warm = pose_of(paper_robot, random_config(paper_robot, rng)), random_config(paper_robot, rng)
+        target, warm = (
+            pose_of(paper_robot, random_configuration(paper_robot, rng)),
+            random_configuration(paper_robot, rng),
+        )
         solver.reset(warm)
         if solver.solve_raw(target) != SolveStatus.OK:
             break

@@ -305,6 +305,11 @@ class Responder:
         code = solver.solve_raw(target.pose)
         return TrackedAnswer(code, code, Motion.ARRIVED, solver.raw_output())
 
+    def _beyond_mm(self, target: DecodedTarget) -> float:
+        """How far the target lies beyond the robot's length from the base, mm (negative: within)."""
+        x, y, z = target.pose.position_mm
+        return math.sqrt(x * x + y * y + z * z) - self._reach_mm
+
     def _encode(
         self, target: DecodedTarget, job: ClientState, solver: IkSolver | None = None
     ) -> bytes | None:
@@ -318,8 +323,6 @@ class Responder:
         t0 = _mono()
         if t0 - job.origin_ns > self.deadline_ns:
             return self._expire(target, job, t0)
-        x, y, z = target.pose.position_mm
-        beyond_mm = math.sqrt(x * x + y * y + z * z) - self._reach_mm
         c0 = _cpu()
         code, solve_code, motion, row = self._solved(target, t0, solver)
         c1, t1 = _cpu(), _mono()
@@ -340,7 +343,7 @@ class Responder:
         if status != WireStatus.OK:
             result = IkResult(SolveStatus(code), tuple(row))
             message = (
-                solve_message(result, beyond_mm)
+                solve_message(result, self._beyond_mm(target))
                 if motion == Motion.ARRIVED
                 else motion_message(motion, result, self.robot.motion)
             )

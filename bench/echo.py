@@ -120,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
                 continue  # the benchmark sends valid targets only
             put(
                 codec.encode_solution(
-                    output, target, (receive_ns, _mono(), WireStatus.OK, WireStatus.OK, 0.0, 1000.0, 0.0)
+                    output, target, (receive_ns, _mono(), WireStatus.OK, WireStatus.OK, 0.0, 1000.0, 0.0, 0.0)
                 )
             )
             r2p.record_ns(_mono() - receive_ns)

@@ -32,6 +32,7 @@ from pdqik.client.errors import (
     QueryDroppedError,
     RequestTimeoutError,
     ServerAbsentError,
+    ServerBusyError,
     ServerRejectedError,
     ServerUnreachableError,
 )
@@ -44,7 +45,7 @@ from pdqik.proto import pdqik_pb2 as pb
 from pdqik.proto.codec import decode_error_reply, encode_target
 from pdqik.proto.errors import ProtocolError
 from pdqik.proto.keys import DEFAULT_PREFIX, RobotKeys
-from pdqik.proto.limits import validate_client_id
+from pdqik.proto.limits import MAX_TARGET_AGE_MS, validate_client_id
 from pdqik.proto.messages import decode_robot_info, decode_solution
 from pdqik.proto.pose import Pose
 from pdqik.proto.status import WireStatus
@@ -78,6 +79,8 @@ class ClientOptions:
         client_id: This client's id (1..64 of [A-Za-z0-9_-]); None = 16 random hex digits.
         ledger_window: Targets whose fate is kept (answered, superseded, rejected); a fate that
             arrives more than this many sends late is not counted.
+        max_age_ms: Every Target's max_age_ms: the oldest it may be when the server takes it
+            up, ms (0: the server's default, RobotInfo.max_target_age_ms; at most 10000).
     """
 
     robot_id: str
@@ -86,12 +89,18 @@ class ClientOptions:
     open_timeout_s: float = 10.0
     client_id: str | None = None
     ledger_window: int = DEFAULT_WINDOW
+    max_age_ms: float = 0.0
 
     def __post_init__(self) -> None:
         if not self.open_timeout_s >= 0.0:
             raise ClientOptionsError(f"open_timeout_s = {self.open_timeout_s!r}, allowed >= 0 s")
         if self.ledger_window < 1:
             raise ClientOptionsError(f"ledger_window = {self.ledger_window!r}, allowed >= 1")
+        if not 0.0 <= self.max_age_ms <= MAX_TARGET_AGE_MS:
+            raise ClientOptionsError(
+                f"max_age_ms = {self.max_age_ms!r}, allowed 0 (the server's default) to "
+                f"{MAX_TARGET_AGE_MS:g} ms"
+            )
         if self.client_id is not None:
             try:
                 validate_client_id(self.client_id)
@@ -163,8 +172,9 @@ class RobotClient:
             pdqik.proto.errors.InvalidTargetError: non-finite values or a non-unit quaternion.
         """
         sequence = self.ledger.next_sequence()
+        opts = self.options
         self._publisher.put(
-            encode_target(self.options.robot_id, sequence, pose, time.monotonic_ns(), self.client_id)
+            encode_target(opts.robot_id, sequence, pose, time.monotonic_ns(), self.client_id, opts.max_age_ms)
         )
         return sequence
 
@@ -186,7 +196,9 @@ class RobotClient:
             rate_hz: How often the pose is sent, Hz (the server's limits are per second).
 
         Raises:
-            ApproachTimeoutError: not settled within timeout_s (names the last status).
+            ApproachTimeoutError: not settled within timeout_s (names the last status and what
+                it means: reach, load, latency, no answer).
+            ServerBusyError: the server refused this client BUSY (every client slot is taken).
             pdqik.proto.errors.InvalidTargetError: the pose is not a valid target.
         """
         if not (timeout_s >= 0.0 and rate_hz > 0.0):
@@ -205,6 +217,14 @@ class RobotClient:
             if time.monotonic() >= deadline:
                 break
             time.sleep(period_s)
+        error = self.inbox.last_error
+        if (sol is None or sol.sequence < first) and isinstance(error, ServerBusyError):
+            raise ServerBusyError(
+                f"robot {self.options.robot_id!r} refused client {self.client_id!r} during the "
+                f"approach: {error}",
+                status=error.status,
+                sequence=error.sequence,
+            )
         raise ApproachTimeoutError(_approach_failure(pose, timeout_s, sol, first))
 
     def latest_solution(self) -> Solution | None:
@@ -280,8 +300,17 @@ class RobotClient:
         return ServerUnreachableError(f"{absent}: it reached no Zenoh router or peer: {problem.message}")
 
     # -- one-shot queries --------------------------------------------------------------------------
-    def solve(self, pose: Pose, timeout_s: float = DEFAULT_QUERY_TIMEOUT_S) -> Solution:
-        """Solves one target by query (request/reply), outside the stream.
+    def solve(
+        self, pose: Pose, timeout_s: float = DEFAULT_QUERY_TIMEOUT_S, max_age_ms: float = 0.0
+    ) -> Solution:
+        """Solves one target by query (request/reply), outside the stream: the solver's exact
+        answer from the configuration the robot holds, searched like a far jump (nothing moves).
+
+        Args:
+            pose: The target pose.
+            timeout_s: How long to wait for the reply, s.
+            max_age_ms: Answer EXPIRED if the query waited longer than this in the server's
+                queue, ms (0: no limit).
 
         Raises:
             RequestTimeoutError: no reply within timeout_s.
@@ -290,7 +319,9 @@ class RobotClient:
             ProtocolMismatchError: the reply did not decode.
         """
         sequence = self.ledger.next_sequence()
-        payload = encode_target(self.options.robot_id, sequence, pose, time.monotonic_ns(), self.client_id)
+        payload = encode_target(
+            self.options.robot_id, sequence, pose, time.monotonic_ns(), self.client_id, max_age_ms
+        )
         try:
             data = self._query(self.keys.solve, payload, timeout_s, encoding.SOLUTION)
         except ServerRejectedError:
@@ -351,6 +382,18 @@ class RobotClient:
             self._on_presence(present)
 
 
+#: What an approach that ends on each status means, and what to do.
+_APPROACH_CAUSES = {
+    WireStatus.EXPIRED: "the targets arrived older than their maximum age (latency or jitter of the "
+    "link, a stalled client, or its clock): check the link, or raise ClientOptions.max_age_ms",
+    WireStatus.DEADLINE_MISSED: "the server answered late (it is overloaded or its machine is busy): "
+    "reduce the load or allow longer",
+    WireStatus.LIMITED: "the robot was still moving there at its motion limits: allow longer",
+    WireStatus.SEARCHING: "the server was still searching for a far solution: allow longer",
+    WireStatus.NOT_CONVERGED: "the solver found no configuration: choose a nearer or reachable pose",
+}
+
+
 def _approach_failure(pose: Pose, timeout_s: float, sol: Solution | None, first: int) -> str:
     where = f"tip position {tuple(round(v, 3) for v in pose.position_mm)} mm"
     if sol is None or sol.sequence < first:
@@ -358,10 +401,11 @@ def _approach_failure(pose: Pose, timeout_s: float, sol: Solution | None, first:
             f"no answer to the approach of {where} within {timeout_s:g} s; "
             "check that the server is present (wait_for_server)"
         )
+    cause = _APPROACH_CAUSES.get(sol.status, "allow longer or choose a reachable pose")
     return (
         f"the approach of {where} did not settle within {timeout_s:g} s: last status "
         f"{sol.status.name} ({sol.message or 'no message'}), position error "
-        f"{sol.position_error_mm:.3g} mm; allow longer or choose a reachable pose"
+        f"{sol.position_error_mm:.3g} mm: {cause}"
     )
 
 

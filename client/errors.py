@@ -33,6 +33,11 @@ class ServerRejectedError(ClientError):
         self.sequence = sequence
 
 
+class ServerBusyError(ServerRejectedError):
+    """The server refused this client BUSY: every client slot of the robot is taken by a client
+    that is steering (RobotInfo.max_clients), or its query queue is full. The server is there."""
+
+
 class ClientOptionsError(ClientError):
     """A client setting is outside its allowed range."""
 

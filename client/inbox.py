@@ -18,7 +18,7 @@ from collections.abc import Callable
 
 import zenoh
 
-from pdqik.client.errors import ProtocolMismatchError, ServerRejectedError
+from pdqik.client.errors import ProtocolMismatchError, ServerBusyError, ServerRejectedError
 from pdqik.client.ledger import ANSWERED, REJECTED, SUPERSEDED, SequenceLedger
 from pdqik.client.solution import Solution
 from pdqik.client.timing import RoundTripStats
@@ -37,7 +37,8 @@ def rejected(err: pb.ErrorReply) -> ServerRejectedError:
         name = WireStatus(err.status).name
     except ValueError:
         name = f"{err.status} (unknown to this client)"
-    return ServerRejectedError(
+    kind = ServerBusyError if err.status == WireStatus.BUSY else ServerRejectedError
+    return kind(
         f"server rejected the request (status {name}): {err.message}", status=err.status, sequence=seq
     )
 

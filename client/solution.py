@@ -34,6 +34,10 @@ class Solution:
             server's floor estimate) when the server took it up, us.
         client_send_ns: The target's send time, this client's monotonic clock, ns: the age of
             the answer's target is ``time.monotonic_ns() - client_send_ns``.
+        max_age_ms: The maximum age the server applied to the target, ms (0: none).
+        bending_margin_rad: Least distance of a section's bending angle from its limit in the
+            configuration sent, rad (0: at a limit).
+        reach_margin_mm: The robot's length minus the distance of the tip sent from the base, mm.
     """
 
     sequence: int
@@ -54,6 +58,9 @@ class Solution:
     client_id: str = ""
     target_age_us: float = 0.0
     client_send_ns: int = 0
+    max_age_ms: float = 0.0
+    bending_margin_rad: float = 0.0
+    reach_margin_mm: float = 0.0
 
     @staticmethod
     def from_message(msg: pb.Solution, client_receive_ns: int | None = None) -> Solution:
@@ -87,6 +94,9 @@ class Solution:
             client_id=msg.client_id,
             target_age_us=msg.target_age_us,
             client_send_ns=msg.client_send_time_ns,
+            max_age_ms=msg.max_age_ms,
+            bending_margin_rad=msg.bending_margin_rad,
+            reach_margin_mm=msg.reach_margin_mm,
         )
 
 
@@ -104,7 +114,9 @@ class SectionDescription:
 @dataclass(frozen=True, slots=True)
 class RobotDescription:
     """The robot a server serves (from its `info` queryable): geometry, the server that serves it,
-    its motion limits (mm/s, rad/s) and the caps (payload bytes, clients, deadline us)."""
+    its motion limits (mm/s, rad/s), the caps (payload bytes, clients, deadline us, a client's
+    idle time s, a target's default maximum age ms) and what an OK answer guarantees (tip errors
+    mm, rad); contract_revision 0 is a server older than revision 3."""
 
     robot_id: str
     name: str
@@ -118,6 +130,12 @@ class RobotDescription:
     max_target_payload_bytes: int = 0
     max_clients: int = 0
     deadline_us: float = 0.0
+    client_idle_s: float = 0.0
+    stale_after_ms: float = 0.0
+    contract_revision: int = 0
+    max_target_age_ms: float = 0.0
+    ok_position_tolerance_mm: float = 0.0
+    ok_orientation_tolerance_rad: float = 0.0
 
     @staticmethod
     def from_message(msg: pb.RobotInfo) -> RobotDescription:
@@ -140,4 +158,10 @@ class RobotDescription:
             max_target_payload_bytes=msg.max_target_payload_bytes,
             max_clients=msg.max_clients,
             deadline_us=msg.deadline_us,
+            client_idle_s=msg.client_idle_s,
+            stale_after_ms=msg.stale_after_ms,
+            contract_revision=msg.contract_revision,
+            max_target_age_ms=msg.max_target_age_ms,
+            ok_position_tolerance_mm=msg.ok_position_tolerance_mm,
+            ok_orientation_tolerance_rad=msg.ok_orientation_tolerance_rad,
         )

@@ -37,8 +37,8 @@ CLIENT_ID = "c0ffee0123456789"
 SEQUENCE = 1
 CLIENT_SEND_NS = 1_000_000_000_000  # the client's monotonic clock, any epoch
 RECEIVE_NS = 2_000_000_000_000  # the server's monotonic clock
-#: (receive_ns, send_ns, status, solve_status, solve_time_us, deadline_us, target_age_us)
-HEADER = (RECEIVE_NS, RECEIVE_NS + 48_000, WireStatus.OK, WireStatus.OK, 31.5, 1000.0, 12.0)
+#: (receive_ns, send_ns, status, solve_status, solve_time_us, deadline_us, target_age_us, max_age_ms)
+HEADER = (RECEIVE_NS, RECEIVE_NS + 48_000, WireStatus.OK, WireStatus.OK, 31.5, 1000.0, 12.0, 100.0)
 ITERATIONS = 3
 _WIRE_TYPES = {0: "varint", 1: "64-bit", 2: "length-delimited", 5: "32-bit"}
 

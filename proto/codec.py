@@ -17,7 +17,13 @@ from typing import cast
 
 from pdqik.proto import pdqik_pb2 as pb
 from pdqik.proto.errors import InvalidTargetError, ProtocolError, TooLargeError, UnknownRobotError
-from pdqik.proto.limits import MAX_STRING_CHARS, check_payload_size, clip, validate_client_id
+from pdqik.proto.limits import (
+    MAX_STRING_CHARS,
+    MAX_TARGET_AGE_MS,
+    check_payload_size,
+    clip,
+    validate_client_id,
+)
 from pdqik.proto.messages import (  # re-exported: codec is the one import callers need
     decode_robot_info,
     decode_server_status,
@@ -70,6 +76,8 @@ class DecodedTarget:
         pose: Tip pose; position in mm, orientation normalised to unit norm.
         protocol_version: The sender's protocol version.
         client_id: The sending client (1..64 of [A-Za-z0-9_-]): whose target it is.
+        max_age_ms: The oldest it may be when the server takes it up, ms (0: the server's
+            default; a solve query: no limit).
     """
 
     robot_id: str
@@ -78,6 +86,18 @@ class DecodedTarget:
     pose: Pose
     protocol_version: int
     client_id: str
+    max_age_ms: float = 0.0
+
+
+def check_max_age(max_age_ms: float, sequence: int | None) -> None:
+    """Raises InvalidTargetError unless 0 <= ``max_age_ms`` <= MAX_TARGET_AGE_MS (a number)."""
+    if not 0.0 <= max_age_ms <= MAX_TARGET_AGE_MS:
+        raise InvalidTargetError(
+            f"Target sequence {sequence}: max_age_ms is {max_age_ms!r}; allowed 0 (the server's "
+            f"default) to {MAX_TARGET_AGE_MS:g} ms; send the oldest a target may be when the "
+            f"server takes it up",
+            sequence=sequence,
+        )
 
 
 def _check_pose_values(values: tuple[float, ...], sequence: int | None) -> float:
@@ -112,7 +132,12 @@ def _check_pose_values(values: tuple[float, ...], sequence: int | None) -> float
 
 
 def encode_target(
-    robot_id: str, sequence: int, pose: Pose, client_send_time_ns: int, client_id: str
+    robot_id: str,
+    sequence: int,
+    pose: Pose,
+    client_send_time_ns: int,
+    client_id: str,
+    max_age_ms: float = 0.0,
 ) -> bytes:
     """Serializes a Target at the current PROTOCOL_VERSION.
 
@@ -123,13 +148,15 @@ def encode_target(
         client_send_time_ns: Client monotonic clock in ns (any epoch); echoed back, and the
             server ages the target by it.
         client_id: The sending client, 1..64 of [A-Za-z0-9_-].
+        max_age_ms: The oldest the target may be when the server takes it up, ms, 0 to
+            MAX_TARGET_AGE_MS (0: the server's default, RobotInfo.max_target_age_ms).
 
     Returns:
         The serialized Target.
 
     Raises:
-        InvalidTargetError: non-finite pose, non-unit quaternion or a sequence
-            outside uint64; checked here so the client fails before sending.
+        InvalidTargetError: non-finite pose, non-unit quaternion, a sequence outside uint64
+            or a max_age_ms out of range; checked here so the client fails before sending.
         InvalidClientIdError, TooLargeError: a client_id that is not 1..64 of [A-Za-z0-9_-].
     """
     validate_client_id(client_id, sequence)
@@ -141,6 +168,7 @@ def encode_target(
         )
     (x, y, z), (qw, qx, qy, qz) = pose.position_mm, pose.orientation_wxyz
     _check_pose_values((x, y, z, qw, qx, qy, qz), sequence)
+    check_max_age(max_age_ms, sequence)
     return pb.Target(
         protocol_version=PROTOCOL_VERSION,
         robot_id=robot_id,
@@ -154,6 +182,7 @@ def encode_target(
         qy=qy,
         qz=qz,
         client_id=client_id,
+        max_age_ms=max_age_ms,
     ).SerializeToString()
 
 
@@ -176,8 +205,8 @@ def decode_target(data: bytes, *, expected_robot_id: str | None = None) -> Decod
         UnsupportedVersionError: protocol_version is not supported.
         UnknownRobotError: robot_id differs from ``expected_robot_id``.
         InvalidClientIdError: client_id missing or with other characters.
-        InvalidTargetError: NaN/inf values or a quaternion norm outside
-            1 ± QUATERNION_NORM_TOLERANCE.
+        InvalidTargetError: NaN/inf values, a quaternion norm outside
+            1 ± QUATERNION_NORM_TOLERANCE, or a max_age_ms outside 0..MAX_TARGET_AGE_MS.
 
     Every error carries the sequence and, when it is valid, the client_id, so that the
     ErrorReply reaches its client.
@@ -200,6 +229,7 @@ def decode_target(data: bytes, *, expected_robot_id: str | None = None) -> Decod
     values = (msg.x_mm, msg.y_mm, msg.z_mm, msg.qw, msg.qx, msg.qy, msg.qz)
     try:
         norm = _check_pose_values(values, seq)
+        check_max_age(msg.max_age_ms, seq)
     except ProtocolError as err:
         err.client_id = client_id
         raise
@@ -213,6 +243,7 @@ def decode_target(data: bytes, *, expected_robot_id: str | None = None) -> Decod
         Pose((x, y, z), (w, qx, qy, qz)),
         msg.protocol_version,
         client_id,
+        msg.max_age_ms,
     )
 
 

@@ -18,6 +18,11 @@ from pdqik.proto.errors import InvalidClientIdError, TooLargeError
 MAX_TARGET_PAYLOAD_BYTES = 1024
 #: Largest robot_id and client_id, characters.
 MAX_STRING_CHARS = 64
+#: A Target's maximum age (Target.max_age_ms) when it sets none (0), ms: what a teleoperation
+#: link may lag before a command is no longer worth following.
+DEFAULT_MAX_TARGET_AGE_MS = 100.0
+#: The largest max_age_ms a Target may set, ms.
+MAX_TARGET_AGE_MS = 10_000.0
 #: The field scan of malformed bytes looks at most at this many leading bytes.
 SCAN_LIMIT_BYTES = MAX_TARGET_PAYLOAD_BYTES
 _CLIENT_ID_RE = re.compile(r"[A-Za-z0-9_-]{1,64}")

@@ -58,6 +58,9 @@ def encode_solution(
     message: str = "",
     server_send_time_ns: int | None = None,
     target_age_us: float = 0.0,
+    max_age_ms: float = 0.0,
+    bending_margin_rad: float = 0.0,
+    reach_margin_mm: float = 0.0,
 ) -> bytes:
     """Serializes the Solution answering ``target`` (its ids and time are echoed).
 
@@ -73,12 +76,16 @@ def encode_solution(
         orientation_error_rad: Rotation angle achieved-to-target in rad.
         iterations: Solver iterations used.
         solve_time_us: Solver wall time in µs.
-        deadline_us: Solver time budget in µs.
+        deadline_us: The server's budget from receipt to send, µs.
         superseded_sequences: Sequences of older targets skipped for this one.
         message: Human-readable detail when status is not OK.
         server_send_time_ns: Send stamp on the same clock; None stamps
             time.monotonic_ns() now, as late as possible before publishing.
         target_age_us: The target's estimated age when the server took it up, us.
+        max_age_ms: The maximum age applied to the target, ms (0: none).
+        bending_margin_rad: Least (bending limit - |theta|) over the sections sent, rad.
+        reach_margin_mm: The robot's length minus the distance of the tip sent from the
+            base, mm.
 
     Returns:
         The serialized Solution.
@@ -103,6 +110,9 @@ def encode_solution(
         message=message,
         client_id=target.client_id,
         target_age_us=target_age_us,
+        max_age_ms=max_age_ms,
+        bending_margin_rad=bending_margin_rad,
+        reach_margin_mm=reach_margin_mm,
         **_pose_fields(achieved_pose),
     ).SerializeToString()
 
@@ -232,6 +242,10 @@ _INFO_V2_FIELDS = (
     "client_idle_s",
     "deadline_us",
     "stale_after_ms",
+    "contract_revision",
+    "max_target_age_ms",
+    "ok_position_tolerance_mm",
+    "ok_orientation_tolerance_rad",
 )
 
 
@@ -248,8 +262,8 @@ def encode_robot_info(
             SectionInfoValues or the robot model's own section class).
         key_prefix: The key prefix the server runs under, e.g. "pdq".
         serving: Who serves the robot, its motion limits and caps: an object with the
-            RobotInfo fields new in protocol 2 (server_id ... stale_after_ms, e.g.
-            ServingInfo); None leaves them unset.
+            RobotInfo fields new in protocol 2 (server_id ... ok_orientation_tolerance_rad,
+            e.g. ServingInfo); None leaves them unset.
 
     Returns:
         The serialized RobotInfo.

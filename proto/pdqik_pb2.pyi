@@ -54,7 +54,7 @@ STATUS_TOO_LARGE: Status
 STATUS_EXPIRED: Status
 
 class Target(_message.Message):
-    __slots__ = ("protocol_version", "robot_id", "sequence", "client_send_time_ns", "x_mm", "y_mm", "z_mm", "qw", "qx", "qy", "qz", "client_id")
+    __slots__ = ("protocol_version", "robot_id", "sequence", "client_send_time_ns", "x_mm", "y_mm", "z_mm", "qw", "qx", "qy", "qz", "client_id", "max_age_ms")
     PROTOCOL_VERSION_FIELD_NUMBER: _ClassVar[int]
     ROBOT_ID_FIELD_NUMBER: _ClassVar[int]
     SEQUENCE_FIELD_NUMBER: _ClassVar[int]
@@ -67,6 +67,7 @@ class Target(_message.Message):
     QY_FIELD_NUMBER: _ClassVar[int]
     QZ_FIELD_NUMBER: _ClassVar[int]
     CLIENT_ID_FIELD_NUMBER: _ClassVar[int]
+    MAX_AGE_MS_FIELD_NUMBER: _ClassVar[int]
     protocol_version: int
     robot_id: str
     sequence: int
@@ -79,7 +80,8 @@ class Target(_message.Message):
     qy: float
     qz: float
     client_id: str
-    def __init__(self, protocol_version: _Optional[int] = ..., robot_id: _Optional[str] = ..., sequence: _Optional[int] = ..., client_send_time_ns: _Optional[int] = ..., x_mm: _Optional[float] = ..., y_mm: _Optional[float] = ..., z_mm: _Optional[float] = ..., qw: _Optional[float] = ..., qx: _Optional[float] = ..., qy: _Optional[float] = ..., qz: _Optional[float] = ..., client_id: _Optional[str] = ...) -> None: ...
+    max_age_ms: float
+    def __init__(self, protocol_version: _Optional[int] = ..., robot_id: _Optional[str] = ..., sequence: _Optional[int] = ..., client_send_time_ns: _Optional[int] = ..., x_mm: _Optional[float] = ..., y_mm: _Optional[float] = ..., z_mm: _Optional[float] = ..., qw: _Optional[float] = ..., qx: _Optional[float] = ..., qy: _Optional[float] = ..., qz: _Optional[float] = ..., client_id: _Optional[str] = ..., max_age_ms: _Optional[float] = ...) -> None: ...
 
 class SectionState(_message.Message):
     __slots__ = ("theta_rad", "phi_rad", "cable_displacement_mm")
@@ -92,7 +94,7 @@ class SectionState(_message.Message):
     def __init__(self, theta_rad: _Optional[float] = ..., phi_rad: _Optional[float] = ..., cable_displacement_mm: _Optional[_Iterable[float]] = ...) -> None: ...
 
 class Solution(_message.Message):
-    __slots__ = ("protocol_version", "robot_id", "sequence", "client_send_time_ns", "server_receive_time_ns", "server_send_time_ns", "status", "solve_status", "sections", "x_mm", "y_mm", "z_mm", "qw", "qx", "qy", "qz", "position_error_mm", "orientation_error_rad", "iterations", "solve_time_us", "deadline_us", "superseded_sequences", "message", "client_id", "target_age_us")
+    __slots__ = ("protocol_version", "robot_id", "sequence", "client_send_time_ns", "server_receive_time_ns", "server_send_time_ns", "status", "solve_status", "sections", "x_mm", "y_mm", "z_mm", "qw", "qx", "qy", "qz", "position_error_mm", "orientation_error_rad", "iterations", "solve_time_us", "deadline_us", "superseded_sequences", "message", "client_id", "target_age_us", "max_age_ms", "bending_margin_rad", "reach_margin_mm")
     PROTOCOL_VERSION_FIELD_NUMBER: _ClassVar[int]
     ROBOT_ID_FIELD_NUMBER: _ClassVar[int]
     SEQUENCE_FIELD_NUMBER: _ClassVar[int]
@@ -118,6 +120,9 @@ class Solution(_message.Message):
     MESSAGE_FIELD_NUMBER: _ClassVar[int]
     CLIENT_ID_FIELD_NUMBER: _ClassVar[int]
     TARGET_AGE_US_FIELD_NUMBER: _ClassVar[int]
+    MAX_AGE_MS_FIELD_NUMBER: _ClassVar[int]
+    BENDING_MARGIN_RAD_FIELD_NUMBER: _ClassVar[int]
+    REACH_MARGIN_MM_FIELD_NUMBER: _ClassVar[int]
     protocol_version: int
     robot_id: str
     sequence: int
@@ -143,7 +148,10 @@ class Solution(_message.Message):
     message: str
     client_id: str
     target_age_us: float
-    def __init__(self, protocol_version: _Optional[int] = ..., robot_id: _Optional[str] = ..., sequence: _Optional[int] = ..., client_send_time_ns: _Optional[int] = ..., server_receive_time_ns: _Optional[int] = ..., server_send_time_ns: _Optional[int] = ..., status: _Optional[_Union[Status, str]] = ..., solve_status: _Optional[_Union[Status, str]] = ..., sections: _Optional[_Iterable[_Union[SectionState, _Mapping]]] = ..., x_mm: _Optional[float] = ..., y_mm: _Optional[float] = ..., z_mm: _Optional[float] = ..., qw: _Optional[float] = ..., qx: _Optional[float] = ..., qy: _Optional[float] = ..., qz: _Optional[float] = ..., position_error_mm: _Optional[float] = ..., orientation_error_rad: _Optional[float] = ..., iterations: _Optional[int] = ..., solve_time_us: _Optional[float] = ..., deadline_us: _Optional[float] = ..., superseded_sequences: _Optional[_Iterable[int]] = ..., message: _Optional[str] = ..., client_id: _Optional[str] = ..., target_age_us: _Optional[float] = ...) -> None: ...
+    max_age_ms: float
+    bending_margin_rad: float
+    reach_margin_mm: float
+    def __init__(self, protocol_version: _Optional[int] = ..., robot_id: _Optional[str] = ..., sequence: _Optional[int] = ..., client_send_time_ns: _Optional[int] = ..., server_receive_time_ns: _Optional[int] = ..., server_send_time_ns: _Optional[int] = ..., status: _Optional[_Union[Status, str]] = ..., solve_status: _Optional[_Union[Status, str]] = ..., sections: _Optional[_Iterable[_Union[SectionState, _Mapping]]] = ..., x_mm: _Optional[float] = ..., y_mm: _Optional[float] = ..., z_mm: _Optional[float] = ..., qw: _Optional[float] = ..., qx: _Optional[float] = ..., qy: _Optional[float] = ..., qz: _Optional[float] = ..., position_error_mm: _Optional[float] = ..., orientation_error_rad: _Optional[float] = ..., iterations: _Optional[int] = ..., solve_time_us: _Optional[float] = ..., deadline_us: _Optional[float] = ..., superseded_sequences: _Optional[_Iterable[int]] = ..., message: _Optional[str] = ..., client_id: _Optional[str] = ..., target_age_us: _Optional[float] = ..., max_age_ms: _Optional[float] = ..., bending_margin_rad: _Optional[float] = ..., reach_margin_mm: _Optional[float] = ...) -> None: ...
 
 class Percentiles(_message.Message):
     __slots__ = ("p50_us", "p99_us", "p999_us", "max_us", "count")
@@ -240,7 +248,7 @@ class SectionInfo(_message.Message):
     def __init__(self, length_mm: _Optional[float] = ..., max_bending_rad: _Optional[float] = ..., cable_count: _Optional[int] = ..., cable_radius_mm: _Optional[float] = ..., cable_offset_rad: _Optional[float] = ...) -> None: ...
 
 class RobotInfo(_message.Message):
-    __slots__ = ("protocol_version", "robot_id", "name", "sections", "total_length_mm", "key_prefix", "server_id", "server_host", "server_pid", "server_start_unix_ns", "max_cable_speed_mm_s", "max_bending_speed_rad_s", "max_target_payload_bytes", "max_string_chars", "max_clients", "client_idle_s", "deadline_us", "stale_after_ms")
+    __slots__ = ("protocol_version", "robot_id", "name", "sections", "total_length_mm", "key_prefix", "server_id", "server_host", "server_pid", "server_start_unix_ns", "max_cable_speed_mm_s", "max_bending_speed_rad_s", "max_target_payload_bytes", "max_string_chars", "max_clients", "client_idle_s", "deadline_us", "stale_after_ms", "contract_revision", "max_target_age_ms", "ok_position_tolerance_mm", "ok_orientation_tolerance_rad")
     PROTOCOL_VERSION_FIELD_NUMBER: _ClassVar[int]
     ROBOT_ID_FIELD_NUMBER: _ClassVar[int]
     NAME_FIELD_NUMBER: _ClassVar[int]
@@ -259,6 +267,10 @@ class RobotInfo(_message.Message):
     CLIENT_IDLE_S_FIELD_NUMBER: _ClassVar[int]
     DEADLINE_US_FIELD_NUMBER: _ClassVar[int]
     STALE_AFTER_MS_FIELD_NUMBER: _ClassVar[int]
+    CONTRACT_REVISION_FIELD_NUMBER: _ClassVar[int]
+    MAX_TARGET_AGE_MS_FIELD_NUMBER: _ClassVar[int]
+    OK_POSITION_TOLERANCE_MM_FIELD_NUMBER: _ClassVar[int]
+    OK_ORIENTATION_TOLERANCE_RAD_FIELD_NUMBER: _ClassVar[int]
     protocol_version: int
     robot_id: str
     name: str
@@ -277,7 +289,11 @@ class RobotInfo(_message.Message):
     client_idle_s: float
     deadline_us: float
     stale_after_ms: float
-    def __init__(self, protocol_version: _Optional[int] = ..., robot_id: _Optional[str] = ..., name: _Optional[str] = ..., sections: _Optional[_Iterable[_Union[SectionInfo, _Mapping]]] = ..., total_length_mm: _Optional[float] = ..., key_prefix: _Optional[str] = ..., server_id: _Optional[str] = ..., server_host: _Optional[str] = ..., server_pid: _Optional[int] = ..., server_start_unix_ns: _Optional[int] = ..., max_cable_speed_mm_s: _Optional[float] = ..., max_bending_speed_rad_s: _Optional[float] = ..., max_target_payload_bytes: _Optional[int] = ..., max_string_chars: _Optional[int] = ..., max_clients: _Optional[int] = ..., client_idle_s: _Optional[float] = ..., deadline_us: _Optional[float] = ..., stale_after_ms: _Optional[float] = ...) -> None: ...
+    contract_revision: int
+    max_target_age_ms: float
+    ok_position_tolerance_mm: float
+    ok_orientation_tolerance_rad: float
+    def __init__(self, protocol_version: _Optional[int] = ..., robot_id: _Optional[str] = ..., name: _Optional[str] = ..., sections: _Optional[_Iterable[_Union[SectionInfo, _Mapping]]] = ..., total_length_mm: _Optional[float] = ..., key_prefix: _Optional[str] = ..., server_id: _Optional[str] = ..., server_host: _Optional[str] = ..., server_pid: _Optional[int] = ..., server_start_unix_ns: _Optional[int] = ..., max_cable_speed_mm_s: _Optional[float] = ..., max_bending_speed_rad_s: _Optional[float] = ..., max_target_payload_bytes: _Optional[int] = ..., max_string_chars: _Optional[int] = ..., max_clients: _Optional[int] = ..., client_idle_s: _Optional[float] = ..., deadline_us: _Optional[float] = ..., stale_after_ms: _Optional[float] = ..., contract_revision: _Optional[int] = ..., max_target_age_ms: _Optional[float] = ..., ok_position_tolerance_mm: _Optional[float] = ..., ok_orientation_tolerance_rad: _Optional[float] = ...) -> None: ...
 
 class ErrorReply(_message.Message):
     __slots__ = ("protocol_version", "robot_id", "sequence", "status", "message", "client_id")

@@ -59,8 +59,12 @@ class ServingInfo:
         max_string_chars: Largest robot_id and client_id, characters.
         max_clients: Clients served at once per robot.
         client_idle_s: A client that sent nothing this long is forgotten, s.
-        deadline_us: A target's time budget from its client send (plus the floor), us.
+        deadline_us: The server's budget per answer, from receipt to send, us.
         stale_after_ms: No target for this long: state STALE, ms.
+        contract_revision: The revision of the contract the server follows (version.py).
+        max_target_age_ms: A Target's maximum age when it sets none, ms.
+        ok_position_tolerance_mm: An OK answer's position error is at most this, mm.
+        ok_orientation_tolerance_rad: An OK answer's orientation error is at most this, rad.
     """
 
     server_id: str
@@ -75,6 +79,10 @@ class ServingInfo:
     client_idle_s: float
     deadline_us: float
     stale_after_ms: float
+    contract_revision: int = 0
+    max_target_age_ms: float = 0.0
+    ok_position_tolerance_mm: float = 0.0
+    ok_orientation_tolerance_rad: float = 0.0
 
 
 @dataclass(frozen=True, slots=True)

@@ -12,6 +12,10 @@ from __future__ import annotations
 #: The version this package speaks and writes into every message.
 PROTOCOL_VERSION: int = 2
 
+#: The revision of protocol 2 this package follows (RobotInfo.contract_revision; pdqik.proto's
+#: "Versions" lists what each revision added).
+CONTRACT_REVISION: int = 3
+
 #: Versions a receiver built from this package accepts.
 SUPPORTED_PROTOCOL_VERSIONS: frozenset[int] = frozenset({PROTOCOL_VERSION})
 

@@ -90,6 +90,8 @@ class Search:
             the first).
         distance: How far a candidate's output row is from where the robot is; of several
             solutions the nearest is kept (None: the first found).
+        start_evaluations: Model evaluations one start may spend at most (0: what is left of
+            the budget): bounds the work of one ``run(1)`` whatever the start.
     """
 
     def __init__(
@@ -102,6 +104,7 @@ class Search:
         budget_evaluations: int | None = None,
         collect: int = 0,
         distance: Callable[[Sequence[float]], float] | None = None,
+        start_evaluations: int = 0,
     ) -> None:
         self.solver = solver
         self.reference = np.array(reference, dtype=float)
@@ -116,6 +119,7 @@ class Search:
         self._budget = opts.max_evaluations if budget_evaluations is None else budget_evaluations
         self.starts_tried = 0
         self._collect, self._distance = collect, distance
+        self._start_cap = start_evaluations
         self._found_at = 0 if self.found else -1
         # a certificate says no configuration reaches it: nothing to search for
         self.exhausted = int(self._best[solver.nx + _STATUS]) == SolveStatus.UNREACHABLE
@@ -154,7 +158,8 @@ class Search:
             if start is None:
                 self.exhausted = True
                 break
-            self._try(start, min(v for v in (remaining, here) if v > 0) if remaining or here else 0)
+            caps = [v for v in (remaining, here, self._start_cap) if v > 0]
+            self._try(start, min(caps) if caps else 0)
             tried += 1
         return self.done
 

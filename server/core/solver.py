@@ -15,7 +15,6 @@ from __future__ import annotations
 import ctypes
 import math
 import struct
-import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -131,6 +130,34 @@ class SolverOptions:
         values = {name: getattr(self, name) for name in PARAMETERS if name != "mode"}
         values["mode"] = _MODE[(self.method, self.constraint)]
         return [float(values[name]) for name in PARAMETERS]
+
+
+@dataclass(frozen=True, slots=True)
+class OkTolerances:
+    """What an OK answer guarantees of its tip errors (RobotInfo.ok_*_tolerance_*).
+
+    Attributes:
+        position_mm: position_error_mm of an OK answer is at most this, mm.
+        orientation_rad: orientation_error_rad of an OK answer is at most this, rad.
+    """
+
+    position_mm: float
+    orientation_rad: float
+
+
+def ok_tolerances(options: SolverOptions, length_mm: float) -> OkTolerances:
+    """The tip errors an OK answer of a robot of ``length_mm`` stays within.
+
+    OK means every row of the pose residual is at most tol = options.tol_constraint: each
+    component of the dual part (d) and L times each of the real part (r) differs from the
+    target's by at most tol (pdq_api.c, pose_residual). The tip is t = 2 d r*, so
+    |dt| <= 2 (|dd| + |d| |dr|) <= 2 (2 tol + (L / 2)(2 tol / L)) = 6 tol (|d| = |t| / 2 <= L / 2
+    within reach), and the rotation between tip and target is 2 |dr| <= 4 tol / L to first
+    order; 1 % is added for the higher orders. tests/server/core/test_solver.py checks random
+    OK answers against both.
+    """
+    tol = options.tol_constraint
+    return OkTolerances(6.06 * tol, 4.04 * tol / length_mm)
 
 
 _STATUS = tuple(SolveStatus)
@@ -256,16 +283,6 @@ class IkSolver:
     def configuration(self) -> tuple[float, ...]:
         """The warm start (the last solution), flat (theta_1, phi_1, ...), rad."""
         return tuple(self._state[0 : self._nx])
-
-    def evaluation_cost_ns(self, samples: int = 500) -> float:
-        """What one model evaluation costs here, ns: measured through the compiled forward
-        kinematics, Python call included (so rather more than inside a solve)."""
-        x = self.configuration
-        self.forward_dq(x)
-        start = time.perf_counter_ns()
-        for _ in range(samples):
-            self.forward_dq(x)
-        return max(1.0, (time.perf_counter_ns() - start) / samples)
 
     def forward_dq(self, configuration: Sequence[float] | np.ndarray) -> np.ndarray:
         """Tip dual quaternion (8,) of a configuration, through the compiled model."""

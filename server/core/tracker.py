@@ -52,23 +52,30 @@ _DT, _RESERVE, _LAST_GAP = (TRACK_STATE.index(n) for n in ("dt_s", "reserve_s", 
 _ITER, _SOURCE = OUTPUT_OFFSET["iterations"], OUTPUT_OFFSET["source"]
 
 
-#: Shares of an answer's deadline for the solve and for the search (the rest is the loop's).
 #: The longest stream period whose answers may each spend their whole gap moving the robot, s
 #: (a 10 Hz stream): see TrackerOptions.max_dt_s.
 MAX_PERIOD_S = 0.1
+#: Shares of an answer's deadline for the solve and for the search (the rest is the loop's).
 SOLVE_SHARE_OF_DEADLINE = 0.4
 SEARCH_SHARE_OF_DEADLINE = 0.3
 #: Enough for any path step (2-3 evaluations) and most jumps.
 MIN_EVALUATIONS = 30
+#: The reference cost of one model evaluation inside a solve (model, Jacobian and step), per
+#: section, ns: about what the 2-vCPU development machine takes (0.9, 1.1 and 2.7 us for 3, 6 and
+#: 12 sections). A fixed figure, never measured at start-up: the budgets below are counts, so the
+#: same targets get the same answers on any machine (a slower one answers later).
+REFERENCE_EVALUATION_NS_PER_SECTION = 250.0
 
 
-def streaming_budgets(solver: IkSolver, deadline_ns: int) -> tuple[int, int]:
-    """(solve, search) model evaluations per answer that fit their shares of ``deadline_ns``.
+def streaming_budgets(n_sections: int, deadline_ns: int) -> tuple[int, int]:
+    """(solve, search) model evaluations per answer: their shares of ``deadline_ns`` at the
+    reference cost of an evaluation (REFERENCE_EVALUATION_NS_PER_SECTION), at least MIN_EVALUATIONS.
 
-    One evaluation's cost is measured through the compiled forward kinematics, Python call
-    included, which overestimates it and so errs towards smaller budgets.
+    Args:
+        n_sections: The robot's sections.
+        deadline_ns: The server's budget per answer, ns.
     """
-    cost = solver.evaluation_cost_ns()
+    cost = REFERENCE_EVALUATION_NS_PER_SECTION * max(1, n_sections)
     return (
         max(MIN_EVALUATIONS, int(SOLVE_SHARE_OF_DEADLINE * deadline_ns / cost)),
         max(MIN_EVALUATIONS, int(SEARCH_SHARE_OF_DEADLINE * deadline_ns / cost)),
@@ -78,10 +85,10 @@ def streaming_budgets(solver: IkSolver, deadline_ns: int) -> tuple[int, int]:
 def streaming_tracker(
     robot: RobotModel, deadline_ns: int, build: BuildInfo | None = None, limited: bool = True
 ) -> Tracker:
-    """The tracker a server runs for ``robot``: its solve and search budgets fit ``deadline_ns``."""
-    probe = IkSolver(robot, build=build)
-    solve, search = streaming_budgets(probe, deadline_ns)
-    solver = IkSolver(robot, SolverOptions(max_evaluations=solve), build=probe.build_info)
+    """The tracker a server runs for ``robot``: its solve and search budgets fit ``deadline_ns``
+    (streaming_budgets: evaluation counts, the same on every machine)."""
+    solve, search = streaming_budgets(robot.n_sections, deadline_ns)
+    solver = IkSolver(robot, SolverOptions(max_evaluations=solve), build=build)
     return Tracker(solver, TrackerOptions(search_evaluations_per_answer=search), limited=limited)
 
 

@@ -64,8 +64,17 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=None,
         metavar="US",
-        help="time budget of a target, us, from when its client sent it to its answer; one "
-        "older than this when its turn comes is answered EXPIRED (default: one period)",
+        help="the server's time budget per answer, us, from the target's receipt to its answer's "
+        "send; a later answer is flagged DEADLINE_MISSED (default: one period)",
+    )
+    p.add_argument(
+        "--max-age-ms",
+        type=float,
+        default=d.max_age_ms,
+        metavar="MS",
+        help="a streamed target older than this when its turn comes (from its client's send, "
+        "beyond the link's least delay of the last 0.5 s) is answered EXPIRED and not solved, "
+        "unless the target sets its own max_age_ms (default %(default)g)",
     )
     p.add_argument(
         "--stale-ms",

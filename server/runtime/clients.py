@@ -7,31 +7,38 @@ Protocol 2 gives every Target a client_id. Per client the server keeps:
   same client only, and listed in that client's next Solution);
 * the floor F of (server receipt - client send), which turns the client's send stamp into an
   age on the server's clock: ``origin = client_send + F`` is when the target would have been
-  taken in with the least delay seen from that client, and ``now - origin`` its age. F is the
-  smallest delay seen, allowed to rise by FLOOR_RISE_PER_S of the client's clock (so that the
-  two hosts' clocks may drift apart by up to 100 ppm); after a stall of S seconds an age is
-  underestimated by at most S * FLOOR_RISE_PER_S (200 us after 2 s).
+  taken in with the least delay seen lately from that client, and ``now - origin`` its age. F is
+  the least delay of the current window of FLOOR_WINDOW_NS of server time and of the last window
+  before it (however long ago: targets queued behind a stall of the server keep their ages), so
+  any step of the client's clock, a stamp from the future or a wrong first stamp shifts that
+  client's ages for at most two windows of its targets (0.5 s of streaming), and drift between
+  the hosts' clocks never accumulates. The age so shows the link's jitter and any queueing, not
+  a constant latency (the client sees that in its own round trip).
 
-At most ``max_clients`` clients are known at once; a client that sent nothing for ``idle_ns``
-is forgotten at the next ``evict_idle`` (its slot freed). Not thread-safe: the loop's thread only.
+A client holds a slot from its first accepted target (a refused one creates nothing). At most
+``max_clients`` are known at once: a client that sent nothing for ``idle_ns`` is forgotten at the
+next ``evict_idle``, and while the table is full a new client takes the slot of the one silent
+longest, once that one has sent nothing for ``yield_ns``. Not thread-safe: the loop's thread only.
 """
 
 from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from pdqik.proto.errors import BusyError, OutOfOrderError
+from pdqik.proto.errors import BusyError, InvalidTargetError, OutOfOrderError
 
 if TYPE_CHECKING:
     from pdqik.proto.codec import DecodedTarget
 
-#: How fast a client's delay floor may rise, per unit of its clock: 100 ppm.
-FLOOR_RISE_PER_S = 1e-4
-_FLOOR_RISE_DIVISOR = round(1 / FLOOR_RISE_PER_S)
-#: Clients one robot serves at once, by default.
+#: The floor of a client's delay is the least of the current and the previous window, ns.
+FLOOR_WINDOW_NS = 250_000_000
+#: Clients one robot serves at once, by default: one configuration that every client moves, so
+#: a few operators and tools; the cap bounds the per-client state and the work of one tick.
 DEFAULT_MAX_CLIENTS = 8
 #: A client that sent nothing this long is forgotten, by default, s.
 DEFAULT_CLIENT_IDLE_S = 10.0
+#: While the table is full, a client silent this long yields its slot to a new one, by default, s.
+DEFAULT_CLIENT_YIELD_S = 1.0
 
 
 class ClientState:
@@ -41,20 +48,23 @@ class ClientState:
         client_id: The client's id.
         id_bytes: The same as ASCII bytes (what the Solution echoes).
         last_sequence: The last sequence taken from it (0: none yet).
-        last_seen_ns: When its last target was taken in, server clock, ns.
+        last_seen_ns: When its last accepted target was taken in, server clock, ns.
         pending: Its target waiting to be answered (a DecodedTarget), or None.
         receive_ns: When the pending target was taken in, server clock, ns.
         origin_ns: client send + floor of the pending target, server clock, ns: its age starts here.
+        max_age_ns: The pending target's maximum age, ns (0: none).
         skipped: Sequences of its targets superseded since its last answer.
     """
 
     __slots__ = (
-        "_floor_client_ns",
-        "_floor_ns",
+        "_floor_bucket",
+        "_floor_cur",
+        "_floor_prev",
         "client_id",
         "id_bytes",
         "last_seen_ns",
         "last_sequence",
+        "max_age_ns",
         "origin_ns",
         "pending",
         "receive_ns",
@@ -67,10 +77,10 @@ class ClientState:
         self.last_sequence = 0
         self.last_seen_ns = now_ns
         self.pending: DecodedTarget | None = None
-        self.receive_ns = self.origin_ns = 0
+        self.receive_ns = self.origin_ns = self.max_age_ns = 0
         self.skipped: list[int] = []
-        self._floor_ns: int | None = None
-        self._floor_client_ns = 0
+        self._floor_bucket: int | None = None
+        self._floor_cur = self._floor_prev = 0
 
     def origin_of(self, client_send_ns: int, receive_ns: int) -> int:
         """Updates the floor with one target and returns its origin (client send + floor), ns.
@@ -83,17 +93,17 @@ class ClientState:
         if client_send_ns == 0:
             return receive_ns
         delay = receive_ns - client_send_ns
-        floor = self._floor_ns
-        if floor is None:
-            floor = delay
-        else:
-            elapsed = client_send_ns - self._floor_client_ns
-            if elapsed > 0:
-                floor += elapsed // _FLOOR_RISE_DIVISOR  # integer math: the hot path
-            if delay < floor:  # noqa: PLR1730 - hot path: a compare, not a call
-                floor = delay
-        self._floor_ns, self._floor_client_ns = floor, client_send_ns
-        return client_send_ns + floor
+        bucket = receive_ns // FLOOR_WINDOW_NS
+        last = self._floor_bucket
+        if bucket != last:
+            # the last window before this one, even after a gap: a target queued behind a stall
+            # of the server keeps its age
+            self._floor_prev = self._floor_cur if last is not None else delay
+            self._floor_cur, self._floor_bucket = delay, bucket
+        elif delay < self._floor_cur:
+            self._floor_cur = delay
+        prev, cur = self._floor_prev, self._floor_cur
+        return client_send_ns + (prev if prev < cur else cur)
 
 
 class ClientTable:
@@ -102,27 +112,48 @@ class ClientTable:
     Args:
         max_clients: Clients known at once, >= 1.
         idle_ns: A client silent this long is forgotten, ns.
+        yield_ns: While the table is full, a client silent this long yields its slot, ns.
     """
 
-    def __init__(self, max_clients: int = DEFAULT_MAX_CLIENTS, idle_ns: int = 10_000_000_000) -> None:
+    def __init__(
+        self,
+        max_clients: int = DEFAULT_MAX_CLIENTS,
+        idle_ns: int = round(DEFAULT_CLIENT_IDLE_S * 1e9),
+        yield_ns: int = round(DEFAULT_CLIENT_YIELD_S * 1e9),
+    ) -> None:
         self.max_clients = max_clients
         self.idle_ns = idle_ns
+        self.yield_ns = min(yield_ns, idle_ns)
         self._clients: dict[str, ClientState] = {}
         self.pending: list[ClientState] = []  # clients with a pending target, in arrival order
+        self.yielded = 0  # slots taken over from a silent client while the table was full
 
     def __len__(self) -> int:
         return len(self._clients)
 
-    def get(self, client_id: str, now_ns: int) -> ClientState | None:
-        """The client's state, created if there is room; None when the table is full."""
-        client = self._clients.get(client_id)
-        if client is None:
-            if len(self._clients) >= self.max_clients:
-                self.evict_idle(now_ns)
-                if len(self._clients) >= self.max_clients:
-                    return None
-            client = self._clients[client_id] = ClientState(client_id, now_ns)
+    def find(self, client_id: str) -> ClientState | None:
+        """The client's state, or None when it holds no slot."""
+        return self._clients.get(client_id)
+
+    def admit(self, client_id: str, now_ns: int) -> ClientState | None:
+        """A slot for a new client whose first target is being accepted; None when every slot
+        belongs to a client that sent within ``yield_ns`` (or has a target pending)."""
+        if len(self._clients) >= self.max_clients and not self._make_room(now_ns):
+            return None
+        client = self._clients[client_id] = ClientState(client_id, now_ns)
         return client
+
+    def _make_room(self, now_ns: int) -> bool:
+        """Frees a slot: the idle clients go, else the one silent longest if over yield_ns."""
+        if self.evict_idle(now_ns):
+            return True
+        silent = [c for c in self._clients.values() if c.pending is None]
+        oldest = min(silent, key=lambda c: c.last_seen_ns, default=None)
+        if oldest is None or now_ns - oldest.last_seen_ns < self.yield_ns:
+            return False
+        del self._clients[oldest.client_id]
+        self.yielded += 1
+        return True
 
     def evict_idle(self, now_ns: int) -> int:
         """Forgets the clients silent for idle_ns that have nothing pending; returns how many."""
@@ -143,9 +174,10 @@ class ClientTable:
 def busy_error(robot_id: str, table: ClientTable, target: DecodedTarget) -> BusyError:
     """The error answering a target from one client more than the table's cap."""
     return BusyError(
-        f"robot {robot_id!r} already has {table.max_clients} clients (the cap, --max-clients); "
-        f"target sequence {target.sequence} of client {target.client_id!r} is not solved; "
-        f"retry once a client has been silent for {table.idle_ns / 1e9:g} s",
+        f"robot {robot_id!r} is steered by {len(table)} clients, the cap (pdq-server --max-clients "
+        f"{table.max_clients}), and each sent a target within the last {table.yield_ns / 1e9:g} s: "
+        f"target sequence {target.sequence} of client {target.client_id!r} is not solved; retry "
+        f"(a slot frees when a client has been silent for {table.yield_ns / 1e9:g} s)",
         sequence=target.sequence,
         client_id=target.client_id,
     )
@@ -158,5 +190,15 @@ def out_of_order_error(target: DecodedTarget, last: int) -> OutOfOrderError:
         f"one ({last}): not solved (a newer target was already taken); sequences must increase "
         f"per client, and a client that restarts its count uses a new client_id",
         sequence=target.sequence,
+        client_id=target.client_id,
+    )
+
+
+def sequence_zero_error(target: DecodedTarget) -> InvalidTargetError:
+    """The error answering a target of sequence 0 (sequences start at 1)."""
+    return InvalidTargetError(
+        f"target of client {target.client_id!r} has sequence 0: not solved; a client's sequences "
+        f"start at 1 and rise with every target (0 is protobuf's unset value)",
+        sequence=0,
         client_id=target.client_id,
     )

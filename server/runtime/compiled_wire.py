@@ -36,11 +36,11 @@ if TYPE_CHECKING:
 #: No fused multiply-add: the decoder must normalise a quaternion to the same bits as Python.
 WIRE_CFLAGS = (*CFLAGS, "-ffp-contract=off")
 _SOURCE = "pdq_wire.c"
-_HEADER = struct.Struct("<Qqqqqqddd")  # pdqw_header
-#: (receive_ns, send_ns, status, solve_status, solve_time_us, deadline_us, target_age_us) of one
-#: Solution.
-SolutionHeader = tuple[int, int, int, int, float, float, float]
-_TARGET = struct.Struct("<Qq7dqq")  # pdqw_target
+_HEADER = struct.Struct("<Qqqqqqdddd")  # pdqw_header
+#: (receive_ns, send_ns, status, solve_status, solve_time_us, deadline_us, target_age_us,
+#: max_age_ms) of one Solution.
+SolutionHeader = tuple[int, int, int, int, float, float, float, float]
+_TARGET = struct.Struct("<Qq7dqqd")  # pdqw_target
 _I64, _F64, _U64 = ctypes.c_int64, ctypes.c_double, ctypes.c_uint64
 _P = ctypes.c_void_p
 
@@ -56,6 +56,8 @@ class _Robot(ctypes.Structure):
         ("cable_sin", ctypes.POINTER(_F64)),
         ("quat_tol", _F64),
         ("protocol_version", ctypes.c_uint32),
+        ("max_bending_rad", ctypes.POINTER(_F64)),
+        ("total_length_mm", _F64),
     ]
 
 
@@ -100,6 +102,7 @@ class WireCodec:
         self._radii = (_F64 * robot.n_sections)(*(s.tendons.radius_mm for s in robot.sections))
         self._cos = (_F64 * max(1, len(angles)))(*(math.cos(a) for a in angles))
         self._sin = (_F64 * max(1, len(angles)))(*(math.sin(a) for a in angles))
+        self._limits = (_F64 * robot.n_sections)(*robot.max_bending_rad())
         self._robot = _Robot(
             self._id_bytes,
             len(self._id_bytes),
@@ -110,6 +113,8 @@ class WireCodec:
             self._sin,
             quaternion_tolerance,
             PROTOCOL_VERSION,
+            self._limits,
+            robot.total_length_mm,
         )
         self._decode = _bind(lib, "pdqw_decode_target", [_P, ctypes.c_char_p, _I64, _P], ctypes.c_int)
         self._encode = _bind(
@@ -138,10 +143,10 @@ class WireCodec:
         proto.codec.decode_target decides: it accepts it or names what is wrong)."""
         if self._decode(self._robot_ptr, data, len(data), self._target_ptr):
             return None
-        seq, stamp, x, y, z, w, qx, qy, qz, id_at, id_len = _TARGET.unpack_from(self._target)
+        seq, stamp, x, y, z, w, qx, qy, qz, id_at, id_len, max_age = _TARGET.unpack_from(self._target)
         client_id = data[id_at : id_at + id_len].decode("ascii")
         return DecodedTarget(
-            self._robot_id, seq, stamp, Pose((x, y, z), (w, qx, qy, qz)), PROTOCOL_VERSION, client_id
+            self._robot_id, seq, stamp, Pose((x, y, z), (w, qx, qy, qz)), PROTOCOL_VERSION, client_id, max_age
         )
 
     def encode_solution(
@@ -159,16 +164,17 @@ class WireCodec:
             output: IkSolver.raw_output() after its solve (configuration, tip, errors).
             target: The target answered (sequence, client time and client id are echoed).
             header: (receive_ns, send_ns, status, solve_status, solve_time_us, deadline_us,
-                target_age_us): when the target was taken in and the send stamp (server
-                monotonic ns), the wire status for the client and the solver's own, solver wall
-                time (us), the target's time budget (us) and its estimated age when taken up
-                (us). A plain tuple: the hot path builds one per answer.
+                target_age_us, max_age_ms): when the target was taken in and the send stamp
+                (server monotonic ns), the wire status for the client and the solver's own,
+                solver wall time (us), the server's budget (us), the target's estimated age
+                when taken up (us) and the maximum age applied (ms). A plain tuple: the hot
+                path builds one per answer.
             superseded: Sequences of the older targets of the same client skipped for this one.
             message: Detail when status is not OK.
             client_id: target.client_id as ASCII bytes, when the caller has them at hand
                 (None: encoded here).
         """
-        receive_ns, send_ns, status, solve_status, solve_time_us, deadline_us, age_us = header
+        receive_ns, send_ns, status, solve_status, solve_time_us, deadline_us, age_us, max_age = header
         _HEADER.pack_into(
             self._header,
             0,
@@ -181,6 +187,7 @@ class WireCodec:
             solve_time_us,
             deadline_us,
             age_us,
+            max_age,
         )
         ident = target.client_id.encode("ascii") if client_id is None else client_id
         n_sup = len(superseded)

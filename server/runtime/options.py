@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass
 
 from pdqik.proto.keys import DEFAULT_PREFIX, validate_prefix
+from pdqik.proto.limits import DEFAULT_MAX_TARGET_AGE_MS, MAX_TARGET_AGE_MS
 from pdqik.server.runtime.clients import DEFAULT_CLIENT_IDLE_S, DEFAULT_MAX_CLIENTS
 from pdqik.server.runtime.errors import ServerOptionsError
 from pdqik.server.runtime.queries import (
@@ -44,8 +45,11 @@ class ServerOptions:
 
     Attributes:
         rate_hz: Tick rate of the loop's own work (stale detection, telemetry), Hz.
-        deadline_us: Time budget from a target's receipt to its solution's send
+        deadline_us: The server's time budget from a target's receipt to its solution's send
             stamp, us; None = one tick period.
+        max_age_ms: A streamed target older than this when taken up (from its client's send,
+            beyond the client's delay floor) is answered EXPIRED, unless it sets its own
+            Target.max_age_ms, ms.
         stale_ms: A robot with no valid target for longer than this is STALE (its
             last configuration is held), ms.
         status_hz: ServerStatus messages per second per robot, Hz.
@@ -75,6 +79,7 @@ class ServerOptions:
 
     rate_hz: float = 1000.0
     deadline_us: float | None = None
+    max_age_ms: float = DEFAULT_MAX_TARGET_AGE_MS
     stale_ms: float = 100.0
     status_hz: float = 10.0
     log_every_s: float = 5.0
@@ -104,6 +109,9 @@ class ServerOptions:
                 "pass the budget in us, e.g. --deadline-us 1000",
                 low_open=True,
             )
+        _check(
+            "max_age_ms", self.max_age_ms, 0.0, MAX_TARGET_AGE_MS, "pass e.g. --max-age-ms 100", low_open=True
+        )
         _check("stale_ms", self.stale_ms, 0.0, 3.6e6, "pass e.g. --stale-ms 100", low_open=True)
         _check(
             "status_hz",

@@ -1,10 +1,14 @@
 """What a solve's outcome means on the wire: its status, and the message a client reads.
 
-The Solution itself is written by the compiled codec (wire_codec.py).
+The Solution itself is written by the compiled codec (compiled_wire.py).
 """
 
 from __future__ import annotations
 
+import math
+
+from pdqik.proto.codec import DecodedTarget
+from pdqik.proto.errors import InvalidTargetError
 from pdqik.proto.status import WireStatus
 from pdqik.server.core.robot import MotionLimits
 from pdqik.server.core.solver import IkResult, SolveStatus
@@ -81,4 +85,30 @@ def solve_message(result: IkResult, beyond_reach_mm: float) -> str:
     return (
         f"solver stopped after {result.iterations} iterations, {err:.3f} mm and {ori:.4f} rad "
         f"from the target; raise max_iterations or send nearer targets"
+    )
+
+
+def beyond_reach_mm(target: DecodedTarget, reach_mm: float) -> float:
+    """How far the target lies beyond ``reach_mm`` (the robot's length) from the base, mm
+    (negative: within); finite for any finite target (no overflow of the squares)."""
+    return math.hypot(*target.pose.position_mm) - reach_mm
+
+
+def expired_message(sequence: int, age_ns: int, max_age_ns: int) -> str:
+    """What an EXPIRED Solution tells its client: the age, the limit and what to do."""
+    return (
+        f"target sequence {sequence} was {age_ns / 1e6:.1f} ms old when taken up (its maximum "
+        f"age {max_age_ns / 1e6:g} ms; the age counts from its send, beyond the least delay of "
+        f"the link in the last 0.5 s): not solved, the robot holds its configuration; check the "
+        f"link and the client's clock, or send a larger max_age_ms"
+    )
+
+
+def rejected_pose_error(target: DecodedTarget, code: int) -> InvalidTargetError:
+    """The error answering a target whose pose the solver refused (the decoders accept none)."""
+    return InvalidTargetError(
+        f"Target sequence {target.sequence}: the solver rejected the pose {target.pose.as_tuple()} "
+        f"(code {code}); send finite numbers and a unit quaternion",
+        sequence=target.sequence,
+        client_id=target.client_id,
     )

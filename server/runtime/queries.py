@@ -7,17 +7,19 @@ session). At each tick the queries are moved from the rings into one waiting que
 ``queue_depth``; those that find it full are answered at once with an ErrorReply STATUS_BUSY (a
 reply_err that costs no solve; at most ``busy_per_tick`` per tick and within the tick's time
 budget ``budget_ns``, the rest stay in the rings). Then at most ``per_tick`` waiting queries are
-answered within what is left of the budget (the first always runs); the others wait for the
-next tick. A solve query runs with the stream's evaluation budget, from the stream's
-configuration, without moving the stream's warm start. So a query flood costs the loop a
-bounded time per tick, and the stream's deadline does not pay for it.
+taken up within what is left of the budget (the first always runs); the others wait for the
+next tick. A solve query is searched like a far jump (one_shot.py) from the configuration the
+robot holds, without moving the stream's warm start: its search runs start by start within
+the ticks' budgets until it is done, then it is answered (one query under way at a time; the
+queue waits behind it). So a query flood costs the loop a bounded time per tick, the stream's
+deadline does not pay for it, and a query's answer does not depend on the machine's speed.
 """
 
 from __future__ import annotations
 
 import time
 from collections import deque
-from collections.abc import Callable
+from typing import Protocol
 
 import zenoh
 
@@ -39,9 +41,23 @@ DEFAULT_BUSY_PER_TICK = 16
 #: Queries waiting for their tick at most, per robot (32 ticks' worth at the default cap).
 QUEUE_DEPTH = 64
 
-#: Solves one query's Target: (target, receive_ns) -> the Solution's payload, or None when the
-#: solver refused the pose.
-SolveQuery = Callable[[DecodedTarget, int], bytes | None]
+
+class SolveJobs(Protocol):
+    """What the query server needs of the one-shot solver (one_shot.OneShot is the real one)."""
+
+    @property
+    def busy(self) -> bool:
+        """True while a query's search is under way."""
+        ...
+
+    def begin(self, target: DecodedTarget, receive_ns: int) -> bytes | None:
+        """Takes up a query: its Solution when answered at once, else None (under way, or the
+        target was rejected: then ``busy`` is False)."""
+        ...
+
+    def step(self, end_ns: int) -> bytes | None:
+        """Works on the query under way until end_ns (at least one start); its Solution when done."""
+        ...
 
 
 class QueryServer:
@@ -51,7 +67,7 @@ class QueryServer:
         session: The open session.
         keys: The robot's keys (info, solve, error).
         info: The serialized RobotInfo (the info reply).
-        solve: Solves a query's Target.
+        solve: The one-shot solver of the robot's solve queries.
         per_tick: Queries answered per tick, >= 1.
         budget_ns: Time per tick for them, ns (the first query of a tick always runs).
         busy_per_tick: Queries answered BUSY per tick beyond those.
@@ -67,7 +83,7 @@ class QueryServer:
         session: zenoh.Session,
         keys,
         info: bytes,
-        solve: SolveQuery,
+        solve: SolveJobs,
         *,
         per_tick: int = DEFAULT_QUERIES_PER_TICK,
         budget_ns: int = round(DEFAULT_QUERY_BUDGET_US * 1000),
@@ -79,7 +95,8 @@ class QueryServer:
         self._solve = solve
         self.per_tick, self.budget_ns, self.busy_per_tick = per_tick, budget_ns, busy_per_tick
         self.queue_depth = queue_depth
-        self._waiting: deque[tuple[zenoh.Query, bool]] = deque()
+        self._waiting: deque[tuple[zenoh.Query, bool, int]] = deque()  # (query, info?, receipt ns)
+        self._active: zenoh.Query | None = None  # the solve query whose search is under way
         ring = zenoh.handlers.RingChannel
         self._rings = (
             session.declare_queryable(keys.info, ring(QUERY_RING_CAPACITY)),
@@ -101,15 +118,34 @@ class QueryServer:
         (served, busy)."""
         end_ns = _mono() + self.budget_ns
         busy = self._take_in(end_ns)
-        served = 0
+        served = self._continue(end_ns)
         waiting = self._waiting
-        while waiting and served < self.per_tick and (served == 0 or _mono() < end_ns):
-            query, info = waiting.popleft()
-            self._answer(query, info)
-            served += 1
+        taken = served
+        while waiting and self._active is None and taken < self.per_tick:
+            if taken and _mono() >= end_ns:
+                break
+            taken += 1
+            query, info, receive_ns = waiting.popleft()
+            served += self._answer(query, info, receive_ns, end_ns)
         self.served += served
         self.busy += busy
         return served, busy
+
+    def _continue(self, end_ns: int) -> int:
+        """Works on the solve query under way within the tick's budget (at least one start); 1
+        when it was answered now."""
+        query = self._active
+        if query is None:
+            return 0
+        data = self._solve.step(end_ns)
+        if data is None:
+            return 0
+        self._active = None
+        try:
+            query.reply(self.keys.solve, data, encoding=encoding.SOLUTION)
+        finally:
+            query.drop()
+        return 1
 
     def _take_in(self, end_ns: int) -> int:
         """Moves queries from the rings into the waiting queue (alternating, so that neither
@@ -125,7 +161,7 @@ class QueryServer:
                 if query is None:
                     break
                 if len(self._waiting) < self.queue_depth:
-                    self._waiting.append((query, info))
+                    self._waiting.append((query, info, _mono()))
                     continue
                 try:
                     query.reply_err(self._busy_reply, encoding=encoding.ERROR_REPLY)
@@ -134,17 +170,24 @@ class QueryServer:
                 busy += 1
         return busy
 
-    def _answer(self, query: zenoh.Query, info: bool) -> None:
+    def _answer(self, query: zenoh.Query, info: bool, receive_ns: int, end_ns: int) -> int:
+        """Answers an info query, or takes up a solve query (answered now, or its search under
+        way: then the query is kept and answered by ``_continue``); returns 1 when answered."""
         try:
             if info:
                 query.reply(self.keys.info, self._info, encoding=encoding.ROBOT_INFO)
-            else:
-                self._answer_solve(query)
-        finally:
+            elif self._begin_solve(query, receive_ns):
+                self._active = query
+                return self._continue(end_ns)
+        except BaseException:
             query.drop()
+            raise
+        query.drop()
+        return 1
 
-    def _answer_solve(self, query: zenoh.Query) -> None:
-        receive_ns = _mono()
+    def _begin_solve(self, query: zenoh.Query, receive_ns: int) -> bool:
+        """Takes up a solve query: replies when it is answered at once; True when its search is
+        under way."""
         robot_id = self.keys.robot_id
         payload = query.payload
         try:
@@ -156,15 +199,18 @@ class QueryServer:
             target = decode_target(payload.to_bytes(), expected_robot_id=robot_id)
         except ProtocolError as err:
             query.reply_err(error_reply_for(robot_id, err), encoding=encoding.ERROR_REPLY)
-            return
-        data = self._solve(target, receive_ns)
-        if data is None:  # the solver refused the pose; the ErrorReply went to the error key
-            refused = InvalidTargetError(
-                f"Target sequence {target.sequence} was refused by the solver; see the ErrorReply on "
-                f"{self.keys.error}",
-                sequence=target.sequence,
-                client_id=target.client_id,
-            )
-            query.reply_err(error_reply_for(robot_id, refused), encoding=encoding.ERROR_REPLY)
-            return
-        query.reply(self.keys.solve, data, encoding=encoding.SOLUTION)
+            return False
+        data = self._solve.begin(target, receive_ns)
+        if data is not None:
+            query.reply(self.keys.solve, data, encoding=encoding.SOLUTION)
+            return False
+        if self._solve.busy:
+            return True
+        refused = InvalidTargetError(  # the solver refused the pose; the ErrorReply went to the error key
+            f"Target sequence {target.sequence} was refused by the solver; see the ErrorReply on "
+            f"{self.keys.error}",
+            sequence=target.sequence,
+            client_id=target.client_id,
+        )
+        query.reply_err(error_reply_for(robot_id, refused), encoding=encoding.ERROR_REPLY)
+        return False

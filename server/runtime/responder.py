@@ -8,10 +8,12 @@ that client's Solution, so that a client can tell superseded from lost; one more
 the cap is answered BUSY, a sequence that does not increase SUPERSEDED.
 
 A target's age starts at its origin, its client send time plus that client's delay floor
-(clients.py). One already older than the budget when its turn comes is not solved: it is
-answered EXPIRED with the configuration the robot holds (held.py), counted as missed. A
-solution stamped later than origin plus the budget is still sent, flagged DEADLINE_MISSED,
-and its miss is put down to one cause:
+(clients.py). One already older than its maximum age (the Target's max_age_ms, or the
+server's default) when its turn comes is not solved: it is answered EXPIRED with the
+configuration the robot holds (held.py), counted as expired (the link's lateness, not the
+server's). The deadline is the server's own budget from the target's receipt to its
+Solution's send stamp; a solution stamped later is still sent, flagged DEADLINE_MISSED, and
+its miss is put down to one cause:
 
 * GC: the garbage collector ran between receipt and send;
 * SOLVER: the target was on time when its solve began, late when it ended, and the
@@ -25,26 +27,39 @@ Not thread-safe: one responder per robot, called from the loop's thread only.
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import replace
 
 from pdqik.common.statistics import LatencyHistogram, Percentiles
 from pdqik.proto.codec import DecodedTarget, decode_target, error_reply_for
-from pdqik.proto.errors import InternalServerError, InvalidTargetError, ProtocolError, TooLargeError
-from pdqik.proto.limits import MAX_TARGET_PAYLOAD_BYTES, check_payload_size
+from pdqik.proto.errors import InternalServerError, ProtocolError, TooLargeError
+from pdqik.proto.limits import DEFAULT_MAX_TARGET_AGE_MS, MAX_TARGET_PAYLOAD_BYTES, check_payload_size
 from pdqik.proto.status import WireStatus
 from pdqik.server.core.result import IkResult
 from pdqik.server.core.robot import RobotModel
-from pdqik.server.core.solver import IkSolver, SolveStatus
+from pdqik.server.core.solver import SolveStatus
 from pdqik.server.core.tracker import Motion, TrackedAnswer, Tracker
 from pdqik.server.runtime.answer import Answer, AnswerFacts, MissCause, miss_cause
-from pdqik.server.runtime.clients import ClientState, ClientTable, busy_error, out_of_order_error
+from pdqik.server.runtime.clients import (
+    ClientState,
+    ClientTable,
+    busy_error,
+    out_of_order_error,
+    sequence_zero_error,
+)
 from pdqik.server.runtime.compiled_wire import WireCodec
 from pdqik.server.runtime.gc_monitor import GcMonitor
 from pdqik.server.runtime.held import held_output
-from pdqik.server.runtime.outcome import motion_message, solve_message, solve_wire_status, wire_status
+from pdqik.server.runtime.outcome import (
+    beyond_reach_mm,
+    expired_message,
+    motion_message,
+    rejected_pose_error,
+    solve_message,
+    solve_wire_status,
+    wire_status,
+)
 from pdqik.server.runtime.telemetry import Counters, LatencyWindow
 from pdqik.server.runtime.warmup import warm_up
 
@@ -65,12 +80,13 @@ class Responder:
         robot: The robot served.
         tracker: What the robot is sent (core/tracker.py: the stream's solver, the search, the
             nearest branch and the motion limits); one per robot, whoever sends the targets.
-        deadline_ns: Budget from a target's origin (client send + floor) to its send stamp, ns.
+        deadline_ns: The server's budget from a target's receipt to its send stamp, ns.
         publish_solution: Sends a serialized Solution (e.g. a Zenoh publisher's put).
         publish_error: Sends a serialized ErrorReply.
         gc_monitor: Tells whether a collection ran during a target's life.
         window_s: Length of the percentile windows, s.
         clients: The table of the robot's clients (its cap and idle time); None = the defaults.
+        max_age_ms: A streamed target's maximum age when it sets none (Target.max_age_ms 0), ms.
 
     Attributes:
         on_answer: Called with the Answer of every streamed target solved (None = nobody
@@ -91,17 +107,20 @@ class Responder:
         gc_monitor: GcMonitor,
         window_s: float = 10.0,
         clients: ClientTable | None = None,
+        max_age_ms: float = DEFAULT_MAX_TARGET_AGE_MS,
     ) -> None:
         self.robot = robot
         self.tracker = tracker
         self.solver = tracker.solver
         self.deadline_ns = deadline_ns
         self._deadline_us = deadline_ns / 1000.0
+        self.max_age_ms = max_age_ms
+        self._max_age_ns = round(max_age_ms * 1e6)
         self.publish_solution = publish_solution
         self.publish_error = publish_error
         self._gc = gc_monitor
         self._window_s = window_s
-        self._codec = WireCodec(robot)
+        self.codec = WireCodec(robot)
         self._reach_mm = robot.total_length_mm
         self._last_publish_ns = 0
         self._facts = AnswerFacts(self.solver.raw_output())
@@ -173,21 +192,29 @@ class Responder:
             receive_ns: When it was taken from the transport, time.monotonic_ns().
         """
         self._counters.received += 1
-        target = self._codec.decode_target(data) if len(data) <= MAX_TARGET_PAYLOAD_BYTES else None
+        target = self.codec.decode_target(data) if len(data) <= MAX_TARGET_PAYLOAD_BYTES else None
         if target is None:  # not the canonical valid Target: the Python decoder decides
             try:
                 target = decode_target(data, expected_robot_id=self.robot.robot_id)
             except ProtocolError as err:
-                self._reject(err)
+                self.reject(err)
                 return
-        client = self.clients.get(target.client_id, receive_ns)
-        if client is None:
-            self._reject(busy_error(self.robot.robot_id, self.clients, target))
+        clients = self.clients
+        client = clients.find(target.client_id)
+        if target.sequence == 0:
+            self.reject(sequence_zero_error(target))
             return
-        if target.sequence <= client.last_sequence:
-            self._reject(out_of_order_error(target, client.last_sequence))
+        if client is None:
+            client = clients.admit(target.client_id, receive_ns)
+            if client is None:
+                self.reject(busy_error(self.robot.robot_id, clients, target))
+                return
+        elif target.sequence <= client.last_sequence:
+            self.reject(out_of_order_error(target, client.last_sequence))
             return
         client.last_sequence, client.last_seen_ns = target.sequence, receive_ns
+        max_age = target.max_age_ms
+        client.max_age_ns = round(max_age * 1e6) if max_age else self._max_age_ns
         origin = client.origin_of(target.client_send_time_ns, receive_ns)
         if client.pending is None:
             self.clients.pending.append(client)
@@ -201,7 +228,7 @@ class Responder:
         try:
             check_payload_size(size)
         except TooLargeError as err:
-            self._reject(err)
+            self.reject(err)
             return
         raise InternalServerError(f"take_too_large({size}) for a payload within the cap; call take()")
 
@@ -247,9 +274,10 @@ class Responder:
         self._counters.superseded += len(client.skipped)  # skipped for it, before it failed
         client.skipped.clear()
         client.pending = None
-        self._reject(InternalServerError(message, sequence=target.sequence, client_id=target.client_id))
+        self.reject(InternalServerError(message, sequence=target.sequence, client_id=target.client_id))
 
-    def _reject(self, err: ProtocolError) -> None:
+    def reject(self, err: ProtocolError) -> None:
+        """Counts a rejected target and publishes its ErrorReply."""
         self._counters.count_rejection(err.status)
         self.publish_error(error_reply_for(self.robot.robot_id, err))
 
@@ -283,59 +311,27 @@ class Responder:
             return None  # nobody needs the record: the hot path builds none
         return facts.answer(target, payload, r2p_ns)
 
-    # -- shared by streaming and one-shot solves ---------------------------------------------
-    def solve(self, solver: IkSolver, target: DecodedTarget, receive_ns: int) -> Answer | None:
-        """Solves ``target`` with ``solver`` alone (the exact answer, no motion limits, nothing
-        sent to the robot) and serializes its Solution, nothing published; its origin is its
-        receipt (a query).
+    # -- one answer ------------------------------------------------------------------------
+    def _solved(self, target: DecodedTarget, t0: int) -> TrackedAnswer:
+        """The stream's answer: the tracker's, what the robot is sent."""
+        last = self._last_publish_ns
+        return self.tracker.answer(target.pose, (t0 - last) / 1e9 if last else None)
 
-        Returns None after publishing an ErrorReply when the solver itself rejects the target
-        (cannot happen for a target that passed decode_target).
-        """
-        job = ClientState(target.client_id, receive_ns)
-        job.receive_ns = job.origin_ns = receive_ns
-        payload = self._encode(target, job, solver)
-        return None if payload is None else self._facts.answer(target, payload, 0)
-
-    def _solved(self, target: DecodedTarget, t0: int, solver: IkSolver | None) -> TrackedAnswer:
-        """The stream's answer (the tracker: what the robot is sent), or ``solver``'s own."""
-        if solver is None:
-            last = self._last_publish_ns
-            return self.tracker.answer(target.pose, (t0 - last) / 1e9 if last else None)
-        code = solver.solve_raw(target.pose)
-        return TrackedAnswer(code, code, Motion.ARRIVED, solver.raw_output())
-
-    def _beyond_mm(self, target: DecodedTarget) -> float:
-        """How far the target lies beyond the robot's length from the base, mm (negative: within)."""
-        x, y, z = target.pose.position_mm
-        return math.sqrt(x * x + y * y + z * z) - self._reach_mm
-
-    def _encode(
-        self, target: DecodedTarget, job: ClientState, solver: IkSolver | None = None
-    ) -> bytes | None:
-        """The solve step, in one place: expire, solve (the tracker, or ``solver`` for a query),
-        status, deadline, encode.
+    def _encode(self, target: DecodedTarget, job: ClientState) -> bytes | None:
+        """The solve step, in one place: expire, solve (the tracker), status, deadline, encode.
 
         Returns the Solution's payload (the rest is left in ``self._facts``), or None when the
         solver rejected the pose (an ErrorReply went out). ``job`` gives the target's receipt,
-        origin, superseded sequences and client id bytes.
+        origin, maximum age, superseded sequences and client id bytes.
         """
         t0 = _mono()
-        if t0 - job.origin_ns > self.deadline_ns:
+        if job.max_age_ns and t0 - job.origin_ns > job.max_age_ns:
             return self._expire(target, job, t0)
         c0 = _cpu()
-        code, solve_code, motion, row = self._solved(target, t0, solver)
+        code, solve_code, motion, row = self._solved(target, t0)
         c1, t1 = _cpu(), _mono()
         if code >= _FIRST_INVALID:
-            self._reject(
-                InvalidTargetError(
-                    f"Target sequence {target.sequence}: the solver rejected the pose "
-                    f"{target.pose.as_tuple()} (code {code}); send finite numbers and a unit "
-                    f"quaternion",
-                    sequence=target.sequence,
-                    client_id=target.client_id,
-                )
-            )
+            self.reject(rejected_pose_error(target, code))
             return None
         solve_ns = t1 - t0
         status, solve_status = wire_status(code, motion), solve_wire_status(solve_code)
@@ -343,38 +339,43 @@ class Responder:
         if status != WireStatus.OK:
             result = IkResult(SolveStatus(code), tuple(row))
             message = (
-                solve_message(result, self._beyond_mm(target))
+                solve_message(result, beyond_reach_mm(target, self._reach_mm))
                 if motion == Motion.ARRIVED
                 else motion_message(motion, result, self.robot.motion)
             )
         stamp = _mono()
-        late_ns = stamp - job.origin_ns - self.deadline_ns
+        late_ns = stamp - job.receive_ns - self.deadline_ns
         cause = MissCause.NONE
         if late_ns > 0:
-            cause = self._cause(job.origin_ns, t0, solve_ns, c1 - c0)
+            cause = self._cause(job.receive_ns, t0, solve_ns, c1 - c0)
             status = WireStatus.DEADLINE_MISSED
             detail = (
-                f"answered {late_ns / 1000:.1f} us after its {self._deadline_us:.0f} us "
-                f"deadline (cause: {cause.name.lower()})"
+                f"sent {late_ns / 1000:.1f} us after its {self._deadline_us:.0f} us deadline "
+                f"from receipt (cause: {cause.name.lower()})"
             )
             message = f"{detail}; {message}" if message else detail
         age_us = (t0 - job.origin_ns) / 1000.0
-        header = (job.receive_ns, stamp, status, solve_status, solve_ns / 1000.0, self._deadline_us, age_us)
-        data = self._codec.encode_solution(row, target, header, job.skipped, message, job.id_bytes)
+        header = (
+            job.receive_ns,
+            stamp,
+            status,
+            solve_status,
+            solve_ns / 1000.0,
+            self._deadline_us,
+            age_us,
+            job.max_age_ns / 1e6,
+        )
+        data = self.codec.encode_solution(row, target, header, job.skipped, message, job.id_bytes)
         facts = self._facts
         facts.status, facts.solve_status, facts.cause, facts.code = status, solve_status, cause, code
         facts.row, facts.solve_ns, facts.send_ns = row, solve_ns, stamp
         return data
 
     def _expire(self, target: DecodedTarget, job: ClientState, now_ns: int) -> bytes:
-        """The EXPIRED Solution of a target already past its deadline: not solved, the robot
-        holds its configuration (held.py), the miss put down to GC or scheduling."""
+        """The EXPIRED Solution of a target older than its maximum age: not solved, the robot
+        holds its configuration (held.py); the link's lateness, not a miss of the server."""
         age_ns = now_ns - job.origin_ns
-        message = (
-            f"target sequence {target.sequence} was {age_ns / 1000:.0f} us old when taken up "
-            f"(deadline {self._deadline_us:.0f} us from its send): not solved; the robot holds "
-            f"its configuration; send a fresh target"
-        )
+        message = expired_message(target.sequence, age_ns, job.max_age_ns)
         stamp = _mono()
         header = (
             job.receive_ns,
@@ -384,18 +385,19 @@ class Responder:
             0.0,
             self._deadline_us,
             age_ns / 1000.0,
+            job.max_age_ns / 1e6,
         )
         row = held_output(self.solver, self.tracker.published)
-        data = self._codec.encode_solution(row, target, header, job.skipped, message, job.id_bytes)
+        data = self.codec.encode_solution(row, target, header, job.skipped, message, job.id_bytes)
         facts = self._facts
         facts.status, facts.solve_status, facts.code = WireStatus.EXPIRED, WireStatus.UNSPECIFIED, 0
-        facts.cause = self._cause(job.origin_ns, now_ns, 0, 0)
+        facts.cause = MissCause.NONE
         facts.row, facts.solve_ns, facts.send_ns = row, 0, stamp
         return data
 
-    def _cause(self, origin_ns: int, solve_start_ns: int, solve_ns: int, cpu_ns: int) -> MissCause:
+    def _cause(self, receive_ns: int, solve_start_ns: int, solve_ns: int, cpu_ns: int) -> MissCause:
         return miss_cause(
-            self._gc.ran_since(origin_ns), solve_start_ns - origin_ns, solve_ns, cpu_ns, self.deadline_ns
+            self._gc.ran_since(receive_ns), solve_start_ns - receive_ns, solve_ns, cpu_ns, self.deadline_ns
         )
 
     def warm_up(self, solves: int) -> None:
@@ -403,5 +405,6 @@ class Responder:
         warm_up(self, solves)
         self.tracker.reset()
         self._last_publish_ns = 0
-        self.clients = ClientTable(self.clients.max_clients, self.clients.idle_ns)
+        table = self.clients
+        self.clients = ClientTable(table.max_clients, table.idle_ns, table.yield_ns)
         self.reset_stats()

@@ -18,16 +18,18 @@ import zenoh
 
 from pdqik.common.statistics import EMPTY, Percentiles
 from pdqik.proto import encoding
-from pdqik.proto.codec import DecodedTarget, encode_robot_info, encode_server_status
+from pdqik.proto.codec import encode_robot_info, encode_server_status
 from pdqik.proto.keys import RobotKeys
 from pdqik.proto.limits import MAX_STRING_CHARS, MAX_TARGET_PAYLOAD_BYTES
 from pdqik.proto.status import WireStatus
 from pdqik.proto.values import SectionInfoValues, ServingInfo, StatusExtras
+from pdqik.proto.version import CONTRACT_REVISION
 from pdqik.server.core.robot import RobotModel
-from pdqik.server.core.solver import IkSolver, SolverOptions
+from pdqik.server.core.solver import SolverOptions, ok_tolerances
 from pdqik.server.core.tracker import streaming_tracker
 from pdqik.server.runtime.clients import ClientTable
 from pdqik.server.runtime.gc_monitor import GcMonitor
+from pdqik.server.runtime.one_shot import OneShot
 from pdqik.server.runtime.options import ServerOptions
 from pdqik.server.runtime.queries import QueryServer
 from pdqik.server.runtime.responder import Responder
@@ -54,6 +56,7 @@ def robot_info_bytes(
     ]
     opts = options or ServerOptions()
     who = identity or ServerIdentity.of_this_process()
+    tolerances = ok_tolerances(SolverOptions(), robot.total_length_mm)
     serving = ServingInfo(
         server_id=who.server_id,
         server_host=who.host,
@@ -67,6 +70,10 @@ def robot_info_bytes(
         client_idle_s=opts.client_idle_s,
         deadline_us=opts.deadline_ns / 1000.0,
         stale_after_ms=opts.stale_ms,
+        contract_revision=CONTRACT_REVISION,
+        max_target_age_ms=opts.max_age_ms,
+        ok_position_tolerance_mm=tolerances.position_mm,
+        ok_orientation_tolerance_rad=tolerances.orientation_rad,
     )
     return encode_robot_info(
         robot_id=robot.robot_id, name=robot.name, sections=sections, key_prefix=prefix, serving=serving
@@ -125,16 +132,9 @@ class RobotService:
         self._session = session
         self._start_ns = _mono() if start_ns is None else start_ns
         # What the robot is sent: the solver, the search, the nearest branch, the motion limits,
-        # with the solve's and the search's evaluation budgets fitted to the deadline
+        # with fixed evaluation budgets per answer (the same answers on any machine)
         self.tracker = streaming_tracker(robot, options.deadline_ns)
         self.solver = self.tracker.solver
-        self.eval_budget = self.solver.options.max_evaluations
-        # One-shot solves start from what the robot was sent but must not move the stream's warm
-        # start; they have the stream's evaluation budget and no search (a query's cost per tick
-        # is bounded), and they send nothing to the robot (no motion limits)
-        self._query_solver = IkSolver(
-            robot, SolverOptions(max_evaluations=self.eval_budget, restarts=0), build=self.solver.build_info
-        )
         self.identity = identity or ServerIdentity.of_this_process()
         keys = self.keys
         # Not express: an express message takes a transmit-queue slot of its own, and a burst
@@ -152,6 +152,16 @@ class RobotService:
             gc_monitor=gc_monitor,
             window_s=options.window_s,
             clients=ClientTable(options.max_clients, round(options.client_idle_s * 1e9)),
+            max_age_ms=options.max_age_ms,
+        )
+        # One-shot solves start from what the robot was sent but never move the stream's warm
+        # start; each is searched like a far jump, a few starts per tick (one_shot.py)
+        self.one_shot = OneShot(
+            robot,
+            self.responder.codec,
+            lambda: self.tracker.published,
+            self.responder.reject,
+            build=self.solver.build_info,
         )
         self._targets = session.declare_subscriber(
             keys.target, zenoh.handlers.FifoChannel(options.channel_capacity)
@@ -161,7 +171,7 @@ class RobotService:
             session,
             keys,
             robot_info_bytes(robot, options.prefix, options, self.identity),
-            self._solve_query,
+            self.one_shot,
             per_tick=options.queries_per_tick,
             budget_ns=round(options.query_budget_us * 1000),
             busy_per_tick=options.busy_queries_per_tick,
@@ -340,11 +350,3 @@ class RobotService:
                 tick,
             )
         )
-
-    # -- queries -----------------------------------------------------------------------------
-    def _solve_query(self, target: DecodedTarget, receive_ns: int) -> bytes | None:
-        """A solve query's Solution, from the stream's configuration (its warm start unmoved)."""
-        solver = self._query_solver
-        solver.reset(self.tracker.published)
-        answer = self.responder.solve(solver, target, receive_ns)
-        return None if answer is None else answer.payload

@@ -13,6 +13,7 @@ from pdqik.client.errors import (
     ApproachTimeoutError,
     ClientOptionsError,
     RequestTimeoutError,
+    ServerBusyError,
     ServerRejectedError,
     ServerUnreachableError,
 )
@@ -105,8 +106,48 @@ def test_solve_and_info_queries(client):
     info = client.info()
     assert info.robot_id == "paper3" and info.total_length_mm == pytest.approx(165.0)
     assert [s.length_mm for s in info.sections] == [55.0, 55.0, 55.0]
+    assert (info.contract_revision, info.max_target_age_ms, info.client_idle_s) == (3, 100.0, 10.0)
     sol = client.solve(Pose((5.0, 5.0, 160.0)), timeout_s=5.0)
-    assert sol.status == WireStatus.OK and sol.position_error_mm < 1e-4
+    assert sol.status == WireStatus.OK and sol.position_error_mm <= info.ok_position_tolerance_mm
+    assert sol.orientation_error_rad <= info.ok_orientation_tolerance_rad
+
+
+def test_a_far_solve_query_is_searched_and_answered_ok_without_moving_the_robot(client, paper_robot):
+    client.approach(Pose((19.8, 0.0, 148.5)), timeout_s=10.0)
+    before = client.latest_solution()
+    far = [(0.9, 2.5, -0.8, 0.3, 0.7, -1.0), (-1.2, 0.2, 1.1, 2.0, 0.4, 3.0)]  # reachable by construction
+    poses = [Pose((5.0, 5.0, 160.0))] + [
+        Pose(tuple(map(float, p)), tuple(map(float, q)))
+        for p, q in (kin.tip_pose(paper_robot, x) for x in far)
+    ]
+    for pose in poses:
+        sol = client.solve(pose, timeout_s=5.0)
+        assert sol.status == WireStatus.OK, sol.message
+    client.send_target(Pose((19.8, 0.0, 148.5)))
+    after = wait_for(lambda: (s := client.latest_solution()).sequence > before.sequence and s, 5.0)
+    assert after.status == WireStatus.OK and after.theta_rad == pytest.approx(before.theta_rad, abs=1e-9)
+
+
+def test_a_solve_query_far_beyond_reach_is_unreachable_not_an_error(client):
+    sol = client.solve(Pose((1e300, 0.0, -1e300)), timeout_s=5.0)
+    assert sol.status == WireStatus.UNREACHABLE and sol.position_error_mm > 1e299
+
+
+def test_a_client_refused_for_capacity_is_told_busy_by_name(server):
+    options = [ClientOptions("paper3", transport=server.transport()) for _ in range(9)]
+    clients = [RobotClient(o) for o in options]
+    try:
+        for c in clients:
+            c.wait_for_server(STARTUP_S)
+        for c in clients[:8]:  # eight operators steer: each has a target accepted
+            c.approach(Pose((19.8, 0.0, 148.5)), timeout_s=10.0)
+        for c in clients[:8]:  # all within the last second
+            c.send_target(Pose((19.8, 0.0, 148.5)))
+        with pytest.raises(ServerBusyError, match=r"status BUSY.*is steered by 8 clients, the cap"):
+            clients[8].approach(Pose((19.8, 0.0, 148.5)), timeout_s=0.3)
+    finally:
+        for c in clients:
+            c.close()
 
 
 def test_a_malformed_target_is_refused_before_it_is_sent(client):

@@ -342,7 +342,7 @@ def test_each_robot_has_its_own_counters(server, paper):
     assert mine.robot_id == "paper3" and mine.received > 10_000
 
 
-def test_a_tiny_budget_expires_and_counts_misses_and_sigterm_stops_within_a_second(tmp_path):
+def test_a_tiny_budget_flags_every_answer_missed_and_sigterm_stops_within_a_second(tmp_path):
     srv = Server(tmp_path, ["paper3.toml"], "--deadline-us", "1", "--status-hz", "50")
     try:
         srv.wait_alive(1)
@@ -350,10 +350,10 @@ def test_a_tiny_budget_expires_and_counts_misses_and_sigterm_stops_within_a_seco
         for seq in range(1, 6):
             robot.send(seq, Pose((19.8, 0.0, 148.5)))
             sol = robot.solution()
-            assert sol.status == WireStatus.EXPIRED and "deadline" in sol.message
+            assert sol.status == WireStatus.DEADLINE_MISSED and "deadline from receipt" in sol.message
         status = wait_for(lambda: (s := robot.latest_status()).missed >= 5 and s, 5.0)
         assert status and status.missed_gc + status.missed_solver + status.missed_scheduling == 5
-        assert status.expired == 5
+        assert status.expired == 0
         drain(srv.alive)
         t0 = time.monotonic()
         srv.proc.send_signal(signal.SIGTERM)

@@ -2,6 +2,32 @@
  * (see pdq_solver.h). */
 #include "pdq_solver.h"
 
+/* A target farther than this many robot lengths from the base is solved as the point this far
+ * along its direction: every such target is certainly out of reach, and the squares of a finite
+ * but huge coordinate (1e300 mm) would overflow the residuals. */
+#define FAR_PROXY_LENGTHS 10.0
+
+/* |v| of a 3-vector without overflow or underflow of the squares. */
+static double norm3(const double* v) {
+  double m = fmax(fabs(v[0]), fmax(fabs(v[1]), fabs(v[2])));
+  if (!(m > 0.0) || !isfinite(m)) return m;
+  double a = v[0] / m, b = v[1] / m, c = v[2] / m;
+  return m * sqrt(a * a + b * b + c * c);
+}
+
+/* The target to solve for: target itself, or (for a finite target beyond FAR_PROXY_LENGTHS) its
+ * proxy at that distance in the same direction, written to proxy. */
+static const double* solvable_target(const double* target, double* proxy) {
+  double m = fmax(fabs(target[0]), fmax(fabs(target[1]), fabs(target[2])));
+  double far = FAR_PROXY_LENGTHS * TOTAL_LENGTH_MM;
+  if (!isfinite(m) || m <= far / 2.0) return target; /* |p| <= sqrt(3) m: within the proxy's reach */
+  double u[3] = {target[0] / m, target[1] / m, target[2] / m}; /* no overflow: |u| in [1, sqrt 3] */
+  double scale = far / sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
+  if (m * (1.0 / scale) <= 1.0) return target; /* |p| <= far */
+  for (int i = 0; i < 7; i++) proxy[i] = i < 3 ? u[i] * scale : target[i];
+  return proxy;
+}
+
 /* Target (x_mm, y_mm, z_mm, w, qx, qy, qz) -> unit dual quaternion; status on malformed input. */
 static int target_dq(const double* target, double quat_tol, double* qdes) {
   for (int i = 0; i < 7; i++) if (!isfinite(target[i])) return ST_BAD_NUMBER;
@@ -15,16 +41,15 @@ static int target_dq(const double* target, double quat_tol, double* qdes) {
   return ST_CONVERGED;
 }
 
-static void write_outputs(const double* x, const double* q, const double* qdes, double residual,
-                          double* state, double* out) {
+/* The output row of configuration x (tip q) for the target whose position is target_mm and whose
+ * (solved) dual quaternion is qdes: the position error is measured to target_mm itself. */
+static void write_outputs(const double* x, const double* q, const double* qdes, const double* target_mm,
+                          double residual, double* state, double* out) {
   double rc[4] = {q[0], -q[1], -q[2], -q[3]}, d2[4], t[4];
   for (int i = 0; i < 4; i++) d2[i] = 2.0 * q[4 + i];
   quat_mul(d2, rc, t);
-  double rd[4] = {qdes[0], -qdes[1], -qdes[2], -qdes[3]}, dd[4], td[4];
-  for (int i = 0; i < 4; i++) dd[i] = 2.0 * qdes[4 + i];
-  quat_mul(dd, rd, td);
-  double e2 = 0.0, rel[4], qdc[4] = {qdes[0], -qdes[1], -qdes[2], -qdes[3]};
-  for (int i = 1; i < 4; i++) e2 += (t[i] - td[i]) * (t[i] - td[i]);
+  double dp[3], rel[4], qdc[4] = {qdes[0], -qdes[1], -qdes[2], -qdes[3]};
+  for (int i = 0; i < 3; i++) dp[i] = t[1 + i] - target_mm[i];
   quat_mul(qdc, q, rel); /* the rotation from target to achieved; atan2 stays exact near 0 */
   double relv = sqrt(rel[1] * rel[1] + rel[2] * rel[2] + rel[3] * rel[3]);
   unsigned mask = 0;
@@ -37,7 +62,7 @@ static void write_outputs(const double* x, const double* q, const double* qdes, 
   for (int i = 0; i < 8; i++) { out[O_Q + i] = q[i]; state[S_Q + i] = q[i]; }
   for (int i = 0; i < 3; i++) out[O_TIP + i] = t[1 + i];
   out[O_RESIDUAL] = residual;
-  out[O_POS_ERR] = sqrt(e2);
+  out[O_POS_ERR] = norm3(dp);
   out[O_ORI_ERR] = 2.0 * atan2(relv, fabs(rel[0]));
   out[O_BOUND_MASK] = (double)mask;
 }
@@ -61,7 +86,7 @@ static double pose_residual(const double* q, const double* qdes) {
  * base than the robot is long, or its tip axis is turned from the base Z axis by more than the sum
  * of the bending limits (each section turns the backbone's tangent by |theta_i|). */
 static int certainly_unreachable(const double* target, const double* qdes) {
-  double reach = sqrt(target[0] * target[0] + target[1] * target[1] + target[2] * target[2]);
+  double reach = norm3(target);
   double zz = 1.0 - 2.0 * (qdes[1] * qdes[1] + qdes[2] * qdes[2]); /* z of the tip axis */
   double turn = acos(fmax(-1.0, fmin(1.0, zz))), limit = 0.0;
   for (int s = 0; s < NSEC; s++) limit += theta_max[s];
@@ -130,8 +155,8 @@ static int final_status(const attempt* best, const double* target, const double*
 int pdq_solve_from(const double* params, const double* target, const double* start, const double* ref,
                    double* state, double* out, int flags) {
   int mode = (int)params[P_MODE];
-  double qdes[8];
-  int st = target_dq(target, params[P_QUAT_TOL], qdes);
+  double qdes[8], proxy[7];
+  int st = target_dq(solvable_target(target, proxy), params[P_QUAT_TOL], qdes);
   out[O_ITER] = 0.0;
   out[O_EVALS] = 0.0;
   out[O_STATUS] = (double)st;
@@ -172,7 +197,7 @@ int pdq_solve_from(const double* params, const double* target, const double* sta
   if (best.status < 0) { out[O_STATUS] = ST_BAD_NUMBER; return ST_BAD_NUMBER; }
   st = final_status(&best, target, qdes, params[P_TOL_CON]);
   align(best.q, qdes);
-  write_outputs(best.x, best.q, qdes, best.residual, state, out);
+  write_outputs(best.x, best.q, qdes, target, best.residual, state, out);
   out[O_ITER] = (double)best.iterations;
   out[O_EVALS] = (double)best.evaluations;
   out[O_STATUS] = (double)st;
@@ -193,8 +218,8 @@ int pdq_solve(const double* params, const double* target, double* state, double*
  * tip pose, residual and errors, bound mask; iterations and evaluations 0; status OK when x meets
  * the tolerance, else NOT_CONVERGED. How the motion limiter's configurations are reported. */
 int pdq_evaluate(const double* params, const double* target, const double* x, double* out) {
-  double qdes[8], q[8], scratch[S_COUNT];
-  int st = target_dq(target, params[P_QUAT_TOL], qdes);
+  double qdes[8], q[8], scratch[S_COUNT], proxy[7];
+  int st = target_dq(solvable_target(target, proxy), params[P_QUAT_TOL], qdes);
   out[O_ITER] = 0.0;
   out[O_EVALS] = 0.0;
   out[O_STATUS] = (double)st;
@@ -202,7 +227,7 @@ int pdq_evaluate(const double* params, const double* target, const double* x, do
   pdq_forward(x, q);
   align(q, qdes);
   double r = pose_residual(q, qdes);
-  write_outputs(x, q, qdes, r, scratch, out);
+  write_outputs(x, q, qdes, target, r, scratch, out);
   st = r <= params[P_TOL_CON] ? ST_CONVERGED : ST_MAX_ITER;
   out[O_STATUS] = (double)st;
   out[O_SOURCE] = (double)SRC_DIRECT;

@@ -6,15 +6,17 @@
  * pdqw_decode_target only ACCEPTS: it reads a Target and returns 0 when every field it met is a
  * Target field of the expected wire type, the protocol version is current, the robot id is the
  * server's, every client_id is 1..64 of [A-Za-z0-9_-] (the last one counts, as in protobuf), the
- * pose is finite and the quaternion norm is within tolerance (the quaternion is then
- * normalised exactly as proto/codec.py does it). Anything else returns non-zero and the caller hands
+ * pose is finite, the quaternion norm is within tolerance (the quaternion is then
+ * normalised exactly as proto/codec.py does it) and max_age_ms is within 0..MAX_AGE_MS. Anything else returns non-zero and the caller hands
  * the bytes to the Python decoder, which is the authority: it accepts what protobuf accepts and names
  * what is wrong. So this file never has to reproduce an error message.
  *
  * pdqw_encode_solution writes a Solution from the solver's output buffer (its layout comes from
  * pdqik.server.core.layout through the generated pdq_layout.h), computing the cable displacements of
  * server/core/tendons.py (r * sum_k theta_k cos(phi_k - sigma), expanded into running sums of
- * theta_k cos phi_k and theta_k sin phi_k). Every scalar field is written, zeros included (valid
+ * theta_k cos phi_k and theta_k sin phi_k), and the margins of the configuration sent (the least
+ * distance of a section's theta from its bending limit, the robot's length minus the tip's distance
+ * from the base). Every scalar field is written, zeros included (valid
  * proto3: a parser reads an explicit default like an absent one); superseded_sequences and message
  * are written when non-empty.
  *
@@ -40,6 +42,8 @@ typedef struct {
   const double* cable_sin;     /* sin(sigma) */
   double quat_tol;             /* allowed |norm - 1| of a target quaternion */
   uint32_t protocol_version;
+  const double* max_bending_rad; /* per section */
+  double total_length_mm;
 } pdqw_robot;
 
 /* A decoded Target (what the caller needs of it). */
@@ -49,9 +53,11 @@ typedef struct {
   double pose[7]; /* x_mm, y_mm, z_mm, qw, qx, qy, qz (unit norm) */
   int64_t client_id_offset; /* where the client_id's bytes start in the payload */
   int64_t client_id_len;    /* 1..64 */
+  double max_age_ms;        /* 0..MAX_AGE_MS (0: not set) */
 } pdqw_target;
 
 enum { MAX_CLIENT_ID = 64 };
+#define MAX_AGE_MS 10000.0 /* proto/limits.py MAX_TARGET_AGE_MS */
 
 /* The Solution fields that do not come from the solver's output buffer. */
 typedef struct {
@@ -64,6 +70,7 @@ typedef struct {
   double solve_time_us;
   double deadline_us;
   double target_age_us;
+  double max_age_ms;
 } pdqw_header;
 
 /* ---- reading ---------------------------------------------------------------------------------- */
@@ -120,7 +127,7 @@ int pdqw_decode_target(const pdqw_robot* robot, const uint8_t* data, int64_t n, 
   int robot_ok = (robot->robot_id_len == 0);
   uint64_t seq = 0, stamp = 0;
   int64_t id_offset = 0, id_len = 0;
-  double v[7] = {0, 0, 0, 0, 0, 0, 0};
+  double v[7] = {0, 0, 0, 0, 0, 0, 0}, max_age = 0.0;
   while (p < end) {
     uint64_t key;
     const uint8_t* tag = p;
@@ -155,7 +162,11 @@ int pdqw_decode_target(const pdqw_robot* robot, const uint8_t* data, int64_t n, 
       id_offset = (int64_t)(p - data);
       id_len = (int64_t)len;
       p += len;
-    } else if (field <= 12) {
+    } else if (field == 13 && wt == 1) {
+      if (end - p < 8) return 1;
+      max_age = read_double(p);
+      p += 8;
+    } else if (field <= 13) {
       return 1; /* a Target field with another wire type: the Python decoder decides */
     } else if (skip_field(&p, end, wt)) {
       return 1;
@@ -165,6 +176,7 @@ int pdqw_decode_target(const pdqw_robot* robot, const uint8_t* data, int64_t n, 
   if (id_len == 0) return 5; /* protocol 2 requires a client id */
   for (int i = 0; i < 7; i++)
     if (!isfinite(v[i])) return 3;
+  if (!(max_age >= 0.0 && max_age <= MAX_AGE_MS)) return 6;
   /* The same operations, in the same order, as proto/codec.py: the same bits come out. */
   double w = v[3], x = v[4], y = v[5], z = v[6];
   double norm = sqrt(w * w + x * x + y * y + z * z);
@@ -180,6 +192,7 @@ int pdqw_decode_target(const pdqw_robot* robot, const uint8_t* data, int64_t n, 
   memcpy(t->pose, v, sizeof v);
   t->client_id_offset = id_offset;
   t->client_id_len = id_len;
+  t->max_age_ms = max_age;
   return 0;
 }
 
@@ -227,7 +240,7 @@ static uint8_t* put_bytes(uint8_t* p, int field, const char* s, int64_t n) {
 int64_t pdqw_solution_capacity(const pdqw_robot* robot, int64_t n_superseded, int64_t message_len) {
   int64_t cables = 0;
   for (int64_t i = 0; i < robot->n_sections; i++) cables += robot->cable_count[i];
-  return 256 + robot->robot_id_len + MAX_CLIENT_ID + 40 * robot->n_sections + 8 * cables +
+  return 288 + robot->robot_id_len + MAX_CLIENT_ID + 40 * robot->n_sections + 8 * cables +
          11 * n_superseded + message_len;
 }
 
@@ -296,5 +309,14 @@ int64_t pdqw_encode_solution(const pdqw_robot* robot, const pdqw_header* h, cons
   if (message_len > 0) p = put_bytes(p, 23, message, message_len);
   if (client_id_len > 0) p = put_bytes(p, 24, client_id, client_id_len);
   p = put_double(p, 25, h->target_age_us);
+  p = put_double(p, 26, h->max_age_ms);
+  double margin = INFINITY;
+  for (int64_t i = 0; i < robot->n_sections; i++) {
+    double m = robot->max_bending_rad[i] - fabs(out[2 * i]);
+    if (m < margin) margin = m;
+  }
+  p = put_double(p, 27, robot->n_sections ? fmax(0.0, margin) : 0.0);
+  const double* tip = e + O_EXTRA_TIP;
+  p = put_double(p, 28, robot->total_length_mm - sqrt(tip[0] * tip[0] + tip[1] * tip[1] + tip[2] * tip[2]));
   return p - buf;
 }

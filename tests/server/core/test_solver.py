@@ -329,3 +329,56 @@ def test_compiled_forward_kinematics_matches_python(paper_robot):
     for _ in range(20):
         x = _random_config(paper_robot, rng)
         assert solver.forward_dq(x) == pytest.approx(kin.forward_dq(paper_robot, x), abs=1e-12)
+
+
+@pytest.mark.parametrize("n", [1, 3, 6, 12])
+def test_ok_answers_stay_within_the_published_ok_tolerances(n):
+    from pdqik.server.core.solver import ok_tolerances
+
+    robot = uniform_robot(n)
+    solver = IkSolver(robot)
+    tol = ok_tolerances(solver.options, robot.total_length_mm)
+    rng = np.random.default_rng(77 + n)
+    worst_pos = worst_ori = 0.0
+    for _ in range(40):
+        x = _random_config(robot, rng)
+        solver.reset(_nearby_start(robot, x, rng))
+        result = solver.solve(_target(robot, x))
+        if result.status != SolveStatus.OK:
+            continue
+        pos, quat = kin.tip_pose(robot, result.configuration())  # our own FK, not the solver's
+        want = _target(robot, x)
+        worst_pos = max(worst_pos, float(np.linalg.norm(pos - want[:3])))
+        worst_ori = max(worst_ori, _angle_between(quat, want[3:]))
+        assert result.position_error_mm <= tol.position_mm
+        assert result.orientation_error_rad <= tol.orientation_rad
+    assert worst_pos <= tol.position_mm * 1.01 and worst_ori <= tol.orientation_rad * 1.01
+
+
+def _angle_between(q, p) -> float:
+    """The rotation angle between unit quaternions q and p (w first), rad, exact near 0: 2 atan2 of
+    the vector and scalar parts of conj(p) q (acos of their dot loses digits below 1e-8 rad)."""
+    w1, x1, y1, z1 = (float(v) for v in p)
+    w2, x2, y2, z2 = (float(v) for v in q)
+    w = w1 * w2 + x1 * x2 + y1 * y2 + z1 * z2
+    v = (
+        w1 * x2 - x1 * w2 - y1 * z2 + z1 * y2,
+        w1 * y2 + x1 * z2 - y1 * w2 - z1 * x2,
+        w1 * z2 - x1 * y2 + y1 * x2 - z1 * w2,
+    )
+    return 2.0 * math.atan2(math.sqrt(sum(c * c for c in v)), abs(w))
+
+
+@pytest.mark.parametrize(
+    "position",
+    [(1e300, 0.0, 0.0), (0.0, 0.0, -1e300), (1e200, 1e200, -1e200), (1e155, 0.0, 0.0), (3e4, -2e4, 1e4)],
+)
+def test_finite_coordinates_far_beyond_reach_are_unreachable_with_their_distance(paper_robot, position):
+    solver = IkSolver(paper_robot)
+    result = solver.solve(Pose(position))
+    assert result.status == SolveStatus.UNREACHABLE
+    assert all(math.isfinite(v) for v in result.values)
+    assert max(abs(t) for t in result.theta_rad) <= math.radians(100.0) + 1e-12
+    tip, _ = kin.tip_pose(paper_robot, result.configuration())
+    want = math.hypot(*(float(t) - p for t, p in zip(tip, position, strict=True)))
+    assert result.position_error_mm == pytest.approx(want, rel=1e-9)

@@ -202,10 +202,26 @@ def test_bad_tracker_options_are_named_errors():
         TrackerOptions(research_distance_mm=0.0)
 
 
-def test_the_solve_and_search_budgets_grow_with_the_deadline_from_a_floor(robots):
+def test_the_solve_and_search_budgets_grow_with_the_deadline_from_a_floor():
     from pdqik.server.core.tracker import MIN_EVALUATIONS, streaming_budgets
 
-    solver = IkSolver(robots["paper3"])
-    short, long = streaming_budgets(solver, 100_000), streaming_budgets(solver, 10_000_000)
+    short, long = streaming_budgets(3, 100_000), streaming_budgets(3, 10_000_000)
     assert all(MIN_EVALUATIONS <= a <= b for a, b in zip(short, long, strict=True))
     assert long[0] > 10 * MIN_EVALUATIONS  # a 10 ms deadline holds far more than the floor
+    assert streaming_budgets(12, 1_000_000) < streaming_budgets(3, 1_000_000)
+
+
+def test_the_budgets_are_counts_fixed_by_the_robot_and_the_deadline_not_by_the_machine(robots):
+    from pdqik.server.core.tracker import (
+        REFERENCE_EVALUATION_NS_PER_SECTION,
+        SEARCH_SHARE_OF_DEADLINE,
+        SOLVE_SHARE_OF_DEADLINE,
+        streaming_budgets,
+    )
+
+    cost = 3 * REFERENCE_EVALUATION_NS_PER_SECTION
+    want = (int(SOLVE_SHARE_OF_DEADLINE * 1e6 / cost), int(SEARCH_SHARE_OF_DEADLINE * 1e6 / cost))
+    assert streaming_budgets(3, 1_000_000) == want
+    tracker = streaming_tracker(robots["paper3"], 1_000_000)
+    assert tracker.solver.options.max_evaluations == want[0]
+    assert tracker.options.search_evaluations_per_answer == want[1]

@@ -52,6 +52,7 @@ def _encode(codec, target, output, **kw):
         solve_time_us=4.5,
         deadline_us=1000.0,
         target_age_us=12.5,
+        max_age_ms=100.0,
     )
     args.update(kw)
     superseded, message = args.pop("superseded", ()), args.pop("message", "")
@@ -63,6 +64,7 @@ def _encode(codec, target, output, **kw):
         "solve_time_us",
         "deadline_us",
         "target_age_us",
+        "max_age_ms",
     )
     header = tuple(args[k] for k in names)
     return decode_solution(codec.encode_solution(output, target, header, superseded, message))
@@ -85,7 +87,18 @@ def test_solution_carries_the_echoes_times_configuration_cables_and_errors(paper
     assert sol.orientation_error_rad == result.orientation_error_rad
     assert sol.iterations == result.iterations
     assert (sol.solve_time_us, sol.deadline_us) == (4.5, 1000.0)
-    assert (sol.client_id, sol.target_age_us) == ("c1", 12.5)
+    assert (sol.client_id, sol.target_age_us, sol.max_age_ms) == ("c1", 12.5, 100.0)
+
+
+def test_solution_carries_the_margins_of_the_configuration_sent(paper_robot, codec, solved):
+    target, result, output = solved
+    sol = _encode(codec, target, output)
+    limits = paper_robot.max_bending_rad()
+    want = min(limit - abs(t) for limit, t in zip(limits, result.theta_rad, strict=True))
+    assert sol.bending_margin_rad == pytest.approx(want, abs=1e-15)
+    assert sol.reach_margin_mm == pytest.approx(
+        paper_robot.total_length_mm - math.hypot(*result.tip_position_mm), abs=1e-12
+    )
 
 
 def test_solution_equals_the_protobuf_reference_encoder(paper_robot, codec, solved):
@@ -111,15 +124,22 @@ def test_solution_equals_the_protobuf_reference_encoder(paper_robot, codec, solv
         message="late by 3 µs",
         server_send_time_ns=2**62,
         target_age_us=321.5,
+        max_age_ms=250.0,
+        bending_margin_rad=min(
+            lim - abs(t) for lim, t in zip(paper_robot.max_bending_rad(), result.theta_rad, strict=True)
+        ),
+        reach_margin_mm=paper_robot.total_length_mm - math.hypot(*result.tip_position_mm),
     )
     ours = codec.encode_solution(
         output,
         target,
-        (-3, 2**62, WireStatus.DEADLINE_MISSED, WireStatus.AT_BOUND, 7.25, 500.0, 321.5),
+        (-3, 2**62, WireStatus.DEADLINE_MISSED, WireStatus.AT_BOUND, 7.25, 500.0, 321.5, 250.0),
         [2**64 - 1, 0, 300],
         "late by 3 µs",
     )
     want, got = pb.Solution.FromString(reference), pb.Solution.FromString(ours)
+    assert got.reach_margin_mm == pytest.approx(want.reach_margin_mm, abs=1e-12)  # sqrt vs hypot
+    got.reach_margin_mm = want.reach_margin_mm
     for a, b in zip(want.sections, got.sections, strict=True):  # cables: same formula, other order
         assert list(b.cable_displacement_mm) == pytest.approx(list(a.cable_displacement_mm), abs=1e-12)
         del a.cable_displacement_mm[:], b.cable_displacement_mm[:]
@@ -155,7 +175,12 @@ def _random_target(rng: random.Random, robot_id: str = "paper3") -> bytes:
     n = math.sqrt(sum(v * v for v in q)) * (1.0 + rng.uniform(-9e-4, 9e-4))
     pose = Pose(tuple(rng.uniform(-200.0, 200.0) for _ in range(3)), tuple(v / n for v in q))
     return encode_target(
-        robot_id, rng.getrandbits(64), pose, rng.randint(-(2**63), 2**63 - 1), client_id=_client_id(rng)
+        robot_id,
+        rng.getrandbits(64),
+        pose,
+        rng.randint(-(2**63), 2**63 - 1),
+        client_id=_client_id(rng),
+        max_age_ms=rng.choice((0.0, rng.uniform(0.0, 10_000.0))),
     )
 
 
@@ -174,6 +199,22 @@ def test_unknown_fields_are_skipped_and_repeated_fields_keep_the_last_value(code
     got = codec.decode_target(data + extra)
     assert got == decode_target(data + extra, expected_robot_id="paper3")
     assert got.pose.position_mm[0] == -12.5
+
+
+@pytest.mark.parametrize("max_age_ms", [-1.0, 10_000.5, math.nan, math.inf])
+def test_a_max_age_out_of_range_is_left_to_the_python_decoder(codec, max_age_ms):
+    good = encode_target("paper3", 5, Pose((1.0, 2.0, 150.0)), 9, client_id="c1")
+    data = good + bytes([0x69]) + struct.pack("<d", max_age_ms)  # field 13, 64-bit
+    assert codec.decode_target(data) is None
+    with pytest.raises(ProtocolError, match="max_age_ms"):
+        decode_target(data, expected_robot_id="paper3")
+
+
+def test_a_max_age_is_read_by_both_decoders(codec):
+    data = encode_target("paper3", 5, Pose((1.0, 2.0, 150.0)), 9, client_id="c1", max_age_ms=250.0)
+    got = codec.decode_target(data)
+    assert got is not None and got.max_age_ms == 250.0
+    assert got == decode_target(data, expected_robot_id="paper3")
 
 
 def _varint(v: int) -> bytes:

@@ -16,12 +16,29 @@ from loopback import wait_for
 KEYS = RobotKeys.for_robot("arm1")
 
 
-def _server(session, solved: list, **caps) -> QueryServer:
-    def solve(target, _receive_ns):
-        solved.append(target.sequence)
-        return b"solution"
+class _Jobs:
+    """Solve queries that take ``steps`` calls of step() each (0: answered when taken up); the
+    real one is one_shot.OneShot, tested in test_one_shot.py."""
 
-    return QueryServer(session, KEYS, b"info", solve, **caps)
+    def __init__(self, solved: list, steps: int = 0) -> None:
+        self.solved, self.steps, self._left = solved, steps, 0
+
+    @property
+    def busy(self) -> bool:
+        return self._left > 0
+
+    def begin(self, target, _receive_ns):
+        self.solved.append(target.sequence)
+        self._left = self.steps
+        return None if self.steps else b"solution"
+
+    def step(self, _end_ns):
+        self._left -= 1
+        return b"solution" if self._left == 0 else None
+
+
+def _server(session, solved: list, steps: int = 0, **caps) -> QueryServer:
+    return QueryServer(session, KEYS, b"info", _Jobs(solved, steps), **caps)
 
 
 _QUERIERS = []  # a querier that is garbage-collected cancels its queries: keep them
@@ -81,3 +98,16 @@ def test_an_oversized_or_bad_solve_payload_is_answered_with_its_error(sessions):
         decode_error_reply(wait_for(none.try_recv, 5.0).err.payload.to_bytes()).status
         == WireStatus.DECODE_ERROR
     )
+
+
+def test_a_solve_under_way_is_worked_on_at_every_tick_and_the_queue_waits_behind_it(sessions):
+    server, client = sessions
+    solved: list[int] = []
+    queries = _server(server, solved, steps=3, per_tick=2, budget_ns=10**9)
+    target = encode_target("arm1", 7, Pose((0.0, 0.0, 100.0)), 1, "c1")
+    replies = _ask(client, KEYS.solve, 2, target)
+    # tick 1 takes the first up (step 1), ticks 2-3 go on with it; tick 3 answers it and takes
+    # the second up; ticks 4-5 finish that one
+    assert [queries.serve() for _ in range(6)] == [(0, 0), (0, 0), (1, 0), (0, 0), (1, 0), (0, 0)]
+    assert solved == [7, 7]
+    assert all(wait_for(r.try_recv, 5.0).ok.payload.to_bytes() == b"solution" for r in replies)

@@ -172,31 +172,89 @@ def _responder(paper_robot, tracker, wire, deadline_ns, monitor=None, **kw):
     )
 
 
-def test_a_target_past_its_deadline_when_taken_up_expires_unsolved_holding_the_configuration(
+def test_a_target_older_than_its_maximum_age_expires_unsolved_holding_the_configuration(
     paper_robot, tracker, wire
 ):
     r = _responder(paper_robot, tracker, wire, deadline_ns=1_000_000)
-    r.answer([(_target(1), time.monotonic_ns())])
+    r.answer([(_target(1), time.monotonic_ns())])  # the floor: no delay
     held = [v for s in wire.sol().sections for v in (s.theta_rad, s.phi_rad)]
-    r.answer([(_target(2, Pose((0.0, 30.0, 140.0))), time.monotonic_ns() - 5_000_000)])  # taken 5 ms ago
+    now = time.monotonic_ns()
+    r.answer([(_target(2, Pose((0.0, 30.0, 140.0)), stamp=now - 200_000_000), now)])  # sent 200 ms ago
     sol = wire.sol()
     assert (sol.status, sol.solve_status) == (WireStatus.EXPIRED, WireStatus.UNSPECIFIED)
     assert [v for s in sol.sections for v in (s.theta_rad, s.phi_rad)] == pytest.approx(held)
     assert math.isnan(sol.position_error_mm) and math.isnan(sol.orientation_error_rad)
-    assert sol.iterations == 0 and sol.target_age_us > 1000.0
-    assert re.search(r"target sequence 2 was \d+ us old when taken up \(deadline 1000 us", sol.message)
+    assert sol.iterations == 0 and sol.target_age_us > 190_000.0 and sol.max_age_ms == 100.0
+    assert re.search(
+        r"target sequence 2 was \d+\.\d ms old when taken up \(its maximum age 100 ms", sol.message
+    )
     assert tracker.published == pytest.approx(held)  # not solved: the robot holds it
     c = r.counters()
-    assert (c.answered, c.expired, c.missed, c.missed_scheduling) == (2, 1, 1, 1)
+    assert (c.answered, c.expired, c.missed) == (2, 1, 0)  # the link was late, not the server
 
 
-def test_an_expiry_while_the_collector_ran_is_put_down_to_gc(paper_robot, tracker, wire):
+def test_a_target_that_allows_more_age_is_solved(paper_robot, tracker, wire):
+    r = _responder(paper_robot, tracker, wire, deadline_ns=1_000_000)
+    r.answer([(_target(1), time.monotonic_ns())])
+    now = time.monotonic_ns()
+    data = encode_target("paper3", 2, NEAR, now - 200_000_000, "c1", max_age_ms=500.0)
+    r.answer([(data, now)])
+    sol = wire.sol()
+    assert sol.status == WireStatus.OK and sol.max_age_ms == 500.0 and sol.target_age_us > 190_000.0
+
+
+def test_the_deadline_runs_from_receipt_so_a_slow_link_is_no_miss_and_a_held_target_is(
+    paper_robot, tracker, wire
+):
+    r = _responder(paper_robot, tracker, wire, deadline_ns=1_000_000)
+    now = time.monotonic_ns()
+    r.answer([(_target(1, stamp=now - 30_000_000), now)])  # 30 ms on the way: no miss
+    assert wire.sol().status == WireStatus.OK and r.counters().missed == 0
+    now = time.monotonic_ns()
+    r.answer([(_target(2), now - 5_000_000)])  # taken in 5 ms before it was answered
+    sol = wire.sol()
+    assert (sol.status, sol.solve_status) == (WireStatus.DEADLINE_MISSED, WireStatus.OK)
+    assert re.search(
+        r"sent \d+\.\d us after its 1000 us deadline from receipt \(cause: scheduling\)", sol.message
+    )
+    c = r.counters()
+    assert (c.missed, c.missed_scheduling, c.expired) == (1, 1, 0)
+
+
+def test_a_late_answer_while_the_collector_ran_is_put_down_to_gc(paper_robot, tracker, wire):
     with GcMonitor() as monitor:
         r = _responder(paper_robot, tracker, wire, deadline_ns=1, monitor=monitor)
         received = time.monotonic_ns()
         gc.collect(0)
         r.answer([(_target(1), received)])
-    assert r.counters().missed_gc == 1 and wire.sol().status == WireStatus.EXPIRED
+    assert r.counters().missed_gc == 1 and wire.sol().status == WireStatus.DEADLINE_MISSED
+
+
+def test_one_stamp_from_the_future_expires_that_client_for_at_most_half_a_second(paper_robot, tracker, wire):
+    r = _responder(paper_robot, tracker, wire, deadline_ns=10_000_000)
+    now = time.monotonic_ns()
+    r.answer([(_target(1, stamp=now - 50_000), now)])
+    r.answer([(_target(2, stamp=now + 1_000_000_000), time.monotonic_ns())])  # one stamp 1 s ahead
+    start, seq, statuses = time.monotonic_ns(), 3, []
+    while time.monotonic_ns() - start < 700_000_000 and seq < 10_000:  # good stamps for 0.7 s
+        t = time.monotonic_ns()
+        r.answer([(_target(seq, stamp=t - 50_000), t)])
+        statuses.append((t - start, wire.sol().status))
+        seq += 1
+        time.sleep(0.002)
+    assert statuses[0][1] == WireStatus.EXPIRED  # judged against the spike's floor
+    assert all(st != WireStatus.EXPIRED for at, st in statuses if at > 500_000_000)
+
+
+def test_sequence_zero_is_refused_by_name_and_takes_no_slot(paper_robot, tracker, wire):
+    r = _responder(paper_robot, tracker, wire, deadline_ns=10_000_000, clients=ClientTable(max_clients=1))
+    now = time.monotonic_ns()
+    r.answer([(_target(0, client=f"squat{k}"), now) for k in range(5)])
+    assert [wire.err(i).status for i in range(5)] == [WireStatus.INVALID_TARGET] * 5
+    assert "has sequence 0: not solved; a client's sequences start at 1" in wire.err().message
+    assert len(r.clients) == 0
+    r.answer([(_target(1, client="operator"), now)])
+    assert wire.sol().status == WireStatus.OK and wire.sol().client_id == "operator"
 
 
 def test_ages_come_from_the_clients_clock_not_from_when_the_loop_took_the_target(paper_robot, tracker, wire):
@@ -241,7 +299,7 @@ def test_one_client_more_than_the_cap_is_answered_busy_naming_the_cap(paper_robo
     assert len(wire.solutions) == 2
     err = wire.err()
     assert (err.status, err.client_id, err.sequence) == (WireStatus.BUSY, "c", 1)
-    assert "already has 2 clients (the cap, --max-clients)" in err.message
+    assert "is steered by 2 clients, the cap (pdq-server --max-clients 2)" in err.message
     assert r.counters().busy == 1
 
 

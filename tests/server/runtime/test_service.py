@@ -188,17 +188,17 @@ def test_no_target_for_longer_than_the_stale_time_is_stale_holding_the_configura
         server.close()
 
 
-def test_a_tiny_budget_expires_every_target_and_counts_the_misses(paper_robot):
+def test_a_tiny_budget_flags_every_answer_deadline_missed_and_counts_the_misses(paper_robot):
     rig, server = _rig(paper_robot, deadline_us=1.0)
     try:
         for seq in (1, 2, 3):
             rig.send(seq)
             rig.poll_until_taken()
             sol = rig.solution()
-            assert sol.status == WireStatus.EXPIRED and sol.deadline_us == 1.0
-            assert sol.solve_status == WireStatus.UNSPECIFIED and "not solved" in sol.message
+            assert sol.status == WireStatus.DEADLINE_MISSED and sol.deadline_us == 1.0
+            assert sol.solve_status != WireStatus.UNSPECIFIED and "deadline from receipt" in sol.message
         c = rig.service.responder.counters()
-        assert c.missed == 3 and c.expired == 3
+        assert c.missed == 3 and c.expired == 0
         assert c.missed_gc + c.missed_solver + c.missed_scheduling == 3
     finally:
         rig.client.close()

@@ -26,7 +26,7 @@ import logging
 import signal
 import sys
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from pdqik.common.cli import EXIT_FAILURE, EXIT_OK, configure_logging
@@ -44,6 +44,8 @@ from pdqik.server.runtime.idle_latency import IdleLatencyRequest
 from pdqik.server.runtime.loop import ServerLoop
 from pdqik.server.runtime.options import ServerOptions
 from pdqik.server.runtime.realtime import apply_realtime
+from pdqik.server.runtime.ros2_face import Ros2Face, start_faces
+from pdqik.server.runtime.ros2_options import Ros2FaceOptions, ros2_options_from_args
 from pdqik.server.runtime.service import RobotService
 from pdqik.server.runtime.single_server import ServerIdentity, check_not_served
 from pdqik.server.runtime.unknown_robots import UnknownRobotWatcher
@@ -100,12 +102,14 @@ class Settings:
         viewer: The live viewer's.
         transport: The Zenoh session's.
         robot_files: The robot files to serve, in order.
+        ros2: The ROS 2 face over rmw_zenoh (off by default).
     """
 
     options: ServerOptions
     viewer: ViewerOptions
     transport: TransportOptions
     robot_files: tuple[Path, ...]
+    ros2: Ros2FaceOptions = field(default_factory=Ros2FaceOptions)
 
 
 def settings_of(args: argparse.Namespace) -> Settings:
@@ -123,6 +127,7 @@ def settings_of(args: argparse.Namespace) -> Settings:
         viewer_options_from_args(args),
         options_from_args(args, role="server"),
         tuple(args.robot),
+        ros2_options_from_args(args),
     )
 
 
@@ -136,23 +141,17 @@ def serve(settings: Settings, args: argparse.Namespace, stop: _StopSignal) -> di
     robots = _robots(list(settings.robot_files))
     with IdleLatencyRequest(args.idle_latency_us) as idle:
         _log.info("%s", idle.report.summary())
-        stats = _serve(robots, settings.options, settings.viewer, settings.transport, args, stop)
+        stats = _serve(robots, settings, args, stop)
     stats["idle_latency"] = idle.report.as_dict()
     return stats
 
 
-def _serve(
-    robots: list[RobotModel],
-    options: ServerOptions,
-    viewer_options: ViewerOptions,
-    transport: TransportOptions,
-    args: argparse.Namespace,
-    stop: _StopSignal,
-) -> dict:
+def _serve(robots: list[RobotModel], settings: Settings, args: argparse.Namespace, stop: _StopSignal) -> dict:
     """serve() once the settings are parsed: session, robots, viewer, loop."""
+    options = settings.options
     gc_monitor = GcMonitor().install()
     try:
-        with open_from_options(transport) as session:
+        with open_from_options(settings.transport) as session:
             for robot in robots:  # before anything of ours is declared: one server per robot
                 check_not_served(session, RobotKeys.for_robot(robot.robot_id, options.prefix))
             start_ns = time.monotonic_ns()
@@ -168,9 +167,12 @@ def _serve(
                 service.warm_up()
             # Before apply_realtime: the logger process must not inherit the loop thread's
             # CPU pinning or SCHED_FIFO (it would compete with the loop on its own CPU).
-            viewer = Viewer.start(robots, viewer_options)
+            viewer = Viewer.start(robots, settings.viewer)
+            faces = start_faces(session, services, settings.ros2)
             try:
-                stats = _run(services, unknown, options, gc_monitor, viewer=viewer, args=args, stop=stop)
+                stats = _run(
+                    services, unknown, options, gc_monitor, viewer=viewer, faces=faces, args=args, stop=stop
+                )
             finally:
                 viewer_stats = viewer.close(VIEWER_CLOSE_TIMEOUT_S)
             stats["viewer"] = viewer_stats
@@ -186,14 +188,24 @@ def _run(
     gc_monitor: GcMonitor,
     *,
     viewer: Viewer,
+    faces: list[Ros2Face],
     args: argparse.Namespace,
     stop: _StopSignal,
 ) -> dict:
     """Freezes the heap, declares liveliness, runs the loop until stopped; returns its stats."""
     realtime = apply_realtime(tuple(args.cpu), args.fifo_priority)
     gc_monitor.freeze()
-    loop = stop.loop = ServerLoop(services, options, gc_monitor, unknown_robots=unknown)
+    loop = stop.loop = ServerLoop(faces or services, options, gc_monitor, unknown_robots=unknown)
     attach_viewer(viewer, services, loop)
+    for face in faces:  # after the viewer: the face calls the viewer's relay first
+        face.attach()
+        _log.info(
+            "ROS 2 (rmw_zenoh, domain %d): %s under %s, tf every %d answer(s)",
+            face.options.domain_id,
+            face.robot_id,
+            face.naming.namespace,
+            face.options.tf_every,
+        )
     for service in services:
         service.declare_alive()
         _log.info(

@@ -17,6 +17,7 @@ from pdqik.proto.transport import add_zenoh_arguments
 from pdqik.server.runtime.errors import ServerOptionsError
 from pdqik.server.runtime.idle_latency import DEFAULT_IDLE_LATENCY_US, parse_idle_latency
 from pdqik.server.runtime.options import ServerOptions
+from pdqik.server.runtime.ros2_options import add_ros2_arguments
 from pdqik.server.viewer.options import add_rerun_arguments
 
 PROGRAM = "pdq-server"
@@ -182,6 +183,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_client_arguments(p, d)
     add_zenoh_arguments(p)
     add_rerun_arguments(p)
+    add_ros2_arguments(p)
     return p
 
 

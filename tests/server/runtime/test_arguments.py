@@ -18,7 +18,7 @@ EXAMPLE = REPO / "docs" / "server.example.toml"
 
 def test_the_example_config_file_names_every_flag_of_the_server():
     text = EXAMPLE.read_text(encoding="utf-8")
-    named = set(re.findall(r"^#? ?([a-z_]+) = ", text, flags=re.MULTILINE))
+    named = set(re.findall(r"^#? ?([a-z0-9_]+) = ", text, flags=re.MULTILINE))
     assert set(settable(build_parser())) <= named
 
 

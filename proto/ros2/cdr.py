@@ -180,17 +180,26 @@ def encode_pose_stamped(value: PoseStampedValue) -> bytes:
     )
 
 
+def check_pose_stamped_size(size: int) -> None:
+    """Refuses a received PoseStamped by its length alone (before it is copied).
+
+    Raises:
+        DecodeError: over MAX_POSE_STAMPED_BYTES.
+    """
+    if size > MAX_POSE_STAMPED_BYTES:
+        raise DecodeError(
+            f"PoseStamped of {size} bytes, allowed at most {MAX_POSE_STAMPED_BYTES}: "
+            "send a frame id of a few characters"
+        )
+
+
 def decode_pose_stamped(data: bytes) -> PoseStampedValue:
     """A received geometry_msgs/msg/PoseStamped (either byte order).
 
     Raises:
         DecodeError: not a PoseStamped in plain CDR (names what is wrong).
     """
-    if len(data) > MAX_POSE_STAMPED_BYTES:
-        raise DecodeError(
-            f"PoseStamped of {len(data)} bytes, allowed at most {MAX_POSE_STAMPED_BYTES}: "
-            "send a frame id of a few characters"
-        )
+    check_pose_stamped_size(len(data))
     if len(data) < 4 or data[0] != 0 or data[1] not in (0, 1):
         raise DecodeError(
             f"PoseStamped encapsulation {data[:2].hex() or 'missing'}, expected 0001 or 0000 "

@@ -17,6 +17,7 @@ recomputes them with rosbags.
 
 from __future__ import annotations
 
+import os
 import re
 from dataclasses import dataclass
 from enum import Enum
@@ -25,7 +26,38 @@ from pdqik.proto.errors import ProtocolError
 
 
 class RosNameError(ProtocolError):
-    """A namespace, topic or frame prefix that is not a valid ROS 2 name."""
+    """A namespace, topic or frame prefix that is not a valid ROS 2 name, or a bad domain id."""
+
+
+#: Highest ROS_DOMAIN_ID (rmw's limit with the default DDS port mapping).
+MAX_DOMAIN_ID = 232
+
+
+def check_domain(value: int) -> int:
+    """``value`` when it is a usable ROS domain id.
+
+    Raises:
+        RosNameError: outside 0..232.
+    """
+    if not 0 <= value <= MAX_DOMAIN_ID:
+        raise RosNameError(f"ROS domain id {value}, allowed 0..{MAX_DOMAIN_ID}")
+    return value
+
+
+def domain_from_environment(default: int = 0) -> int:
+    """ROS_DOMAIN_ID from the environment (ROS 2's rule: unset or empty is ``default``).
+
+    Raises:
+        RosNameError: not an integer in 0..232.
+    """
+    text = os.environ.get("ROS_DOMAIN_ID", "").strip()
+    if not text:
+        return default
+    try:
+        value = int(text)
+    except ValueError:
+        raise RosNameError(f"ROS_DOMAIN_ID={text!r} is not an integer; allowed 0..{MAX_DOMAIN_ID}") from None
+    return check_domain(value)
 
 
 @dataclass(frozen=True, slots=True)

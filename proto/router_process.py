@@ -9,7 +9,7 @@ import sys
 import time
 from pathlib import Path
 
-from pdqik.common.processes import kill_child, stop_child
+from pdqik.common.processes import die_with_parent, kill_child, stop_child
 from pdqik.proto.errors import ProtocolError
 from pdqik.proto.router import READY_LINE
 
@@ -29,6 +29,7 @@ class RouterProcess:
         endpoint: Where it listens, e.g. "tcp/127.0.0.1:7447".
         log_path: Where its output goes (appended to over restarts).
         config_file: A Zenoh configuration file, or None.
+        tied: The router gets SIGTERM when this process dies (pdq-server --workers).
 
     Attributes:
         proc: The current process.
@@ -36,8 +37,10 @@ class RouterProcess:
         started_ns: time.monotonic_ns() its current process was started.
     """
 
-    def __init__(self, endpoint: str, log_path: Path, config_file: Path | None = None) -> None:
-        self.endpoint, self.log_path = endpoint, log_path
+    def __init__(
+        self, endpoint: str, log_path: Path, config_file: Path | None = None, *, tied: bool = False
+    ) -> None:
+        self.endpoint, self.log_path, self._tied = endpoint, log_path, tied
         self._cmd = [sys.executable, "-m", "pdqik.proto.router", "--listen", endpoint]
         if config_file is not None:
             self._cmd += ["--zenoh-config", str(config_file)]
@@ -48,7 +51,12 @@ class RouterProcess:
         self._offset = self.log_path.stat().st_size if self.log_path.exists() else 0
         self.ready_ns, self.started_ns = 0, time.monotonic_ns()
         with open(self.log_path, "ab") as log:
-            return subprocess.Popen(self._cmd, stdout=log, stderr=subprocess.STDOUT)
+            return subprocess.Popen(
+                self._cmd,
+                stdout=log,
+                stderr=subprocess.STDOUT,
+                preexec_fn=die_with_parent if self._tied else None,  # noqa: PLW1509 - one C call
+            )
 
     def wait_ready(self, timeout_s: float = ROUTER_START_TIMEOUT_S) -> int:
         """Waits for the ready line of the current process; returns its time (monotonic ns).

@@ -3,10 +3,18 @@ the loopback ports they listen on."""
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import signal
 import socket
 import subprocess
 import time
+
+#: prctl(2)'s option that signals a child when the thread that started it ends (Linux).
+_PR_SET_PDEATHSIG = 1
+# Looked up before any fork: the child only calls it.
+_libc = ctypes.CDLL(ctypes.util.find_library("c") or None, use_errno=True)
+_prctl = getattr(_libc, "prctl", None)
 
 
 def free_loopback_port() -> int:
@@ -36,3 +44,11 @@ def kill_child(proc: subprocess.Popen) -> int:
     killed = time.monotonic_ns()
     stop_child(proc, 5.0, signal.SIGKILL)
     return killed
+
+
+def die_with_parent() -> None:
+    """For ``Popen(preexec_fn=die_with_parent)``: the child gets SIGTERM when its parent dies,
+    however it dies (SIGKILL included), so that no worker outlives its supervisor (Linux; a no-op
+    where prctl is missing). It runs between fork and exec: one C call, nothing allocated."""
+    if _prctl is not None:
+        _prctl(_PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)

@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import resource
 import signal
 import sys
 import time
@@ -48,8 +49,10 @@ from pdqik.server.runtime.ros2_face import Ros2Face, start_faces
 from pdqik.server.runtime.ros2_options import Ros2FaceOptions, ros2_options_from_args
 from pdqik.server.runtime.service import RobotService
 from pdqik.server.runtime.single_server import ServerIdentity, check_not_served
+from pdqik.server.runtime.supervisor import run_workers
 from pdqik.server.runtime.unknown_robots import UnknownRobotWatcher
 from pdqik.server.runtime.viewer_relay import attach_viewer
+from pdqik.server.runtime.workers import check_worker_flags
 from pdqik.server.viewer.errors import ViewerError
 from pdqik.server.viewer.options import ViewerOptions, viewer_options_from_args
 from pdqik.server.viewer.viewer import Viewer
@@ -122,6 +125,7 @@ def settings_of(args: argparse.Namespace) -> Settings:
         raise ServerOptionsError(
             'no robot to serve: pass --robot FILE (repeatable), or robot = ["FILE", ...] in --config'
         )
+    check_worker_flags(args)
     return Settings(
         server_options(args),
         viewer_options_from_args(args),
@@ -225,6 +229,7 @@ def _run(
             viewer.options.every,
             ", ".join(f"{k} {v}" for k, v in viewer.endpoints.items()) or "-",
         )
+    cpu_at_start = _process_cpu()
     try:
         if not stop.requested:
             loop.run()
@@ -234,9 +239,27 @@ def _run(
     if loop.stop_reason is not None:
         raise RobotAlreadyServedError(loop.stop_reason)
     stats = loop.stats()
+    stats["cpu"] = _cpu_figures(cpu_at_start, _process_cpu())
     stats["realtime"] = realtime.as_dict()
     stats["options"] = asdict(options)
     return stats
+
+
+def _process_cpu() -> dict[str, float]:
+    """This process's CPU time (every thread) and context switches so far (getrusage)."""
+    u = resource.getrusage(resource.RUSAGE_SELF)
+    return {
+        "user_s": u.ru_utime,
+        "system_s": u.ru_stime,
+        "voluntary_switches": u.ru_nvcsw,
+        "involuntary_switches": u.ru_nivcsw,
+    }
+
+
+def _cpu_figures(at_start: dict[str, float], at_end: dict[str, float]) -> dict:
+    """The --stats-json ``cpu``: the whole process's, and the share of the loop's run
+    (``serving``: CPU s per robot answer = (user_s + system_s) / answered)."""
+    return {"whole_process": at_end, "serving": {k: at_end[k] - at_start[k] for k in at_end}}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -249,6 +272,12 @@ def main(argv: list[str] | None = None) -> int:
         settings = settings_of(args)
     except (ServerOptionsError, ViewerError, TransportError) as exc:
         parser.error(str(exc))  # exits with the usage and EXIT_USAGE
+    if args.workers:  # one worker process per robot or group, behind a router (workers.py)
+        try:
+            return run_workers(parser, args, _robots(list(settings.robot_files)))
+        except (ServerError, ProtocolError) as exc:
+            _log.error("%s", exc)
+            return EXIT_FAILURE
     stop = _StopSignal()
     stop.install()
     try:

@@ -18,6 +18,7 @@ from pdqik.server.runtime.errors import ServerOptionsError
 from pdqik.server.runtime.idle_latency import DEFAULT_IDLE_LATENCY_US, parse_idle_latency
 from pdqik.server.runtime.options import ServerOptions
 from pdqik.server.runtime.ros2_options import add_ros2_arguments
+from pdqik.server.runtime.workers import AUTO, parse_worker_cpus, parse_workers
 from pdqik.server.viewer.options import add_rerun_arguments
 
 PROGRAM = "pdq-server"
@@ -190,6 +191,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="write the whole run's statistics (JSON) to PATH at exit",
     )
     _add_client_arguments(p, d)
+    _add_worker_arguments(p)
     add_zenoh_arguments(p)
     add_rerun_arguments(p)
     add_ros2_arguments(p)
@@ -226,6 +228,30 @@ def _add_client_arguments(p: argparse.ArgumentParser, d: ServerOptions) -> None:
         default=d.query_budget_us,
         metavar="US",
         help="time per tick and robot for queries; the rest are answered BUSY (default %(default)g)",
+    )
+
+
+def _add_worker_arguments(p: argparse.ArgumentParser) -> None:
+    """Many robots across processes: one pdq-server per robot (or group) behind one router."""
+    g = p.add_argument_group("many robots: one worker process per robot or group (README: Many robots)")
+    g.add_argument(
+        "--workers",
+        type=parse_workers,
+        default=0,
+        metavar="N|auto",
+        help="serve the robots from N worker processes (each a pdq-server for its robots in "
+        "client mode) behind a pdq-router started on --listen, or behind the router of --mode "
+        "client --connect ENDPOINT; auto = one per CPU, at most one per robot; this process "
+        "supervises them, passes SIGINT/SIGTERM on, merges their --stats-json, and exits 1 "
+        "naming a worker that fails (default 0: serve in this process)",
+    )
+    g.add_argument(
+        "--worker-cpus",
+        type=parse_worker_cpus,
+        default=AUTO,
+        metavar="auto|off|LIST",
+        help="with --workers: the CPUs the workers' loop threads are pinned to, in turn (e.g. "
+        "0,1); auto = every CPU this process may use, off = none pinned (default %(default)s)",
     )
 
 

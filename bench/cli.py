@@ -30,6 +30,8 @@ The project's benchmarks, one sub-command each; `pdq-bench COMMAND --help` expla
     pdq-bench fuzz [--payloads N] [--keys N] [--seed S] [--json PATH]   seeded fuzz of Targets
     pdq-bench reconnect [--outage-s S] [--json PATH]    router, server, client killed and restarted
     pdq-bench soak --minutes N [--json PATH]            1 kHz for minutes: losses, misses, growth
+    pdq-bench capacity [--layout single|workers|both] [--json PATH]   the most robots x 1 kHz
+                                                        one deployment serves
     pdq-bench ros2 [--seconds S] [--face dds|zenoh|both] [--json PATH]   PoseStamped in to
                                                         JointState out through the ROS 2 faces
 
@@ -45,6 +47,8 @@ COMMANDS = {
     "reconnect": "router, server and a client killed and restarted through a router: time to a fresh answer",
     "soak": "server and client processes at 1 kHz for minutes: accounting, misses, RSS, fds, threads",
     "ros2": "PoseStamped in to JointState out at 1 kHz through the rmw_zenoh and DDS faces: p50/p99, lost",
+    "capacity": "N robots x R Hz from one light generator, N raised until misses or superseded exceed "
+    "their limits: the largest N, the server's CPU per answer, who saturated",
 }
 
 
@@ -59,6 +63,7 @@ MODULES = {
     "reconnect": "pdqik.bench.reconnect",
     "soak": "pdqik.bench.soak",
     "ros2": "pdqik.bench.ros2",
+    "capacity": "pdqik.bench.capacity",
 }
 
 

@@ -1,6 +1,6 @@
 """`pdq-bench attack`: one fault or hostile input against a real server while a 1 kHz client runs.
 
-    pdq-bench attack --kind stop|payload|strings|queries|two-clients [--json PATH]
+    pdq-bench attack --kind stop|payload|strings|queries|two-clients|clock-step|squat [--json PATH]
 
 A pdq-server serves the paper's robot on a free loopback port; one victim (two for
 ``two-clients``), pdq-haptic's loop on the circle in a process of its own, streams at 1 kHz.
@@ -8,7 +8,9 @@ After ``--before-s`` of normal running the attack runs (attacks.py says what eac
 ``--after-s`` more. Printed (and written with --json): the longest gap between the victim's
 solutions during the attack, its force before and after (no tick after the attack may exceed
 the normal maximum before it), its whole-run accounting, the attacker's replies by status and
-the server's counters.
+the server's counters. ``clock-step`` (clock_step.py: a client whose own clock steps) and
+``squat`` (squat.py: ids that never steer, then eight operators and a ninth) are scenarios of
+their own against the same server.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import queue
 import time
 from pathlib import Path
 
+from pdqik.bench import clock_step, squat
 from pdqik.bench.attacks import ATTACKS, Attacker
 from pdqik.bench.errors import BenchError
 from pdqik.bench.served import ServedRobot
@@ -29,6 +32,8 @@ from pdqik.bench.victim import VictimJob, run_victim
 from pdqik.client.haptic.force import RENDERED_STATUSES
 
 DEFAULT_ROBOT = Path(__file__).resolve().parents[1] / "robots" / "paper3.toml"
+#: The kinds that are scenarios of their own (a module with run_scenario and print_figures).
+SCENARIOS = {"clock-step": clock_step, "squat": squat}
 #: The longest gap between a 1 kHz client's solutions that an attack may cause, ms.
 GAP_TARGET_MS = 20.0
 #: A victim's first ticks ramp its force in; the normal maximum is taken after them, s.
@@ -40,12 +45,15 @@ FORCE_TOLERANCE_N = 0.001
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The flags of `pdq-bench attack`."""
-    p.add_argument("--kind", choices=sorted(ATTACKS), required=True, help="the attack")
+    p.add_argument("--kind", choices=sorted((*ATTACKS, *SCENARIOS)), required=True, help="the attack")
     p.add_argument("--robot", type=Path, default=DEFAULT_ROBOT, help="robot file (default paper3)")
     p.add_argument("--before-s", type=float, default=2.0, help="normal running before the attack, s")
     p.add_argument("--after-s", type=float, default=3.0, help="running after the attack, s")
     p.add_argument("--stop-s", type=float, default=2.0, help="how long --kind stop stops the server, s")
     p.add_argument("--queries", type=int, default=2000, help="concurrent solve queries of --kind queries")
+    p.add_argument(
+        "--squat-period-s", type=float, default=5.0, help="how often each squatter of --kind squat puts, s"
+    )
     p.add_argument(
         "--beyond-mm",
         type=float,
@@ -193,10 +201,27 @@ def _print(fig: dict) -> None:
     print("  server: " + ", ".join(f"{k} {c.get(k, 0)}" for k in keys))
 
 
+def run_scenario(args: argparse.Namespace) -> dict:
+    """One of SCENARIOS against a server of its own."""
+    from pdqik.server.core.robot import load_robot
+
+    robot = load_robot(args.robot)
+    with ServedRobot(args.robot, robot.robot_id) as served:
+        served.wait_serving()
+        figures = SCENARIOS[args.kind].run_scenario(served, robot.total_length_mm, args)
+        server = served.stop()
+    robot_stats = (server.get("robots") or {}).get(robot.robot_id, {})
+    return {"kind": args.kind, **figures, "server_counters": robot_stats.get("counters", {})}
+
+
 def run(args: argparse.Namespace) -> int:
     """Entry point of the sub-command."""
-    figures = run_attack(args)
-    _print(figures)
+    if args.kind in SCENARIOS:
+        figures = run_scenario(args)
+        SCENARIOS[args.kind].print_figures(figures)
+    else:
+        figures = run_attack(args)
+        _print(figures)
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(figures, indent=2) + "\n", encoding="utf-8")

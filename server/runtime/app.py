@@ -52,7 +52,7 @@ from pdqik.server.runtime.single_server import ServerIdentity, check_not_served
 from pdqik.server.runtime.supervisor import run_workers
 from pdqik.server.runtime.unknown_robots import UnknownRobotWatcher
 from pdqik.server.runtime.viewer_relay import attach_viewer
-from pdqik.server.runtime.workers import check_worker_flags
+from pdqik.server.runtime.workers import ANSWER, check_worker_flags
 from pdqik.server.viewer.errors import ViewerError
 from pdqik.server.viewer.options import ViewerOptions, viewer_options_from_args
 from pdqik.server.viewer.viewer import Viewer
@@ -166,7 +166,11 @@ def _serve(robots: list[RobotModel], settings: Settings, args: argparse.Namespac
                 )
                 for i, robot in enumerate(robots)
             ]
-            unknown = UnknownRobotWatcher(session, options.prefix, tuple(r.robot_id for r in robots))
+            unknown = (
+                UnknownRobotWatcher(session, options.prefix, tuple(r.robot_id for r in robots))
+                if args.unknown_robots == ANSWER
+                else None
+            )
             for service in services:
                 service.warm_up()
             # Before apply_realtime: the logger process must not inherit the loop thread's
@@ -187,7 +191,7 @@ def _serve(robots: list[RobotModel], settings: Settings, args: argparse.Namespac
 
 def _run(
     services: list[RobotService],
-    unknown: UnknownRobotWatcher,
+    unknown: UnknownRobotWatcher | None,
     options: ServerOptions,
     gc_monitor: GcMonitor,
     *,

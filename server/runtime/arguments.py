@@ -18,7 +18,7 @@ from pdqik.server.runtime.errors import ServerOptionsError
 from pdqik.server.runtime.idle_latency import DEFAULT_IDLE_LATENCY_US, parse_idle_latency
 from pdqik.server.runtime.options import ServerOptions
 from pdqik.server.runtime.ros2_options import add_ros2_arguments
-from pdqik.server.runtime.workers import AUTO, parse_worker_cpus, parse_workers
+from pdqik.server.runtime.workers import ANSWER, AUTO, UNKNOWN_ROBOTS, parse_worker_cpus, parse_workers
 from pdqik.server.viewer.options import add_rerun_arguments
 
 PROGRAM = "pdq-server"
@@ -244,6 +244,14 @@ def _add_worker_arguments(p: argparse.ArgumentParser) -> None:
         "client --connect ENDPOINT; auto = one per CPU, at most one per robot; this process "
         "supervises them, passes SIGINT/SIGTERM on, merges their --stats-json, and exits 1 "
         "naming a worker that fails (default 0: serve in this process)",
+    )
+    g.add_argument(
+        "--unknown-robots",
+        choices=UNKNOWN_ROBOTS,
+        default=ANSWER,
+        help="answer targets for robots that no server serves with UNKNOWN_ROBOT (answer), or "
+        "not (ignore: this process then does not receive every robot's targets, which with "
+        "--workers only the first worker does) (default %(default)s)",
     )
     g.add_argument(
         "--worker-cpus",

@@ -9,7 +9,8 @@ machine or another one that reaches the router). supervisor.py runs the plan.
 
 This module holds what is decided before anything starts: the flags' values and the checks of
 the flags that do not go together with --workers (usage errors that name the flag), the groups
-of robots, the CPUs, and each worker's command line, rebuilt from the parsed flags (so that a
+of robots, the CPUs, and each worker's command line (only the first worker answers targets
+for robots served nowhere), rebuilt from the parsed flags (so that a
 --config file's settings reach the workers as the command line's do).
 """
 
@@ -27,11 +28,25 @@ from pdqik.server.runtime.errors import ServerOptionsError
 
 AUTO = "auto"
 OFF = "off"
+#: --unknown-robots: answer targets for robots served nowhere, or not.
+ANSWER, IGNORE = "answer", "ignore"
+UNKNOWN_ROBOTS = (ANSWER, IGNORE)
 #: The largest number of workers one parent starts.
 MAX_WORKERS = 256
 #: Flags a worker gets from its plan, not from the parent's command line.
 WORKER_OWN = frozenset(
-    {"robot", "workers", "worker_cpus", "mode", "connect", "listen", "stats_json", "cpu", "config"}
+    {
+        "robot",
+        "workers",
+        "worker_cpus",
+        "mode",
+        "connect",
+        "listen",
+        "stats_json",
+        "cpu",
+        "config",
+        "unknown_robots",
+    }
 )
 #: The text of a flag's None value, where it has one (``--idle-latency-us off``).
 _NONE_TEXT = {"idle_latency_us": "off"}
@@ -194,6 +209,10 @@ def worker_command(
     for path in plan.robot_files:
         words.append(f"--robot={path}")
     words += ["--mode", "client", f"--connect={router}", f"--stats-json={stats}"]
+    # Every target of every robot reaches a process that answers unknown robots (a wildcard
+    # subscriber): one such worker is enough, N of them would take N times the traffic.
+    answers = args.unknown_robots == ANSWER and plan.index == 0
+    words.append(f"--unknown-robots={ANSWER if answers else IGNORE}")
     if plan.cpu is not None:
         words.append(f"--cpu={plan.cpu}")
     return words

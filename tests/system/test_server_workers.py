@@ -10,12 +10,16 @@ import time
 from pathlib import Path
 
 import pytest
+import zenoh
 
 from pdqik.bench.proc_stats import command_line, descendants
 from pdqik.client.connection import ClientOptions, RobotClient
 from pdqik.common.processes import kill_child, stop_child
+from pdqik.proto.codec import decode_error_reply, encode_target
+from pdqik.proto.keys import RobotKeys
 from pdqik.proto.pose import Pose
 from pdqik.proto.router_process import RouterProcess
+from pdqik.proto.status import WireStatus
 from pdqik.proto.transport import TransportOptions, open_from_options
 
 from loopback import endpoint, free_port, wait_for
@@ -67,6 +71,22 @@ def _steer_both(ep: str) -> list[dict]:
     return out
 
 
+def _unknown_robot_replies(ep: str) -> int:
+    """How many ErrorReplies one Target for a robot nobody serves gets (waiting 2 s for them)."""
+    keys = RobotKeys.for_robot("nobody")
+    session = open_from_options(TransportOptions(role="client", mode="client", connect=(ep,)))
+    with session:
+        errors = session.declare_subscriber(keys.error, zenoh.handlers.FifoChannel(16))
+        time.sleep(0.3)  # the subscription reaches the router
+        session.put(
+            keys.target, encode_target("nobody", 1, Pose((0.0, 0.0, 100.0)), time.monotonic_ns(), "probe")
+        )
+        time.sleep(2.0)  # the watcher answers at a tick; a second answer would come as soon
+        replies = [decode_error_reply(s.payload.to_bytes()) for s in iter(errors.try_recv, None)]
+    assert all(r.status == WireStatus.UNKNOWN_ROBOT for r in replies), replies
+    return len(replies)
+
+
 def _workers_of(parent: subprocess.Popen) -> dict[str, int]:
     found = {}
     for pid in descendants(parent.pid):
@@ -92,6 +112,7 @@ def test_two_workers_behind_the_router_they_start_answer_one_client_and_merge_th
     parent, log, stats_path = _start(tmp_path, "--workers", "2", "--listen", ep)
     try:
         accounts = _steer_both(ep)
+        assert _unknown_robot_replies(ep) == 1  # one worker answers, not each of them
         children = _workers_of(parent)
         assert set(children) == {"router", *ROBOTS}, children
         assert stop_child(parent, 30.0, signal.SIGINT) == 0, log.read_text()  # passed on to the workers

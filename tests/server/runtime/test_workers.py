@@ -131,6 +131,23 @@ def test_a_config_files_settings_reach_the_workers_as_the_command_lines_do(tmp_p
     assert (worker.spin_us, worker.max_clients, worker.config, worker.workers) == (50.0, 4, None, 0)
 
 
+def test_only_the_first_worker_answers_unknown_robots_and_none_when_the_parent_is_told_not_to():
+    parser = build_parser()
+    first, second = (WorkerPlan(k, (Path("a.toml"),), ("a",), None) for k in (0, 1))
+    for flags, expected in (
+        ((), ("answer", "ignore")),
+        (("--unknown-robots", "ignore"), ("ignore", "ignore")),
+    ):
+        args = _args("--workers", "3", *flags)
+        got = tuple(
+            _command_values(
+                worker_command(parser, args, plan, "tcp/127.0.0.1:9", Path("w.json"))
+            ).unknown_robots
+            for plan in (first, second)
+        )
+        assert got == expected
+
+
 def test_an_unpinned_worker_gets_no_cpu_flag():
     plan = WorkerPlan(0, (Path("a.toml"),), ("a",), None)
     command = worker_command(build_parser(), _args("--workers", "3"), plan, "tcp/127.0.0.1:9", Path("w.json"))

@@ -212,6 +212,9 @@ def run_step(
         },
         "deployment_exit_code": deployment.exit_code,
     }
+    m = step["machine"]
+    # what neither side used: other processes of the machine (on a shared one, its neighbours)
+    m["other_cores"] = m["busy_cores"] - step["server"]["cores_total"] - step["generator"]["cpu_share_cores"]
     judge(step, args)
     return step
 

@@ -42,7 +42,8 @@ def print_step(step: dict) -> None:
         f"  server: {_us(s['cpu_us_per_answer'])} us CPU per answer, {s['cores_total']:.2f} cores "
         f"({roles}); generator: {g['sender_us_per_target']:.1f} us per Target sending, "
         f"{g['process_us_per_target']:.1f} us all threads, {g['cpu_share_cores']:.2f} cores; machine: "
-        f"{m['busy_cores']:.2f} of {m['cpus']} cores busy, {m['steal_cores']:.2f} stolen, load "
+        f"{m['busy_cores']:.2f} of {m['cpus']} cores busy ({max(0.0, m['other_cores']):.2f} by other "
+        f"processes), {m['steal_cores']:.2f} stolen, load "
         f"{m['loadavg_before'][0]:.2f} -> {m['loadavg_after'][0]:.2f}",
         flush=True,
     )

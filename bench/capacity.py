@@ -23,15 +23,16 @@ import argparse
 import logging
 import os
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 
 from pdqik.bench.capacity_accounting import PRIME_TARGETS, account, server_agreement, totals
 from pdqik.bench.capacity_deploy import LAYOUTS, PER_ROBOT, Deployment
-from pdqik.bench.capacity_generator import Generator
+from pdqik.bench.capacity_generator import Generator, GeneratorCost, RobotLog
 from pdqik.bench.capacity_report import print_header, print_step, print_summary
 from pdqik.bench.errors import BenchError, BenchOptionsError
 from pdqik.bench.figures import write_figures
-from pdqik.bench.proc_stats import machine_cpu
+from pdqik.bench.proc_stats import MachineCpu, machine_cpu
 from pdqik.client.loadtest.runner import write_robot_files
 from pdqik.common.progress import Progress
 from pdqik.common.statistics import histogram_percentiles
@@ -161,15 +162,29 @@ def _poses(robot_file: Path, rate_hz: float) -> list[Pose]:
     return [Pose(tuple(r[:3]), tuple(r[3:])) for r in path.poses()[:-1]]
 
 
-def run_step(
+@dataclass(frozen=True, slots=True)
+class _Run:
+    """What one step measured, before any figure is made of it."""
+
+    logs: list[RobotLog]
+    epoch_ns: int
+    stats: dict
+    exit_code: int | None
+    processes: dict[str, int]
+    server_cpu: tuple[dict, dict]
+    machine: MachineCpu
+    load: tuple[float, float, float]
+    cost: GeneratorCost
+
+
+def _measure(
     layout: str, files: list[Path], poses: list[Pose], args: argparse.Namespace, folder: Path
-) -> dict:
-    """One step: a fresh deployment of ``files`` in ``layout``, steered for args.seconds."""
-    ids = [f.stem for f in files]
+) -> _Run:
+    """A fresh deployment of ``files`` in ``layout``, steered for args.seconds, then stopped."""
     with Deployment(layout, files, folder, workers=args.workers, extra=args.server_arg) as deployment:
         generator = Generator(
             deployment.endpoint,
-            ids,
+            [f.stem for f in files],
             poses,
             args.rate,
             phases=args.phases,
@@ -189,8 +204,21 @@ def run_step(
         finally:
             logs = generator.close()
         stats = deployment.stop()
-    fates = [account(log, generator.streams[0].epoch_ns) for log in logs]
-    robots = stats.get("robots", {})
+    epoch = generator.streams[0].epoch_ns
+    return _Run(logs, epoch, stats, deployment.exit_code, processes, (server0, server1), machine, load, cost)
+
+
+def run_step(
+    layout: str, files: list[Path], poses: list[Pose], args: argparse.Namespace, folder: Path
+) -> dict:
+    """One step of the ramp: its figures and verdict."""
+    run = _measure(layout, files, poses, args, folder)
+    fates = [account(log, run.epoch_ns) for log in run.logs]
+    robots = run.stats.get("robots", {})
+    wall_s = run.cost.wall_s
+    server = _server_figures(robots, run.processes, *run.server_cpu, wall_s)
+    generator = run.cost.as_dict()
+    busy = run.machine.busy_s / wall_s
     step = {
         "layout": layout,
         "robots": len(files),
@@ -201,20 +229,19 @@ def run_step(
         "server_agreement": {
             f.robot_id: server_agreement(f, robots.get(f.robot_id, {}).get("counters", {})) for f in fates
         },
-        "server": _server_figures(robots, processes, server0, server1, cost.wall_s),
-        "generator": cost.as_dict(),
+        "server": server,
+        "generator": generator,
         "machine": {
             "cpus": os.cpu_count(),
-            "loadavg_before": list(load),
+            "loadavg_before": list(run.load),
             "loadavg_after": list(os.getloadavg()),
-            "busy_cores": machine.busy_s / cost.wall_s,
-            "steal_cores": machine.steal_s / cost.wall_s,
+            "busy_cores": busy,
+            "steal_cores": run.machine.steal_s / wall_s,
+            # what neither side used: other processes (on a shared machine, its neighbours)
+            "other_cores": busy - server["cores_total"] - generator["cpu_share_cores"],
         },
-        "deployment_exit_code": deployment.exit_code,
+        "deployment_exit_code": run.exit_code,
     }
-    m = step["machine"]
-    # what neither side used: other processes of the machine (on a shared one, its neighbours)
-    m["other_cores"] = m["busy_cores"] - step["server"]["cores_total"] - step["generator"]["cpu_share_cores"]
     judge(step, args)
     return step
 
@@ -306,6 +333,7 @@ def run_capacity(args: argparse.Namespace) -> dict:
         for layout in layouts
     }
     return {
+        "config": _config(args),
         "steps": steps,
         "largest_holding": largest,
         "thresholds": {
@@ -314,6 +342,12 @@ def run_capacity(args: argparse.Namespace) -> dict:
             "skipped": SKIP_THRESHOLD,
         },
     }
+
+
+def _config(args: argparse.Namespace) -> dict:
+    """What was asked for (with the JSON: enough to run it again)."""
+    names = ("layout", "robots", "rate", "seconds", "phases", "workers", "server_arg", "generator_fifo")
+    return {"robot": str(args.robot), **{name: getattr(args, name) for name in names}}
 
 
 def run(args: argparse.Namespace) -> int:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import random
+import time
 
 import pytest
 
@@ -66,9 +67,9 @@ def test_each_target_is_byte_for_byte_what_encode_target_writes_and_decodes_to_i
 
 
 def test_a_run_that_would_leave_the_fixed_lengths_is_refused_with_what_to_do():
-    stream = TargetStream("lt0", "cap0", _poses(2), epoch_ns=0)  # client times = monotonic: too small
-    with pytest.raises(BenchError, match="outside the encoder's 7-byte range"):
-        stream.check_room(10)
+    for epoch in (time.monotonic_ns(), time.monotonic_ns() - STAMP_END):  # client times too small, too large
+        with pytest.raises(BenchError, match="outside the encoder's 7-byte range"):
+            TargetStream("lt0", "cap0", _poses(2), epoch).check_room(10)
     from pdqik.bench.capacity_targets import epoch_now
 
     stream = TargetStream("lt0", "cap0", _poses(2), epoch_now())

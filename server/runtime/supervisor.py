@@ -122,6 +122,8 @@ def run_workers(parser: argparse.ArgumentParser, args: argparse.Namespace, robot
                 _log.info("pdq-router (pid %d) routes on %s", router.proc.pid, endpoint)
             target = connect_endpoint(endpoint)
             for plan in plans:
+                if signals.received is not None:  # asked to stop while starting: start no more
+                    break
                 stats_path = folder / f"worker-{plan.index}.json"
                 workers.append(
                     Worker(plan, worker_command(parser, args, plan, target, stats_path), stats_path)

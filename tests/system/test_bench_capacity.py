@@ -64,7 +64,7 @@ def _check_step(step: dict) -> None:
             "robots"
         ]
     assert server["receive_to_publish_us"]["count"] >= t["answered"]
-    assert generator["targets"] == t["sent"] and generator["answers"] >= t["answered"]
+    assert generator["targets"] == t["sent"] and 0 < generator["answers"] <= t["answered"]
     assert generator["sender_us_per_target"] > 0 and generator["process_cpu_s"] >= generator["sender_cpu_s"]
     assert generator["cpu_share_cores"] > 0 and generator["fifo"] == "off"
     machine = step["machine"]

@@ -1,4 +1,5 @@
-"""pdqik's messages as JSON in zenoh-cli (PyPI ``zenoh-cli``), installed with ``pdqik[tools]``.
+"""pdqik's messages as JSON in zenoh-cli (PyPI ``zenoh-cli``), installed with the ``[tools]`` extra
+(``pip install '.[tools]'`` in the pdqik checkout).
 
 zenoh-cli finds codecs through the entry points ``zenoh_cli.codecs.decoders`` and
 ``zenoh_cli.codecs.encoders``; pdqik's are both named ``pdqik``::

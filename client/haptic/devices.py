@@ -4,7 +4,7 @@ A real haptic SDK is one more class: read the pose (`read_pose`), apply the forc
 
     path        plays one of the paper's paths (the demo's default)
     replay      poses from a CSV or JSON Lines file, at its own time stamps
-    spacemouse  a 3Dconnexion SpaceMouse (optional extra: pip install 'pdqik[spacemouse]')
+    spacemouse  a 3Dconnexion SpaceMouse (optional extra: pip install '.[spacemouse]' in the pdqik checkout)
     null        holds the straight robot's tip pose
 """
 
@@ -151,7 +151,7 @@ class SpaceMouseDevice(HapticDevice):
         except ImportError:
             raise DeviceError(
                 "the spacemouse back-end needs the optional package pyspacemouse: "
-                "pip install 'pdqik[spacemouse]'"
+                "pip install '.[spacemouse]' (in the pdqik checkout)"
             ) from None
         if not pyspacemouse.open():
             raise DeviceError(

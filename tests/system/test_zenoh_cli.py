@@ -1,4 +1,4 @@
-"""zenoh-cli with pdqik's codec plugin (pdqik[tools]) against a real pdq-server: a Solution, the
+"""zenoh-cli with pdqik's codec plugin (the [tools] extra) against a real pdq-server: a Solution, the
 RobotInfo and the stream shown as JSON, a solve sent as JSON."""
 
 from __future__ import annotations

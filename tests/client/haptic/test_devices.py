@@ -71,7 +71,7 @@ def test_spacemouse_without_its_package_says_how_to_get_it():
     try:
         import pyspacemouse  # noqa: F401
     except ImportError:
-        with pytest.raises(DeviceError, match=r"pip install 'pdqik\[spacemouse\]'"):
+        with pytest.raises(DeviceError, match=r"pip install '\.\[spacemouse\]' \(in the pdqik checkout\)"):
             SpaceMouseDevice(Pose((0.0, 0.0, 150.0)))
     else:
         with pytest.raises(DeviceError, match=r"no SpaceMouse found"):

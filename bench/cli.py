@@ -10,14 +10,22 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import logging
 import sys
 from collections.abc import Sequence
 
 from pdqik.bench.errors import BenchOptionsError
-from pdqik.common.cli import add_log_level_argument, add_standard_arguments, configure_logging
+from pdqik.common.cli import (
+    EXIT_FAILURE,
+    add_log_level_argument,
+    add_standard_arguments,
+    configure_logging,
+)
+from pdqik.common.extras import MissingExtraError, require_extra
 from pdqik.proto.zenoh_logging import init_zenoh_logging
 
 PROGRAM = "pdq-bench"
+_log = logging.getLogger("pdqik.bench")
 DESCRIPTION = """\
 The project's benchmarks, one sub-command each; `pdq-bench COMMAND --help` explains its flags.
 
@@ -106,6 +114,11 @@ def main(argv: list[str] | None = None) -> int:
         (sub if after else parser).error(f"unrecognized arguments: {' '.join(unknown)}")
     configure_logging(args.log_level, f"{PROGRAM} {args.command}")
     init_zenoh_logging()
+    try:
+        require_extra(PROGRAM, "server", "casadi")  # every benchmark runs the solver or a server
+    except MissingExtraError as exc:
+        _log.error("%s", exc)
+        return EXIT_FAILURE
     try:
         return int(_module(args.command).run(args))
     except BenchOptionsError as exc:

@@ -31,6 +31,7 @@ from pathlib import Path
 
 from pdqik.common.cli import EXIT_FAILURE, EXIT_OK, configure_logging
 from pdqik.common.config_file import parse_with_config
+from pdqik.common.extras import MissingExtraError, require_extra
 from pdqik.proto.errors import ProtocolError
 from pdqik.proto.keys import RobotKeys
 from pdqik.proto.transport import TransportError, TransportOptions, open_from_options, options_from_args
@@ -233,6 +234,11 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_with_config(parser, sys.argv[1:] if argv is None else argv)
     configure_logging(args.log_level, PROGRAM)
     init_zenoh_logging()
+    try:
+        require_extra(PROGRAM, "server", "casadi")  # a client-only install has this entry point too
+    except MissingExtraError as exc:
+        _log.error("%s", exc)
+        return EXIT_FAILURE
     try:
         settings = settings_of(args)
     except (ServerOptionsError, ViewerError, TransportError) as exc:

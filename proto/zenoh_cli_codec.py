@@ -16,20 +16,27 @@ protobuf's JSON mapping, with the .proto's field names and every field, zeros in
 encoder reads a Target's fields as JSON and fills in what a person leaves out (TARGET_DEFAULTS):
 the protocol version, the robot id of the key, the client id ``zenoh-cli``, a sequence that rises
 from one call to the next, and the identity orientation.
+
+zenoh-cli prints a traceback for any exception a codec raises, so the encoder it calls is
+``cli_encode``: a value that is not a valid Target ends zenoh-cli with one line on stderr that
+names the error and what to write instead, and the usage-error exit status 2, before anything
+is sent (with ``--line``, the first such line ends the run; the lines before it were sent).
 """
 
 from __future__ import annotations
 
 import json
+import sys
 import time
 
 from google.protobuf import json_format
 from google.protobuf.message import DecodeError as ProtobufDecodeError
 from google.protobuf.message import Message
 
+from pdqik.common.cli import EXIT_USAGE
 from pdqik.proto import pdqik_pb2 as pb
 from pdqik.proto.codec import decode_target
-from pdqik.proto.errors import DecodeError
+from pdqik.proto.errors import DecodeError, ProtocolError
 from pdqik.proto.version import PROTOCOL_VERSION
 
 #: The message on each key leaf (``<p>/<r>/<leaf>``).
@@ -109,6 +116,20 @@ def encode(key: object, value: str) -> bytes:
     data = target.SerializeToString()
     decode_target(data, expected_robot_id=parts[-2])  # the server's own checks, said here first
     return data
+
+
+def cli_encode(key: object, value: str) -> bytes:
+    """encode() for zenoh-cli (its ``--encoder pdqik``): an invalid value ends the program with one
+    line on stderr, ``zenoh --encoder pdqik: <Error>: <message>``, and exit status 2, no traceback.
+
+    Raises:
+        SystemExit: the value is not a valid Target for ``key`` (code EXIT_USAGE).
+    """
+    try:
+        return encode(key, value)
+    except ProtocolError as exc:
+        print(f"zenoh --encoder pdqik: {type(exc).__name__}: {exc}", file=sys.stderr, flush=True)
+        raise SystemExit(EXIT_USAGE) from None
 
 
 def _with_defaults(fields: dict, robot_id: str) -> dict:

@@ -4,13 +4,15 @@ from __future__ import annotations
 
 import json
 import math
+import re
 
 import pytest
 
+from pdqik.common.cli import EXIT_USAGE
 from pdqik.proto import pdqik_pb2 as pb
 from pdqik.proto.codec import decode_target
 from pdqik.proto.errors import DecodeError, InvalidTargetError
-from pdqik.proto.zenoh_cli_codec import CLI_CLIENT_ID, KEY_MESSAGES, decode, encode
+from pdqik.proto.zenoh_cli_codec import CLI_CLIENT_ID, KEY_MESSAGES, cli_encode, decode, encode
 
 
 def test_every_key_leaf_of_the_contract_has_its_message():
@@ -78,3 +80,15 @@ def test_fields_given_win_over_the_defaults_and_a_quaternion_is_taken_whole():
 def test_what_is_not_a_valid_target_is_a_named_error(key, text, error, match):
     with pytest.raises(error, match=match):
         encode(key, text)
+
+
+@pytest.mark.parametrize("text", ["{bad", '{"x_mm": "oops"}', '{"x_mm": "NaN"}'])
+def test_zenoh_clis_encoder_ends_with_one_named_line_and_the_usage_status_not_a_traceback(text, capsys):
+    with pytest.raises(SystemExit) as ended:
+        cli_encode("pdq/paper3/target", text)
+    assert ended.value.code == EXIT_USAGE
+    lines = capsys.readouterr().err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("zenoh --encoder pdqik: ")
+    assert re.search(r"(DecodeError|InvalidTargetError): ", lines[0]), lines[0]
+    valid = decode_target(cli_encode("pdq/paper3/target", '{"x_mm": 19.8, "z_mm": 148.5}'))
+    assert valid.pose.position_mm == (19.8, 0.0, 148.5)  # a valid one is encoded as by encode()

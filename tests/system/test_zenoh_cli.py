@@ -88,3 +88,14 @@ def test_subscribing_to_pdq_shows_the_servers_messages_as_json_and_a_put_target_
     assert messages.get("pdq/paper3/status"), err  # 10 Hz reports, as JSON
     answers = [m for m in messages.get("pdq/paper3/solution", []) if m["client_id"] == "zenoh-cli"]
     assert answers and answers[0]["status"].startswith("STATUS_"), (messages.keys(), err)
+
+
+def test_a_put_of_invalid_json_ends_zenoh_cli_with_one_named_line_and_status_2(server):
+    done = _run(server, "put", "-k", "pdq/paper3/target", "--encoder", "pdqik", "-v", "{bad")
+    assert done.returncode == 2, done.stderr
+    assert "Traceback" not in done.stderr
+    assert done.stderr.strip().splitlines() == [
+        "zenoh --encoder pdqik: DecodeError: '{bad' is not a Target as JSON (Expecting property name "
+        "enclosed in double quotes: line 1 column 2 (char 1)); write its fields, e.g. "
+        '{"x_mm": 19.8, "y_mm": 0.0, "z_mm": 148.5}'
+    ]

@@ -73,7 +73,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--replay",
         type=Path,
-        help="CSV or JSON Lines file for --device replay (fields t_s, x_mm, y_mm, z_mm, qw, qx, qy, qz)",
+        help="CSV (header line) or JSON Lines (.jsonl) file for --device replay: fields t_s (s, "
+        "never decreasing; each pose held until the next stamp), x_mm, y_mm, z_mm, qw, qx, qy, qz "
+        "(a unit quaternion); # starts a comment line; example: docs/examples/replay.csv",
     )
     p.add_argument("--rate", type=float, default=1000.0, help="device loop rate, Hz (default: 1000)")
     p.add_argument("--seconds", type=float, help="stop after this many seconds (default: end of the path)")

@@ -17,7 +17,7 @@ from pdqik.client.haptic.loop import HapticLoop, HapticSettings
 from pdqik.proto.pose import Pose
 
 from loopback import endpoint, free_port
-from server_process import ServerProcess
+from server_process import REPO, ServerProcess
 
 pytestmark = pytest.mark.system
 
@@ -103,6 +103,18 @@ def test_the_command_line_runs_and_writes_its_summary(server, tmp_path, capsys):
     data = json.loads(out.read_text())
     assert data["sent"] == data["answered"] + data["superseded"] + data["lost"]
     assert "round trip p50" in capsys.readouterr().out
+
+
+def test_the_documented_replay_file_plays_through_the_command_line(server, tmp_path):
+    out = tmp_path / "replay.json"
+    replay = REPO / "docs" / "examples" / "replay.csv"
+    argv = ["--connect", server.endpoint, "--mode", "client", "--device", "replay", "--replay", str(replay)]
+    assert haptic_main([*argv, "--quiet", "--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    # it ends by itself after the file's last stamp (1 s: at most 1001 ticks at 1 kHz; fewer when
+    # the machine is loaded and the loop skips ticks)
+    assert 0 < data["ticks"] <= 1002
+    assert data["sent"] == data["answered"] + data["superseded"] + data["lost"] and data["answered"] > 0
 
 
 def test_no_server_found_is_a_runtime_failure_and_rust_log_shows_zenohs_own_lines():

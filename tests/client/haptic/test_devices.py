@@ -2,11 +2,16 @@
 
 from __future__ import annotations
 
+import math
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from pdqik.client.haptic.devices import DeviceError, NullDevice, PathDevice, ReplayDevice, SpaceMouseDevice
 from pdqik.proto.pose import Pose
+
+REPO = Path(__file__).resolve().parents[3]
 
 
 def test_path_device_plays_the_papers_circle_once_at_the_requested_speed():
@@ -46,13 +51,34 @@ def test_replay_reads_json_lines(tmp_path):
         ("t_s,x_mm,y_mm,z_mm,qw,qx,qy,qz\n", r"no poses"),
         ("t_s,x_mm,y_mm,z_mm,qw,qx,qy,qz\n1,0,0,0,1,0,0,0\n0,0,0,0,1,0,0,0\n", r"t_s must not decrease"),
         ("t_s,x_mm,y_mm,z_mm,qw,qx,qy,qz\n0,nan,0,0,1,0,0,0\n", r"non-finite"),
+        ("t_s,x_mm,y_mm,z_mm,qw,qx,qy,qz\n0,0,0,150,1,0,0,0.1\n", r"norm 1.00499, allowed 1 \+- 0.001"),
+        ('{"t_s": 0, "x_mm": 1,\n', r"bad.jsonl: record 1 is not JSON \(Expecting"),
     ],
+    ids=["fields", "empty", "order", "nan", "quaternion", "json"],
 )
 def test_bad_replay_files_are_named_errors(tmp_path, text, match):
-    f = tmp_path / "bad.csv"
+    f = tmp_path / ("bad.jsonl" if text.startswith("{") else "bad.csv")
     f.write_text(text)
     with pytest.raises(DeviceError, match=match):
         ReplayDevice(f)
+
+
+def test_comment_lines_are_skipped_and_records_are_counted_without_them(tmp_path):
+    f = tmp_path / "moves.csv"
+    f.write_text(
+        "# a comment\nt_s,x_mm,y_mm,z_mm,qw,qx,qy,qz\n# another\n"
+        "0,1,2,3,1,0,0,0\n1,0,0,0,1,0,0,0\n0,0,0,0,1,0,0,0\n"
+    )
+    with pytest.raises(DeviceError, match=r"record 3 has t_s = 0 after 1; sort"):
+        ReplayDevice(f)
+
+
+def test_the_documented_example_file_is_one_second_of_the_papers_circle():
+    dev = ReplayDevice(REPO / "docs" / "examples" / "replay.csv")
+    assert dev.read_pose(0.0).position_mm == (19.8, 0.0, 148.5)
+    assert dev.read_pose(1.0) is not None and dev.read_pose(1.001) is None
+    x, y, z = dev.read_pose(0.5).position_mm
+    assert math.hypot(x, y) == pytest.approx(19.8, abs=1e-4) and z == 148.5
 
 
 def test_missing_replay_file_is_a_named_error(tmp_path):

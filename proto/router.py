@@ -9,8 +9,9 @@ status, queries and liveliness, and enforces the access rules of its configurati
 and flags as every other program (multicast scouting off, loopback unless told otherwise);
 Eclipse's own router ``zenohd`` (``cargo install zenohd --locked``) takes the same JSON5 file.
 It prints one line when it routes, runs until SIGINT or SIGTERM, then closes and exits 0.
-A session that the router loses (killed, restarted) reconnects by itself within the back-off
-of ``transport.RECONNECT_*``.
+A session that loses the router (router killed or restarted) reconnects by itself: it retries
+50 ms after the loss, then at most every 250 ms (Zenoh's connect/retry, set in pdqik's own
+configuration files; a --zenoh-config file of your own may set its own).
 
 It imports only zenoh and the contract's transport helper, so a client-only install has it.
 """

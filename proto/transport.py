@@ -304,6 +304,22 @@ def zenoh_config(options: TransportOptions) -> zenoh.Config:
     return config
 
 
+def _mode_endpoints(config: zenoh.Config, key: str) -> list[str]:
+    """The endpoints of ``key`` (listen/endpoints, connect/endpoints) for the config's own mode."""
+    value = json.loads(config.get_json(key))
+    if isinstance(value, dict):  # Zenoh's per-mode form: {"router": [...], "peer": [...], ...}
+        value = value.get(json.loads(config.get_json("mode")) or "peer")
+    return [str(e) for e in (value or [])]
+
+
+def endpoint_lines(config: zenoh.Config) -> list[str]:
+    """What a session of ``config`` listens on and connects to, one line per endpoint, for a
+    program's start-up log: ``listening on tcp/127.0.0.1:7447``, ``connecting to ...``."""
+    return [f"listening on {e}" for e in _mode_endpoints(config, "listen/endpoints")] + [
+        f"connecting to {e}" for e in _mode_endpoints(config, "connect/endpoints")
+    ]
+
+
 def open_session(
     config: zenoh.Config,
     *,

@@ -32,6 +32,9 @@ from pdqik.proto.zenoh_logging import init_zenoh_logging
 
 REPO = Path(__file__).resolve().parents[2]
 DEFAULT_ROBOT = REPO / "robots" / "paper3.toml"
+#: Where the recording and the server's statistics go: ``out/`` under the current directory (the
+#: repo's out/ when run as ./docs/demo from the repo root), never into the installed package.
+OUT = Path("out")
 STARTUP_S = 120.0  # a cold cache compiles the solver first
 PROGRAM = "pdq-demo"
 _log = logging.getLogger("pdqik.client")
@@ -61,14 +64,20 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         metavar="MODE",
         help="viewer: off | spawn | serve | connect [URL] | save FILE (default: save "
-        "out/demo.rrd); serve binds 127.0.0.1 and prints the browser URL",
+        "out/demo.rrd under the current directory); serve binds 127.0.0.1 and prints the browser URL",
     )
-    p.add_argument("--json", type=Path, metavar="PATH", help="write the client summary and server stats here")
+    p.add_argument(
+        "--json",
+        type=Path,
+        metavar="PATH",
+        help="write the client summary and server stats here (the server's alone always go to "
+        "out/demo-server-stats.json under the current directory)",
+    )
     return p
 
 
 def _server_command(args: argparse.Namespace, endpoint: str, stats: Path, extra: list[str]) -> list[str]:
-    rerun = args.rerun or ["save", str(REPO / "out" / "demo.rrd")]
+    rerun = args.rerun or ["save", str(OUT / "demo.rrd")]
     if rerun[0] == "save":
         Path(rerun[1]).parent.mkdir(parents=True, exist_ok=True)
     return [
@@ -108,7 +117,7 @@ def main(argv: list[str] | None = None) -> int:
         _log.error("%s", exc)
         return EXIT_FAILURE
     endpoint = f"tcp/127.0.0.1:{free_loopback_port()}"
-    stats_path = REPO / "out" / "demo-server-stats.json"
+    stats_path = OUT / "demo-server-stats.json"
     stats_path.parent.mkdir(parents=True, exist_ok=True)
     cmd = _server_command(args, endpoint, stats_path, extra)
     _log.info("starting: %s", " ".join(cmd[1:]))
@@ -192,9 +201,10 @@ def _print_server(stats: dict, args: argparse.Namespace) -> None:
             f"viewer: {viewer.get('frames_recorded', 0)} frames recorded, "
             f"{viewer.get('frames_dropped', 0)} dropped"
         )
-    rerun = args.rerun or ["save", str(REPO / "out" / "demo.rrd")]
+    rerun = args.rerun or ["save", str(OUT / "demo.rrd")]
     if rerun[0] == "save":
-        print(f"recording: {rerun[1]}  (open it with: .venv/bin/rerun {rerun[1]})")
+        viewer_program = Path(sys.executable).with_name("rerun")  # the one installed with rerun-sdk
+        print(f"recording: {rerun[1]}  (open it with: {viewer_program} {rerun[1]})")
 
 
 if __name__ == "__main__":

@@ -34,7 +34,14 @@ from pdqik.common.config_file import parse_with_config
 from pdqik.common.extras import MissingExtraError, require_extra
 from pdqik.proto.errors import ProtocolError
 from pdqik.proto.keys import RobotKeys
-from pdqik.proto.transport import TransportError, TransportOptions, open_from_options, options_from_args
+from pdqik.proto.transport import (
+    TransportError,
+    TransportOptions,
+    endpoint_lines,
+    open_from_options,
+    options_from_args,
+    zenoh_config,
+)
 from pdqik.proto.zenoh_logging import init_zenoh_logging
 from pdqik.server.core.errors import ServerError
 from pdqik.server.core.robot import RobotModel, load_robot
@@ -154,6 +161,8 @@ def _serve(
     gc_monitor = GcMonitor().install()
     try:
         with open_from_options(transport) as session:
+            for line in endpoint_lines(zenoh_config(transport)):
+                _log.info("Zenoh session %s", line)
             for robot in robots:  # before anything of ours is declared: one server per robot
                 check_not_served(session, RobotKeys.for_robot(robot.robot_id, options.prefix))
             start_ns = time.monotonic_ns()

@@ -30,6 +30,7 @@ from pdqik.proto.transport import (
     TransportError,
     TransportOptions,
     add_zenoh_arguments,
+    endpoint_lines,
     open_from_options,
     open_session,
     options_from_args,
@@ -97,6 +98,21 @@ def test_a_session_in_client_mode_connects_to_its_router_and_listens_nowhere_by_
         assert (_get(c, "listen/endpoints"), _get(c, "connect/endpoints")) == ([], [DEFAULT_ENDPOINT])
     routed = zenoh_config(TransportOptions(role="server", mode="router"))
     assert _get(routed, "listen/endpoints") == [DEFAULT_ENDPOINT]
+
+
+def test_the_start_up_lines_name_every_endpoint_a_session_listens_on_or_connects_to(tmp_path):
+    server = zenoh_config(TransportOptions(role="server", listen=("tcp/127.0.0.1:7001", "tcp/[::1]:7001")))
+    assert endpoint_lines(server) == ["listening on tcp/127.0.0.1:7001", "listening on tcp/[::1]:7001"]
+    routed = zenoh_config(TransportOptions(role="server", mode="client", connect=("tls/127.0.0.1:7447",)))
+    assert endpoint_lines(routed) == ["connecting to tls/127.0.0.1:7447"]
+    per_mode = _file(
+        tmp_path,
+        '{ mode: "peer", listen: { endpoints: { peer: ["tcp/127.0.0.1:7002"], '
+        'router: ["tcp/127.0.0.1:7003"] } } }',
+    )
+    assert endpoint_lines(zenoh_config(TransportOptions(config_file=per_mode))) == [
+        "listening on tcp/127.0.0.1:7002"
+    ]
 
 
 def test_sessions_reconnect_quickly_by_default_and_a_files_own_back_off_wins(tmp_path):

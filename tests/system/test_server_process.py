@@ -193,6 +193,7 @@ def test_both_robots_announce_liveliness_under_their_own_prefix(server):
     assert server.alive_keys == {"pdq/paper3/alive", "pdq/uniform4/alive"}
     log = server.log()
     assert "serving paper3 under pdq/paper3/*" in log and "serving uniform4 under pdq/uniform4/*" in log
+    assert f"INFO Zenoh session listening on {endpoint(server.port)}" in log  # where clients connect
 
 
 def test_tracks_the_papers_circle_checked_with_our_forward_kinematics(paper_robot, paper):

@@ -8,7 +8,11 @@ robot (ids lt0, lt1, ...) and stops it at the end, or with --connect targets a s
 already (robot ids from --robot-ids). Each client runs in its own process with its own Zenoh
 session and steers robot i mod N along the paper's circle at --rate. Per client and in total it
 prints sent = answered + superseded + lost, the round trip p50/p99/p99.9/max, and the server's
-own deadline figures. --ramp raises the rate step by step until a step is not sustainable (see
+own deadline figures. A client's "miss" column counts the late answers it received: DEADLINE_MISSED
+and EXPIRED ("exp" of them: too old when taken up, not solved), the same two statuses as the
+server's "missed"; the server's figure is larger by the late answers that did not reach these
+clients (lost, or those of another client of the robot), which the "late answers" line counts.
+--ramp raises the rate step by step until a step is not sustainable (see
 the thresholds below) and reports the highest sustainable rate. Exits 1 when a step's
 accounting does not close.
 """
@@ -73,7 +77,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--miss-threshold",
         type=float,
         default=0.001,
-        help="sustainable while (deadline misses + lost) / sent <= this (default 0.001 = 0.1%%)",
+        help="sustainable while (late answers: DEADLINE_MISSED or EXPIRED, + lost) / sent <= this "
+        "(default 0.001 = 0.1%%)",
     )
     p.add_argument(
         "--superseded-threshold",
@@ -132,7 +137,7 @@ def print_step(step: dict) -> None:
         f"{'closes' if step['accounting_closes'] else 'DOES NOT CLOSE'})"
     )
     print(
-        f"  {'client':<8}{'robot':<8}{'sent':>8}{'answ':>8}{'supd':>7}{'lost':>6}{'miss':>6}"
+        f"  {'client':<8}{'robot':<8}{'sent':>8}{'answ':>8}{'supd':>7}{'lost':>6}{'miss':>6}{'exp':>5}"
         f"{'rt p50':>9}{'p99':>8}{'p99.9':>8}{'max':>9}"
     )
     rows = [(str(c["index"]), c["robot_id"], c["targets"], c["round_trip_us"]) for c in step["clients"]]
@@ -140,15 +145,33 @@ def print_step(step: dict) -> None:
     for name, robot, t, rt in rows:
         print(
             f"  {name:<8}{robot:<8}{t['sent']:>8}{t['answered']:>8}{t['superseded']:>7}{t['lost']:>6}"
-            f"{t['missed']:>6}{rt['p50']:>9.0f}{rt['p99']:>8.0f}{rt['p999']:>8.0f}{rt['max']:>9.0f}"
+            f"{t['missed']:>6}{t['expired']:>5}{rt['p50']:>9.0f}{rt['p99']:>8.0f}{rt['p999']:>8.0f}"
+            f"{rt['max']:>9.0f}"
         )
     for rid, s in step["servers"].items():
         r2p = s["receive_to_publish_us"]
         print(
             f"  server {rid}: received {s['received']}, answered {s['answered']}, missed {s['missed']} "
-            f"(gc {s['missed_gc']}, solver {s['missed_solver']}, scheduling {s['missed_scheduling']}), "
-            f"receive-to-publish p50 {r2p['p50']:.0f} us p99 {r2p['p99']:.0f} us"
+            f"(expired {s['expired']}; gc {s['missed_gc']}, solver {s['missed_solver']}, scheduling "
+            f"{s['missed_scheduling']}), receive-to-publish p50 {r2p['p50']:.0f} us p99 {r2p['p99']:.0f} us"
         )
+    print(late_answers_line(step))
+
+
+def late_answers_line(step: dict) -> str:
+    """How the clients' "miss" total and the servers' "missed" relate over the step."""
+    received = step["targets"]["missed"]
+    counted = sum(s["missed"] for s in step["servers"].values())
+    rest = counted - received
+    return (
+        f"  late answers (DEADLINE_MISSED + EXPIRED): the clients received {received}, the server counted "
+        f"{counted}; "
+        + (
+            f"{rest} did not reach these clients (lost, or another client's)"
+            if rest >= 0
+            else f"{-rest} more received than counted: the status reports bracket the step late"
+        )
+    )
 
 
 def judge_step(step: dict, args: argparse.Namespace) -> None:
@@ -164,7 +187,7 @@ def judge_step(step: dict, args: argparse.Namespace) -> None:
         and step["achieved_hz"] >= args.min_achieved * step["rate_hz"]
     )
     print(
-        f"  achieved {step['achieved_hz']:.0f} Hz per client of {step['rate_hz']:g}; misses+lost "
+        f"  achieved {step['achieved_hz']:.0f} Hz per client of {step['rate_hz']:g}; late answers + lost "
         f"{100 * step['miss_fraction']:.3f} %, superseded {100 * step['superseded_fraction']:.2f} %: "
         f"{'sustainable' if step['sustainable'] else 'not sustainable'}"
     )

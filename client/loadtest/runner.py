@@ -7,7 +7,10 @@ its own Zenoh session, a paced sender and its own receive path; each client's se
 live in their own range, so that several clients of one robot can tell their answers apart.
 
 Per client and in total: sent = answered + superseded + lost, round trip p50/p99/p99.9/max, and
-the servers' own deadline figures from their ServerStatus. --ramp raises the rate until a step is
+the servers' own deadline figures from their ServerStatus. A client's ``missed`` counts the late
+answers it received: DEADLINE_MISSED and EXPIRED (``expired`` of them), the two statuses the
+server counts in its own ``missed``; the server's figure is larger by the late answers that did
+not reach these clients (lost, or another client's). --ramp raises the rate until a step is
 not sustainable and reports the highest sustainable rate: a step is sustainable when (misses +
 lost) / sent <= --miss-threshold, superseded / sent <= --superseded-threshold (an answer for
 nearly every target, not only for the newest of a queue) and the clients reached
@@ -84,7 +87,9 @@ def client_worker(job: ClientJob) -> dict:
             "robot_id": job.robot_id,
             "rate_hz": job.rate_hz,
             **acc,
-            "missed": client.deadline_missed,
+            # late answers, as the server counts them in its own "missed": both statuses
+            "missed": client.deadline_missed + client.inbox.counts["expired"],
+            "expired": client.inbox.counts["expired"],
             "skipped_ticks": sched.skipped,
             "round_trip_histogram": client.round_trips.histogram(),
         }
@@ -196,6 +201,7 @@ class StatusWatch:
                 "superseded": m.superseded,
                 "rejected": m.rejected,
                 "missed": m.missed,
+                "expired": m.expired,
                 "missed_gc": m.missed_gc,
                 "missed_solver": m.missed_solver,
                 "missed_scheduling": m.missed_scheduling,
@@ -215,7 +221,7 @@ class StatusWatch:
 
 def summarise(results: list[dict], before: dict, after: dict) -> dict:
     """Per-client and total figures of one step; server counters as deltas over the step."""
-    keys = ("sent", "answered", "superseded", "rejected", "lost", "missed")
+    keys = ("sent", "answered", "superseded", "rejected", "lost", "missed", "expired")
     clients = [
         {
             "index": r["index"],
@@ -240,6 +246,7 @@ def summarise(results: list[dict], before: dict, after: dict) -> dict:
                     "superseded",
                     "rejected",
                     "missed",
+                    "expired",
                     "missed_gc",
                     "missed_solver",
                     "missed_scheduling",
@@ -298,6 +305,6 @@ def run_step(
 
 
 def miss_fraction(step: dict) -> float:
-    """(deadline misses + lost) / sent over one step."""
+    """(late answers: DEADLINE_MISSED or EXPIRED, + lost) / sent over one step."""
     t = step["targets"]
     return (t["missed"] + t["lost"]) / t["sent"] if t["sent"] else 1.0

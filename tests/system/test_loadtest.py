@@ -29,6 +29,33 @@ def test_a_small_load_test_closes_its_accounting_per_client_and_in_total(tmp_pat
     assert "closes" in capsys.readouterr().out
 
 
+def test_the_clients_late_answers_and_the_servers_missed_count_the_same_statuses(tmp_path, capsys):
+    out = tmp_path / "late.json"
+    # a 20 us budget: most answers are late (DEADLINE_MISSED) and some targets are too old when
+    # taken up (EXPIRED); both count in the clients' "miss" as in the server's "missed"
+    argv = ["--rate", "200", "--seconds", "1", "--server-arg=--deadline-us=20", "--json", str(out)]
+    assert loadtest_main(argv) == 0
+    report = json.loads(out.read_text())
+    t, server = report["targets"], report["servers"]["lt0"]
+    assert t["missed"] > 0.5 * t["answered"] and t["expired"] <= t["missed"]
+    # every late answer a client received was counted by the server; the server's count is
+    # larger only by late answers that never reached the client (lost)
+    assert t["missed"] <= server["missed"] <= t["missed"] + t["lost"], (t, server)
+    assert t["expired"] <= server["expired"] <= t["expired"] + t["lost"], (t, server)
+    text = capsys.readouterr().out
+    assert f"the clients received {t['missed']}, the server counted {server['missed']}" in text
+
+
+def test_the_late_answers_line_says_what_the_server_counted_beyond_the_clients():
+    from pdqik.client.loadtest.cli import late_answers_line
+
+    step = {"targets": {"missed": 53}, "servers": {"lt0": {"missed": 100}, "lt1": {"missed": 27}}}
+    assert late_answers_line(step).endswith(
+        "the clients received 53, the server counted 127; 74 did not reach these clients "
+        "(lost, or another client's)"
+    )
+
+
 def _usage_error(argv: list[str], capsys) -> str:
     with pytest.raises(SystemExit) as info:
         loadtest_main(argv)

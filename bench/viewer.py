@@ -71,7 +71,7 @@ def measure_ring_writes(robot: RobotModel, writes: int = WRITES) -> dict:
         clock, out = time.perf_counter_ns, np.empty(writes, np.int64)
         for i in range(writes):
             t0 = clock()
-            w.write(Frame(i, i, 0, False, 40.0, 90.0, 0.01, 0.001, config, _POSE, _POSE, cables))
+            w.write(Frame(i + 1, i, i, 0, False, 40.0, 90.0, 0.01, 0.001, config, _POSE, _POSE, cables))
             out[i] = clock() - t0
             if i % 50 == 49:
                 ring.read()
@@ -97,6 +97,7 @@ def measure_logger_throughput(
             for i in range(start, min(frames, start + batch)):
                 w.write(
                     Frame(
+                        i + 1,
                         i,
                         1_000_000 * i,
                         0,
@@ -153,7 +154,9 @@ def run_paced(
                 pass
             now = clock()
             late[i] = now - deadline
-            viewer.record(0, Frame(i, now, 0, False, 40.0, 90.0, 0.01, 0.001, config, _POSE, _POSE, None))
+            viewer.record(
+                0, Frame(i + 1, i, now, 0, False, 40.0, 90.0, 0.01, 0.001, config, _POSE, _POSE, None)
+            )
             cost[i] = clock() - now
             config = _config(robot, i + 1)  # outside the timed call, as the solver's output is
         stats = viewer.close()

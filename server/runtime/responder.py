@@ -227,7 +227,7 @@ class Responder:
             if answer is None:  # rejected by the solver, or answered on time with nobody listening
                 continue
             c.count_miss(answer.cause)
-            if self.on_answer is not None and answer.status != WireStatus.EXPIRED:
+            if self.on_answer is not None:
                 self.on_answer(answer)
         return True
 

@@ -1,4 +1,5 @@
-"""From the server's answers to the live viewer: one frame per streamed target answered.
+"""From the server's answers to the live viewer: one frame per streamed target answered with a
+Solution (EXPIRED ones included: the configuration the robot holds).
 
 A ``ViewerRelay`` is a responder's ``on_answer`` hook. It runs in the loop's thread after
 the Solution is published and only turns the Answer into one ``Viewer.record`` call, a
@@ -12,7 +13,8 @@ configuration with the robot's tendon model), which keeps the loop's share small
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import itertools
+from collections.abc import Iterator, Sequence
 
 from pdqik.server.runtime.answer import Answer
 from pdqik.server.runtime.loop import ServerLoop
@@ -29,14 +31,20 @@ class ViewerRelay:
         viewer: The running viewer.
         robot_index: The robot's position in the list given to ``Viewer.start``.
         loop: The server loop; its tick count stamps each frame.
+        answers: The server's answer sequence, shared by the relays of all its robots: each
+            answer takes the next number (1, 2, ...), whether the viewer then keeps, skips
+            (--rerun-every) or drops it, so that every frame has a timeline value of its own.
     """
 
-    __slots__ = ("_index", "_loop", "_record")
+    __slots__ = ("_answers", "_index", "_loop", "_record")
 
-    def __init__(self, viewer: Viewer, robot_index: int, loop: ServerLoop) -> None:
+    def __init__(
+        self, viewer: Viewer, robot_index: int, loop: ServerLoop, answers: Iterator[int] | None = None
+    ) -> None:
         self._record = viewer.record
         self._index = robot_index
         self._loop = loop
+        self._answers = itertools.count(1) if answers is None else answers
 
     def __call__(self, answer: Answer) -> bool:
         """Queues the frame of one answer; False when the viewer skipped or dropped it."""
@@ -44,6 +52,7 @@ class ViewerRelay:
         return self._record(
             self._index,
             Frame(
+                next(self._answers),
                 self._loop.tick,
                 answer.send_ns,
                 int(answer.status),
@@ -81,6 +90,7 @@ def attach_viewer(viewer: Viewer, services: Sequence[RobotService], loop: Server
             f"the viewer was started for robots {shown}, the loop serves {served}; "
             "start the Viewer with the served robots, in the same order"
         )
+    answers = itertools.count(1)  # one sequence for every robot of the server
     for index, service in enumerate(services):
-        service.responder.on_answer = ViewerRelay(viewer, index, loop)
+        service.responder.on_answer = ViewerRelay(viewer, index, loop, answers)
     return len(services)

@@ -43,7 +43,7 @@ from pdqik.server.core.robot import MAX_CABLES_PER_SECTION, MAX_SECTIONS
 from pdqik.server.viewer.errors import ViewerError
 
 MAGIC = 0x676E6972_6B716470  # b"pdqkring" little-endian
-VERSION = 1
+VERSION = 2  # 2: the answer sequence
 HEADER_BYTES = 192
 MAX_CAPACITY = 1 << 22  # frames; 4 M frames of a 32-section robot is ~3 GiB, far past any use
 MAX_CABLES = MAX_SECTIONS * MAX_CABLES_PER_SECTION
@@ -53,7 +53,7 @@ _I64 = struct.Struct("<q")
 _HEADER = struct.Struct("<6q")  # magic, version, capacity, max_sections, max_cables, record bytes
 _OFF_HEAD, _OFF_DROPPED = 64, 72  # producer's line
 _OFF_TAIL, _OFF_DONE = 128, 136  # consumer's line
-_INT_FIELDS = ("tick", "clock_ns", "robot", "status", "deadline_missed")
+_INT_FIELDS = ("answer", "tick", "clock_ns", "robot", "status", "deadline_missed")
 _FLOAT_FIELDS = ("solve_us", "receive_to_publish_us", "tip_error_mm", "orientation_error_rad")
 
 
@@ -61,7 +61,9 @@ class Frame(NamedTuple):
     """One answer as the viewer shows it (a NamedTuple: the loop builds one per answer).
 
     Attributes:
-        tick: Server tick sequence.
+        answer: The server's answer sequence: 1 for its first streamed answer after the
+            viewer started, one more for each next answer to any robot (each frame its own).
+        tick: Server tick sequence (several answers can share one tick).
         clock_ns: Server clock (monotonic) at the frame, ns.
         status: WireStatus code of the answer.
         deadline_missed: True when the answer missed its deadline.
@@ -76,6 +78,7 @@ class Frame(NamedTuple):
             compute them from ``config`` with the robot's tendon model.
     """
 
+    answer: int
     tick: int
     clock_ns: int
     status: int
@@ -93,7 +96,8 @@ class Frame(NamedTuple):
 def frame_dtype(max_sections: int, max_cables: int) -> np.dtype:
     """The record of one frame (packed, little-endian, no padding).
 
-    Fields: ``stamp`` (publication mark), ``tick`` (server tick sequence), ``clock_ns``
+    Fields: ``stamp`` (publication mark), ``answer`` (server answer sequence), ``tick`` (server
+    tick sequence), ``clock_ns``
     (server monotonic clock, ns), ``robot`` (index in the viewer's robot list), ``status``
     (WireStatus code), ``deadline_missed`` (0/1), ``solve_us``, ``receive_to_publish_us``,
     ``tip_error_mm``, ``orientation_error_rad``, ``config`` (max_sections x (theta, phi),
@@ -424,7 +428,7 @@ class FrameWriter:
         pad_cables = 8 * (lay.max_cables - n_cables)
         # The stamp (first field) is written separately, after everything else.
         self._struct = struct.Struct(
-            f"<5q4d{2 * n_sections}d{pad_config}x{2 * POSE_VALUES}d{n_cables}d{pad_cables}x"
+            f"<6q4d{2 * n_sections}d{pad_config}x{2 * POSE_VALUES}d{n_cables}d{pad_cables}x"
         )
         self._nan_cables = (float("nan"),) * n_cables
         # the record is packed here, then copied into its slot and published by the C side
@@ -441,6 +445,7 @@ class FrameWriter:
         """
         ring = self._ring
         (
+            answer,
             tick,
             clock_ns,
             status,
@@ -458,6 +463,7 @@ class FrameWriter:
             self._struct.pack_into(
                 self._rec,
                 8,
+                answer,
                 tick,
                 clock_ns,
                 self._robot,

@@ -13,9 +13,10 @@ Entity tree (per robot, ``/robots/<robot_id>/``):
     events              TextLog: status changes
     geometry            TextDocument (static): the sections, limits and cables
 
-plus ``/viewer/events`` (TextLog: frames the ring dropped). Timelines: ``tick`` (server tick
-sequence) and ``server_time`` (server monotonic clock, as a duration). Coordinates: right
-handed, Z up, mm.
+plus ``/viewer/events`` (TextLog: frames the ring dropped). Timelines: ``answer`` (the server's
+answer sequence: each frame its own value; the one the time panel shows), ``tick`` (server tick
+sequence; answers polled between two ticks share one) and ``server_time`` (server monotonic
+clock, as a duration). Coordinates: right handed, Z up, mm.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ import rerun.blueprint as rrb
 
 from pdqik.server.core.robot import RobotModel
 
+ANSWER_TIMELINE = "answer"
 TICK_TIMELINE = "tick"
 TIME_TIMELINE = "server_time"
 VIEWER_EVENTS = "/viewer/events"
@@ -183,5 +185,5 @@ def blueprint(robots: Sequence[RobotModel]) -> rrb.Blueprint:
         rrb.Horizontal(view3d, side, column_shares=[3, 2]),
         rrb.BlueprintPanel(state="collapsed"),
         rrb.SelectionPanel(state="collapsed"),
-        rrb.TimePanel(state="collapsed", timeline=TICK_TIMELINE),
+        rrb.TimePanel(state="collapsed", timeline=ANSWER_TIMELINE),
     )

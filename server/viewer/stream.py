@@ -14,6 +14,7 @@ from pdqik.server.core.robot import RobotModel
 from pdqik.server.viewer.geometry import CableModel, batch_geometry
 from pdqik.server.viewer.options import ViewerOptions
 from pdqik.server.viewer.scene import (
+    ANSWER_TIMELINE,
     MISSES_PATH,
     SERIES,
     TICK_TIMELINE,
@@ -54,8 +55,9 @@ def status_level(code: int) -> str:
 
 
 def time_columns(frames: np.ndarray) -> list[rr.TimeColumn]:
-    """The tick and server-clock columns of a batch."""
+    """The answer, tick and server-clock columns of a batch."""
     return [
+        rr.TimeColumn(ANSWER_TIMELINE, sequence=frames["answer"]),
         rr.TimeColumn(TICK_TIMELINE, sequence=frames["tick"]),
         rr.TimeColumn(TIME_TIMELINE, duration=frames["clock_ns"].view("timedelta64[ns]")),
     ]
@@ -176,7 +178,8 @@ class RobotStream:
         for i in shown:
             before = "start" if previous[i] < 0 else status_name(previous[i])
             texts.append(
-                f"{self.robot.robot_id}: {before} -> {status_name(status[i])} (tick {int(frames['tick'][i])})"
+                f"{self.robot.robot_id}: {before} -> {status_name(status[i])} "
+                f"(answer {int(frames['answer'][i])}, tick {int(frames['tick'][i])})"
             )
             levels.append(status_level(int(status[i])))
         if changed.size > shown.size:

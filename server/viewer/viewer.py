@@ -8,7 +8,7 @@ With ``ViewerOptions(mode="off")`` nothing is started and ``record`` returns Fal
     viewer = Viewer.start(robots, viewer_options_from_args(args))
     try:
         ...  # in the loop, after publishing robot k's solution:
-        viewer.record(k, Frame(tick, now_ns, status, missed, solve_us, r2p_us, tip_err_mm,
+        viewer.record(k, Frame(answer, tick, now_ns, status, missed, solve_us, r2p_us, tip_err_mm,
                                ori_err_rad, config, target_pose, achieved_pose, cables_mm))
     finally:
         stats = viewer.close()  # drains the ring, stops the logger, closes the .rrd

@@ -15,11 +15,13 @@ class Column:
     """One component of one entity over time, rows in server-clock order.
 
     Attributes:
+        answers: ``answer`` timeline values: the server's answer sequence, one per frame.
         ticks: ``tick`` timeline values (empty for static data).
         times_ns: ``server_time`` timeline values, ns.
         values: The component's value per row (Python lists as Arrow gives them).
     """
 
+    answers: np.ndarray
     ticks: np.ndarray
     times_ns: np.ndarray
     values: list
@@ -53,18 +55,20 @@ class Recording:
 
     def column(self, entity: str, component: str) -> Column:
         """The temporal rows of a component, sorted by server time."""
-        ticks, times, values = [], [], []
+        answers, ticks, times, values = [], [], [], []
         for chunk in self.chunks.get(entity, []):
             if chunk.is_static:
                 continue
             batch = chunk.to_record_batch()
             if component not in batch.schema.names:
                 continue
+            answers.append(batch.column("answer").to_numpy())
             ticks.append(batch.column("tick").to_numpy())
             times.append(batch.column("server_time").cast(pa.int64()).to_numpy())
             values += batch.column(component).to_pylist()
         if not ticks:
-            return Column(np.empty(0, np.int64), np.empty(0, np.int64), [])
-        t, ns = np.concatenate(ticks), np.concatenate(times)
+            empty = np.empty(0, np.int64)
+            return Column(empty, empty, empty, [])
+        a, t, ns = np.concatenate(answers), np.concatenate(ticks), np.concatenate(times)
         order = np.argsort(ns, kind="stable")
-        return Column(t[order], ns[order], [values[i] for i in order])
+        return Column(a[order], t[order], ns[order], [values[i] for i in order])

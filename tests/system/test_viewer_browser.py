@@ -39,6 +39,7 @@ def _record(viewer: Viewer, frames: int) -> None:
         viewer.record(
             0,
             Frame(
+                i + 1,
                 i,
                 1_000_000 * i,
                 int(WireStatus.OK),

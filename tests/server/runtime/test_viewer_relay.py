@@ -1,5 +1,6 @@
-"""The server loop feeding the live viewer, in this process: one frame per answered target,
-stamped with the loop's tick and the Solution's send time; no Rerun in the loop's process."""
+"""The server loop feeding the live viewer, in this process: one frame per target answered with a
+Solution (EXPIRED included), stamped with the server's answer sequence, the loop's tick and the
+Solution's send time; no Rerun in the loop's process."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ import zenoh
 
 from pdqik.proto.codec import decode_solution, encode_target
 from pdqik.proto.pose import Pose
+from pdqik.proto.status import WireStatus
 from pdqik.server.core.robot import uniform_robot
 from pdqik.server.runtime.gc_monitor import GcMonitor
 from pdqik.server.runtime.loop import ServerLoop
@@ -49,21 +51,29 @@ def served(paper_robot):
     server.close()
 
 
+STALE_S = 5.0  # a target stamped this long ago is past the fixture's 2 s deadline: EXPIRED
+
+
 def _send_paced(publisher) -> None:
-    """TARGETS targets GAP_S apart, then one bad payload and a pair sent back to back."""
+    """TARGETS targets GAP_S apart, one stamped STALE_S ago, one bad payload, then a pair of
+    client c1 and one of client c2 sent back to back."""
     for seq in range(1, TARGETS + 1):
         publisher.put(
             encode_target("paper3", seq, Pose((19.8, 0.1 * seq, 148.5)), time.monotonic_ns(), client_id="c1")
         )
         time.sleep(GAP_S)
+    stale_ns = time.monotonic_ns() - int(STALE_S * 1e9)
+    publisher.put(encode_target("paper3", TARGETS + 1, Pose((19.8, 0.0, 148.5)), stale_ns, client_id="c1"))
+    time.sleep(GAP_S)
     publisher.put(b"\xff")  # rejected: an ErrorReply, no frame
-    for seq in (TARGETS + 1, TARGETS + 2):  # the first is likely superseded: no frame for it
+    for seq in (TARGETS + 2, TARGETS + 3):  # the first is likely superseded: no frame for it
         publisher.put(
             encode_target("paper3", seq, Pose((19.8, 0.0, 148.5)), time.monotonic_ns(), client_id="c1")
         )
+    publisher.put(encode_target("paper3", 1, Pose((19.8, 0.0, 148.5)), time.monotonic_ns(), client_id="c2"))
 
 
-def test_every_answered_target_is_one_frame_at_the_loops_tick(served, tmp_path):
+def test_every_answered_target_is_one_frame_with_its_own_answer_number_at_the_loops_tick(served, tmp_path):
     loop, service, publisher, solutions = served
     rrd = tmp_path / "feed.rrd"
     viewer = Viewer.start([service.robot], ViewerOptions(mode="save", path=rrd))
@@ -77,16 +87,24 @@ def test_every_answered_target_is_one_frame_at_the_loops_tick(served, tmp_path):
         stats = viewer.close()
     answers = [decode_solution(s.payload.to_bytes()) for s in drain(solutions, 1.0)]
     counters = service.responder.counters()
-    assert counters.rejected == 1 and counters.answered == len(answers) >= TARGETS
+    assert counters.rejected == 1 and counters.answered == len(answers) >= TARGETS + 2
+    (stale,) = [a for a in answers if a.client_id == "c1" and a.sequence == TARGETS + 1]
+    assert stale.status == WireStatus.EXPIRED  # answered, not solved: a frame too
+    assert counters.expired == [a.status for a in answers].count(WireStatus.EXPIRED) >= 1
     assert stats["frames_recorded"] == counters.answered and stats["frames_dropped"] == 0
     col = Recording(rrd).column("/robots/paper3/timing/solve_us", "Scalars:scalars")
     assert col.times_ns.tolist() == [s.server_send_time_ns for s in answers]
     assert [v[0] for v in col.values] == [s.solve_time_us for s in answers]
+    # each frame its own value of the answer timeline, in answer order, however many share a tick
+    assert col.answers.tolist() == list(range(1, len(answers) + 1))
+    status = Recording(rrd).column("/robots/paper3/health/status", "Scalars:scalars")
+    assert [int(v[0]) for v in status.values] == [int(a.status) for a in answers]  # EXPIRED among them
     ticks = col.ticks
     # Paced targets are answered ticks apart (the first may come before the first tick, 0).
     assert ticks[0] >= 0 and ticks[-1] <= loop.tick and np.all(np.diff(ticks[:TARGETS]) > 0)
     target = Recording(rrd).column("/robots/paper3/target", "Transform3D:translation")
-    np.testing.assert_allclose(target.values[4][0], (19.8, 0.5, 148.5))
+    fifth = answers[4].sequence  # of the paced ones (one may have been superseded under load)
+    np.testing.assert_allclose(target.values[4][0], (19.8, 0.1 * fifth, 148.5), rtol=1e-6)
 
 
 def test_attach_checks_the_robots_and_does_nothing_when_off(served, tmp_path):
@@ -121,7 +139,7 @@ def test_the_recording_process_never_imports_rerun(tmp_path):
             pose = (10.0, 0.0, 100.0, 1.0, 0.0, 0.0, 0.0)
             options = ViewerOptions(mode="save", path={str(tmp_path / "r.rrd")!r})
             with Viewer.start([uniform_robot(2)], options) as viewer:
-                ok = viewer.record(0, Frame(1, 1000, 0, False, 1.0, 2.0, 0.0, 0.0, [0.1] * 4, pose, pose))
+                ok = viewer.record(0, Frame(1, 1, 1000, 0, False, 1.0, 2.0, 0.0, 0.0, [0.1] * 4, pose, pose))
                 stats = viewer.close()
             print(ok, stats["frames_recorded"], "rerun" in sys.modules)
     """)

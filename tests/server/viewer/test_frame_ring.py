@@ -18,6 +18,7 @@ def _write(writer, i: int, n_sections: int = 2, cables=None) -> bool:
     config = [0.01 * i + k for k in range(2 * n_sections)]
     return writer.write(
         Frame(
+            i + 1,
             i,
             1000 * i,
             i % 3,
@@ -51,8 +52,9 @@ def test_layout_rejects_values_out_of_range():
 def test_record_dtype_is_packed_and_holds_every_field():
     dt = frame_dtype(3, 6)
     assert dt["config"].shape == (3, 2) and dt["cables_mm"].shape == (6,)
-    assert dt.itemsize == 8 * (10 + 6 + 7 + 7 + 6)
+    assert dt.itemsize == 8 * (11 + 6 + 7 + 7 + 6)
     for name in (
+        "answer",
         "tick",
         "clock_ns",
         "robot",
@@ -72,7 +74,14 @@ def test_frames_read_back_field_by_field(ring):
     w = ring.writer(1, 2, 4)
     assert _write(w, 5, cables=[1.0, 2.0, 3.0, 4.0])
     (f,) = ring.read()
-    assert (f["tick"], f["clock_ns"], f["robot"], f["status"], f["deadline_missed"]) == (5, 5000, 1, 2, 0)
+    assert (f["answer"], f["tick"], f["clock_ns"], f["robot"], f["status"], f["deadline_missed"]) == (
+        6,
+        5,
+        5000,
+        1,
+        2,
+        0,
+    )
     assert (f["solve_us"], f["receive_to_publish_us"]) == (7.5, 12.5)
     assert f["config"][:2].tolist() == [[0.05, 1.05], [2.05, 3.05]]
     assert f["target_pose"].tolist() == list(POSE)
@@ -88,7 +97,7 @@ def test_missing_cables_are_nan(ring):
 def test_wrong_lengths_raise_a_clear_error(ring):
     w = ring.writer(0, 2, 4)
     with pytest.raises(ViewerError, match=r"expected \(4, 7, 7, 4\)"):
-        w.write(Frame(0, 0, 0, False, 0.0, 0.0, 0.0, 0.0, [0.0] * 3, POSE, POSE, None))
+        w.write(Frame(1, 0, 0, 0, False, 0.0, 0.0, 0.0, 0.0, [0.0] * 3, POSE, POSE, None))
     with pytest.raises(ViewerError, match="sections"):
         ring.writer(0, 4, 0)
 

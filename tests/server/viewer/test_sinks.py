@@ -73,6 +73,7 @@ def test_a_spawned_viewer_gets_every_frame_closes_at_once_and_stops_on_sigterm(m
                 viewer.record(
                     0,
                     Frame(
+                        i + 1,
                         i,
                         time.monotonic_ns(),
                         0,

@@ -33,6 +33,7 @@ def _frame(k: int, i: int, n: int, cables: int | None) -> tuple:
     tip = (target[0] + 0.5, -5.0, target[2], 1.0, 0.0, 0.0, 0.0)
     cable_values = None if cables is None else [0.1 * i + j for j in range(cables)]
     return (
+        2 * i + k + 1,
         2 * i + k,
         1_000_000 * i + 17 * k,
         int(status),
@@ -107,7 +108,7 @@ def test_backbone_points_per_section(recorded):
         for i in (0, 77, FRAMES - 1):
             strips = np.array(col.values[i])
             assert strips.shape == (robot.n_sections, SAMPLES + 1, 3)
-            want = backbone_points(robot, _frame(k, i, robot.n_sections, None)[8], SAMPLES)
+            want = backbone_points(robot, _frame(k, i, robot.n_sections, None)[9], SAMPLES)
             np.testing.assert_allclose(strips, want, atol=1e-4)  # float32 on the wire
         colors = rec.static(f"/robots/{robot.robot_id}/backbone", "LineStrips3D:colors")[0]
         want_rgba = [int.from_bytes(bytes([*c, 255]), "big") for c in section_colors(robot.n_sections)]
@@ -118,6 +119,7 @@ def test_times_are_monotonic_and_those_written(recorded):
     robots, rec, _stats, _ = recorded
     for k, robot in enumerate(robots):
         col = rec.column(f"/robots/{robot.robot_id}/timing/solve_us", "Scalars:scalars")
+        assert col.answers.tolist() == [2 * i + k + 1 for i in range(FRAMES)]
         assert col.ticks.tolist() == [2 * i + k for i in range(FRAMES)]
         assert col.times_ns.tolist() == [1_000_000 * i + 17 * k for i in range(FRAMES)]
         assert np.all(np.diff(col.ticks) > 0) and np.all(np.diff(col.times_ns) > 0)
@@ -126,11 +128,11 @@ def test_times_are_monotonic_and_those_written(recorded):
 @pytest.mark.parametrize(
     "entity, index",
     [
-        ("timing/solve_us", 4),
-        ("timing/receive_to_publish_us", 5),
-        ("error/tip_mm", 6),
-        ("error/orientation_rad", 7),
-        ("health/status", 2),
+        ("timing/solve_us", 5),
+        ("timing/receive_to_publish_us", 6),
+        ("error/tip_mm", 7),
+        ("error/orientation_rad", 8),
+        ("health/status", 3),
     ],
 )
 def test_time_series_hold_exactly_the_values_written(recorded, entity, index):
@@ -153,7 +155,7 @@ def test_cables_written_or_computed_from_the_tendon_model(recorded):
     given = rec.column("/robots/two/cables_mm", "Scalars:scalars")
     assert given.values[10] == [1.0 + j for j in range(8)]
     computed = rec.column("/robots/paper3/cables_mm", "Scalars:scalars")
-    config = _frame(0, 10, 3, None)[8]
+    config = _frame(0, 10, 3, None)[9]
     want = [v for row in cable_displacements_mm(robots[0], config) for v in row]
     np.testing.assert_allclose(computed.values[10], want, atol=1e-12)
 
@@ -162,7 +164,7 @@ def test_poses_as_transforms(recorded):
     _robots, rec, _stats, _ = recorded
     tr = rec.column("/robots/paper3/target", "Transform3D:translation")
     quat = rec.column("/robots/paper3/target", "Transform3D:quaternion")
-    target = _frame(0, 33, 3, None)[9]
+    target = _frame(0, 33, 3, None)[10]
     np.testing.assert_allclose(tr.values[33][0], target[:3], rtol=1e-6)
     np.testing.assert_allclose(quat.values[33][0], [*target[4:], target[3]], atol=1e-6)  # xyzw
     trail = rec.column("/robots/paper3/tip_trail", "LineStrips3D:strips")
@@ -175,8 +177,10 @@ def test_status_changes_are_text_log_entries(recorded):
     levels = rec.column("/robots/paper3/events", "TextLog:level")
     misses = [i for i in range(FRAMES) if i % 50 == 49]
     assert len(col.values) == 1 + 2 * len(misses)  # start, then into and out of each miss
-    assert col.values[0] == ["paper3: start -> OK (tick 0)"]
-    assert col.values[1] == [f"paper3: OK -> DEADLINE_MISSED (tick {2 * misses[0]})"]
+    assert col.values[0] == ["paper3: start -> OK (answer 1, tick 0)"]
+    assert col.values[1] == [
+        f"paper3: OK -> DEADLINE_MISSED (answer {2 * misses[0] + 1}, tick {2 * misses[0]})"
+    ]
     assert levels.values[1] == ["WARN"]
 
 

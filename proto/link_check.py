@@ -26,7 +26,6 @@ import json
 import socket
 import ssl
 from dataclasses import dataclass
-from pathlib import Path
 
 import zenoh
 
@@ -94,19 +93,6 @@ class LinkSettings:
             verify_name=True if verify is None else bool(verify),
             user=json.loads(config.get_json("transport/auth/usrpwd/user")),
         )
-
-
-def missing_tls_files(config: zenoh.Config) -> list[str]:
-    """The TLS files a configuration names that do not exist, as "key 'path'" texts."""
-    tls = json.loads(config.get_json(_TLS))
-    keys = (
-        "root_ca_certificate",
-        "listen_certificate",
-        "listen_private_key",
-        "connect_certificate",
-        "connect_private_key",
-    )
-    return [f"{_TLS}/{k} {tls[k]!r}" for k in keys if tls.get(k) and not Path(tls[k]).is_file()]
 
 
 def connect_endpoints(config: zenoh.Config) -> list[str]:

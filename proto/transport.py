@@ -14,7 +14,9 @@ A session is configured in three layers, later ones winning:
    your own;
 2. an optional Zenoh JSON5 configuration file (``--zenoh-config``), which replaces the
    project's file: every setting of the project's file that it leaves at Zenoh's default is
-   taken from the project's file (its own endpoints, queue depth, ... win);
+   taken from the project's file (its own endpoints, queue depth, ... win); a relative path
+   of a file it names (TLS certificates and keys, the password dictionary) is taken from the
+   file's own folder (config_files.py);
 3. the command-line overrides ``--mode``, ``--listen``, ``--connect`` and
    ``--multicast-scouting``.
 
@@ -27,6 +29,7 @@ from __future__ import annotations
 import argparse
 import functools
 import json
+import os
 import re
 import time
 from collections.abc import Iterator, Sequence
@@ -35,7 +38,7 @@ from pathlib import Path
 
 import zenoh
 
-from pdqik.proto import link_check
+from pdqik.proto import config_files, link_check
 from pdqik.proto.errors import ProtocolError
 from pdqik.proto.status import WireStatus
 
@@ -105,7 +108,8 @@ class SessionRefusedError(TransportError):
 
 
 class TlsFilesError(TransportError):
-    """The configuration names TLS certificate or key files that do not exist."""
+    """The configuration names TLS certificate or key files (or a password dictionary) that do
+    not exist, or that the user the program runs as may not read."""
 
 
 _LINK_ERRORS: dict[str, type[TransportError]] = {
@@ -218,11 +222,17 @@ def _insert(config: zenoh.Config, key: str, value: object) -> None:
 
 
 def _load_file(path: Path) -> zenoh.Config:
-    if not path.is_file():
+    try:
+        exists = path.is_file()
+    except PermissionError:
+        exists = True  # a folder on its way that this user may not enter: said below
+    if not exists:
         raise TransportError(
             f"Zenoh configuration file {str(path)!r} does not exist; "
             f"pass the path of a JSON5 file or leave --zenoh-config out"
         )
+    if not os.access(path, os.R_OK):
+        raise TransportError(f"Zenoh configuration file {config_files.unreadable(repr(str(path)))}")
     try:
         return zenoh.Config.from_file(str(path))
     except zenoh.ZError as exc:
@@ -273,13 +283,14 @@ def zenoh_config(options: TransportOptions) -> zenoh.Config:
 
     Raises:
         TransportError: unreadable/invalid file or a value Zenoh rejects.
-        TlsFilesError: a TLS certificate or key file it names does not exist.
+        TlsFilesError: a TLS or password file it names does not exist or cannot be read.
     """
     own_listen = False  # whether a file of the user's names listen endpoints of its own
     if options.config_file is None:
         config = _load_file(PROJECT_CONFIG_FILES[options.role])
     else:
         config = _load_file(options.config_file)
+        config_files.resolve_relative(config, options.config_file.absolute().parent)
         own_listen = _has_endpoints(config, "listen/endpoints")
         _fill_from_project(config, options.role)
     if options.mode is not None:
@@ -295,13 +306,14 @@ def zenoh_config(options: TransportOptions) -> zenoh.Config:
         _insert(config, "listen/endpoints", list(options.listen))
     if options.connect:
         _insert(config, "connect/endpoints", list(options.connect))
-    missing = link_check.missing_tls_files(config)
-    if missing:
-        raise TlsFilesError(
-            f"the TLS files {', '.join(missing)} do not exist; generate them "
-            "(docs/secure/make-certs) or fix the paths in the Zenoh configuration file"
-        )
+    _check_files(config)
     return config
+
+
+def _check_files(config: zenoh.Config) -> None:
+    problem = config_files.problem(config)
+    if problem is not None:
+        raise TlsFilesError(problem)
 
 
 def _mode_endpoints(config: zenoh.Config, key: str) -> list[str]:

@@ -1,10 +1,12 @@
 """The README's secure deployment, as shipped in docs/secure: pdq-router over mutual TLS with
 user/password and access rules, pdq-server and an operator through it; an intruder who has a
 certificate and a password but no policy gets nothing and moves nothing; sessions without a
-client certificate, with a wrong password or another CA are refused with their cause."""
+client certificate, with a wrong password or another CA are refused with their cause; the
+whole deployment run by a user who is not root, from a folder of the README's making."""
 
 from __future__ import annotations
 
+import shutil
 import time
 from pathlib import Path
 
@@ -31,14 +33,14 @@ from server_process import REPO, ServerProcess
 pytestmark = pytest.mark.system
 
 SECURE = REPO / "docs" / "secure"
-SHIPPED_ROOT = "/etc/pdqik/"  # where the shipped files expect the certificates and passwords
 STARTUP_S = 90.0
 START = Pose((19.8, 0.0, 148.5))
 
 
 class Deployment:
-    """docs/secure's files with the shipped paths pointing into ``root``, plus an intruder: a
-    user with a password and a certificate of the CA, whom no policy names."""
+    """docs/secure's files copied as they are into ``root`` (their paths are relative to their
+    folder) with the certificates in ``root/certs``, plus an intruder: a user with a password and
+    a certificate of the CA, whom no policy names."""
 
     server: ServerProcess
 
@@ -59,8 +61,7 @@ class Deployment:
         self.port = free_port()
 
     def _copy(self, name: str) -> None:
-        text = (SECURE / name).read_text(encoding="utf-8")
-        (self.root / name).write_text(text.replace(SHIPPED_ROOT, f"{self.root}/"), encoding="utf-8")
+        shutil.copyfile(SECURE / name, self.root / name)
 
     def endpoint(self, host: str = "127.0.0.1") -> str:
         """The router's TLS endpoint."""
@@ -173,10 +174,9 @@ def test_an_intruder_can_neither_pose_as_a_server_nor_listen_to_the_stream(opera
 
 
 def test_sessions_without_a_client_certificate_with_another_ca_or_a_wrong_password_are_refused(deployment):
-    certs = deployment.root / "certs"
     no_cert = deployment.variant("no-cert", "enable_mtls: true", "enable_mtls: false")
     other = make_certs(deployment.root / "other-ca", "operator")
-    other_ca = deployment.variant("other-ca", f"{certs}/ca.pem", f"{other}/ca.pem")
+    other_ca = deployment.variant("other-ca", '"certs/ca.pem"', f'"{other}/ca.pem"')
     wrong = deployment.variant("wrong-password", "operator-password-change-me", "guess")
     cases = [
         (no_cert, TlsHandshakeError, r"requires a client certificate \(mutual TLS\)"),

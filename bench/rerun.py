@@ -199,8 +199,8 @@ def compare(args: argparse.Namespace, tmp: Path, measure: Measure, progress=None
         "server_args": list(args.server_arg),
         "runs": [{"off": a, "on": b} for a, b in zip(runs["off"], runs["on"], strict=False)],
         **frames,
-        # a frame per solved answer: an expired target is answered but not solved
-        "frames_answered": on["server"]["counters"]["answered"] - on["server"]["counters"].get("expired", 0),
+        # a frame per streamed answer, EXPIRED ones included (docs/viewer.md)
+        "frames_answered": on["server"]["counters"]["answered"],
         "rrd_bytes": rrd_bytes,
         "viewer_error": on["viewer"].get("error"),
         **judge(off, on, frames["frames_dropped"]),

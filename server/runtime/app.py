@@ -31,9 +31,17 @@ from pathlib import Path
 
 from pdqik.common.cli import EXIT_FAILURE, EXIT_OK, configure_logging
 from pdqik.common.config_file import parse_with_config
+from pdqik.common.extras import MissingExtraError, require_extra
 from pdqik.proto.errors import ProtocolError
 from pdqik.proto.keys import RobotKeys
-from pdqik.proto.transport import TransportError, TransportOptions, open_from_options, options_from_args
+from pdqik.proto.transport import (
+    TransportError,
+    TransportOptions,
+    endpoint_lines,
+    open_from_options,
+    options_from_args,
+    zenoh_config,
+)
 from pdqik.proto.zenoh_logging import init_zenoh_logging
 from pdqik.server.core.errors import ServerError
 from pdqik.server.core.robot import RobotModel, load_robot
@@ -152,6 +160,8 @@ def _serve(robots: list[RobotModel], settings: Settings, args: argparse.Namespac
     gc_monitor = GcMonitor().install()
     try:
         with open_from_options(settings.transport) as session:
+            for line in endpoint_lines(zenoh_config(settings.transport)):
+                _log.info("Zenoh session %s", line)
             for robot in robots:  # before anything of ours is declared: one server per robot
                 check_not_served(session, RobotKeys.for_robot(robot.robot_id, options.prefix))
             start_ns = time.monotonic_ns()
@@ -245,6 +255,11 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_with_config(parser, sys.argv[1:] if argv is None else argv)
     configure_logging(args.log_level, PROGRAM)
     init_zenoh_logging()
+    try:
+        require_extra(PROGRAM, "server", "casadi")  # a client-only install has this entry point too
+    except MissingExtraError as exc:
+        _log.error("%s", exc)
+        return EXIT_FAILURE
     try:
         settings = settings_of(args)
     except (ServerOptionsError, ViewerError, TransportError) as exc:

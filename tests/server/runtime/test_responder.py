@@ -176,7 +176,8 @@ def test_a_target_older_than_its_maximum_age_expires_unsolved_holding_the_config
     paper_robot, tracker, wire
 ):
     r = _responder(paper_robot, tracker, wire, deadline_ns=1_000_000)
-    r.answer([(_target(1), time.monotonic_ns())])  # the floor: no delay
+    first = time.monotonic_ns()
+    r.answer([(_target(1, stamp=first), first)])  # the floor: no delay at all
     held = [v for s in wire.sol().sections for v in (s.theta_rad, s.phi_rad)]
     now = time.monotonic_ns()
     r.answer([(_target(2, Pose((0.0, 30.0, 140.0)), stamp=now - 200_000_000), now)])  # sent 200 ms ago
@@ -184,7 +185,7 @@ def test_a_target_older_than_its_maximum_age_expires_unsolved_holding_the_config
     assert (sol.status, sol.solve_status) == (WireStatus.EXPIRED, WireStatus.UNSPECIFIED)
     assert [v for s in sol.sections for v in (s.theta_rad, s.phi_rad)] == pytest.approx(held)
     assert math.isnan(sol.position_error_mm) and math.isnan(sol.orientation_error_rad)
-    assert sol.iterations == 0 and sol.target_age_us > 190_000.0 and sol.max_age_ms == 100.0
+    assert sol.iterations == 0 and sol.target_age_us >= 200_000.0 and sol.max_age_ms == 100.0
     assert re.search(
         r"target sequence 2 was \d+\.\d ms old when taken up \(its maximum age 100 ms", sol.message
     )
@@ -195,12 +196,13 @@ def test_a_target_older_than_its_maximum_age_expires_unsolved_holding_the_config
 
 def test_a_target_that_allows_more_age_is_solved(paper_robot, tracker, wire):
     r = _responder(paper_robot, tracker, wire, deadline_ns=1_000_000)
-    r.answer([(_target(1), time.monotonic_ns())])
+    first = time.monotonic_ns()
+    r.answer([(_target(1, stamp=first), first)])  # the floor: no delay at all
     now = time.monotonic_ns()
     data = encode_target("paper3", 2, NEAR, now - 200_000_000, "c1", max_age_ms=500.0)
     r.answer([(data, now)])
     sol = wire.sol()
-    assert sol.status == WireStatus.OK and sol.max_age_ms == 500.0 and sol.target_age_us > 190_000.0
+    assert sol.status == WireStatus.OK and sol.max_age_ms == 500.0 and sol.target_age_us >= 200_000.0
 
 
 def test_the_deadline_runs_from_receipt_so_a_slow_link_is_no_miss_and_a_held_target_is(

@@ -37,3 +37,22 @@ def sessions():
     yield server, client
     client.close()
     server.close()
+
+
+@pytest.fixture()
+def delay_link():
+    """A factory of DelayLinks (tests/support/link.py): ``delay_link(target_endpoint, delay_ms=10,
+    jitter_ms=2, seed=1)`` forwards a free loopback port to the target; every link is closed after
+    the test."""
+    from pdqik.common.delay_link import DelayLink, LinkShape
+
+    links: list[DelayLink] = []
+
+    def make(target: str, **shape) -> DelayLink:
+        link = DelayLink(target, LinkShape(**shape))
+        links.append(link)
+        return link
+
+    yield make
+    for link in links:
+        link.close()

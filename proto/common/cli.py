@@ -12,6 +12,8 @@ import logging
 import sys
 from importlib import metadata
 
+from pdqik.common.log_writer import DroppingQueueHandler
+
 DISTRIBUTION = "pdqik"
 #: The program did what it was asked.
 EXIT_OK = 0
@@ -74,18 +76,27 @@ def add_standard_arguments(parser: argparse.ArgumentParser) -> None:
     parser.epilog = f"{parser.epilog}\n\n{EPILOG}" if parser.epilog else EPILOG
 
 
-def configure_logging(level: str, program: str) -> None:
+def configure_logging(level: str, program: str, *, nonblocking: bool = False) -> DroppingQueueHandler | None:
     """Sends log lines of ``level`` and above to stderr as
     ``2026-01-31T12:00:00.123 pdq-server INFO serving paper3 ...``.
 
     Args:
         level: One of LOG_LEVELS.
         program: The program's name, written into every line.
+        nonblocking: Write the lines from a thread of their own, dropping (and counting) those
+            that find its queue full, so that logging never waits on a stderr nobody reads
+            (log_writer.py; pdq-server's loop thread logs).
+
+    Returns:
+        The non-blocking handler (its ``stats()`` count what was dropped), or None.
     """
-    logging.basicConfig(
-        level=level.upper(),
-        stream=sys.stderr,
-        format=f"%(asctime)s.%(msecs)03d {program} %(levelname)s %(message)s",
-        datefmt=_DATE_FORMAT,
-        force=True,
-    )
+    line_format = f"%(asctime)s.%(msecs)03d {program} %(levelname)s %(message)s"
+    if not nonblocking:
+        logging.basicConfig(
+            level=level.upper(), stream=sys.stderr, format=line_format, datefmt=_DATE_FORMAT, force=True
+        )
+        return None
+    handler = DroppingQueueHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter(line_format, _DATE_FORMAT))
+    logging.basicConfig(level=level.upper(), handlers=[handler], force=True)
+    return handler

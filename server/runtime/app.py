@@ -44,6 +44,7 @@ from pdqik.server.runtime.idle_latency import IdleLatencyRequest
 from pdqik.server.runtime.loop import ServerLoop
 from pdqik.server.runtime.options import ServerOptions
 from pdqik.server.runtime.realtime import apply_realtime
+from pdqik.server.runtime.replier import Replier
 from pdqik.server.runtime.service import RobotService
 from pdqik.server.runtime.single_server import ServerIdentity, check_not_served
 from pdqik.server.runtime.unknown_robots import UnknownRobotWatcher
@@ -151,6 +152,7 @@ def _serve(
 ) -> dict:
     """serve() once the settings are parsed: session, robots, viewer, loop."""
     gc_monitor = GcMonitor().install()
+    replier = Replier()  # every robot's query replies, off the loop thread
     try:
         with open_from_options(transport) as session:
             for robot in robots:  # before anything of ours is declared: one server per robot
@@ -159,7 +161,14 @@ def _serve(
             identity = ServerIdentity.of_this_process()
             services = [
                 RobotService(
-                    session, robot, options, gc_monitor, index=i, start_ns=start_ns, identity=identity
+                    session,
+                    robot,
+                    options,
+                    gc_monitor,
+                    index=i,
+                    start_ns=start_ns,
+                    identity=identity,
+                    replier=replier,
                 )
                 for i, robot in enumerate(robots)
             ]
@@ -173,7 +182,13 @@ def _serve(
                 stats = _run(services, unknown, options, gc_monitor, viewer=viewer, args=args, stop=stop)
             finally:
                 viewer_stats = viewer.close(VIEWER_CLOSE_TIMEOUT_S)
+                replier.close()  # before the session: what is queued goes out, within a bound
             stats["viewer"] = viewer_stats
+            stats["nonblocking"] = {
+                **replier.stats(),
+                "queries_held_back": sum(s.queries.held_back for s in services),
+                "viewer_frames_dropped": viewer_stats.get("frames_dropped", 0),
+            }
             return stats
     finally:
         gc_monitor.uninstall()
@@ -231,7 +246,8 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of `pdq-server`; returns the process exit code (pdqik.common.cli)."""
     parser = build_parser()
     args = parse_with_config(parser, sys.argv[1:] if argv is None else argv)
-    configure_logging(args.log_level, PROGRAM)
+    # the loop thread logs: its lines must never wait on a stderr that nobody reads
+    log_handler = configure_logging(args.log_level, PROGRAM, nonblocking=True)
     init_zenoh_logging()
     try:
         settings = settings_of(args)
@@ -244,6 +260,8 @@ def main(argv: list[str] | None = None) -> int:
     except (ServerError, ProtocolError) as exc:
         _log.error("%s", exc)
         return EXIT_FAILURE
+    if log_handler is not None:
+        stats.setdefault("nonblocking", {}).update(log_handler.stats())
     if args.stats_json is not None:
         args.stats_json.write_text(json.dumps(stats, indent=2) + "\n", encoding="utf-8")
     _log.info("stopped after %.1f s", stats["run_s"])

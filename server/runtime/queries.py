@@ -11,6 +11,11 @@ answered within what is left of the budget (the first always runs); the others w
 next tick. A solve query runs with the stream's evaluation budget, from the stream's
 configuration, without moving the stream's warm start. So a query flood costs the loop a
 bounded time per tick, and the stream's deadline does not pay for it.
+
+The loop thread never makes a Zenoh call on a query: its replies and its end are handed to the
+Replier (replier.py), whose thread sends them, so that a querier that stopped reading its socket
+holds up that thread, never the loop. While the Replier's queue is full, a tick takes no queries
+in (they wait in their rings; ``held_back`` counts those ticks).
 """
 
 from __future__ import annotations
@@ -26,6 +31,7 @@ from pdqik.proto.codec import DecodedTarget, decode_target, encode_error_reply, 
 from pdqik.proto.errors import DecodeError, InvalidTargetError, ProtocolError
 from pdqik.proto.limits import check_payload_size
 from pdqik.proto.status import WireStatus
+from pdqik.server.runtime.replier import Replier
 
 _mono = time.monotonic_ns
 #: Queries the ring of each queryable holds.
@@ -56,10 +62,12 @@ class QueryServer:
         budget_ns: Time per tick for them, ns (the first query of a tick always runs).
         busy_per_tick: Queries answered BUSY per tick beyond those.
         queue_depth: Queries waiting for their tick at most; one more is answered BUSY.
+        replier: Sends the replies and ends the queries (None: one of its own).
 
     Attributes:
         served: Queries answered with a reply or an error of their own.
         busy: Queries answered BUSY.
+        held_back: Ticks that took no queries in because the Replier was full.
     """
 
     def __init__(
@@ -73,8 +81,10 @@ class QueryServer:
         budget_ns: int = round(DEFAULT_QUERY_BUDGET_US * 1000),
         busy_per_tick: int = DEFAULT_BUSY_PER_TICK,
         queue_depth: int = QUEUE_DEPTH,
+        replier: Replier | None = None,
     ) -> None:
         self.keys = keys
+        self.replier = replier if replier is not None else Replier()
         self._info = info
         self._solve = solve
         self.per_tick, self.budget_ns, self.busy_per_tick = per_tick, budget_ns, busy_per_tick
@@ -92,13 +102,16 @@ class QueryServer:
             f"tick within {budget_ns / 1000:g} us): not answered; retry later, or stream targets on "
             f"{keys.target}",
         )
-        self.served = self.busy = 0
+        self.served = self.busy = self.held_back = 0
         self._turn = 0
 
     def serve(self) -> tuple[int, int]:
         """Takes in the queued queries and answers those whose turn it is, within the tick's time
         budget (the BUSY replies included; the first waiting query always runs); returns
         (served, busy)."""
+        if not self.replier.room():  # its thread is held up by a querier's link: leave them waiting
+            self.held_back += 1
+            return 0, 0
         end_ns = _mono() + self.budget_ns
         busy = self._take_in(end_ns)
         served = 0
@@ -127,21 +140,19 @@ class QueryServer:
                 if len(self._waiting) < self.queue_depth:
                     self._waiting.append((query, info))
                     continue
-                try:
-                    query.reply_err(self._busy_reply, encoding=encoding.ERROR_REPLY)
-                finally:
-                    query.drop()
+                self.replier.reply_err(query, self._busy_reply, encoding.ERROR_REPLY)
+                self.replier.finish(query)
                 busy += 1
         return busy
 
     def _answer(self, query: zenoh.Query, info: bool) -> None:
         try:
             if info:
-                query.reply(self.keys.info, self._info, encoding=encoding.ROBOT_INFO)
+                self.replier.reply(query, self.keys.info, self._info, encoding.ROBOT_INFO)
             else:
                 self._answer_solve(query)
         finally:
-            query.drop()
+            self.replier.finish(query)
 
     def _answer_solve(self, query: zenoh.Query) -> None:
         receive_ns = _mono()
@@ -155,7 +166,7 @@ class QueryServer:
             check_payload_size(len(payload), "solve query")
             target = decode_target(payload.to_bytes(), expected_robot_id=robot_id)
         except ProtocolError as err:
-            query.reply_err(error_reply_for(robot_id, err), encoding=encoding.ERROR_REPLY)
+            self.replier.reply_err(query, error_reply_for(robot_id, err), encoding.ERROR_REPLY)
             return
         data = self._solve(target, receive_ns)
         if data is None:  # the solver refused the pose; the ErrorReply went to the error key
@@ -165,6 +176,6 @@ class QueryServer:
                 sequence=target.sequence,
                 client_id=target.client_id,
             )
-            query.reply_err(error_reply_for(robot_id, refused), encoding=encoding.ERROR_REPLY)
+            self.replier.reply_err(query, error_reply_for(robot_id, refused), encoding.ERROR_REPLY)
             return
-        query.reply(self.keys.solve, data, encoding=encoding.SOLUTION)
+        self.replier.reply(query, self.keys.solve, data, encoding.SOLUTION)

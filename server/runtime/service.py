@@ -30,6 +30,7 @@ from pdqik.server.runtime.clients import ClientTable
 from pdqik.server.runtime.gc_monitor import GcMonitor
 from pdqik.server.runtime.options import ServerOptions
 from pdqik.server.runtime.queries import QueryServer
+from pdqik.server.runtime.replier import Replier
 from pdqik.server.runtime.responder import Responder
 from pdqik.server.runtime.single_server import DuplicateWatch, ServerIdentity
 from pdqik.server.runtime.telemetry import LatencyWindow, LogLineInputs, format_log_line
@@ -106,6 +107,7 @@ class RobotService:
         index: Position among the process's robots; staggers the status reports.
         start_ns: time.monotonic_ns() the server started.
         identity: Who this server process is (RobotInfo, ServerStatus); None = this process now.
+        replier: Sends the query replies off the loop thread (None: one of the robot's own).
     """
 
     def __init__(
@@ -118,6 +120,7 @@ class RobotService:
         index: int = 0,
         start_ns: int | None = None,
         identity: ServerIdentity | None = None,
+        replier: Replier | None = None,
     ) -> None:
         self.robot = robot
         self.options = options
@@ -138,11 +141,15 @@ class RobotService:
         self.identity = identity or ServerIdentity.of_this_process()
         keys = self.keys
         # Not express: an express message takes a transmit-queue slot of its own, and a burst
-        # then overflows the queue and drops solutions (their superseded lists with them).
+        # then overflows the queue and drops solutions (their superseded lists with them). DROP
+        # (Zenoh's default for a put, stated): a put never waits on a subscriber that stopped
+        # reading longer than wait_before_drop (zenoh-server.json5), and not at all once its
+        # queue is known to be congested.
+        drop = zenoh.CongestionControl.DROP
         declare = session.declare_publisher
-        self._pub_solution = declare(keys.solution, encoding=encoding.SOLUTION)
-        self._pub_error = declare(keys.error, encoding=encoding.ERROR_REPLY)
-        self._pub_status = declare(keys.status, encoding=encoding.SERVER_STATUS)
+        self._pub_solution = declare(keys.solution, encoding=encoding.SOLUTION, congestion_control=drop)
+        self._pub_error = declare(keys.error, encoding=encoding.ERROR_REPLY, congestion_control=drop)
+        self._pub_status = declare(keys.status, encoding=encoding.SERVER_STATUS, congestion_control=drop)
         self.responder = Responder(
             robot,
             self.tracker,
@@ -166,6 +173,7 @@ class RobotService:
             budget_ns=round(options.query_budget_us * 1000),
             busy_per_tick=options.busy_queries_per_tick,
             queue_depth=options.query_queue,
+            replier=replier,
         )
         self.duplicates = DuplicateWatch(session, keys, self.identity)
         self._token: zenoh.LivelinessToken | None = None
@@ -281,6 +289,7 @@ class RobotService:
         return {
             **self.responder.stats(),
             "internal_errors": self.internal_errors,
+            "queries_held_back": self.queries.held_back,
             "deadline_us": self.options.deadline_ns / 1000.0,
         }
 

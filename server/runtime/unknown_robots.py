@@ -109,7 +109,9 @@ class UnknownRobotWatcher:
             robot_id, WireStatus.UNKNOWN_ROBOT, message, peek_sequence(data), peek_client_id(data)
         )
         key = RobotKeys.for_robot(robot_id, self._prefix).error
-        self._session.put(key, reply, encoding=encoding.ERROR_REPLY)
+        self._session.put(
+            key, reply, encoding=encoding.ERROR_REPLY, congestion_control=zenoh.CongestionControl.DROP
+        )
 
     def stats(self) -> dict:
         """Counters for --stats-json."""

@@ -10,6 +10,7 @@ from pdqik.proto.keys import RobotKeys
 from pdqik.proto.pose import Pose
 from pdqik.proto.status import WireStatus
 from pdqik.server.runtime.queries import QueryServer
+from pdqik.server.runtime.replier import Replier
 
 from loopback import wait_for
 
@@ -81,3 +82,14 @@ def test_an_oversized_or_bad_solve_payload_is_answered_with_its_error(sessions):
         decode_error_reply(wait_for(none.try_recv, 5.0).err.payload.to_bytes()).status
         == WireStatus.DECODE_ERROR
     )
+
+
+def test_while_the_replier_is_full_a_tick_takes_no_queries_in_and_they_wait_in_their_ring(sessions):
+    server, client = sessions
+    queries = _server(server, [], per_tick=2, budget_ns=10**9, replier=Replier(capacity=0))
+    replies = _ask(client, KEYS.info, 2)
+    assert queries.serve() == (0, 0) and queries.serve() == (0, 0)
+    assert queries.held_back == 2
+    queries.replier = Replier()  # room again: the queries left in the ring are answered
+    assert queries.serve() == (2, 0)
+    assert all(wait_for(r.try_recv, 5.0).ok.payload.to_bytes() == b"info" for r in replies)

@@ -1,14 +1,16 @@
 """`pdq-bench attack`: one fault or hostile input against a real server while a 1 kHz client runs.
 
-    pdq-bench attack --kind stop|payload|strings|queries|two-clients [--json PATH]
+    pdq-bench attack --kind stop|payload|strings|queries|two-clients|stuck-peer [--via-router]
+                     [--json PATH]
 
-A pdq-server serves the paper's robot on a free loopback port; one victim (two for
+A pdq-server serves the paper's robot on a free loopback port (--via-router: in client mode through
+a pdq-router on a free port, and the victims and the attacker too); one victim (two for
 ``two-clients``), pdq-haptic's loop on the circle in a process of its own, streams at 1 kHz.
 After ``--before-s`` of normal running the attack runs (attacks.py says what each does), then
 ``--after-s`` more. Printed (and written with --json): the longest gap between the victim's
 solutions during the attack, its force before and after (no tick after the attack may exceed
-the normal maximum before it), its whole-run accounting, the attacker's replies by status and
-the server's counters.
+the normal maximum before it), its whole-run accounting, the attacker's replies by status, the
+attack's details (the stuck peer's counts), the server's counters and its loop's tick lateness.
 """
 
 from __future__ import annotations
@@ -19,7 +21,9 @@ import json
 import math
 import multiprocessing as mp
 import queue
+import tempfile
 import time
+from contextlib import ExitStack
 from pathlib import Path
 
 from pdqik.bench.attacks import ATTACKS, Attacker
@@ -27,10 +31,15 @@ from pdqik.bench.errors import BenchError
 from pdqik.bench.served import ServedRobot
 from pdqik.bench.victim import VictimJob, run_victim
 from pdqik.client.haptic.force import RENDERED_STATUSES
+from pdqik.common.processes import free_loopback_port
+from pdqik.proto.router_process import RouterProcess
 
 DEFAULT_ROBOT = Path(__file__).resolve().parents[1] / "robots" / "paper3.toml"
 #: The longest gap between a 1 kHz client's solutions that an attack may cause, ms.
 GAP_TARGET_MS = 20.0
+#: Targets of the kinds that have their own (issue 20 for a stuck peer): the victim's longest
+#: gap, ms, and the server loop's largest tick lateness, ms.
+KIND_TARGETS = {"stuck-peer": {"gap_ms": 50.0, "tick_lateness_max_ms": 5.0}}
 #: A victim's first ticks ramp its force in; the normal maximum is taken after them, s.
 RAMP_SKIP_S = 0.5
 #: A tick counts as above the normal maximum when it exceeds it by more than this, N (1 mN,
@@ -46,6 +55,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--after-s", type=float, default=3.0, help="running after the attack, s")
     p.add_argument("--stop-s", type=float, default=2.0, help="how long --kind stop stops the server, s")
     p.add_argument("--queries", type=int, default=2000, help="concurrent solve queries of --kind queries")
+    p.add_argument("--stuck-s", type=float, default=6.0, help="how long --kind stuck-peer stays stuck, s")
+    p.add_argument(
+        "--stuck-rate", type=float, default=500.0, help="info queries per second of the stuck peer, Hz"
+    )
+    p.add_argument(
+        "--via-router",
+        action="store_true",
+        help="run the server, the victims and the attacker in client mode through a pdq-router",
+    )
     p.add_argument(
         "--beyond-mm",
         type=float,
@@ -56,10 +74,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", type=Path, default=None, metavar="PATH", help="write the figures here")
 
 
-def _gaps_ms(arrivals: list[tuple[int, int]], start_ns: int, end_ns: int) -> float:
-    """The longest gap between consecutive rendered solutions arriving in [start, end], ms,
-    counting from start to the first and from the last to end."""
-    times = [t for t, status in arrivals if status in RENDERED_STATUSES and start_ns <= t <= end_ns]
+def _gaps_ms(
+    arrivals: list[tuple[int, int]],
+    start_ns: int,
+    end_ns: int,
+    statuses: frozenset | None = RENDERED_STATUSES,
+) -> float:
+    """The longest gap between consecutive solutions of ``statuses`` (None: any) arriving in
+    [start, end], ms, counting from start to the first and from the last to end."""
+    times = [
+        t for t, status in arrivals if (statuses is None or status in statuses) and start_ns <= t <= end_ns
+    ]
     edges = [start_ns, *times, end_ns]
     return max(b - a for a, b in itertools.pairwise(edges)) / 1e6
 
@@ -79,6 +104,9 @@ def victim_figures(result: dict, attack: dict) -> dict:
     return {
         "client_id": result["client_id"],
         "longest_gap_ms": _gaps_ms(result["arrivals"], start, end + 500_000_000),
+        # any status: the server answered at all (a gap of EXPIRED answers is the age rules', not
+        # a server that stood still)
+        "longest_answer_gap_ms": _gaps_ms(result["arrivals"], start, end + 500_000_000, None),
         "force_max_before_n": normal_max,
         "force_max_after_n": max(after, default=0.0),
         "ticks_over_normal_max_after": sum(1 for f in after if f > normal_max + FORCE_TOLERANCE_N),
@@ -131,7 +159,16 @@ def run_attack(args: argparse.Namespace) -> dict:
     robot = load_robot(args.robot)
     victims = 2 if args.kind == "two-clients" else 1
     ctx = mp.get_context("spawn")
-    with ServedRobot(args.robot, robot.robot_id) as served:
+    with ExitStack() as stack:
+        router = None
+        if args.via_router:
+            folder = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="pdq-attack-")))
+            endpoint = f"tcp/127.0.0.1:{free_loopback_port()}"
+            router = stack.enter_context(RouterProcess(endpoint, folder / "router.log"))
+            router.wait_ready()
+        served = stack.enter_context(
+            ServedRobot(args.robot, robot.robot_id, router=router.endpoint if router else None)
+        )
         attacker = Attacker(served, args)
         try:
             ready, stop, results = [ctx.Event() for _ in range(victims)], ctx.Event(), ctx.Queue()
@@ -157,10 +194,15 @@ def run_attack(args: argparse.Namespace) -> dict:
     robot_stats = (server.get("robots") or {}).get(robot.robot_id, {})
     return {
         "kind": args.kind,
+        "via_router": bool(args.via_router),
         "attack": attack,
         "victims": [victim_figures(r, attack) for r in got],
         "server_counters": robot_stats.get("counters", {}),
-        "gap_target_ms": GAP_TARGET_MS,
+        "server_loop": {
+            k: server.get(k, {}) for k in ("tick_lateness_us", "ticks_later_than_us", "nonblocking")
+        },
+        "gap_target_ms": KIND_TARGETS.get(args.kind, {}).get("gap_ms", GAP_TARGET_MS),
+        "tick_lateness_target_ms": KIND_TARGETS.get(args.kind, {}).get("tick_lateness_max_ms"),
     }
 
 
@@ -172,7 +214,8 @@ def _print(fig: dict) -> None:
         acc = v["accounting"]
         print(
             f"  victim {v['client_id']}: longest gap between its solutions {v['longest_gap_ms']:.1f} ms "
-            f"(target < {fig['gap_target_ms']:g} ms); force max before {v['force_max_before_n']:.4f} N, "
+            f"(target < {fig['gap_target_ms']:g} ms; between answers of any status "
+            f"{v['longest_answer_gap_ms']:.1f} ms); force max before {v['force_max_before_n']:.4f} N, "
             f"after {v['force_max_after_n']:.4f} N ({v['ticks_over_normal_max_after']} ticks above it "
             f"by more than {FORCE_TOLERANCE_N * 1000:g} mN)"
         )
@@ -191,6 +234,33 @@ def _print(fig: dict) -> None:
     c = fig["server_counters"]
     keys = ("received", "answered", "superseded", "rejected", "expired", "too_large", "busy", "queries_busy")
     print("  server: " + ", ".join(f"{k} {c.get(k, 0)}" for k in keys))
+    _print_loop(fig)
+    stuck = a.get("details", {}).get("stuck_peer")
+    if stuck:
+        peer, down = stuck["peer"], stuck["link"]["down"]
+        print(
+            f"  stuck peer: sent {peer.get('sent')} info queries ({peer.get('rate_hz', 0):.0f}/s), got "
+            f"{peer.get('replies')} replies and {peer.get('errors')} errors, {peer.get('ended')} ended; "
+            f"its link delivered {down['bytes']} bytes towards it in {down['chunks']} chunks"
+        )
+
+
+def _print_loop(fig: dict) -> None:
+    """The server loop's tick lateness (and its target, for the kinds that have one)."""
+    loop = fig.get("server_loop") or {}
+    tick = loop.get("tick_lateness_us") or {}
+    if tick.get("max") is None:
+        return
+    target = fig.get("tick_lateness_target_ms")
+    over = ", ".join(f"{k} us {n}" for k, n in (loop.get("ticks_later_than_us") or {}).items())
+    print(
+        f"  server loop: tick lateness p99 {tick['p99']:.0f} us, max {tick['max'] / 1000:.2f} ms"
+        + (f" (target < {target:g} ms)" if target is not None else "")
+        + (f"; ticks later than {over}" if over else "")
+    )
+    held = loop.get("nonblocking") or {}
+    if held:
+        print("  server's non-blocking hand-offs: " + ", ".join(f"{k} {v}" for k, v in held.items()))
 
 
 def run(args: argparse.Namespace) -> int:

@@ -7,7 +7,13 @@
 * ``strings``: Targets with a 1 MB robot_id (dropped by Zenoh), a 900-character robot_id and a
   900-character client_id (answered TOO_LARGE, echoed cut to 64 characters);
 * ``queries``: --queries (2000) concurrent solve queries, each with a valid Target;
-* ``two-clients``: no attacker: a second victim with pdq-haptic's defaults on the same robot.
+* ``two-clients``: no attacker: a second victim with pdq-haptic's defaults on the same robot;
+* ``stuck-peer``: a peer (a process of its own, stuck_peer.py) sends --stuck-rate (500) info
+  queries per second through a link that stops reading towards it once its first reply came, for
+  --stuck-s (6 s); its counts and the link's are the attack's details.
+
+A kind is a method ``_<kind>`` of Attacker that returns its description; it may set
+``self.window`` (the attack's own start and end, monotonic ns) and ``self.details``.
 
 The attacker's replies (error replies on the robot's error key, query replies) are counted by
 status; a query that ended without any reply counts as "no reply".
@@ -20,16 +26,21 @@ import collections
 import os
 import signal
 import struct
+import tempfile
 import time
+from pathlib import Path
 
 import zenoh
 
+from pdqik.bench.stuck_peer import StuckPeer
 from pdqik.proto import pdqik_pb2 as pb
 from pdqik.proto.codec import decode_error_reply, encode_target
 from pdqik.proto.pose import Pose
 from pdqik.proto.status import WireStatus
 
-ATTACKS = ("stop", "payload", "strings", "queries", "two-clients")
+ATTACKS = ("stop", "payload", "strings", "queries", "two-clients", "stuck-peer")
+#: The kinds that provoke no replies of their own to count.
+_NO_REPLIES = ("two-clients", "stop", "stuck-peer")
 #: How long the attacker listens for its replies after the attack, s.
 REPLY_WAIT_S = 1.5
 
@@ -52,7 +63,11 @@ class Attacker:
 
     Args:
         served: The server.
-        args: The command line (stop_s, queries, robot).
+        args: The command line (stop_s, queries, stuck_s, stuck_rate, via_router).
+
+    Attributes:
+        window: The last attack's (start, end), monotonic ns.
+        details: What the last attack adds to its figures (e.g. the stuck peer's counts).
     """
 
     def __init__(self, served, args: argparse.Namespace) -> None:
@@ -63,20 +78,30 @@ class Attacker:
         self._errors = self.session.declare_subscriber(keys.error, zenoh.handlers.FifoChannel(1 << 16))
         self._target = self.session.declare_publisher(keys.target)
         self.replies: collections.Counter[str] = collections.Counter()
+        self.window: tuple[int, int] | None = None
+        self.details: dict = {}
 
     def close(self) -> None:
         """Closes the attacker's session."""
         self.session.close()
 
     def run(self, kind: str) -> dict:
-        """Runs one attack; returns its window (monotonic ns), description and the replies."""
+        """Runs one attack; returns its window (monotonic ns), description, the replies and its
+        details."""
+        self.window, self.details = None, {}
         start = time.monotonic_ns()
         description = getattr(self, "_" + kind.replace("-", "_"))()
-        end = time.monotonic_ns()
-        if kind not in ("two-clients", "stop"):
+        start, end = self.window or (start, time.monotonic_ns())
+        if kind not in _NO_REPLIES:
             time.sleep(REPLY_WAIT_S)
             self._count_errors()
-        return {"start_ns": start, "end_ns": end, "description": description, "replies": dict(self.replies)}
+        return {
+            "start_ns": start,
+            "end_ns": end,
+            "description": description,
+            "replies": dict(self.replies),
+            "details": self.details,
+        }
 
     def _count_errors(self) -> None:
         sample = self._errors.try_recv()
@@ -150,3 +175,20 @@ class Attacker:
 
     def _two_clients(self) -> str:
         return "two pdq-haptic clients with the defaults on one robot (no attacker)"
+
+    def _stuck_peer(self) -> str:
+        mode = "client" if self.args.via_router else "peer"
+        rate = self.args.stuck_rate
+        with (
+            tempfile.TemporaryDirectory(prefix="pdq-stuck-") as tmp,
+            StuckPeer(self.served.endpoint, Path(tmp), mode, self.served.keys.robot_id, rate) as peer,
+        ):
+            start = peer.get_stuck()
+            time.sleep(self.args.stuck_s)
+            self.window = (start, time.monotonic_ns())
+            self.details = {"stuck_peer": peer.stop()}
+        where = "through pdq-router, in client mode" if self.args.via_router else "in peer mode"
+        return (
+            f"a peer {where} sending {rate:g} info queries/s that stopped reading its socket for "
+            f"{self.args.stuck_s:g} s"
+        )

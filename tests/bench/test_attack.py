@@ -33,6 +33,8 @@ def test_the_gap_counts_only_rendered_answers_and_the_edges_of_the_window():
     fig = victim_figures(_result([], [], arrivals), {"start_ns": start, "end_ns": end - 500 * MS})
     # window 1000..1100 ms (+500 ms after the end): the expired answer does not close the gap
     assert fig["longest_gap_ms"] == pytest.approx(70.0)
+    # but it is an answer: the server did not stand still (any status: 1040 -> 1080 ms)
+    assert fig["longest_answer_gap_ms"] == pytest.approx(40.0)
 
 
 def test_forces_after_the_attack_are_compared_with_the_normal_maximum_after_the_ramp():

@@ -17,4 +17,4 @@ def test_the_crafted_payload_is_one_valid_field_repeated_and_cut_by_one_byte():
 
 
 def test_every_attack_of_the_issue_is_offered():
-    assert set(ATTACKS) == {"stop", "payload", "strings", "queries", "two-clients"}
+    assert set(ATTACKS) == {"stop", "payload", "strings", "queries", "two-clients", "stuck-peer"}

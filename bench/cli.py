@@ -25,8 +25,10 @@ The project's benchmarks, one sub-command each; `pdq-bench COMMAND --help` expla
     pdq-bench paper [--quick] [--out DIR]               the paper's evaluation (Tables I-IV, Fig. 3-4)
     pdq-bench loop [--seconds S] [--rate HZ] [--json PATH]   the 1 kHz server loop over Zenoh
     pdq-bench robustness [--json PATH]                  far jumps, phi-free departures, unreachable
-    pdq-bench attack --kind stop|payload|strings|queries|two-clients [--json PATH]   faults and
-                                                        hostile input against a 1 kHz client
+    pdq-bench attack --kind stop|payload|strings|queries|two-clients|stuck-peer [--via-router]
+                     [--json PATH]                      faults and hostile input against a 1 kHz client
+    pdq-bench link --delay-ms D [--jitter-ms J] [--seconds S] [--json PATH]   pdq-haptic over a
+                                                        delaying link: EXPIRED, stale, tracking
     pdq-bench fuzz [--payloads N] [--keys N] [--seed S] [--json PATH]   seeded fuzz of Targets
     pdq-bench reconnect [--outage-s S] [--json PATH]    router, server, client killed and restarted
     pdq-bench soak --minutes N [--json PATH]            1 kHz for minutes: losses, misses, growth
@@ -42,6 +44,7 @@ COMMANDS = {
     "fuzz": "seeded byte-level fuzz of Target payloads and keys under the robot's prefix",
     "reconnect": "router, server and a client killed and restarted through a router: time to a fresh answer",
     "soak": "server and client processes at 1 kHz for minutes: accounting, misses, RSS, fds, threads",
+    "link": "pdq-haptic through a link with delay and jitter: round trip, EXPIRED, stale, tracking error",
 }
 
 
@@ -55,6 +58,7 @@ MODULES = {
     "fuzz": "pdqik.bench.fuzz",
     "reconnect": "pdqik.bench.reconnect",
     "soak": "pdqik.bench.soak",
+    "link": "pdqik.bench.link",
 }
 
 

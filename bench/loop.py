@@ -29,6 +29,10 @@ and ``frames_dropped``.
 answers each target with the compiled codec and one publish, no solver, no loop), then
 against pdq-server: the echo's round trip is what Zenoh and the operating system cost on
 this machine, the difference is what the server adds. JSON: ``echo`` and ``server``.
+
+``--link-delay-ms D [--link-jitter-ms J]`` puts a DelayLink (pdqik.common.delay_link) between the
+client and the server (every run of the modes above): each chunk delayed by D ms ± J ms in each
+direction, order kept. The link asked for and the one-way delays it measured are under ``link``.
 """
 
 from __future__ import annotations
@@ -51,6 +55,7 @@ from pdqik.bench.errors import BenchError, BenchOptionsError
 from pdqik.bench.figures import percentiles, side_by_side
 from pdqik.bench.loop_client import BenchClient, Received
 from pdqik.common.clock import PeriodicSchedule, sleep_until, spin_ns_from_us
+from pdqik.common.delay_link import DelayLink, LinkError, add_link_arguments, link_shape_from_args
 from pdqik.common.processes import free_loopback_port, stop_child
 from pdqik.common.target_paths import circle
 from pdqik.proto.pose import Pose
@@ -118,6 +123,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="with --compare-rerun: pairs of runs, in alternating order "
         "(off-on, on-off, ...), pooled (default %(default)s)",
     )
+    add_link_arguments(parser)
     mode = parser.add_mutually_exclusive_group()
     mode.add_argument(
         "--compare-rerun",
@@ -250,11 +256,14 @@ def measure_raw(
     poses = _circle_poses(args.robot, args.rate, args.lap_s)
     robot_id = load_robot(args.robot).robot_id
     load_before = os.getloadavg()
+    shape = link_shape_from_args(args)
+    link = DelayLink(f"tcp/127.0.0.1:{port}", shape) if shape is not None else None
     with open(log_path, "wb") as log:
         proc = _start_server(args, port, stats_path, log, list(server_extra), echo)
         client = None
         try:
-            client = BenchClient(robot_id, f"tcp/127.0.0.1:{port}", receive=args.client_wait)
+            endpoint = link.endpoint if link is not None else f"tcp/127.0.0.1:{port}"
+            client = BenchClient(robot_id, endpoint, receive=args.client_wait)
             if not client.wait_alive(args.startup_timeout_s, lambda: proc.poll() is None):
                 raise RuntimeError("the server did not declare its liveliness token")
             _prime(client, poses)
@@ -263,6 +272,8 @@ def measure_raw(
         finally:
             received = client.close() if client is not None else Received()
             stop_s = _stop_server(proc)
+            if link is not None:
+                link.close()
     server_log = log_path.read_text(encoding="utf-8", errors="replace")
     if not stats_path.exists():
         raise RuntimeError(f"the server wrote no statistics; its output:\n{server_log}")
@@ -300,6 +311,7 @@ def measure_raw(
         },
         "viewer": stats.get("viewer") or {},
         "idle_latency": stats.get("idle_latency") or {},
+        "link": link.stats() if link is not None else None,
         "machine": {
             "cpus": os.cpu_count(),
             "loadavg_before": list(load_before),
@@ -340,6 +352,7 @@ def _report(r: dict) -> str:
             _row("receive-to-publish", r["receive_to_publish_us"]),
             _row("round trip (client)", r["round_trip_us"]),
             _row("solve time", r["solve_time_us"]),
+            *_link_lines(r.get("link")),
             f"  targets: sent {t['sent']}, answered {t['answered']}, superseded {t['superseded']}, "
             f"rejected {t['rejected']}, lost {t['lost']}, missed {t['missed']} ({miss_pct:.3f} %)",
             f"  server: received {c['received']}, answered {c['answered']}, superseded "
@@ -353,6 +366,21 @@ def _report(r: dict) -> str:
             *_late_lines(r),
         ]
     )
+
+
+def _link_lines(link: dict | None) -> list[str]:
+    """The link asked for and what it measured (none without a link)."""
+    if not link:
+        return []
+    lines = [f"  link: {link['delay_ms']:g} ms ± {link['jitter_ms']:g} ms one way, {link['cuts']} cuts"]
+    for name in ("up", "down"):
+        d = link[name]["delay_ms"]
+        if d["mean"] is not None:
+            lines.append(
+                f"    {name}: one-way delay mean {d['mean']:.2f} ms, std {d['std']:.2f} ms, "
+                f"p99 {d['p99']:.2f} ms, max {d['max']:.2f} ms"
+            )
+    return lines
 
 
 def _late_lines(r: dict) -> list[str]:
@@ -410,6 +438,20 @@ def _echo_report(c: dict) -> str:
     )
 
 
+def _check_options(args: argparse.Namespace) -> None:
+    """Raises BenchOptionsError for flags that do not go together or a value out of range."""
+    if not args.seconds > 0 or not args.rate > 0 or args.pairs < 1:
+        raise BenchOptionsError(
+            f"--seconds ({args.seconds}) and --rate ({args.rate}) must be > 0 and --pairs ({args.pairs}) >= 1"
+        )
+    if not args.compare_rerun and (args.pairs != 1 or args.plot is not None):
+        raise BenchOptionsError("--pairs and --plot belong to --compare-rerun; add it, or drop them")
+    try:
+        link_shape_from_args(args)
+    except LinkError as exc:
+        raise BenchOptionsError(str(exc)) from None
+
+
 def run(args: argparse.Namespace) -> int:
     """Runs the benchmark (once, or off and on with --compare-rerun); returns 0, or 1 when it
     could not measure.
@@ -417,12 +459,7 @@ def run(args: argparse.Namespace) -> int:
     Raises:
         BenchOptionsError: flags that do not go together or a value out of range (a usage error).
     """
-    if not args.seconds > 0 or not args.rate > 0 or args.pairs < 1:
-        raise BenchOptionsError(
-            f"--seconds ({args.seconds}) and --rate ({args.rate}) must be > 0 and --pairs ({args.pairs}) >= 1"
-        )
-    if not args.compare_rerun and (args.pairs != 1 or args.plot is not None):
-        raise BenchOptionsError("--pairs and --plot belong to --compare-rerun; add it, or drop them")
+    _check_options(args)
     with tempfile.TemporaryDirectory(prefix="pdq-bench-loop-") as tmp:
         try:
             if args.compare_rerun:

@@ -10,7 +10,9 @@ session and steers robot i mod N along the paper's circle at --rate. Per client 
 prints sent = answered + superseded + lost, the round trip p50/p99/p99.9/max, and the server's
 own deadline figures. --ramp raises the rate step by step until a step is not sustainable (see
 the thresholds below) and reports the highest sustainable rate. Exits 1 when a step's
-accounting does not close.
+accounting does not close. --link-delay-ms D [--link-jitter-ms J] puts a delaying TCP forwarder
+(pdqik.common.delay_link) between the clients and the server: every chunk delayed by D ms ± J ms
+in each direction, order kept; the server's status is still read directly.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from pathlib import Path
 
 from pdqik.client.loadtest.runner import OwnServer, StatusWatch, miss_fraction, run_step
 from pdqik.common.cli import EXIT_FAILURE, EXIT_OK, add_standard_arguments, configure_logging
+from pdqik.common.delay_link import DelayLink, LinkError, add_link_arguments, link_shape_from_args
 from pdqik.proto.zenoh_logging import init_zenoh_logging
 
 MAX_SECONDS = 600.0
@@ -110,6 +113,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="extra argument for the started server, repeatable (e.g. --server-arg=--busy-hold-s=0)",
     )
     p.add_argument("--json", type=Path, metavar="PATH", help="write every step's figures as JSON to PATH")
+    add_link_arguments(p)
     return p
 
 
@@ -149,6 +153,18 @@ def print_step(step: dict) -> None:
             f"(gc {s['missed_gc']}, solver {s['missed_solver']}, scheduling {s['missed_scheduling']}), "
             f"receive-to-publish p50 {r2p['p50']:.0f} us p99 {r2p['p99']:.0f} us"
         )
+
+
+def print_link(link: dict) -> None:
+    """The link asked for and the one-way delays it measured, each direction."""
+    print(f"link: {link['delay_ms']:g} ms ± {link['jitter_ms']:g} ms one way, {link['cuts']} cuts")
+    for name in ("up", "down"):
+        d = link[name]["delay_ms"]
+        if d["mean"] is not None:
+            print(
+                f"  {name}: one-way delay mean {d['mean']:.2f} ms, std {d['std']:.2f} ms, "
+                f"p99 {d['p99']:.2f} ms"
+            )
 
 
 def judge_step(step: dict, args: argparse.Namespace) -> None:
@@ -200,6 +216,10 @@ def main(argv: list[str] | None = None) -> int:
     configure_logging(args.log_level, PROGRAM)
     init_zenoh_logging()
     problem = _check(args)
+    try:
+        shape = link_shape_from_args(args)
+    except LinkError as exc:
+        problem = str(exc)
     if problem:
         parser.error(problem)  # exits with the usage and EXIT_USAGE
     server: OwnServer | None = None
@@ -208,17 +228,24 @@ def main(argv: list[str] | None = None) -> int:
     else:
         server = OwnServer(args.robots, max(1000.0, args.rate), args.server_arg)
         endpoint, robot_ids = server.endpoint, args.robot_ids or server.robot_ids
+    link = DelayLink(endpoint, shape) if shape is not None else None
     watch = StatusWatch(endpoint, robot_ids, args.zenoh_config)
     try:
-        steps = _steps(args, endpoint, robot_ids, watch)
+        steps = _steps(args, link.endpoint if link else endpoint, robot_ids, watch)
     finally:
         watch.close()
+        link_stats = link.stats() if link else None
+        if link is not None:
+            link.close()
         server_stats = server.stop() if server else {}
+    if link_stats is not None:
+        print_link(link_stats)
     ok = [s["rate_hz"] for s in steps if s["sustainable"]]
     report = {
         "steps": steps,
         "sustainable_rate_hz": max(ok) if ok else None,
         "server_stats": server_stats,
+        "link": link_stats,
         **{k: steps[-1][k] for k in ("targets", "round_trip_us", "clients", "servers")},
     }
     if args.ramp:

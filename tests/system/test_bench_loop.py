@@ -75,3 +75,34 @@ def test_compare_echo_measures_the_same_client_against_the_echo_then_the_server(
     assert result["echo"]["receive_to_publish_us"]["count"] >= 200
     added = result["round_trip_added_by_server_us"]
     assert added["p50"] == result["server"]["round_trip_us"]["p50"] - result["echo"]["round_trip_us"]["p50"]
+
+
+def test_over_a_delaying_link_the_round_trip_takes_both_delays_and_the_link_is_reported(tmp_path):
+    done, result = bench_loop_json(
+        tmp_path / "link.json",
+        "--seconds",
+        "1",
+        "--rate",
+        "200",
+        "--link-delay-ms",
+        "5",
+        "--link-jitter-ms",
+        "1",
+        "--link-seed",
+        "3",
+        timeout_s=180,
+    )
+    assert "link: 5 ms ± 1 ms one way" in done.stdout
+    link = result["link"]
+    assert link["delay_ms"] == 5.0 and link["jitter_ms"] == 1.0 and link["accepted"] >= 1
+    assert link["up"]["delay_ms"]["p50"] >= 4.0 and link["down"]["delay_ms"]["p50"] >= 4.0
+    assert result["round_trip_us"]["p50"] >= 2 * 4000.0  # never early: 2 x (D - J)
+    t = result["targets"]
+    assert t["answered"] + t["superseded"] + t["rejected"] + t["lost"] == t["sent"] == 200
+
+
+def test_link_flags_without_the_delay_are_a_usage_error(tmp_path):
+    from bench_process import run_bench_loop
+
+    done = run_bench_loop("--link-jitter-ms", "2", timeout_s=60)
+    assert done.returncode == 2 and "--link-jitter-ms, --link-seed and --link-cut-every-s need" in done.stderr

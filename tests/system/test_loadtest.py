@@ -111,3 +111,21 @@ def test_a_ramp_reports_every_steps_verdict_and_the_highest_sustainable_rate(tmp
         assert len(steps) == 2 and steps[1]["rate_hz"] == 400
     ok = [s["rate_hz"] for s in steps if s["sustainable"]]
     assert report["sustainable_rate_hz"] == (max(ok) if ok else None)
+
+
+def test_a_load_test_over_a_delaying_link_reports_the_link_and_its_round_trips_take_both_delays(tmp_path):
+    out = tmp_path / "load-link.json"
+    argv = ["--rate", "200", "--seconds", "1", "--link-delay-ms", "5", "--link-jitter-ms", "1"]
+    assert loadtest_main([*argv, "--json", str(out)]) == 0
+    report = json.loads(out.read_text())
+    link = report["link"]
+    assert link["delay_ms"] == 5.0 and link["accepted"] >= 1 and link["up"]["chunks"] > 0
+    assert report["round_trip_us"]["p50"] >= 2 * 4000.0  # never early: 2 x (D - J)
+    t = report["targets"]
+    assert t["sent"] == t["answered"] + t["superseded"] + t["lost"] > 0
+
+
+def test_link_flags_out_of_range_are_a_usage_error(capsys):
+    assert "need finite values with 0 <= jitter <= delay" in _usage_error(
+        ["--link-delay-ms", "1", "--link-jitter-ms", "3"], capsys
+    )

@@ -33,7 +33,8 @@ import zenoh
 from pdqik.bench.errors import BenchError, BenchOptionsError
 from pdqik.bench.figures import percentiles, write_figures
 from pdqik.bench.served import ServedRobot
-from pdqik.common.delay_link import DelayLink, LinkError, add_link_arguments, link_shape_from_args
+from pdqik.common.delay_link import DelayLink
+from pdqik.common.link_shape import LinkError, add_link_arguments, link_shape_from_args
 from pdqik.proto.codec import decode_target
 from pdqik.proto.errors import ProtocolError
 from pdqik.proto.messages import decode_solution

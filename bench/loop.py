@@ -55,7 +55,8 @@ from pdqik.bench.errors import BenchError, BenchOptionsError
 from pdqik.bench.figures import percentiles, side_by_side
 from pdqik.bench.loop_client import BenchClient, Received
 from pdqik.common.clock import PeriodicSchedule, sleep_until, spin_ns_from_us
-from pdqik.common.delay_link import DelayLink, LinkError, add_link_arguments, link_shape_from_args
+from pdqik.common.delay_link import DelayLink
+from pdqik.common.link_shape import LinkError, add_link_arguments, link_shape_from_args
 from pdqik.common.processes import free_loopback_port, stop_child
 from pdqik.common.target_paths import circle
 from pdqik.proto.pose import Pose

@@ -25,7 +25,8 @@ import time
 from pathlib import Path
 
 from pdqik.bench.errors import BenchError
-from pdqik.common.delay_link import DelayLink, Direction, LinkShape
+from pdqik.common.delay_link import DelayLink
+from pdqik.common.link_shape import Direction, LinkShape
 from pdqik.common.processes import stop_child
 
 READY_LINE = "stuck-peer: ready"

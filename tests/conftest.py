@@ -44,7 +44,8 @@ def delay_link():
     """A factory of DelayLinks (tests/support/link.py): ``delay_link(target_endpoint, delay_ms=10,
     jitter_ms=2, seed=1)`` forwards a free loopback port to the target; every link is closed after
     the test."""
-    from pdqik.common.delay_link import DelayLink, LinkShape
+    from pdqik.common.delay_link import DelayLink
+    from pdqik.common.link_shape import LinkShape
 
     links: list[DelayLink] = []
 

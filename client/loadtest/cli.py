@@ -25,7 +25,8 @@ from pathlib import Path
 
 from pdqik.client.loadtest.runner import OwnServer, StatusWatch, miss_fraction, run_step
 from pdqik.common.cli import EXIT_FAILURE, EXIT_OK, add_standard_arguments, configure_logging
-from pdqik.common.delay_link import DelayLink, LinkError, add_link_arguments, link_shape_from_args
+from pdqik.common.delay_link import DelayLink
+from pdqik.common.link_shape import LinkError, add_link_arguments, link_shape_from_args
 from pdqik.proto.zenoh_logging import init_zenoh_logging
 
 MAX_SECONDS = 600.0

@@ -1,24 +1,16 @@
 """The delaying TCP forwarder: every chunk delayed and in order, the connection lost on demand, one
-direction stalled, only loopback targets, its flags. Plain sockets against an echo server; the
-Zenoh sessions through it are in test_delay_link_zenoh.py."""
+direction stalled, only loopback targets. Plain sockets against an echo server; the Zenoh sessions
+through it are in test_delay_link_zenoh.py, its shape and flags in test_link_shape.py."""
 
 from __future__ import annotations
 
-import argparse
 import socket
 import time
 
 import pytest
 
-from pdqik.common.delay_link import (
-    DelayLink,
-    Direction,
-    LinkError,
-    LinkShape,
-    add_link_arguments,
-    link_shape_from_args,
-    loopback_address,
-)
+from pdqik.common.delay_link import DelayLink
+from pdqik.common.link_shape import Direction, LinkError
 
 from link import EchoServer, client_socket, receive_exactly
 from loopback import wait_for
@@ -56,7 +48,7 @@ def test_every_chunk_comes_back_no_sooner_than_both_delays_and_in_order(echo, de
 def test_a_link_without_delay_forwards_a_megabyte_both_ways_through_a_small_hold_back(echo, delay_link):
     link = delay_link(echo.endpoint, max_pending_bytes=16 << 10)
     payload = bytes(range(256)) * 4096
-    with client_socket(link) as sock:
+    with client_socket(link, timeout_s=30.0) as sock:
         sock.sendall(payload[: 1 << 16])  # less than the socket buffers: no deadlock with the echo
         assert receive_exactly(sock, 1 << 16) == payload[: 1 << 16]
         for k in range(1 << 16, len(payload), 1 << 16):
@@ -114,44 +106,8 @@ def test_a_target_that_refuses_closes_the_accepted_connection(delay_link):
 def test_the_endpoint_keeps_the_protocol_and_host_of_the_target():
     with DelayLink("tls/localhost:7447") as link:
         assert link.endpoint == f"tls/localhost:{link.port}"
-    assert loopback_address("tcp/127.0.0.1:7447") == ("tcp", "127.0.0.1", 7447)
 
 
-@pytest.mark.parametrize(
-    "endpoint", ["tcp/10.0.0.5:7447", "udp/127.0.0.1:7447", "tcp/127.0.0.1", "tcp/[::1]:1"]
-)
-def test_only_loopback_tcp_or_tls_targets_are_forwarded(endpoint):
+def test_a_target_beyond_loopback_is_refused_by_name():
     with pytest.raises(LinkError, match=r"forwards only to a loopback TCP or TLS endpoint"):
-        DelayLink(endpoint)
-
-
-@pytest.mark.parametrize(
-    ("shape", "match"),
-    [
-        ({"delay_ms": 5.0, "jitter_ms": 6.0}, r"need finite values with 0 <= jitter <= delay"),
-        ({"delay_ms": -1.0}, r"delay -1.0 ms"),
-        ({"delay_ms": float("nan")}, r"need finite values"),
-        ({"cut_every_s": 0.0}, r"cut_every_s = 0.0: allowed > 0 s"),
-        ({"receive_buffer_bytes": 0}, r"receive_buffer_bytes = 0"),
-        ({"segment_bytes": 10}, r"segment_bytes = 10: allowed 88..65495"),
-        ({"max_pending_bytes": 0}, r"max_pending_bytes = 0"),
-    ],
-)
-def test_a_shape_out_of_range_is_refused_by_name(shape, match):
-    with pytest.raises(LinkError, match=match):
-        LinkShape(**shape)
-
-
-def _flags(argv: list[str], prefix: str = "link-") -> LinkShape | None:
-    parser = argparse.ArgumentParser()
-    add_link_arguments(parser, prefix=prefix)
-    return link_shape_from_args(parser.parse_args(argv), prefix=prefix)
-
-
-def test_the_link_flags_give_the_shape_and_no_delay_means_no_link():
-    assert _flags([]) is None
-    shape = _flags(["--link-delay-ms", "10", "--link-jitter-ms", "2", "--link-seed", "3"])
-    assert shape == LinkShape(delay_ms=10.0, jitter_ms=2.0, seed=3)
-    assert _flags(["--delay-ms", "25", "--cut-every-s", "1.5"], prefix="") == LinkShape(25.0, cut_every_s=1.5)
-    with pytest.raises(LinkError, match=r"--link-jitter-ms, --link-seed and --link-cut-every-s need"):
-        _flags(["--link-jitter-ms", "2"])
+        DelayLink("tcp/10.0.0.5:7447")

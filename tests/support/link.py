@@ -16,7 +16,8 @@ from collections.abc import Iterator
 
 import zenoh
 
-from pdqik.common.delay_link import DelayLink, LinkShape
+from pdqik.common.delay_link import DelayLink
+from pdqik.common.link_shape import LinkShape
 from pdqik.proto.transport import TransportOptions, open_from_options
 
 

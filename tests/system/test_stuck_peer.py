@@ -2,8 +2,8 @@
 500 info queries/s through a link that stopped reading towards it (bench/stuck_peer.py) beside a
 1 kHz pdq-haptic victim, in peer mode and through pdq-router. Before the fix every reply to it
 waited for room in its full transmit queue for Zenoh's wait_before_close (5 s): the server's loop
-(peer mode) or the router (routed) stood still and the victim went 2-6 s without an answer
-(measured on main d8abb9d with this test: 2050 ms in peer mode, 5264 ms through pdq-router). The
+(peer mode) or the router (routed) stood still and the victim went 5 s and more without an answer
+(this test on main d8abb9d: 7724 ms in peer mode, 5056 ms through pdq-router). The
 bound here is generous for the shared 2-vCPU machine and far from that; the benchmark prints the
 real figures (issue 20's target: < 50 ms)."""
 
@@ -18,12 +18,14 @@ import pytest
 pytestmark = pytest.mark.system
 
 TIMEOUT_S = 240.0
-#: How long the peer stays stuck, s: its link's transmit queue fills within ~1 s of it.
-STUCK_S = "8"
-#: The longest gap between the victim's answers (of any status) allowed, ms (before the fix:
-#: 2000-6000 ms). Any status: on a loaded machine a stretch of EXPIRED answers is the age rules'
+#: How long the peer stays stuck, s: its link's transmit queue fills within ~1 s of it on a quiet
+#: machine (a few seconds on a loaded one), and a blocked reply then waits 5 s.
+STUCK_S = "10"
+#: The longest gap between the victim's answers (of any status) allowed, ms (before the fix: about
+#: 5000 ms, Zenoh's wait_before_close; after it, up to ~1100 ms seen while the whole suite loaded
+#: the 2 vCPUs). Any status: on a loaded machine a stretch of EXPIRED answers is the age rules'
 #: doing, not a server or router that stood still.
-LOOSE_GAP_MS = 1000.0
+LOOSE_GAP_MS = 2500.0
 
 
 def _stuck_peer(tmp_path, *flags: str) -> dict:

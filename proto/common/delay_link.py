@@ -9,9 +9,10 @@ Every connection accepted on the link's port is forwarded to the target over a c
 own. In each direction a reader thread takes chunks as the kernel hands them over and stamps
 them; a writer thread delivers each one after its delay, drawn uniformly in
 [D - J, D + J] (at least 0, seeded), but never before the chunk before it: a TCP stream keeps its
-order, so a chunk drawn shorter than its predecessor's waits for it (the delivered jitter is a
-little below J when chunks come faster than the jitter). The measured one-way delay of every chunk
-(read to delivered, ms) is what ``stats()`` reports.
+order, so a chunk drawn shorter than its predecessor's waits for it: when chunks come faster
+than the jitter, the delivered delay is a little above D on average and its spread a little below
+J (at 1 kHz, 25 ms ± 5 ms gives a mean of about 27 ms, a standard deviation of about 3 ms). The
+measured one-way delay of every chunk (read to delivered, ms) is what ``stats()`` reports.
 
 * ``cut()`` closes both sides of every current connection at once (what is in flight is lost),
   ``LinkShape.cut_every_s`` does so periodically; the link keeps accepting, so a Zenoh session

@@ -38,6 +38,8 @@ def test_every_chunk_comes_back_no_sooner_than_both_delays_and_in_order(echo, de
         for k in range(0, len(burst), 7):  # small sends, each drawn its own delay
             sock.sendall(burst[k : k + 7])
         assert receive_exactly(sock, len(burst)) == burst
+    # a chunk is counted once its send returned: the echo may read it a moment before
+    assert wait_for(lambda: link.stats()["down"]["bytes"] == len(sent) + len(burst), 5.0)
     stats = link.stats()
     assert stats["up"]["bytes"] == len(sent) + len(burst) == echo.received
     for direction in ("up", "down"):
@@ -54,7 +56,8 @@ def test_a_link_without_delay_forwards_a_megabyte_both_ways_through_a_small_hold
         for k in range(1 << 16, len(payload), 1 << 16):
             sock.sendall(payload[k : k + (1 << 16)])
             assert receive_exactly(sock, 1 << 16) == payload[k : k + (1 << 16)]
-    assert link.stats()["down"]["bytes"] == len(payload)
+    # a chunk is counted once its send returned: we may read it a moment before
+    assert wait_for(lambda: link.stats()["down"]["bytes"] == len(payload), 5.0), link.stats()["down"]
 
 
 def test_a_cut_closes_both_sides_and_the_link_accepts_the_next_connection(echo, delay_link):

@@ -33,8 +33,10 @@ The project's benchmarks, one sub-command each; `pdq-bench COMMAND --help` expla
     pdq-bench paper [--quick] [--out DIR]               the paper's evaluation (Tables I-IV, Fig. 3-4)
     pdq-bench loop [--seconds S] [--rate HZ] [--json PATH]   the 1 kHz server loop over Zenoh
     pdq-bench robustness [--json PATH]                  far jumps, phi-free departures, unreachable
-    pdq-bench attack --kind stop|payload|strings|queries|two-clients [--json PATH]   faults and
-                                                        hostile input against a 1 kHz client
+    pdq-bench attack --kind stop|payload|strings|queries|two-clients|stuck-peer [--via-router]
+                     [--json PATH]                      faults and hostile input against a 1 kHz client
+    pdq-bench link --delay-ms D [--jitter-ms J] [--seconds S] [--json PATH]   pdq-haptic over a
+                                                        delaying link: EXPIRED, stale, tracking
     pdq-bench fuzz [--payloads N] [--keys N] [--seed S] [--json PATH]   seeded fuzz of Targets
     pdq-bench reconnect [--outage-s S] [--json PATH]    router, server, client killed and restarted
     pdq-bench soak --minutes N [--json PATH]            1 kHz for minutes: losses, misses, growth
@@ -53,6 +55,7 @@ COMMANDS = {
     "reconnect": "router, server and a client killed and restarted through a router: time to a fresh answer",
     "soak": "server and client processes at 1 kHz for minutes: accounting, misses, RSS, fds, threads",
     "ros2": "PoseStamped in to JointState out at 1 kHz through the rmw_zenoh and DDS faces: p50/p99, lost",
+    "link": "pdq-haptic through a link with delay and jitter: round trip, EXPIRED, stale, tracking error",
 }
 
 
@@ -67,6 +70,7 @@ MODULES = {
     "reconnect": "pdqik.bench.reconnect",
     "soak": "pdqik.bench.soak",
     "ros2": "pdqik.bench.ros2",
+    "link": "pdqik.bench.link",
 }
 
 

@@ -15,7 +15,9 @@ server's figures are larger by the answers that did not reach these clients (los
 another client of the robot), which the "late answers" line counts.
 --ramp raises the rate step by step until a step is not sustainable (see
 the thresholds below) and reports the highest sustainable rate. Exits 1 when a step's
-accounting does not close.
+accounting does not close. --link-delay-ms D [--link-jitter-ms J] puts a delaying TCP forwarder
+(pdqik.common.delay_link) between the clients and the server: every chunk delayed by D ms ± J ms
+in each direction, order kept; the server's status is still read directly.
 """
 
 from __future__ import annotations
@@ -28,6 +30,8 @@ from pathlib import Path
 
 from pdqik.client.loadtest.runner import OwnServer, StatusWatch, miss_fraction, run_step
 from pdqik.common.cli import EXIT_FAILURE, EXIT_OK, add_standard_arguments, configure_logging
+from pdqik.common.delay_link import DelayLink
+from pdqik.common.link_shape import LinkError, add_link_arguments, link_shape_from_args
 from pdqik.proto.zenoh_logging import init_zenoh_logging
 
 MAX_SECONDS = 600.0
@@ -116,6 +120,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="extra argument for the started server, repeatable (e.g. --server-arg=--busy-hold-s=0)",
     )
     p.add_argument("--json", type=Path, metavar="PATH", help="write every step's figures as JSON to PATH")
+    add_link_arguments(p)
     return p
 
 
@@ -175,6 +180,18 @@ def late_answers_line(step: dict) -> str:
     return "  late answers: " + "; ".join(parts)
 
 
+def print_link(link: dict) -> None:
+    """The link asked for and the one-way delays it measured, each direction."""
+    print(f"link: {link['delay_ms']:g} ms ± {link['jitter_ms']:g} ms one way, {link['cuts']} cuts")
+    for name in ("up", "down"):
+        d = link[name]["delay_ms"]
+        if d["mean"] is not None:
+            print(
+                f"  {name}: one-way delay mean {d['mean']:.2f} ms, std {d['std']:.2f} ms, "
+                f"p99 {d['p99']:.2f} ms"
+            )
+
+
 def judge_step(step: dict, args: argparse.Namespace) -> None:
     """Adds the step's achieved rate, superseded share and whether it was sustainable."""
     t = step["targets"]
@@ -224,6 +241,10 @@ def main(argv: list[str] | None = None) -> int:
     configure_logging(args.log_level, PROGRAM)
     init_zenoh_logging()
     problem = _check(args)
+    try:
+        shape = link_shape_from_args(args)
+    except LinkError as exc:
+        problem = str(exc)
     if problem:
         parser.error(problem)  # exits with the usage and EXIT_USAGE
     server: OwnServer | None = None
@@ -232,17 +253,24 @@ def main(argv: list[str] | None = None) -> int:
     else:
         server = OwnServer(args.robots, max(1000.0, args.rate), args.server_arg)
         endpoint, robot_ids = server.endpoint, args.robot_ids or server.robot_ids
+    link = DelayLink(endpoint, shape) if shape is not None else None
     watch = StatusWatch(endpoint, robot_ids, args.zenoh_config)
     try:
-        steps = _steps(args, endpoint, robot_ids, watch)
+        steps = _steps(args, link.endpoint if link else endpoint, robot_ids, watch)
     finally:
         watch.close()
+        link_stats = link.stats() if link else None
+        if link is not None:
+            link.close()
         server_stats = server.stop() if server else {}
+    if link_stats is not None:
+        print_link(link_stats)
     ok = [s["rate_hz"] for s in steps if s["sustainable"]]
     report = {
         "steps": steps,
         "sustainable_rate_hz": max(ok) if ok else None,
         "server_stats": server_stats,
+        "link": link_stats,
         **{k: steps[-1][k] for k in ("targets", "round_trip_us", "clients", "servers")},
     }
     if args.ramp:

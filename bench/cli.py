@@ -10,14 +10,22 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import logging
 import sys
 from collections.abc import Sequence
 
 from pdqik.bench.errors import BenchOptionsError
-from pdqik.common.cli import add_log_level_argument, add_standard_arguments, configure_logging
+from pdqik.common.cli import (
+    EXIT_FAILURE,
+    add_log_level_argument,
+    add_standard_arguments,
+    configure_logging,
+)
+from pdqik.common.extras import MissingExtraError, require_extra
 from pdqik.proto.zenoh_logging import init_zenoh_logging
 
 PROGRAM = "pdq-bench"
+_log = logging.getLogger("pdqik.bench")
 DESCRIPTION = """\
 The project's benchmarks, one sub-command each; `pdq-bench COMMAND --help` explains its flags.
 
@@ -25,8 +33,10 @@ The project's benchmarks, one sub-command each; `pdq-bench COMMAND --help` expla
     pdq-bench paper [--quick] [--out DIR]               the paper's evaluation (Tables I-IV, Fig. 3-4)
     pdq-bench loop [--seconds S] [--rate HZ] [--json PATH]   the 1 kHz server loop over Zenoh
     pdq-bench robustness [--json PATH]                  far jumps, phi-free departures, unreachable
-    pdq-bench attack --kind stop|payload|strings|queries|two-clients [--json PATH]   faults and
-                                                        hostile input against a 1 kHz client
+    pdq-bench attack --kind stop|payload|strings|queries|two-clients|stuck-peer [--via-router]
+                     [--json PATH]                      faults and hostile input against a 1 kHz client
+    pdq-bench link --delay-ms D [--jitter-ms J] [--seconds S] [--json PATH]   pdq-haptic over a
+                                                        delaying link: EXPIRED, stale, tracking
     pdq-bench fuzz [--payloads N] [--keys N] [--seed S] [--json PATH]   seeded fuzz of Targets
     pdq-bench reconnect [--outage-s S] [--json PATH]    router, server, client killed and restarted
     pdq-bench soak --minutes N [--json PATH]            1 kHz for minutes: losses, misses, growth
@@ -47,6 +57,7 @@ COMMANDS = {
     "reconnect": "router, server and a client killed and restarted through a router: time to a fresh answer",
     "soak": "server and client processes at 1 kHz for minutes: accounting, misses, RSS, fds, threads",
     "ros2": "PoseStamped in to JointState out at 1 kHz through the rmw_zenoh and DDS faces: p50/p99, lost",
+    "link": "pdq-haptic through a link with delay and jitter: round trip, EXPIRED, stale, tracking error",
     "capacity": "N robots x R Hz from one light generator, N raised until misses or superseded exceed "
     "their limits: the largest N, the server's CPU per answer, who saturated",
 }
@@ -63,6 +74,7 @@ MODULES = {
     "reconnect": "pdqik.bench.reconnect",
     "soak": "pdqik.bench.soak",
     "ros2": "pdqik.bench.ros2",
+    "link": "pdqik.bench.link",
     "capacity": "pdqik.bench.capacity",
 }
 
@@ -115,6 +127,11 @@ def main(argv: list[str] | None = None) -> int:
         (sub if after else parser).error(f"unrecognized arguments: {' '.join(unknown)}")
     configure_logging(args.log_level, f"{PROGRAM} {args.command}")
     init_zenoh_logging()
+    try:
+        require_extra(PROGRAM, "server", "casadi")  # every benchmark runs the solver or a server
+    except MissingExtraError as exc:
+        _log.error("%s", exc)
+        return EXIT_FAILURE
     try:
         return int(_module(args.command).run(args))
     except BenchOptionsError as exc:

@@ -32,9 +32,17 @@ from pathlib import Path
 
 from pdqik.common.cli import EXIT_FAILURE, EXIT_OK, configure_logging
 from pdqik.common.config_file import parse_with_config
+from pdqik.common.extras import MissingExtraError, require_extra
 from pdqik.proto.errors import ProtocolError
 from pdqik.proto.keys import RobotKeys
-from pdqik.proto.transport import TransportError, TransportOptions, open_from_options, options_from_args
+from pdqik.proto.transport import (
+    TransportError,
+    TransportOptions,
+    endpoint_lines,
+    open_from_options,
+    options_from_args,
+    zenoh_config,
+)
 from pdqik.proto.zenoh_logging import init_zenoh_logging
 from pdqik.server.core.errors import ServerError
 from pdqik.server.core.robot import RobotModel, load_robot
@@ -45,6 +53,7 @@ from pdqik.server.runtime.idle_latency import IdleLatencyRequest
 from pdqik.server.runtime.loop import ServerLoop
 from pdqik.server.runtime.options import ServerOptions
 from pdqik.server.runtime.realtime import apply_realtime
+from pdqik.server.runtime.replier import Replier
 from pdqik.server.runtime.ros2_face import Ros2Face, start_faces
 from pdqik.server.runtime.ros2_options import Ros2FaceOptions, ros2_options_from_args
 from pdqik.server.runtime.service import RobotService
@@ -154,15 +163,25 @@ def _serve(robots: list[RobotModel], settings: Settings, args: argparse.Namespac
     """serve() once the settings are parsed: session, robots, viewer, loop."""
     options = settings.options
     gc_monitor = GcMonitor().install()
+    replier = Replier()  # every robot's query replies, off the loop thread
     try:
         with open_from_options(settings.transport) as session:
+            for line in endpoint_lines(zenoh_config(settings.transport)):
+                _log.info("Zenoh session %s", line)
             for robot in robots:  # before anything of ours is declared: one server per robot
                 check_not_served(session, RobotKeys.for_robot(robot.robot_id, options.prefix))
             start_ns = time.monotonic_ns()
             identity = ServerIdentity.of_this_process()
             services = [
                 RobotService(
-                    session, robot, options, gc_monitor, index=i, start_ns=start_ns, identity=identity
+                    session,
+                    robot,
+                    options,
+                    gc_monitor,
+                    index=i,
+                    start_ns=start_ns,
+                    identity=identity,
+                    replier=replier,
                 )
                 for i, robot in enumerate(robots)
             ]
@@ -183,7 +202,13 @@ def _serve(robots: list[RobotModel], settings: Settings, args: argparse.Namespac
                 )
             finally:
                 viewer_stats = viewer.close(VIEWER_CLOSE_TIMEOUT_S)
+                replier.close()  # before the session: what is queued goes out, within a bound
             stats["viewer"] = viewer_stats
+            stats["nonblocking"] = {
+                **replier.stats(),
+                "queries_held_back": sum(s.queries.held_back for s in services),
+                "viewer_frames_dropped": viewer_stats.get("frames_dropped", 0),
+            }
             return stats
     finally:
         gc_monitor.uninstall()
@@ -270,8 +295,14 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of `pdq-server`; returns the process exit code (pdqik.common.cli)."""
     parser = build_parser()
     args = parse_with_config(parser, sys.argv[1:] if argv is None else argv)
-    configure_logging(args.log_level, PROGRAM)
+    # the loop thread logs: its lines must never wait on a stderr that nobody reads
+    log_handler = configure_logging(args.log_level, PROGRAM, nonblocking=True)
     init_zenoh_logging()
+    try:
+        require_extra(PROGRAM, "server", "casadi")  # a client-only install has this entry point too
+    except MissingExtraError as exc:
+        _log.error("%s", exc)
+        return EXIT_FAILURE
     try:
         settings = settings_of(args)
     except (ServerOptionsError, ViewerError, TransportError) as exc:
@@ -289,6 +320,8 @@ def main(argv: list[str] | None = None) -> int:
     except (ServerError, ProtocolError) as exc:
         _log.error("%s", exc)
         return EXIT_FAILURE
+    if log_handler is not None:
+        stats.setdefault("nonblocking", {}).update(log_handler.stats())
     if args.stats_json is not None:
         args.stats_json.write_text(json.dumps(stats, indent=2) + "\n", encoding="utf-8")
     _log.info("stopped after %.1f s", stats["run_s"])

@@ -26,7 +26,7 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from pdqik.bench.capacity_accounting import PRIME_TARGETS, account, server_agreement, totals
+from pdqik.bench.capacity_accounting import account, server_agreement, totals
 from pdqik.bench.capacity_deploy import LAYOUTS, PER_ROBOT, Deployment
 from pdqik.bench.capacity_generator import Generator, GeneratorCost, RobotLog
 from pdqik.bench.capacity_report import print_header, print_step, print_summary
@@ -216,7 +216,8 @@ def run_step(
     fates = [account(log, run.epoch_ns) for log in run.logs]
     robots = run.stats.get("robots", {})
     wall_s = run.cost.wall_s
-    server = _server_figures(robots, run.processes, *run.server_cpu, wall_s)
+    primed = {f.robot_id: f.primed["answered"] for f in fates}
+    server = _server_figures(robots, primed, run.processes, *run.server_cpu, wall_s)
     generator = run.cost.as_dict()
     busy = run.machine.busy_s / wall_s
     step = {
@@ -246,8 +247,11 @@ def run_step(
     return step
 
 
-def _server_figures(robots: dict, processes: dict, before: dict, after: dict, wall_s: float) -> dict:
-    """The server side's own figures over the run: its answers, CPU and latencies."""
+def _server_figures(
+    robots: dict, primed: dict[str, int], processes: dict, before: dict, after: dict, wall_s: float
+) -> dict:
+    """The server side's own figures over the run: its answers (but for the ``primed`` ones
+    the generator saw), CPU and latencies."""
     cpu = {
         role: (after[role] - before[role])
         if after.get(role) is not None and before.get(role) is not None
@@ -255,7 +259,7 @@ def _server_figures(robots: dict, processes: dict, before: dict, after: dict, wa
         for role in processes
     }
     total = sum(v for v in cpu.values() if v is not None)
-    answered = sum(r.get("counters", {}).get("answered", 0) - PRIME_TARGETS for r in robots.values())
+    answered = sum(r.get("counters", {}).get("answered", 0) - primed.get(rid, 0) for rid, r in robots.items())
     counters = [r.get("counters", {}) for r in robots.values()]
     r2p = histogram_percentiles(
         [r["histograms"]["receive_to_publish"] for r in robots.values() if "histograms" in r]

@@ -17,8 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from google.protobuf.message import DecodeError
 
-from pdqik.bench.capacity_generator import PRIME_TARGETS, RobotLog
-from pdqik.bench.capacity_targets import SEQUENCE_BASE
+from pdqik.bench.capacity_generator import RobotLog
 from pdqik.bench.figures import percentiles
 from pdqik.proto import pdqik_pb2 as pb
 from pdqik.proto.status import WireStatus
@@ -40,6 +39,7 @@ class RobotFates:
         strays: Answers, supersedings or rejections of sequences never sent (0 likewise).
         undecodable: Replies that did not decode (0 likewise).
         statuses: Answers by their status name.
+        primed: The priming Targets' sent, answered, superseded, rejected and lost (before the run).
         round_trip_us: Send to receipt of each answer, us (pooled by the caller).
     """
 
@@ -56,6 +56,7 @@ class RobotFates:
     strays: int = 0
     undecodable: int = 0
     statuses: dict[str, int] = field(default_factory=dict)
+    primed: dict[str, int] = field(default_factory=dict)
     round_trip_us: list[float] = field(default_factory=list)
 
     @property
@@ -71,44 +72,65 @@ class RobotFates:
 
 
 def account(log: RobotLog, epoch_ns: int) -> RobotFates:
-    """The fates of one robot's measured Targets (``epoch_ns``: the streams' client-time epoch)."""
+    """The fates of one robot's measured Targets (``epoch_ns``: the streams' client-time epoch),
+    and of its priming ones (``primed``: for the comparison with the server's counters)."""
     first, end = log.first_sequence, log.first_sequence + log.sent
     fates = RobotFates(log.robot_id, sent=log.sent, skipped=log.skipped)
-    answered: set[int] = set()
-    superseded: set[int] = set()
+    measured, primed = _Fates(range(first, end)), _Fates(range(first - log.primed, first))
     statuses: Counter[int] = Counter()
-    primed = range(SEQUENCE_BASE, first)
     for receive_ns, data in log.solutions:
         try:
             sol = pb.Solution.FromString(data)
         except DecodeError:
             fates.undecodable += 1
             continue
-        if sol.client_id != log.client_id or sol.sequence in primed:
+        if sol.client_id != log.client_id:
             continue
-        if not first <= sol.sequence < end:
+        if sol.sequence in primed.sequences:
+            primed.answer(sol)
+        elif sol.sequence not in measured.sequences:
             fates.strays += 1
-            continue
-        if sol.sequence in answered:
+        elif sol.sequence in measured.answered:
             fates.duplicates += 1
-            continue
-        answered.add(sol.sequence)
-        statuses[sol.status] += 1
-        fates.round_trip_us.append((receive_ns - sol.client_send_time_ns - epoch_ns) / 1000.0)
-        for s in sol.superseded_sequences:
-            if first <= s < end:
-                superseded.add(s)
-            elif s not in primed:
-                fates.strays += 1
-    rejected = _rejected(log, fates, primed, first, end)
-    fates.answered = len(answered)
-    fates.superseded = len(superseded - answered)
-    fates.rejected = len(rejected - answered - superseded)
-    fates.lost = log.sent - len(answered | superseded | rejected)
+        else:
+            measured.answer(sol)
+            statuses[sol.status] += 1
+            fates.round_trip_us.append((receive_ns - sol.client_send_time_ns - epoch_ns) / 1000.0)
+            fates.strays += sum(
+                1
+                for s in sol.superseded_sequences
+                if s not in measured.sequences and s not in primed.sequences
+            )
+        for other in (measured, primed):  # a priming target may be superseded by the first measured one
+            other.superseded.update(s for s in sol.superseded_sequences if s in other.sequences)
+    _reject(log, fates, measured, primed)
+    fates.answered, fates.superseded, fates.rejected, fates.lost = measured.counts()
+    fates.primed = dict(zip(("answered", "superseded", "rejected", "lost"), primed.counts(), strict=True))
+    fates.primed["sent"] = log.primed
     fates.missed = sum(statuses[s] for s in _MISSED)
     fates.expired = statuses[int(WireStatus.EXPIRED)]
     fates.statuses = {_name(s): n for s, n in sorted(statuses.items())}
     return fates
+
+
+class _Fates:
+    """The sequences of a range answered, superseded and rejected."""
+
+    def __init__(self, sequences: range) -> None:
+        self.sequences = sequences
+        self.answered: set[int] = set()
+        self.superseded: set[int] = set()
+        self.rejected: set[int] = set()
+
+    def answer(self, sol: pb.Solution) -> None:
+        self.answered.add(sol.sequence)
+
+    def counts(self) -> tuple[int, int, int, int]:
+        """(answered, superseded and not answered, rejected and neither, lost: the rest)."""
+        superseded = self.superseded - self.answered
+        rejected = self.rejected - self.answered - superseded
+        lost = len(self.sequences) - len(self.answered | superseded | rejected)
+        return len(self.answered), len(superseded), len(rejected), lost
 
 
 def _name(status: int) -> str:
@@ -118,21 +140,21 @@ def _name(status: int) -> str:
         return str(status)
 
 
-def _rejected(log: RobotLog, fates: RobotFates, primed: range, first: int, end: int) -> set[int]:
-    rejected: set[int] = set()
+def _reject(log: RobotLog, fates: RobotFates, measured: _Fates, primed: _Fates) -> None:
     for data in log.errors:
         try:
             err = pb.ErrorReply.FromString(data)
         except DecodeError:
             fates.undecodable += 1
             continue
-        if err.client_id != log.client_id or not err.HasField("sequence") or err.sequence in primed:
+        if err.client_id != log.client_id or not err.HasField("sequence"):
             continue
-        if first <= err.sequence < end:
-            rejected.add(err.sequence)
+        for fates_of in (measured, primed):
+            if err.sequence in fates_of.sequences:
+                fates_of.rejected.add(err.sequence)
+                break
         else:
             fates.strays += 1
-    return rejected
 
 
 @dataclass(frozen=True, slots=True)
@@ -172,16 +194,17 @@ def totals(robots: list[RobotFates]) -> StepTotals:
 def server_agreement(fates: RobotFates, counters: dict) -> dict:
     """The server's counters of one robot beside the generator's, and whether they agree.
 
-    With nothing lost, the server's received, answered and superseded are the generator's plus
-    its PRIME_TARGETS answered priming Targets; a loss makes the server's counts a bound only.
+    With nothing lost (priming Targets included), the server's received, answered and superseded
+    are exactly the generator's, its priming Targets included; a loss makes them bounds only.
     """
+    p = fates.primed
     ours = {
-        "received": fates.sent - fates.lost + PRIME_TARGETS,
-        "answered": fates.answered + PRIME_TARGETS,
-        "superseded": fates.superseded,
+        "received": fates.sent - fates.lost + p["sent"] - p["lost"],
+        "answered": fates.answered + p["answered"],
+        "superseded": fates.superseded + p["superseded"],
     }
     theirs: dict[str, int | None] = {k: counters.get(k) for k in ours}
-    if fates.lost == 0:
+    if fates.lost == 0 and p["lost"] == 0:
         agrees = ours == theirs
     else:  # lost on the way in (not received) or on the way out (answered, never seen)
         agrees = all((n := theirs[k]) is not None and n >= ours[k] for k in ours)

@@ -38,7 +38,9 @@ from pdqik.proto.transport import TransportOptions, open_from_options
 _mono = time.monotonic_ns
 #: Closed-loop Targets per robot before a run, so that every route exists when it starts.
 PRIME_TARGETS = 3
-PRIME_TIMEOUT_S = 5.0
+PRIME_TIMEOUT_S = 30.0
+#: A priming Target without an answer after this long is followed by another, s.
+PRIME_RESEND_S = 0.5
 #: How long answers in flight are waited for after the last Target, s.
 DRAIN_S = 0.5
 _ERROR_CAPACITY = 1 << 16
@@ -54,6 +56,7 @@ class RobotLog:
         first_sequence: The first measured sequence (the priming ones come before it).
         sent: Measured Targets sent (sequences first_sequence .. first_sequence + sent - 1).
         skipped: Slots skipped because the sender was more than a period late.
+        primed: Priming Targets sent before the measured ones (sequences just below first_sequence).
         solutions: (receive ns, bytes) of every Solution on the robot's key, priming included.
         errors: Bytes of every ErrorReply on the robot's key.
     """
@@ -63,6 +66,7 @@ class RobotLog:
     first_sequence: int = 0
     sent: int = 0
     skipped: int = 0
+    primed: int = 0
     solutions: list[tuple[int, bytes]] = field(default_factory=list)
     errors: list[bytes] = field(default_factory=list)
 
@@ -171,6 +175,7 @@ class Generator:
             self.session.declare_subscriber(k.error, zenoh.handlers.FifoChannel(_ERROR_CAPACITY))
             for k in self._keys
         ]
+        self._answered_at_send = [-1] * len(self.logs)  # priming: answers when its last Target went
 
     def wait_alive(self, timeout_s: float, still_running=lambda: True) -> None:
         """Waits for every robot's liveliness token.
@@ -196,25 +201,27 @@ class Generator:
             raise BenchError(f"not served within {timeout_s:g} s: {', '.join(sorted(waiting))}")
 
     def prime(self) -> None:
-        """PRIME_TARGETS closed-loop Targets per robot: every route exists before the run.
+        """Closed-loop Targets until every robot answered PRIME_TARGETS of them (one in flight per
+        robot, sent again after PRIME_RESEND_S without an answer): every route exists before the
+        run. Each RobotLog counts its priming Targets in ``primed``.
 
         Raises:
-            BenchError: a robot did not answer within PRIME_TIMEOUT_S.
+            BenchError: a robot did not answer PRIME_TARGETS within PRIME_TIMEOUT_S.
         """
-        for _ in range(PRIME_TARGETS):
-            before = [len(log.solutions) for log in self.logs]
-            for stream, put in zip(self.streams, self._publishers, strict=True):
-                put.put(stream.next(_mono()))
-            deadline = time.monotonic() + PRIME_TIMEOUT_S
-            while any(len(log.solutions) <= b for log, b in zip(self.logs, before, strict=True)):
-                if time.monotonic() > deadline:
-                    silent = [
-                        log.robot_id
-                        for log, b in zip(self.logs, before, strict=True)
-                        if len(log.solutions) <= b
-                    ]
-                    raise BenchError(f"no answer within {PRIME_TIMEOUT_S:g} s from {', '.join(silent)}")
-                time.sleep(0.001)
+        deadline = time.monotonic() + PRIME_TIMEOUT_S
+        resend_at = [0.0] * len(self.logs)
+        while short := [i for i, log in enumerate(self.logs) if len(log.solutions) < PRIME_TARGETS]:
+            now = time.monotonic()
+            if now > deadline:
+                silent = ", ".join(self.logs[i].robot_id for i in short)
+                raise BenchError(f"{silent}: fewer than {PRIME_TARGETS} answers within {PRIME_TIMEOUT_S:g} s")
+            for i in short:
+                answered = len(self.logs[i].solutions)
+                if now >= resend_at[i] or answered > self._answered_at_send[i]:
+                    self._publishers[i].put(self.streams[i].next(_mono()))
+                    self.logs[i].primed += 1
+                    self._answered_at_send[i], resend_at[i] = answered, now + PRIME_RESEND_S
+            time.sleep(0.001)
 
     def run(self, seconds: float, fifo_priority: int = 0) -> GeneratorCost:
         """Streams every robot at the rate for ``seconds``, then waits DRAIN_S for answers.

@@ -27,7 +27,7 @@ def _error(seq: int, client="cap0") -> bytes:
 
 
 def _log(sent: int) -> RobotLog:
-    log = RobotLog("lt0", "cap0", first_sequence=FIRST, sent=sent)
+    log = RobotLog("lt0", "cap0", first_sequence=FIRST, sent=sent, primed=PRIME_TARGETS)
     log.solutions = [(0, _solution(SEQUENCE_BASE + k)) for k in range(PRIME_TARGETS)]  # priming: left out
     return log
 
@@ -98,3 +98,21 @@ def test_the_server_agrees_exactly_when_nothing_was_lost_and_bounds_it_otherwise
     assert server_agreement(fates, server)["agrees"]  # it answered one we never saw
     assert not server_agreement(fates, {**server, "received": 1})["agrees"]
     assert not server_agreement(fates, {})["agrees"]  # no counters at all
+
+
+def test_priming_targets_are_accounted_apart_and_one_superseded_by_the_run_counts_for_the_server():
+    log = RobotLog("lt0", "cap0", first_sequence=FIRST + 1, sent=2, primed=PRIME_TARGETS + 1)
+    log.solutions = [(0, _solution(SEQUENCE_BASE + k)) for k in range(PRIME_TARGETS)]  # the last: pending
+    log.solutions += [(0, _solution(FIRST + 1, superseded=[FIRST])), (0, _solution(FIRST + 2))]
+    fates = account(log, EPOCH)
+    assert (fates.answered, fates.superseded, fates.lost, fates.strays) == (2, 0, 0, 0) and fates.closes
+    assert fates.primed == {"sent": 4, "answered": 3, "superseded": 1, "rejected": 0, "lost": 0}
+    server = {"received": 6, "answered": 5, "superseded": 1}
+    assert server_agreement(fates, server)["agrees"]
+    resent = RobotLog("lt0", "cap0", first_sequence=FIRST + 1, sent=1, primed=PRIME_TARGETS + 1)
+    resent.solutions = [(0, _solution(SEQUENCE_BASE + k)) for k in (0, 2, 3)]  # one priming Target lost
+    resent.solutions += [(0, _solution(FIRST + 1))]
+    fates = account(resent, EPOCH)
+    assert fates.primed["lost"] == 1 and fates.lost == 0
+    assert server_agreement(fates, {"received": 5, "answered": 4, "superseded": 0})["agrees"]  # a bound
+    assert not server_agreement(fates, {"received": 3, "answered": 4, "superseded": 0})["agrees"]

@@ -47,8 +47,9 @@ MAX_ROBOTS = 64
 MAX_SECONDS = 600.0
 #: A step in which the generator skipped more than this share of its slots measured the generator.
 SKIP_THRESHOLD = 0.001
-#: The path: the paper's circle, one lap in LAP_S at the rate (so the motion limits never bind).
-LAP_S = 4.0
+#: The path: the paper's circle, STEP_MM between two Targets of a robot (10 mm/s at 1 kHz, as
+#: pdq-loadtest: within the paper robot's motion limits, so that the robot tracks it, answered OK).
+STEP_MM = 0.01
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -153,12 +154,10 @@ def _check(args: argparse.Namespace) -> None:
         raise BenchOptionsError(f"--workers {args.workers!r}: pass robots, auto or a count >= 1")
 
 
-def _poses(robot_file: Path, rate_hz: float) -> list[Pose]:
+def _poses(robot_file: Path) -> list[Pose]:
     from pdqik.server.core.robot import load_robot  # the robot file only
 
-    length = load_robot(robot_file).total_length_mm
-    points = max(8, round(rate_hz * LAP_S))
-    path = circle(length, 2.0 * 3.141592653589793 * 0.12 * length / points)
+    path = circle(load_robot(robot_file).total_length_mm, STEP_MM)
     return [Pose(tuple(r[:3]), tuple(r[3:])) for r in path.poses()[:-1]]
 
 
@@ -312,7 +311,7 @@ def run_capacity(args: argparse.Namespace) -> dict:
     """Every step of the ramp; returns the figures (``steps``, ``largest_holding`` per layout)."""
     _check(args)
     layouts = _layouts(args.layout)
-    poses = _poses(args.robot, args.rate)
+    poses = _poses(args.robot)
     steps: list[dict] = []
     going = dict.fromkeys(layouts, True)
     with tempfile.TemporaryDirectory(prefix="pdq-bench-capacity-") as tmp:

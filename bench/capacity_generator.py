@@ -26,19 +26,23 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import zenoh
+from google.protobuf.message import DecodeError
 
 from pdqik.bench.capacity_targets import TargetStream, epoch_now
 from pdqik.bench.errors import BenchError
+from pdqik.client.connection import SETTLED_STATUSES
 from pdqik.common.statistics import LatencyHistogram
 from pdqik.proto import encoding
+from pdqik.proto import pdqik_pb2 as pb
 from pdqik.proto.keys import RobotKeys, alive_wildcard
 from pdqik.proto.pose import Pose
+from pdqik.proto.status import wire_status
 from pdqik.proto.transport import TransportOptions, open_from_options
 
 _mono = time.monotonic_ns
-#: Closed-loop Targets per robot before a run, so that every route exists when it starts.
+#: Closed-loop Targets per robot at least before a run, so that every route exists when it starts.
 PRIME_TARGETS = 3
-PRIME_TIMEOUT_S = 30.0
+PRIME_TIMEOUT_S = 60.0
 #: A priming Target without an answer after this long is followed by another, s.
 PRIME_RESEND_S = 0.5
 #: How long answers in flight are waited for after the last Target, s.
@@ -201,27 +205,33 @@ class Generator:
             raise BenchError(f"not served within {timeout_s:g} s: {', '.join(sorted(waiting))}")
 
     def prime(self) -> None:
-        """Closed-loop Targets until every robot answered PRIME_TARGETS of them (one in flight per
-        robot, sent again after PRIME_RESEND_S without an answer): every route exists before the
-        run. Each RobotLog counts its priming Targets in ``primed``.
+        """Closed-loop Targets along the path until every robot answered PRIME_TARGETS of them and
+        has settled on it (its last answer OK, AT_BOUND or UNREACHABLE: it has arrived from
+        where it started, not LIMITED by its motion limits), so that the run measures tracking
+        and every route exists. One Target in flight per robot, sent again after PRIME_RESEND_S
+        without an answer; each RobotLog counts its priming Targets in ``primed``.
 
         Raises:
-            BenchError: a robot did not answer PRIME_TARGETS within PRIME_TIMEOUT_S.
+            BenchError: a robot did not settle within PRIME_TIMEOUT_S.
         """
         deadline = time.monotonic() + PRIME_TIMEOUT_S
         resend_at = [0.0] * len(self.logs)
-        while short := [i for i, log in enumerate(self.logs) if len(log.solutions) < PRIME_TARGETS]:
+        waiting = set(range(len(self.logs)))
+        while waiting:
             now = time.monotonic()
             if now > deadline:
-                silent = ", ".join(self.logs[i].robot_id for i in short)
-                raise BenchError(f"{silent}: fewer than {PRIME_TARGETS} answers within {PRIME_TIMEOUT_S:g} s")
-            for i in short:
-                answered = len(self.logs[i].solutions)
-                if now >= resend_at[i] or answered > self._answered_at_send[i]:
+                names = ", ".join(self.logs[i].robot_id for i in sorted(waiting))
+                raise BenchError(f"{names}: not settled on the path within {PRIME_TIMEOUT_S:g} s")
+            for i in sorted(waiting):
+                log = self.logs[i]
+                answered = len(log.solutions)
+                if answered > self._answered_at_send[i] and answered >= PRIME_TARGETS and _settled(log):
+                    waiting.discard(i)
+                elif answered > self._answered_at_send[i] or now >= resend_at[i]:
                     self._publishers[i].put(self.streams[i].next(_mono()))
-                    self.logs[i].primed += 1
+                    log.primed += 1
                     self._answered_at_send[i], resend_at[i] = answered, now + PRIME_RESEND_S
-            time.sleep(0.001)
+            time.sleep(0.0005)
 
     def run(self, seconds: float, fifo_priority: int = 0) -> GeneratorCost:
         """Streams every robot at the rate for ``seconds``, then waits DRAIN_S for answers.
@@ -290,6 +300,14 @@ class Generator:
         """Closes the session; returns what each robot was sent and answered."""
         self.session.close()
         return self.logs
+
+
+def _settled(log: RobotLog) -> bool:
+    """True when the robot's newest answer is one it settled on (SETTLED_STATUSES)."""
+    try:
+        return wire_status(pb.Solution.FromString(log.solutions[-1][1]).status) in SETTLED_STATUSES
+    except DecodeError:
+        return False
 
 
 def _fifo(priority: int) -> str:

@@ -159,9 +159,11 @@ def _reject(log: RobotLog, fates: RobotFates, measured: _Fates, primed: _Fates) 
 
 @dataclass(frozen=True, slots=True)
 class StepTotals:
-    """Every robot's fates added up, the pooled round trip and the worst robot's p99."""
+    """Every robot's fates and answers by status added up, the pooled round trip and the worst
+    robot's p99."""
 
     targets: dict
+    statuses: dict[str, int]
     round_trip_us: dict
     worst_robot_p99_us: float | None
     closes: bool
@@ -170,6 +172,7 @@ class StepTotals:
         """Its figures."""
         return {
             "targets": self.targets,
+            "statuses": self.statuses,
             "round_trip_us": self.round_trip_us,
             "worst_robot_p99_us": self.worst_robot_p99_us,
             "closes": self.closes,
@@ -183,8 +186,12 @@ def totals(robots: list[RobotFates]) -> StepTotals:
     """The step's totals."""
     pooled = np.concatenate([np.asarray(r.round_trip_us, dtype=float) for r in robots] or [np.zeros(0)])
     p99s = [percentiles(r.round_trip_us)["p99"] for r in robots if r.round_trip_us]
+    statuses: Counter[str] = Counter()
+    for r in robots:
+        statuses.update(r.statuses)
     return StepTotals(
         targets={k: sum(getattr(r, k) for r in robots) for k in COUNTS},
+        statuses=dict(sorted(statuses.items())),
         round_trip_us=percentiles(pooled),
         worst_robot_p99_us=max(p99s) if p99s else None,
         closes=all(r.closes for r in robots),

@@ -9,6 +9,13 @@ def _us(value: float | None) -> str:
     return f"{value:.0f}" if value is not None else "n/a"
 
 
+def _statuses(statuses: dict[str, int]) -> str:
+    total = max(1, sum(statuses.values()))
+    return ", ".join(
+        f"{name} {100 * n / total:.1f} %" for name, n in sorted(statuses.items(), key=lambda kv: -kv[1])
+    )
+
+
 def print_header(
     args: argparse.Namespace, layouts: tuple[str, ...], load: tuple[float, float, float]
 ) -> None:
@@ -34,7 +41,8 @@ def print_step(step: dict) -> None:
         f"  targets: sent {t['sent']}, answered {t['answered']}, superseded {t['superseded']} "
         f"({100 * step['superseded_fraction']:.2f} %), rejected {t['rejected']}, lost {t['lost']}, "
         f"missed {t['missed']} (expired {t['expired']}; {100 * step['miss_fraction']:.3f} % with lost), "
-        f"skipped slots {t['skipped']}; accounting {'closes' if step['closes'] else 'DOES NOT CLOSE'}, "
+        f"skipped slots {t['skipped']}; answers {_statuses(step['statuses'])}; accounting "
+        f"{'closes' if step['closes'] else 'DOES NOT CLOSE'}, "
         f"server counters {'agree' if step['consistent'] else 'DISAGREE'}\n"
         f"  round trip p50 {_us(rt['p50'])} us, p99 {_us(rt['p99'])} us (worst robot p99 "
         f"{_us(step['worst_robot_p99_us'])} us); server receive-to-publish p50 {_us(r2p['p50'])} us, "

@@ -45,6 +45,7 @@ def _check_step(step: dict) -> None:
     planned = round(RATE_HZ * SECONDS) * step["robots"]
     assert t["sent"] + t["skipped"] == planned
     assert t["sent"] == t["answered"] + t["superseded"] + t["rejected"] + t["lost"]
+    assert sum(step["statuses"].values()) == t["answered"]
     assert step["closes"] and step["consistent"] and t["rejected"] == 0
     assert len(step["per_robot"]) == step["robots"]
     assert sum(r["sent"] for r in step["per_robot"]) == t["sent"]

@@ -6,9 +6,10 @@ A pdq-server serves the paper's robot on a free loopback port; one victim (two f
 ``two-clients``), pdq-haptic's loop on the circle in a process of its own, streams at 1 kHz.
 After ``--before-s`` of normal running the attack runs (attacks.py says what each does), then
 ``--after-s`` more. Printed (and written with --json): the longest gap between the victim's
-solutions during the attack, its force before and after (no tick after the attack may exceed
-the normal maximum before it), its whole-run accounting, the attacker's replies by status and
-the server's counters.
+solutions during the attack, its force before and after, the ticks at which its force stepped
+up (rose by more than its own motion explains: the stiffness times the command's step that
+tick, plus the ramp's rate; none may), its whole-run accounting, the attacker's replies by
+status and the server's counters.
 """
 
 from __future__ import annotations
@@ -36,6 +37,8 @@ RAMP_SKIP_S = 0.5
 #: A tick counts as above the normal maximum when it exceeds it by more than this, N (1 mN,
 #: far below what a hand feels: numerical noise of a force that is ~0 on a reachable path).
 FORCE_TOLERANCE_N = 0.001
+#: Rounding allowed on top of a tick's step bound, N.
+STEP_TOLERANCE_N = 1e-9
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -82,6 +85,7 @@ def victim_figures(result: dict, attack: dict) -> dict:
         "force_max_before_n": normal_max,
         "force_max_after_n": max(after, default=0.0),
         "ticks_over_normal_max_after": sum(1 for f in after if f > normal_max + FORCE_TOLERANCE_N),
+        **_steps(result, start),
         "first_forces_after_n": [f for _, f in resumed[:5]],
         "ramp_after_ms": _ramp_ms(resumed, normal_max),
         "accounting": {k: s[k] for k in ("sent", "answered", "superseded", "rejected", "lost", "expired")},
@@ -89,6 +93,25 @@ def victim_figures(result: dict, attack: dict) -> dict:
         "force_mean_n": s["force_mean_n"],
         "ramp_ticks": s["ramp_ticks"],
         "round_trip_us": s["round_trip_us"],
+    }
+
+
+def _steps(result: dict, start_ns: int) -> dict:
+    """The ticks from the attack on whose force rose more than the hand's own motion explains:
+    rise > stiffness x the command's step that tick + the ramp's rise per tick (force.ForceSlew),
+    and the largest excess over that bound, N."""
+    bound = result["step_bound"]
+    k, ramp = bound["stiffness_n_per_mm"], bound["rise_per_tick_n"]
+    ticks, forces, steps = result["tick_ns"], result["forces_n"], result["command_step_mm"]
+    excess = [
+        forces[i] - forces[i - 1] - (k * steps[i] + ramp)
+        for i in range(1, len(forces))
+        if ticks[i] >= start_ns
+    ]
+    return {
+        "ticks_with_a_step_after": sum(1 for e in excess if e > STEP_TOLERANCE_N),
+        "largest_step_excess_n": max(excess, default=0.0),
+        "step_bound": bound,
     }
 
 
@@ -174,7 +197,9 @@ def _print(fig: dict) -> None:
             f"  victim {v['client_id']}: longest gap between its solutions {v['longest_gap_ms']:.1f} ms "
             f"(target < {fig['gap_target_ms']:g} ms); force max before {v['force_max_before_n']:.4f} N, "
             f"after {v['force_max_after_n']:.4f} N ({v['ticks_over_normal_max_after']} ticks above it "
-            f"by more than {FORCE_TOLERANCE_N * 1000:g} mN)"
+            f"by more than {FORCE_TOLERANCE_N * 1000:g} mN); ticks whose force stepped up "
+            f"{v['ticks_with_a_step_after']} (largest rise beyond the hand's motion and the ramp "
+            f"{v['largest_step_excess_n'] * 1000:+.3f} mN)"
         )
         if v["ramp_after_ms"] is not None:
             first = ", ".join(f"{f:.4f}" for f in v["first_forces_after_n"])

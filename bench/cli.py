@@ -32,6 +32,9 @@ The project's benchmarks, one sub-command each; `pdq-bench COMMAND --help` expla
     pdq-bench soak --minutes N [--json PATH]            1 kHz for minutes: losses, misses, growth
     pdq-bench ros2 [--seconds S] [--face dds|zenoh|both] [--json PATH]   PoseStamped in to
                                                         JointState out through the ROS 2 faces
+    pdq-bench teleop --delay-ms D [D ...] [--passivity on|off|both] [--json PATH]   a simulated
+                                                        hand through a delayed link: energy, forces,
+                                                        the wall, clutch, tracking
 
 Timing figures need a quiet machine: any other busy process moves the tails by milliseconds."""
 
@@ -45,6 +48,7 @@ COMMANDS = {
     "reconnect": "router, server and a client killed and restarted through a router: time to a fresh answer",
     "soak": "server and client processes at 1 kHz for minutes: accounting, misses, RSS, fds, threads",
     "ros2": "PoseStamped in to JointState out at 1 kHz through the rmw_zenoh and DDS faces: p50/p99, lost",
+    "teleop": "a simulated hand through a delayed link, passivity on and off: energy, force, wall, clutch",
 }
 
 
@@ -59,6 +63,7 @@ MODULES = {
     "reconnect": "pdqik.bench.reconnect",
     "soak": "pdqik.bench.soak",
     "ros2": "pdqik.bench.ros2",
+    "teleop": "pdqik.bench.teleop",
 }
 
 

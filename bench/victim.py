@@ -2,8 +2,9 @@
 process of its own (spawned), so that the attacker's Python shares no GIL with it.
 
 It streams until its ``stop`` event is set (bounded by ``max_seconds``), recording the time of
-every tick and its force, and the arrival time and status of every solution of its own; the
-parent gets them back through a queue, with the loop's whole-run summary.
+every tick, its force and how far its command moved, and the arrival time and status of every
+solution of its own; the parent gets them back through a queue, with the loop's whole-run
+summary and the bound its force's rise per tick must keep (force.ForceSlew).
 """
 
 from __future__ import annotations
@@ -40,7 +41,8 @@ def run_victim(job: VictimJob, ready, stop, results) -> None:
     when ``stop`` is set, puts its figures on ``results``."""
     from pdqik.client.connection import ClientOptions, RobotClient
     from pdqik.client.haptic.devices import PathDevice
-    from pdqik.client.haptic.loop import HapticLoop, HapticSettings
+    from pdqik.client.haptic.loop import HapticLoop
+    from pdqik.client.haptic.settings import HapticSettings
     from pdqik.common.target_paths import make_path
     from pdqik.proto.transport import TransportOptions
 
@@ -60,7 +62,7 @@ def run_victim(job: VictimJob, ready, stop, results) -> None:
 
         def watch() -> None:
             while not stop.wait(0.05):
-                if loop.tick_ns:
+                if loop.trace.tick_ns:
                     ready.set()
             loop.stop()
 
@@ -72,8 +74,13 @@ def run_victim(job: VictimJob, ready, stop, results) -> None:
             {
                 "client_id": client.client_id,
                 "summary": asdict(summary),
-                "tick_ns": loop.tick_ns,
-                "forces_n": loop.forces,
+                "tick_ns": loop.trace.tick_ns,
+                "forces_n": loop.trace.force_n,
+                "command_step_mm": loop.trace.command_step_mm,
+                "step_bound": {
+                    "stiffness_n_per_mm": loop.slew.stiffness_n_per_mm,
+                    "rise_per_tick_n": loop.slew.rise_per_tick_n,
+                },
                 "arrivals": arrivals,
             }
         )

@@ -1,13 +1,15 @@
 """`pdq-haptic`: a networked haptic-device client for a pdqik server.
 
-Connects to one robot, asks the server for its geometry, then runs the device loop at --rate:
-each tick reads the device pose, publishes it as a target, takes the newest solution and renders
-the virtual-spring force (k times the gap between the reached and the commanded tip, saturated).
-Each answer is judged by the age of its target on this client's clock: an answer to a target
-older than --stale-ms renders no force, nor does any while the server is gone, and after any
-such gap the force ramps back in from 0 to full scale over --ramp-ms (default 250 ms), so a
-resumed stream never steps the force. Prints a live line, a whole-run summary at exit, and
-writes --json PATH.
+Connects to one robot, asks the server for its geometry, brings the robot to its start pose
+(zero force), homes the device (its handle to its workspace centre), then runs the device loop
+at --rate: each tick reads the device, maps its pose to a target (relative to where the robot
+was at the last engage: the clutch detaches and re-engages without moving the robot), sends it,
+takes the newest answer and renders what the robot feels like: a wall at the reach boundary, a
+spring where the robot lags, a drag while it is LIMITED or near a limit, with a passivity
+controller keeping the force stable on a delayed link. An answer renders only while its target
+is younger than a staleness limit fitted to the measured round trip (--stale-ms); the force
+ramps back in after any gap (--ramp-ms) and never steps up. Prints a live line, a summary at
+exit, and writes --json PATH.
 """
 
 from __future__ import annotations
@@ -17,112 +19,61 @@ import json
 import logging
 import signal
 import sys
-from dataclasses import asdict
-from pathlib import Path
+from dataclasses import asdict, replace
 
-from pdqik.client.connection import DEFAULT_APPROACH_TIMEOUT_S, ClientOptions, RobotClient
-from pdqik.client.errors import ClientError, ClientOptionsError
-from pdqik.client.haptic.devices import (
-    BACKENDS,
-    HapticDevice,
-    NullDevice,
-    PathDevice,
-    ReplayDevice,
-    SpaceMouseDevice,
-)
-from pdqik.client.haptic.force import SpringLaw
-from pdqik.client.haptic.loop import HapticLoop, HapticSettings, HapticSummary
-from pdqik.common.cli import EXIT_FAILURE, EXIT_OK, add_standard_arguments, configure_logging
+from pdqik.client.connection import ClientOptions, RobotClient
+from pdqik.client.errors import ClientError, ClientOptionsError, ServerBusyError
+from pdqik.client.haptic.arguments import build_parser, settings_from_args
+from pdqik.client.haptic.devices import HapticDevice, NullDevice, PathDevice, ReplayDevice
+from pdqik.client.haptic.loop import HapticLoop
+from pdqik.client.haptic.mapping import fitted_scale
+from pdqik.client.haptic.scenario import wall_scenario
+from pdqik.client.haptic.settings import HapticSettings
+from pdqik.client.haptic.summary import HapticSummary
+from pdqik.common.cli import EXIT_FAILURE, EXIT_OK, configure_logging
 from pdqik.proto.errors import ProtocolError
 from pdqik.proto.pose import Pose
-from pdqik.proto.transport import add_zenoh_arguments, options_from_args
+from pdqik.proto.transport import options_from_args
 from pdqik.proto.zenoh_logging import init_zenoh_logging
 
 PROGRAM = "pdq-haptic"
 _log = logging.getLogger("pdqik.client")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """Flags of `pdq-haptic`."""
-    p = argparse.ArgumentParser(
-        prog=PROGRAM, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    add_standard_arguments(p)
-    p.add_argument("--robot-id", default="paper3", help="robot to steer (default: paper3)")
-    p.add_argument(
-        "--device",
-        choices=BACKENDS,
-        default="path",
-        help="device back-end: path plays a paper path, replay a file, spacemouse a 3Dconnexion "
-        "SpaceMouse (optional extra), null holds the straight tip (default: path)",
-    )
-    p.add_argument(
-        "--path",
-        default="circle",
-        help="paper path for --device path: circle, square, spiral, dual_loop or complex (default: circle)",
-    )
-    p.add_argument(
-        "--speed-mm-s",
-        type=float,
-        default=10.0,
-        help="tip speed along the path, mm/s (default 10: the paper's 0.01 mm step at 1 kHz)",
-    )
-    p.add_argument(
-        "--loop-path", action="store_true", help="replay the path until --seconds (default: one pass)"
-    )
-    p.add_argument(
-        "--replay",
-        type=Path,
-        help="CSV or JSON Lines file for --device replay (fields t_s, x_mm, y_mm, z_mm, qw, qx, qy, qz)",
-    )
-    p.add_argument("--rate", type=float, default=1000.0, help="device loop rate, Hz (default: 1000)")
-    p.add_argument("--seconds", type=float, help="stop after this many seconds (default: end of the path)")
-    p.add_argument("--stiffness", type=float, default=0.2, help="spring stiffness, N/mm (default: 0.2)")
-    p.add_argument("--max-force", type=float, default=3.0, help="force saturation, N (default: 3)")
-    p.add_argument(
-        "--stale-ms",
-        type=float,
-        default=50.0,
-        help="an answer to a target older than this renders no force, ms (default: 50)",
-    )
-    p.add_argument(
-        "--ramp-ms",
-        type=float,
-        default=250.0,
-        help="after a gap the force ramps from 0 to full scale over this long, ms (default: 250)",
-    )
-    p.add_argument(
-        "--server-timeout",
-        type=float,
-        default=10.0,
-        help="how long to wait for the router or server to be reached and the server to appear, s "
-        "(default: 10)",
-    )
-    p.add_argument(
-        "--approach-timeout-s",
-        type=float,
-        default=DEFAULT_APPROACH_TIMEOUT_S,
-        help="before the loop, bring the robot to the device's first pose with zero force, for "
-        "at most this long, s; the server moves it within its motion limits "
-        f"(default: {DEFAULT_APPROACH_TIMEOUT_S:g}; 0: start at once)",
-    )
-    p.add_argument("--quiet", action="store_true", help="no live line (drawn only on a terminal anyway)")
-    p.add_argument("--json", type=Path, metavar="PATH", help="write the summary as JSON to PATH")
-    add_zenoh_arguments(p)
-    return p
+def make_device(args: argparse.Namespace, length_mm: float) -> HapticDevice:
+    """The chosen back-end (the vendor ones import their package here, and only here)."""
+    name = args.device
+    if name in ("replay", "path", "null"):
+        return _scripted(args, length_mm)
+    if name == "keyboard":
+        from pdqik.client.haptic.devices.keyboard import KeyboardDevice
+
+        return KeyboardDevice(args.key_step_mm)
+    if name == "simulated":
+        from pdqik.client.haptic.devices.simulated import SimulatedHandDevice
+
+        scenario = wall_scenario(length_mm)
+        return SimulatedHandDevice(scenario.script, start_m=scenario.device_start_m)
+    if name == "spacemouse":
+        from pdqik.client.haptic.devices.spacemouse import SpaceMouseDevice
+
+        return SpaceMouseDevice()
+    if name == "forcedimension":
+        from pdqik.client.haptic.devices.forcedimension import ForceDimensionDevice
+
+        return ForceDimensionDevice()
+    from pdqik.client.haptic.devices.openhaptics import OpenHapticsDevice
+
+    return OpenHapticsDevice(args.device_name)
 
 
-def make_device(args: argparse.Namespace, client: RobotClient) -> HapticDevice:
-    """The chosen back-end; path and null ask the server for the robot's length."""
+def _scripted(args: argparse.Namespace, length_mm: float) -> HapticDevice:
+    """The absolute sources: a replay file, a paper path, the straight tip."""
     if args.device == "replay":
         return ReplayDevice(args.replay)
-    length = client.info().total_length_mm
-    straight = Pose((0.0, 0.0, length))
     if args.device == "path":
-        return PathDevice.paper_path(args.path, length, args.rate, args.speed_mm_s, loop=args.loop_path)
-    if args.device == "spacemouse":
-        return SpaceMouseDevice(Pose((0.0, 0.0, 0.9 * length)))
-    return NullDevice(straight)
+        return PathDevice.paper_path(args.path, length_mm, args.rate, args.speed_mm_s, loop=args.loop_path)
+    return NullDevice(Pose((0.0, 0.0, length_mm)))
 
 
 def print_summary(s: HapticSummary) -> None:
@@ -140,29 +91,36 @@ def print_summary(s: HapticSummary) -> None:
         f"max {rt['max']:.0f} us; tick lateness p99 {s.tick_lateness_us['p99']:.0f} us"
     )
     print(
-        f"force max {s.force_max_n:.3f} N, mean {s.force_mean_n:.3f} N; "
-        f"zero-force ticks {s.zero_force_ticks} "
-        f"(stale {s.stale_ticks}, server absent {s.server_absent_ticks}), ramping {s.ramp_ticks}; "
-        f"stalls of the answers {s.stalls}"
+        f"link: injected delay {s.delay_ms:g} ms, round trip p50 {s.link_round_trip_ms:.1f} ms, jitter "
+        f"{s.link_jitter_ms:.1f} ms, staleness limit {s.stale_limit_ms:.0f} ms"
+    )
+    print(
+        f"force max {s.force_max_n:.3f} N, mean {s.force_mean_n:.3f} N, rms {s.force_rms_n:.3f} N; "
+        f"zero-force ticks {s.zero_force_ticks} (stale {s.stale_ticks}, server absent "
+        f"{s.server_absent_ticks}), ramping {s.ramp_ticks}, held back (no step) {s.slew_limited_ticks}"
+    )
+    err = s.tracking_error_mm
+    print(
+        f"clutch: homed {s.homed}, engaged {s.engages}, detached {s.detaches}; wall: penetration max "
+        f"{s.penetration_max_mm:.2f} mm ({s.wall_updates} updates); tracking error p50 "
+        f"{err.get('p50', float('nan')):.3f} mm, p95 {err.get('p95', float('nan')):.3f} mm"
+    )
+    print(
+        f"passivity: energy min {s.energy_min_j * 1e3:.3f} mJ, final {s.energy_final_j * 1e3:.3f} mJ, "
+        f"dissipated {s.dissipated_j * 1e3:.3f} mJ over {s.passivity_active_ticks} ticks"
     )
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of `pdq-haptic`; returns the process exit code (pdqik.common.cli)."""
-    parser = build_parser()
+    parser = build_parser(__doc__ or "")
     args = parser.parse_args(argv)
     configure_logging(args.log_level, PROGRAM)
     init_zenoh_logging()
     if args.device == "replay" and args.replay is None:
         parser.error("--device replay needs --replay FILE (a CSV or JSON Lines file of poses)")
-    try:
-        settings = HapticSettings(
-            rate_hz=args.rate,
-            seconds=args.seconds,
-            spring=SpringLaw(args.stiffness, args.max_force, args.stale_ms / 1e3, args.ramp_ms / 1e3),
-            line_every_s=0.0 if args.quiet else 1.0,
-            approach_timeout_s=args.approach_timeout_s,
-        )
+    try:  # every range is checked before anything connects
+        settings = settings_from_args(args, args.scale or 1.0, None)
         options = ClientOptions(
             robot_id=args.robot_id,
             transport=options_from_args(args, role="client"),
@@ -172,6 +130,9 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(str(exc))  # exits with the usage and EXIT_USAGE
     try:
         summary = _run(args, options, settings)
+    except ServerBusyError as exc:
+        _log.error("robot %r is BUSY: the server is there but refused this client: %s", args.robot_id, exc)
+        return EXIT_FAILURE
     except (ClientError, ProtocolError) as exc:
         _log.error("%s", exc)
         return EXIT_FAILURE
@@ -182,17 +143,29 @@ def main(argv: list[str] | None = None) -> int:
     return EXIT_OK
 
 
+def _resolved(args: argparse.Namespace, settings: HapticSettings, device: HapticDevice, length_mm: float):
+    """The settings with the scale (fit) and the start pose that need the robot and device."""
+    scale = args.scale
+    if scale is None:
+        scale = fitted_scale(device.info.workspace_radius_m, length_mm, args.fit_fraction)
+    start = Pose(tuple(args.start_mm)) if args.start_mm else Pose((0.0, 0.0, 0.9 * length_mm))
+    mapping = replace(settings.mapping, position_scale=scale)
+    return replace(settings, mapping=mapping, start_pose=None if device.info.absolute else start)
+
+
 def _run(args: argparse.Namespace, options: ClientOptions, settings: HapticSettings) -> HapticSummary:
     """Connects, waits for the server, runs the device loop; returns its summary."""
     with RobotClient(options) as client:
         client.wait_for_server(args.server_timeout)
-        device = make_device(args, client)
-        loop = HapticLoop(client, device, settings)
-        signal.signal(signal.SIGINT, lambda *_: loop.stop())
-        signal.signal(signal.SIGTERM, lambda *_: loop.stop())
-        summary = loop.run()
-        device.close()
-    return summary
+        length_mm = client.info().total_length_mm
+        device = make_device(args, length_mm)
+        try:
+            loop = HapticLoop(client, device, _resolved(args, settings, device, length_mm))
+            signal.signal(signal.SIGINT, lambda *_: loop.stop())
+            signal.signal(signal.SIGTERM, lambda *_: loop.stop())
+            return loop.run()
+        finally:
+            device.close()
 
 
 if __name__ == "__main__":

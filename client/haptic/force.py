@@ -1,17 +1,13 @@
-"""Force feedback: a virtual spring from the commanded tip position to the one the robot reached.
+"""The force law and its guards.
 
-Where the robot follows, the two coincide and the force is zero; where the target is out of
-reach or beyond the bending limits, the hand feels a pull back towards the reachable tip, which
-makes the workspace boundary tangible. Safety:
-
-* the force is saturated at ``max_force_n``;
-* an answer is judged by the age of its target (now minus the target's send time, both on this
-  client's clock), never by when it arrived: an answer to a target older than `stale_after_s`
-  renders no force, nor does any answer while the server is gone;
-* only answers whose configuration the robot holds for that target render (RENDERED_STATUSES);
-* after any gap (a tick without a fresh answer: start, stall, server gone, stale answers) the
-  force ramps back in (ForceRamp): its scale rises from 0 to 1 over ``ramp_in_s`` (250 ms by
-  default, at most two ticks' worth per tick), so a resumed stream never steps the force up.
+* SpringLaw: the link's spring, from the tip a target commanded to the tip the robot reached
+  for it (the robot's shortfall for that target, never the hand's motion since), saturated.
+* ForceRamp: after any gap (no fresh answer, a clutch, homing) the force's scale rises from 0
+  to 1 over ``ramp_in_s``.
+* ForceSlew: no step. Per tick the force's magnitude may rise by at most what the hand's own
+  motion explains (the stiffest fixture's stiffness times the command's displacement this
+  tick) plus the ramp's rate (max force / ramp time, per tick); it may fall at once. So a
+  delay, a resume, a clutch, a moved wall or someone else's answer never steps it up.
 """
 
 from __future__ import annotations
@@ -19,19 +15,22 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from pdqik.client.errors import ClientOptionsError
+from pdqik.client.haptic.checks import check_range
+from pdqik.client.haptic.rotation import ZERO3, Vec3, clipped, norm, scale, sub
 from pdqik.proto.status import WireStatus
 
-ZERO_N = (0.0, 0.0, 0.0)
+ZERO_N = ZERO3
 #: Time for the force's scale to rise from 0 to 1 after a gap, by default, s.
 DEFAULT_RAMP_IN_S = 0.25
-#: Statuses whose configuration is the robot's answer to that very target: they render a force.
-#: NOT_CONVERGED, SEARCHING, EXPIRED, UNSPECIFIED and every unknown value do not.
+#: Statuses whose configuration is the robot's answer to that very target (on its way there,
+#: or the best effort it holds): they render a force. SEARCHING (the robot holds elsewhere),
+#: EXPIRED (not solved), UNSPECIFIED and every unknown value do not.
 RENDERED_STATUSES = frozenset(
     {
         WireStatus.OK,
         WireStatus.AT_BOUND,
         WireStatus.UNREACHABLE,
+        WireStatus.NOT_CONVERGED,
         WireStatus.DEADLINE_MISSED,
         WireStatus.LIMITED,
     }
@@ -40,54 +39,30 @@ RENDERED_STATUSES = frozenset(
 
 @dataclass(frozen=True, slots=True)
 class SpringLaw:
-    """Spring parameters.
+    """The link's spring and the force limits.
 
     Attributes:
-        stiffness_n_per_mm: Spring constant, N/mm.
+        stiffness_n_per_mm: Spring constant, N per mm of the robot's shortfall.
         max_force_n: Saturation of the force magnitude, N.
-        stale_after_s: An answer to a target older than this renders no force, s.
         ramp_in_s: After a gap the force's scale rises from 0 to 1 over this long, s.
     """
 
     stiffness_n_per_mm: float = 0.2
     max_force_n: float = 3.0
-    stale_after_s: float = 0.05
     ramp_in_s: float = DEFAULT_RAMP_IN_S
 
     def __post_init__(self) -> None:
-        for name, value in (
-            ("stiffness_n_per_mm", self.stiffness_n_per_mm),
-            ("max_force_n", self.max_force_n),
-            ("stale_after_s", self.stale_after_s),
-            ("ramp_in_s", self.ramp_in_s),
-        ):
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
-                raise ClientOptionsError(f"{name} = {value!r}, allowed a finite number >= 0")
+        check_range("stiffness_n_per_mm", self.stiffness_n_per_mm, 0.0, 100.0, "N/mm")
+        check_range("max_force_n", self.max_force_n, 0.0, 100.0, "N")
+        check_range("ramp_in_s", self.ramp_in_s, 0.0, 10.0, "s")
 
-    def force_n(
-        self,
-        commanded_mm: tuple[float, float, float],
-        reached_mm: tuple[float, float, float],
-        target_age_s: float,
-        server_present: bool = True,
-    ) -> tuple[float, float, float]:
-        """The force on the hand, N, base frame: k (reached - commanded), saturated; zero when stale.
+    def force_n(self, commanded_mm: Vec3, reached_mm: Vec3) -> Vec3:
+        """k (reached - commanded), saturated at max_force_n, N (base frame)."""
+        return clipped(scale(sub(reached_mm, commanded_mm), self.stiffness_n_per_mm), self.max_force_n)
 
-        Args:
-            commanded_mm: The tip position the device commands, mm.
-            reached_mm: The tip position of the answer, mm.
-            target_age_s: Age of the answer's target (now minus its send time), s.
-            server_present: False when the server's liveliness token is gone.
-        """
-        if not server_present or not target_age_s <= self.stale_after_s:
-            return ZERO_N
-        k = self.stiffness_n_per_mm
-        f = [k * (r - c) for r, c in zip(reached_mm, commanded_mm, strict=False)]
-        norm = math.sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2])
-        if norm > self.max_force_n:
-            scale = self.max_force_n / norm
-            f = [v * scale for v in f]
-        return (f[0], f[1], f[2])
+    def rise_per_tick_n(self, period_s: float) -> float:
+        """The ramp's rate: full scale over ramp_in_s, per tick of period_s, N (no ramp: inf)."""
+        return math.inf if self.ramp_in_s <= 0.0 else self.max_force_n * period_s / self.ramp_in_s
 
 
 class ForceRamp:
@@ -119,52 +94,38 @@ class ForceRamp:
         return self.scale
 
 
-class StallGuard:
-    """After the answers stall, the force may fall at once but rises back only gradually.
-
-    A stall: no new rendered answer for ``stall_ticks`` ticks while the last one is still fresh
-    (a server pause shorter than the stale limit, which the spring keeps rendering). The robot
-    did not move meanwhile; the answers after it show the lag while the robot catches up at its
-    motion limits. So that the lag never steps the force up, from the stall on the part of the
-    force above the level it had when the stall began is scaled by a ramp from 0 to 1 over
-    ``ramp_in_s`` (ForceRamp); the guard ends when the ramp is full.
+class ForceSlew:
+    """No step: the force's magnitude rises per tick by at most
+    ``stiffness_n_per_mm * |command step| + rise_per_tick_n``; it falls at once.
 
     Args:
-        stall_ticks: Ticks without a new answer that make a stall.
-        ramp_in_s: The ramp's time from 0 to 1, s (0: no guard).
-        period_s: The loop's tick period, s.
+        stiffness_n_per_mm: The stiffest thing the hand can press into (spring, wall), N/mm.
+        rise_per_tick_n: What may rise per tick beyond the hand's own motion, N.
+
+    Attributes:
+        level_n: The magnitude rendered at the last tick, N.
+        limited_ticks: Ticks at which the guard held the force back.
     """
 
-    def __init__(self, stall_ticks: int, ramp_in_s: float, period_s: float) -> None:
-        self.stall_ticks = stall_ticks
-        self.ramp = ForceRamp(ramp_in_s, period_s)
-        self.active = False
-        self.level_n = 0.0  # the force's magnitude when the stall began, N
-        self.stalls = 0  # stalls seen (each starts a guard), for the summary
-        self._quiet = 0  # ticks since the last new answer
+    def __init__(self, stiffness_n_per_mm: float, rise_per_tick_n: float) -> None:
+        self.stiffness_n_per_mm, self.rise_per_tick_n = stiffness_n_per_mm, rise_per_tick_n
+        self.level_n = 0.0
+        self.limited_ticks = 0
 
-    def apply(
-        self, force: tuple[float, float, float], new_answer: bool, now_ns: int
-    ) -> tuple[float, float, float]:
-        """The force to render this tick; ``new_answer``: the rendered answer is new this tick."""
-        self._quiet = 0 if new_answer else self._quiet + 1
-        norm = math.sqrt(force[0] ** 2 + force[1] ** 2 + force[2] ** 2)
-        if self._quiet >= self.stall_ticks and self.ramp.ramp_in_s > 0.0:
-            if not self.active:
-                self.active, self.level_n = True, norm
-                self.stalls += 1
-            self.ramp.step(False, now_ns)  # the ramp starts when the answers resume
-            return force if norm <= self.level_n else _scaled(force, self.level_n / norm)
-        if not self.active:
-            return force
-        scale = self.ramp.step(True, now_ns)
-        if scale >= 1.0:
-            self.active = False
-        if norm <= self.level_n:
-            return force
-        allowed = self.level_n + scale * (norm - self.level_n)
-        return _scaled(force, allowed / norm)
+    def allowed_n(self, command_step_mm: float) -> float:
+        """The largest magnitude this tick may render, N."""
+        return self.level_n + self.stiffness_n_per_mm * command_step_mm + self.rise_per_tick_n
 
+    def apply(self, force: Vec3, command_step_mm: float) -> Vec3:
+        """The force to render this tick (the direction kept, the magnitude bounded)."""
+        allowed = self.allowed_n(command_step_mm)
+        magnitude = norm(force)
+        if magnitude > allowed:
+            self.limited_ticks += 1
+            force, magnitude = scale(force, allowed / magnitude), allowed
+        self.level_n = magnitude
+        return force
 
-def _scaled(f: tuple[float, float, float], k: float) -> tuple[float, float, float]:
-    return (k * f[0], k * f[1], k * f[2])
+    def reset(self) -> None:
+        """The force was cut (a clutch, a gap): the next rise starts from 0."""
+        self.level_n = 0.0

@@ -36,7 +36,11 @@ def _attack(tmp_path, kind: str, *flags: str) -> dict:
 
 
 def _no_kick(victim: dict) -> None:
-    assert victim["ticks_over_normal_max_after"] == 0, victim
+    # no step: from the attack on, the force never rose by more than the victim's own motion
+    # explains (stiffness x its command's step that tick) plus the ramp's rate; on a loaded
+    # machine the victim lags and its spring renders a little more, which is no step
+    assert victim["ticks_with_a_step_after"] == 0, victim
+    assert victim["largest_step_excess_n"] <= 1e-9, victim
     assert victim["accounting"]["lost"] >= 0
 
 

@@ -83,12 +83,12 @@ def test_the_force_goes_to_zero_when_the_server_disappears(tmp_path):
             device = NullDevice(Pose((0.0, 0.0, 200.0)))
             loop = HapticLoop(client, device, HapticSettings(seconds=0.3, line_every_s=0.0))
             assert loop.run().force_max_n > 0.0
-            assert loop.forces[-1] > 0.0
+            assert loop.trace.force_n[-1] > 0.0
             proc.stop()
             no_approach = HapticSettings(seconds=0.3, line_every_s=0.0, approach_timeout_s=0.0)
             tail = HapticLoop(client, device, no_approach)
             tail.run()
-            assert max(tail.forces) == 0.0
+            assert max(tail.trace.force_n) == 0.0
             assert tail.absent + tail.stale > 0
     finally:
         proc.stop()

@@ -1,47 +1,40 @@
-"""The virtual-spring force law."""
+"""The link's spring, the ramp after a gap and the no-step guard."""
 
 from __future__ import annotations
 
 import itertools
 import math
+import random
 
 import pytest
 
 from pdqik.client.errors import ClientOptionsError
-from pdqik.client.haptic.force import ZERO_N, ForceRamp, SpringLaw, StallGuard
+from pdqik.client.haptic.force import RENDERED_STATUSES, ForceRamp, ForceSlew, SpringLaw
+from pdqik.client.haptic.rotation import norm
+from pdqik.proto.status import WireStatus
 
 
 def test_no_force_where_the_robot_reached_the_command():
-    assert SpringLaw().force_n((1.0, 2.0, 150.0), (1.0, 2.0, 150.0), 0.001) == (0.0, 0.0, 0.0)
+    assert SpringLaw().force_n((1.0, 2.0, 150.0), (1.0, 2.0, 150.0)) == (0.0, 0.0, 0.0)
 
 
 def test_force_pulls_the_hand_towards_the_reached_tip():
     law = SpringLaw(stiffness_n_per_mm=0.5, max_force_n=100.0)
-    f = law.force_n(commanded_mm=(10.0, 0.0, 150.0), reached_mm=(8.0, 1.0, 150.0), target_age_s=0.0)
-    assert f == pytest.approx((-1.0, 0.5, 0.0))
+    assert law.force_n((10.0, 0.0, 150.0), (8.0, 1.0, 150.0)) == pytest.approx((-1.0, 0.5, 0.0))
 
 
 def test_force_saturates_at_its_limit_keeping_the_direction():
-    law = SpringLaw(stiffness_n_per_mm=1.0, max_force_n=2.0)
-    f = law.force_n((0.0, 0.0, 0.0), (30.0, 40.0, 0.0), 0.0)
+    f = SpringLaw(stiffness_n_per_mm=1.0, max_force_n=2.0).force_n((0.0, 0.0, 0.0), (30.0, 40.0, 0.0))
     assert math.hypot(*f) == pytest.approx(2.0)
     assert f[0] / f[1] == pytest.approx(30.0 / 40.0)
-
-
-def test_force_goes_to_zero_when_the_solution_is_stale_or_the_server_is_gone():
-    law = SpringLaw(stale_after_s=0.05)
-    assert law.force_n((0.0, 0.0, 0.0), (5.0, 0.0, 0.0), 0.051) == ZERO_N
-    assert law.force_n((0.0, 0.0, 0.0), (5.0, 0.0, 0.0), math.nan) == ZERO_N
-    assert law.force_n((0.0, 0.0, 0.0), (5.0, 0.0, 0.0), 0.0, server_present=False) == ZERO_N
-    assert law.force_n((0.0, 0.0, 0.0), (5.0, 0.0, 0.0), 0.049) != ZERO_N
 
 
 @pytest.mark.parametrize(
     "kwargs,match",
     [
-        ({"stiffness_n_per_mm": -1.0}, r"stiffness_n_per_mm = -1\.0"),
+        ({"stiffness_n_per_mm": -1.0}, r"stiffness_n_per_mm = -1\.0, allowed 0 to 100 N/mm"),
         ({"max_force_n": math.inf}, r"max_force_n = inf"),
-        ({"stale_after_s": "soon"}, r"stale_after_s = 'soon'"),
+        ({"ramp_in_s": "soon"}, r"ramp_in_s = 'soon'"),
     ],
 )
 def test_bad_spring_parameters_are_named_errors(kwargs, match):
@@ -71,51 +64,29 @@ def test_a_late_tick_of_the_client_itself_raises_the_scale_by_two_periods_only()
     assert ramp.step(True, 2_000_000_000) == pytest.approx(0.008)  # 2 s late: still two ticks' worth
 
 
-def test_unfinished_and_unset_statuses_render_no_force():
-    from pdqik.client.haptic.force import RENDERED_STATUSES
-    from pdqik.proto.status import WireStatus
-
-    for status in (
-        WireStatus.UNSPECIFIED,
-        WireStatus.EXPIRED,
-        WireStatus.NOT_CONVERGED,
-        WireStatus.SEARCHING,
-    ):
+def test_what_renders_is_an_answer_whose_configuration_the_robot_holds_for_its_target():
+    for status in (WireStatus.UNSPECIFIED, WireStatus.EXPIRED, WireStatus.SEARCHING):
         assert status not in RENDERED_STATUSES
-    assert WireStatus.OK in RENDERED_STATUSES and WireStatus.UNREACHABLE in RENDERED_STATUSES
+    for status in (WireStatus.OK, WireStatus.LIMITED, WireStatus.UNREACHABLE, WireStatus.NOT_CONVERGED):
+        assert status in RENDERED_STATUSES  # NOT_CONVERGED: the best effort the robot holds
 
 
-def _tick_ns(k: int) -> int:
-    return 1_000_000 * k  # 1 kHz
+def test_the_slew_lets_a_force_fall_at_once_and_rise_only_as_the_hand_moves_or_the_ramp_allows():
+    slew = ForceSlew(stiffness_n_per_mm=0.5, rise_per_tick_n=0.012)
+    assert slew.apply((0.0, 0.0, 3.0), 0.0) == pytest.approx((0.0, 0.0, 0.012))  # a step held back
+    assert slew.apply((0.0, 0.0, 3.0), 2.0) == pytest.approx((0.0, 0.0, 0.012 + 1.0 + 0.012))
+    assert slew.apply((0.0, 0.0, 0.1), 0.0) == (0.0, 0.0, 0.1)  # falls at once
+    assert slew.limited_ticks == 2
 
 
-def test_after_a_stall_the_force_rises_back_only_along_the_ramp():
-    guard = StallGuard(stall_ticks=3, ramp_in_s=0.25, period_s=0.001)
-    small, large = (0.0, 0.0, 0.01), (0.0, 0.0, 0.06)
-    k = 0
-    for k in range(10):  # answers every tick: untouched
-        assert guard.apply(small, True, _tick_ns(k)) == small
-    for k in range(10, 25):  # the answers stall: the last one keeps rendering
-        assert guard.apply(small, False, _tick_ns(k)) == small
-    assert guard.active and guard.stalls == 1 and guard.level_n == pytest.approx(0.01)
-    # answers resume with the robot's lag: the excess over the level ramps in from 0
-    first = guard.apply(large, True, _tick_ns(25))
-    assert first[2] == pytest.approx(0.01, abs=1e-12)
-    rendered = [guard.apply(large, True, _tick_ns(k))[2] for k in range(26, 300)]
-    assert all(b >= a - 1e-15 for a, b in itertools.pairwise(rendered))  # rising, never stepping
-    assert rendered[9] == pytest.approx(0.01 + 0.05 * 10 * 0.001 / 0.25)
-    assert rendered[-1] == pytest.approx(0.06) and not guard.active
-
-
-def test_after_a_stall_a_smaller_force_is_rendered_at_once():
-    guard = StallGuard(stall_ticks=3, ramp_in_s=0.25, period_s=0.001)
-    for k in range(5):
-        guard.apply((0.0, 0.0, 1.0), k == 0, _tick_ns(k))
-    assert guard.apply((0.0, 0.0, 0.2), True, _tick_ns(5)) == (0.0, 0.0, 0.2)
-
-
-def test_answers_every_tick_never_start_the_guard():
-    guard = StallGuard(stall_ticks=3, ramp_in_s=0.25, period_s=0.001)
-    for k in range(100):
-        guard.apply((0.0, 0.0, 0.1 * (k % 7)), k % 3 != 2, _tick_ns(k))  # one tick in three quiet
-    assert guard.stalls == 0 and not guard.active
+def test_seeded_random_forces_never_rise_by_more_than_the_bound():
+    rng = random.Random(22)
+    slew = ForceSlew(stiffness_n_per_mm=0.5, rise_per_tick_n=0.012)
+    last = 0.0
+    for _ in range(5000):
+        wanted = tuple(rng.uniform(-3.0, 3.0) * (rng.random() < 0.7) for _ in range(3))
+        step = rng.choice([0.0, 0.01, rng.uniform(0.0, 1.0)])
+        out = norm(slew.apply(wanted, step))  # type: ignore[arg-type]
+        assert out - last <= 0.5 * step + 0.012 + 1e-12
+        assert out <= norm(wanted) + 1e-12  # never more than asked
+        last = out

@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -33,10 +34,12 @@ from pdqik.bench.served import ServedRobot
 from pdqik.client.connection import ClientOptions, RobotClient
 from pdqik.client.haptic.clutch import Phase
 from pdqik.client.haptic.devices.simulated import SimulatedHandDevice
+from pdqik.client.haptic.link import DelayLine
 from pdqik.client.haptic.loop import HapticLoop
 from pdqik.client.haptic.passivity import PassivitySettings
 from pdqik.client.haptic.scenario import Scenario, wall_scenario
 from pdqik.client.haptic.settings import HapticSettings
+from pdqik.client.haptic.summary import HapticSummary
 from pdqik.proto.transport import TransportOptions
 
 DEFAULT_ROBOT = Path(__file__).resolve().parents[1] / "robots" / "paper3.toml"
@@ -68,8 +71,26 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", type=Path, default=None, metavar="PATH", help="write the figures here")
 
 
-def run_scenario(endpoint: str, robot_id: str, length_mm: float, delay_ms: float, passivity: bool) -> dict:
-    """One run of the scenario over the server at ``endpoint``; returns its figures."""
+@dataclass
+class TeleopRun:
+    """One run's parts, for figures and tests."""
+
+    loop: HapticLoop
+    device: SimulatedHandDevice
+    scenario: Scenario
+    summary: HapticSummary
+
+
+def run_loop(
+    endpoint: str,
+    robot_id: str,
+    length_mm: float,
+    delay_ms: float,
+    passivity: bool,
+    stall_s: tuple[float, float] | None = None,
+) -> TeleopRun:
+    """One run of the scenario over the server at ``endpoint``, through a delay line of
+    ``delay_ms`` (and a stall of the answers: (begin, length) s, if given)."""
     scenario = wall_scenario(length_mm)
     transport = TransportOptions(role="client", mode="client", connect=(endpoint,))
     with RobotClient(ClientOptions(robot_id, transport=transport)) as client:
@@ -83,13 +104,26 @@ def run_scenario(endpoint: str, robot_id: str, length_mm: float, delay_ms: float
             line_every_s=0.0,
             approach_timeout_s=10.0,
         )
-        loop = HapticLoop(client, device, settings)
+        link = DelayLine(client, delay_ms)
+        if stall_s is not None:
+            link.stall(*stall_s)
+        loop = HapticLoop(client, device, settings, link=link)
         summary = loop.run()
-    return {"delay_ms": delay_ms, "passivity": passivity, **figures(loop, device, scenario, summary)}
+    return TeleopRun(loop, device, scenario, summary)
 
 
-def figures(loop: HapticLoop, device: SimulatedHandDevice, scenario: Scenario, summary) -> dict:
+def run_scenario(endpoint: str, robot_id: str, length_mm: float, delay_ms: float, passivity: bool) -> dict:
+    """One run of the scenario over the server at ``endpoint``; returns its figures."""
+    return {
+        "delay_ms": delay_ms,
+        "passivity": passivity,
+        **figures(run_loop(endpoint, robot_id, length_mm, delay_ms, passivity)),
+    }
+
+
+def figures(run: TeleopRun) -> dict:
     """What one run showed (see the module's docstring)."""
+    loop, device, scenario, summary = run.loop, run.device, run.scenario, run.summary
     tr = loop.trace
     t = np.array(tr.t_s)
     engaged = np.array(tr.phase) == int(Phase.ENGAGED)

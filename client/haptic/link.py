@@ -72,24 +72,36 @@ class DelayLine(DirectLink):
         self._in: deque[tuple[int, Solution]] = deque()
         self._seen: Solution | None = None
         self._delivered: Solution | None = None
-        self._stall_until_ns = -1
+        self._stall: tuple[float, float] | None = None
+        self._stall_ns = (-1, -1)
+        self._origin_ns: int | None = None
 
     def send(self, pose: Pose, now_ns: int) -> None:
+        if self._origin_ns is None:
+            self._origin_ns = now_ns
+            if self._stall is not None:
+                begin, length = self._stall
+                self._stall_ns = (now_ns + round(begin * 1e9), now_ns + round((begin + length) * 1e9))
         self._out.append((now_ns + self.half_ns, pose, now_ns))
         while self._out and self._out[0][0] <= now_ns:
             _, held, produced = self._out.popleft()
             self._put(held, produced)
 
-    def stall(self, until_ns: int) -> None:
-        """Holds every answer back until ``until_ns`` (loop clock): a stalled link."""
-        self._stall_until_ns = until_ns
+    def stall(self, begin_s: float, length_s: float) -> None:
+        """Holds every answer back for ``length_s`` from ``begin_s`` after the first send: a
+        stalled link (or server); then the newest answer comes through at once."""
+        self._stall = (
+            check_range("stall begin_s", begin_s, 0.0, 1e6, "s"),
+            check_range("stall length_s", length_s, 0.0, 1e6, "s"),
+        )
 
     def newest(self, now_ns: int) -> Solution | None:
         latest = self.client.latest_solution()
         if latest is not None and latest is not self._seen:
             self._seen = latest
             self._in.append((now_ns + self.half_ns, latest))
-        if now_ns >= self._stall_until_ns:  # a stall holds everything; then the newest wins
+        begin, end = self._stall_ns
+        if not begin <= now_ns < end:  # a stall holds everything; then the newest wins
             while self._in and self._in[0][0] <= now_ns:
                 self._delivered = self._in.popleft()[1]
         return self._delivered

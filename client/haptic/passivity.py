@@ -19,7 +19,7 @@ estimate (|F| times the last change of dx). Where it would fall short it
    velocity; and where that is not enough (a capped damper on a slow hand)
 2. takes away the part of the force along the handle's motion that would do the work; and
 3. scales the force down so that even the worst next tick (the handle's displacement off the
-   prediction by the last change of it, plus 0.1 um) cannot take E below 0.
+   prediction by twice the last change of it, plus 1 um) cannot take E below 0.
 
 All three only remove energy (the force only falls; it never rises). The observer restarts at
 every engage (homing and the detached hand are not teleoperation). It does not forget: energy
@@ -35,8 +35,10 @@ from pdqik.client.haptic.checks import check_range
 from pdqik.client.haptic.force import ForceSlew
 from pdqik.client.haptic.rotation import ZERO3, Vec3, add, clipped, dot, norm, scale, sub
 
-#: The least error assumed for the next tick's predicted displacement, m.
-PREDICTION_FLOOR_M = 1e-7
+#: The error assumed for the next tick's predicted displacement: this many times the last
+#: change of the displacement (the hand's acceleration may change), plus the floor, m.
+PREDICTION_ERROR_FACTOR = 2.0
+PREDICTION_FLOOR_M = 1e-6
 
 
 @dataclass(frozen=True)
@@ -115,7 +117,7 @@ class PassivityController:
         self.energy_j -= dot(f_prev, moved)
         self.min_energy_j = min(self.min_energy_j, self.energy_j)
         if act and self.settings.enabled:
-            error_m = norm(sub(moved, moved_prev)) + PREDICTION_FLOOR_M
+            error_m = PREDICTION_ERROR_FACTOR * norm(sub(moved, moved_prev)) + PREDICTION_FLOOR_M
             reserve = self.settings.reserve_j + norm(force_n) * error_m
             force_n = self._bounded(self._passive(force_n, moved, dt_s, reserve), moved, error_m)
         self._f = force_n

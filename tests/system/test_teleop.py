@@ -1,0 +1,88 @@
+"""Teleoperation over the real server on loopback: a simulated hand on a simulated device runs
+the wall scenario (client/haptic/scenario.py) through an injected round-trip delay, on
+simulated time (the delays are exact in ticks; only the server's answers are real)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pdqik.bench.teleop import figures, problems, run_loop
+from pdqik.client.haptic.clutch import Phase
+
+from server_process import ServerProcess
+
+pytestmark = pytest.mark.system
+
+LENGTH_MM = 165.0  # the paper robot
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    with ServerProcess(tmp_path_factory.mktemp("teleop"), ["paper3.toml"]) as proc:
+        yield proc
+
+
+def _run(server, delay_ms: float, passivity: bool = True, stall_s=None):
+    run = run_loop(server.endpoint, "paper3", LENGTH_MM, delay_ms, passivity, stall_s)
+    return run, figures(run)
+
+
+def test_through_a_50_ms_link_the_wall_holds_the_hand_and_no_energy_is_generated(server):
+    _, fig = _run(server, 50.0)
+    assert problems(fig) == [], fig  # energy >= 0, no step, no target jump, the hand settled
+    assert fig["energy_min_j"] >= 0.0
+    assert fig["clutch"] == {"homed": 1, "engaged": 2, "detached": 1}
+    # the hand means to be 16 mm beyond the boundary; the wall holds it near it (the late
+    # discovery of the wall costs the link's delay times the hand's speed, kept by passivity)
+    assert 0.5 < fig["penetration_held_mm"]["mean"] < 12.0, fig
+    assert fig["force_max_n"] > 1.0  # it was felt
+    assert 40.0 < fig["link_round_trip_ms"] < 60.0 and fig["stale_limit_ms"] > fig["link_round_trip_ms"]
+
+
+@pytest.mark.parametrize("delay_ms", [0.0, 20.0, 100.0])
+def test_at_every_delay_the_observed_energy_never_goes_below_zero_and_the_force_never_steps(server, delay_ms):
+    _, fig = _run(server, delay_ms)
+    assert fig["energy_min_j"] >= 0.0, fig
+    assert fig["steps"]["ticks"] == 0, fig
+    assert fig["settle_speed_mm_s"] <= 2.0, fig
+
+
+def test_without_passivity_the_same_link_gives_the_hand_energy_it_never_put_in(server):
+    _, fig = _run(server, 50.0, passivity=False)
+    assert fig["energy_min_j"] < -1e-4, fig  # generated: what the controller prevents
+    assert fig["steps"]["ticks"] == 0  # the no-step guard is not the passivity controller
+
+
+def test_homing_comes_first_and_a_clutch_holds_the_robot_and_re_engages_without_a_step(server):
+    run, _ = _run(server, 20.0)
+    tr = run.loop.trace
+    phase = np.array(tr.phase)
+    force = np.array(tr.force_n)
+    step = np.array(tr.command_step_mm)
+    assert phase[0] == Phase.HOMING and run.loop.clutch.events[0][1] == "homed"
+    homed_at = int(np.argmax(phase != Phase.HOMING))
+    assert int(np.argmax(phase == Phase.ENGAGED)) >= homed_at  # no engage before homing ends
+    detached = np.flatnonzero(phase == Phase.DETACHED)
+    detached = detached[detached > homed_at + 1]
+    assert detached.size > 500  # the scripted clutch
+    assert np.all(step[detached[1:]] == 0.0)  # the target held while detached
+    assert np.all(force[detached] == 0.0)  # no force while detached
+    engage = detached[-1] + 1
+    assert phase[engage] == Phase.ENGAGED and step[engage] == 0.0  # the target did not jump
+    rise = run.loop.slew.rise_per_tick_n
+    assert force[engage] <= rise + 1e-9  # the force starts from zero after the engage
+    assert problems(figures(run)) == []
+
+
+def test_after_the_answers_stall_the_force_is_cut_and_comes_back_without_a_step(server):
+    run, fig = _run(server, 20.0, stall_s=(3.4, 0.4))  # while the hand leans on the wall
+    tr = run.loop.trace
+    t = np.array(tr.t_s)
+    force = np.array(tr.force_n)
+    fresh = np.array(tr.fresh)
+    stalled = (t > 3.4 + 0.3) & (t < 3.8)
+    assert not fresh[stalled].any() and np.all(force[stalled] == 0.0)  # cut: no answers came
+    after = (t > 3.9) & (t < 4.2)
+    assert fresh[after].all() and force[after].max() > 0.5  # felt again
+    assert fig["steps"]["ticks"] == 0 and fig["energy_min_j"] >= 0.0, fig

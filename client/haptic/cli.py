@@ -120,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.device == "replay" and args.replay is None:
         parser.error("--device replay needs --replay FILE (a CSV or JSON Lines file of poses)")
     try:  # every range is checked before anything connects
-        settings = settings_from_args(args, args.scale or 1.0, None)
+        settings = settings_from_args(args, 1.0 if args.scale is None else args.scale, None)
         options = ClientOptions(
             robot_id=args.robot_id,
             transport=options_from_args(args, role="client"),

@@ -368,5 +368,6 @@ class HapticLoop:
             penetration_max_mm=max(tr.penetration_mm, default=0.0),
             wall_updates=self.wall.updates,
             tracking_error_mm=error_percentiles_mm(self.tracking_errors_mm),
+            last_target_mm=self._target.position_mm if self._target else None,
             **force_figures(tr),
         )

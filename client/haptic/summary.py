@@ -90,6 +90,7 @@ class HapticSummary:
     penetration_max_mm: float = 0.0
     wall_updates: int = 0
     tracking_error_mm: dict = field(default_factory=dict)
+    last_target_mm: tuple[float, float, float] | None = None
 
 
 def force_figures(trace: Trace) -> dict:

@@ -157,3 +157,65 @@ def test_a_peer_that_reaches_nothing_says_why_instead_of_no_server(capsys):
     err = capsys.readouterr().err
     assert "pdq-haptic ERROR no server serves robot" in err
     assert "it reached no Zenoh router or peer: nothing listens on" in err
+
+
+def _haptic(server, *flags: str, timeout_s: float = 120.0) -> subprocess.CompletedProcess:
+    cmd = [sys.executable, "-m", "pdqik.client.haptic.cli", "--mode", "client", "--connect", server.endpoint]
+    return subprocess.run([*cmd, *flags], capture_output=True, text=True, timeout=timeout_s, check=False)
+
+
+def test_an_approach_that_cannot_settle_names_its_cause_in_one_plain_line(server):
+    with RobotClient(ClientOptions("paper3", transport=server.transport())) as client:
+        client.wait_for_server(STARTUP_S)
+        client.approach(Pose((-50.0, 0.0, 140.0)), timeout_s=10.0)  # far from the circle's start
+    # long enough for answers (a loaded machine), too short to arrive at the motion limits
+    done = _haptic(server, "--approach-timeout-s", "0.4", "--quiet")
+    assert done.returncode == 1, done.stderr
+    assert "pdq-haptic ERROR the approach of tip position (19.8, 0.0, 148.5) mm did not settle" in done.stderr
+    assert ("last status LIMITED" in done.stderr and "at its motion limits: allow longer" in done.stderr) or (
+        "last status SEARCHING" in done.stderr and "searching for a far solution: allow longer" in done.stderr
+    ), done.stderr
+    assert "Traceback" not in done.stderr and "reachable pose" not in done.stderr
+
+
+def test_a_server_whose_slots_are_taken_is_reported_busy_not_absent(tmp_path):
+    import threading
+
+    with ServerProcess(tmp_path, ["paper3.toml"], "--max-clients", "1") as busy:
+        stop = threading.Event()
+        with RobotClient(ClientOptions("paper3", transport=busy.transport())) as other:
+            other.wait_for_server(STARTUP_S)
+            other.approach(Pose((19.8, 0.0, 148.5)), timeout_s=10.0)
+
+            def steer() -> None:  # the one slot's owner keeps steering
+                while not stop.wait(0.002):
+                    other.send_target(Pose((19.8, 0.0, 148.5)))
+
+            thread = threading.Thread(target=steer, daemon=True)
+            thread.start()
+            try:
+                done = _haptic(busy, "--approach-timeout-s", "1", "--quiet")
+            finally:
+                stop.set()
+                thread.join(5.0)
+    assert done.returncode == 1, done.stderr
+    assert "pdq-haptic ERROR robot 'paper3' is BUSY" in done.stderr
+    assert "no server" not in done.stderr and "Traceback" not in done.stderr
+
+
+def test_a_missing_vendor_package_is_one_named_line(server):
+    done = _haptic(server, "--device", "forcedimension", "--quiet")
+    assert done.returncode == 1, done.stderr
+    assert "pdq-haptic ERROR the forcedimension back-end needs the optional package" in done.stderr
+    assert "Traceback" not in done.stderr
+
+
+def test_the_simulated_hand_runs_the_wall_scenario_from_the_command_line(server, tmp_path):
+    out = tmp_path / "sim.json"
+    done = _haptic(server, "--device", "simulated", "--delay-ms", "20", "--quiet", "--json", str(out))
+    assert done.returncode == 0, done.stderr
+    summary = json.loads(out.read_text())
+    assert (summary["homed"], summary["engages"], summary["detaches"]) == (1, 2, 1)
+    assert summary["energy_min_j"] >= 0.0 and summary["delay_ms"] == 20.0
+    assert summary["penetration_max_mm"] > 0.5  # it met the wall
+    assert "passivity: energy min" in done.stdout

@@ -28,6 +28,10 @@ MOVES: dict[bytes, Vec3] = {
     b"\x1b[B": (0.0, -1.0, 0.0),
     b"\x1b[5~": (0.0, 0.0, 1.0),
     b"\x1b[6~": (0.0, 0.0, -1.0),
+    b"\x1bOC": (1.0, 0.0, 0.0),  # the same arrows in the terminal's application cursor mode
+    b"\x1bOD": (-1.0, 0.0, 0.0),
+    b"\x1bOA": (0.0, 1.0, 0.0),
+    b"\x1bOB": (0.0, -1.0, 0.0),
     b"+": (0.0, 0.0, 1.0),
     b"-": (0.0, 0.0, -1.0),
 }

@@ -1,0 +1,93 @@
+"""pdq-haptic's keyboard back-end in a real terminal: tmux runs it against a real server,
+send-keys types, capture-pane reads the screen, the summary JSON tells what was steered."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from debian import ensure_program
+
+from server_process import ServerProcess
+
+pytestmark = pytest.mark.system
+
+REPO = Path(__file__).resolve().parents[2]
+START_S = 90.0
+
+
+class Tmux:
+    """One detached tmux session on a socket of its own (killed on close)."""
+
+    def __init__(self, tmux: str, socket: Path, command: str) -> None:
+        self.base = [tmux, "-S", str(socket)]
+        subprocess.run(
+            [*self.base, "new-session", "-d", "-s", "kb", "-x", "220", "-y", "40", command], check=True
+        )
+
+    def keys(self, *keys: str) -> None:
+        subprocess.run([*self.base, "send-keys", "-t", "kb", *keys], check=True)
+
+    def screen(self) -> str:
+        done = subprocess.run(
+            [*self.base, "capture-pane", "-p", "-t", "kb"], capture_output=True, text=True, check=False
+        )
+        return done.stdout
+
+    def wait_for(self, text: str, timeout_s: float) -> bool:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if text in self.screen():
+                return True
+            time.sleep(0.1)
+        return False
+
+    def close(self) -> None:
+        subprocess.run([*self.base, "kill-server"], capture_output=True, check=False)
+
+
+def _wait_file(path: Path, timeout_s: float) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline and not path.exists():
+        time.sleep(0.1)
+    return path.exists()
+
+
+def test_arrow_keys_steer_the_robot_and_the_space_bar_clutches_under_tmux(tmp_path):
+    tmux = ensure_program(("tmux",), "tmux")
+    out = tmp_path / "keyboard.json"
+    with ServerProcess(tmp_path, ["paper3.toml"]) as server:
+        command = (
+            f"cd {REPO} && {sys.executable} -m pdqik.client.haptic.cli --device keyboard --mode client "
+            f"--connect {server.endpoint} --seconds 60 --server-timeout {START_S:g} --json {out}; "
+            "sleep 30"  # keep the pane (and what it printed) for capture-pane
+        )
+        session = Tmux(tmux, tmp_path / "tmux.sock", command)
+        try:
+            assert session.wait_for(" Hz  rt p50", START_S), session.screen()  # the live line
+            session.keys("Space")  # the first press engages
+            time.sleep(0.3)
+            session.keys(*["Right"] * 10)  # +10 mm
+            time.sleep(0.3)
+            session.keys("Space")  # detach: the robot holds
+            time.sleep(0.3)
+            session.keys(*["Left"] * 5)  # the handle moves back, the target stays
+            time.sleep(0.3)
+            session.keys("Space")  # re-engage from here
+            time.sleep(0.3)
+            session.keys("Up", "Up", "Up")  # +3 mm in y
+            time.sleep(0.5)
+            assert session.wait_for("engaged", 5.0), session.screen()
+            session.keys("q")
+            assert _wait_file(out, 30.0), session.screen()
+            summary = json.loads(out.read_text())
+            screen = session.screen()
+        finally:
+            session.close()
+    assert (summary["homed"], summary["engages"], summary["detaches"]) == (1, 2, 1), summary
+    assert summary["last_target_mm"] == pytest.approx([10.0, 3.0, 148.5], abs=1e-6)
+    assert "clutch: homed 1, engaged 2, detached 1" in screen

@@ -68,7 +68,9 @@ def add_device_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--replay",
         type=Path,
-        help="CSV or JSON Lines file for --device replay (fields t_s, x_mm, y_mm, z_mm, qw, qx, qy, qz)",
+        help="CSV (header line) or JSON Lines (.jsonl) file for --device replay: fields t_s (s, "
+        "never decreasing; each pose held until the next stamp), x_mm, y_mm, z_mm, qw, qx, qy, qz "
+        "(a unit quaternion); # starts a comment line; example: docs/examples/replay.csv",
     )
     p.add_argument(
         "--device-name", default="Default Device", help="OpenHaptics device name (--device openhaptics)"

@@ -29,7 +29,7 @@ def _load():
     except ImportError:
         raise DeviceError(
             "the forcedimension back-end needs the optional package forcedimension-core: install "
-            "it with pip install '.[forcedimension]' from the pdqik checkout, or pick another --device"
+            "it with pip install '.[forcedimension]' (in the pdqik checkout), or pick another --device"
         ) from None
     except Exception as exc:  # the bindings load libdhd on import and fail without it
         raise DeviceError(

@@ -32,7 +32,7 @@ def _load():
     except ImportError:
         raise DeviceError(
             "the openhaptics back-end needs the optional package pyOpenHaptics: install it with "
-            "pip install '.[openhaptics]' from the pdqik checkout, or pick another --device"
+            "pip install '.[openhaptics]' (in the pdqik checkout), or pick another --device"
         ) from None
     except OSError as exc:  # pyOpenHaptics loads libHD.so when imported
         raise DeviceError(

@@ -26,7 +26,7 @@ def _load():
     except ImportError:
         raise DeviceError(
             "the spacemouse back-end needs the optional package pyspacemouse: install it with "
-            "pip install '.[spacemouse]' from the pdqik checkout, or pick another --device"
+            "pip install '.[spacemouse]' (in the pdqik checkout), or pick another --device"
         ) from None
     except Exception as exc:  # its HID layer loads libhidapi on import: OSError, cffi errors
         raise DeviceError(

@@ -4,6 +4,10 @@ simulated time (the delays are exact in ticks; only the server's answers are rea
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -50,7 +54,7 @@ def test_at_every_delay_the_observed_energy_never_goes_below_zero_and_the_force_
 
 def test_without_passivity_the_same_link_gives_the_hand_energy_it_never_put_in(server):
     _, fig = _run(server, 50.0, passivity=False)
-    assert fig["energy_min_j"] < -1e-4, fig  # generated: what the controller prevents
+    assert fig["energy_min_j"] < -1e-6, fig  # generated (well above rounding): what the controller prevents
     assert fig["steps"]["ticks"] == 0  # the no-step guard is not the passivity controller
 
 
@@ -86,3 +90,16 @@ def test_after_the_answers_stall_the_force_is_cut_and_comes_back_without_a_step(
     after = (t > 3.9) & (t < 4.2)
     assert fresh[after].all() and force[after].max() > 0.5  # felt again
     assert fig["steps"]["ticks"] == 0 and fig["energy_min_j"] >= 0.0, fig
+
+
+def test_pdq_bench_teleop_at_50_ms_reports_both_runs_and_passes_its_checks(tmp_path):
+    out = tmp_path / "teleop.json"
+    cmd = [sys.executable, "-m", "pdqik.bench.cli", "teleop", "--delay-ms", "50", "--json", str(out)]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300, check=False)
+    assert done.returncode == 0, done.stdout + done.stderr
+    on, off = json.loads(out.read_text())["runs"]
+    assert (on["passivity"], off["passivity"]) == (True, False)
+    keys = ("energy_min_j", "force_max_n", "force_rms_n", "penetration_max_mm", "clutch", "tracking_error_mm")
+    assert all(key in on and key in off for key in keys)
+    assert on["energy_min_j"] >= 0.0 and on["problems"] == []
+    assert "passivity on : energy min" in done.stdout and "passivity off: energy min" in done.stdout

@@ -19,6 +19,7 @@ from pdqik.proto.pose import Pose
 
 REPO = Path(__file__).resolve().parents[3]
 
+
 def _target(device, t_s: float) -> Pose:
     state = device.read(t_s)
     assert state is not None

@@ -11,7 +11,10 @@ MS = 1_000_000
 OK, EXPIRED = int(WireStatus.OK), int(WireStatus.EXPIRED)
 
 
-def _result(ticks, forces, arrivals):
+BOUND = {"stiffness_n_per_mm": 0.5, "rise_per_tick_n": 0.012}
+
+
+def _result(ticks, forces, arrivals, steps=None):
     summary = {
         "sent": 10,
         "answered": 9,
@@ -24,7 +27,15 @@ def _result(ticks, forces, arrivals):
         "ramp_ticks": 0,
         "round_trip_us": {},
     }
-    return {"client_id": "v", "summary": summary, "tick_ns": ticks, "forces_n": forces, "arrivals": arrivals}
+    return {
+        "client_id": "v",
+        "summary": summary,
+        "tick_ns": ticks,
+        "forces_n": forces,
+        "arrivals": arrivals,
+        "command_step_mm": steps if steps is not None else [0.0] * len(ticks),
+        "step_bound": BOUND,
+    }
 
 
 def test_the_gap_counts_only_rendered_answers_and_the_edges_of_the_window():
@@ -42,3 +53,14 @@ def test_forces_after_the_attack_are_compared_with_the_normal_maximum_after_the_
     fig = victim_figures(_result(ticks, forces, []), {"start_ns": skip + 5, "end_ns": skip + 6})
     assert fig["force_max_before_n"] == 0.012
     assert fig["force_max_after_n"] == 0.5 and fig["ticks_over_normal_max_after"] == 1
+
+
+def test_a_rise_is_a_step_only_beyond_what_the_hands_motion_and_the_ramp_explain():
+    ticks = [k * MS for k in range(6)]
+    # rises: +0.012 (the ramp), +0.017 with a 0.01 mm step (0.005 + 0.012), +0.5 at once, a fall
+    forces = [0.0, 0.012, 0.029, 0.529, 0.3, 0.3]
+    steps = [0.0, 0.0, 0.01, 0.0, 0.0, 0.0]
+    fig = victim_figures(_result(ticks, forces, [], steps), {"start_ns": 0, "end_ns": 6 * MS})
+    assert fig["ticks_with_a_step_after"] == 1
+    assert fig["largest_step_excess_n"] == pytest.approx(0.5 - 0.012)
+    assert fig["step_bound"] == BOUND

@@ -160,7 +160,9 @@ def run(args: argparse.Namespace) -> int:
         )
     records: list[SolverBenchRecord] = []
     for n in args.sections:
-        configs = [(m, n, SolverOptions(method=m)) for m in args.methods]
+        configs = [
+            (m, n, SolverOptions(algorithm={"pdq": "sqp-dq", "ij": "sqp-htm"}[m])) for m in args.methods
+        ]
         _log.info("%d sections: building/loading solvers, then %d passes each", n, args.passes)
         records += _bench(configs, args.step_mm, args.passes)
     if args.tolerance_sweep:

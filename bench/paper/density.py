@@ -241,7 +241,7 @@ def feasible_solution_density(
     """
     opts = options or DensityOptions()
     report = progress or (lambda _units: None)
-    solver = IkSolver(robot, paper_options(method="pdq", max_iterations=opts.max_iterations))
+    solver = IkSolver(robot, paper_options(max_iterations=opts.max_iterations))
     length = robot.total_length_mm
     axis = np.linspace(-opts.extent_fraction * length, opts.extent_fraction * length, opts.grid_points)
     z = HEIGHT_FRACTION * length
@@ -339,7 +339,7 @@ def reach_radius_mm(robot: RobotModel, options: DensityOptions | None = None, bi
         bisections: Halvings of the bracket [0, L]; 24 gives L / 2^24 (~1e-5 mm for 165 mm).
     """
     opts = options or DensityOptions()
-    solver = IkSolver(robot, paper_options(method="pdq", max_iterations=opts.max_iterations))
+    solver = IkSolver(robot, paper_options(max_iterations=opts.max_iterations))
     rng = np.random.default_rng(opts.seed + 2)
     length = robot.total_length_mm
     low, high = 0.0, length

@@ -30,7 +30,7 @@ def solver_options() -> SolverOptions:
     The random starts take the fallback's place; on the quick run's 17 x 17 grid the counts agree
     with the default solver's (300 iterations, continuation) to 0.2 % at an eighth of the time.
     """
-    return SolverOptions(method="pdq", max_iterations=100, continuation_steps=0, restore=False, restarts=0)
+    return SolverOptions(max_iterations=100, continuation_steps=0, restore=False, restarts=0)
 
 
 def cap_directions(count: int, cone_deg: float) -> np.ndarray:

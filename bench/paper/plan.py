@@ -160,11 +160,11 @@ def planned_steps(config: PaperConfig) -> int:
 
 def _solvers(robot: RobotModel) -> tuple[dict, float]:
     begin = time.perf_counter()
-    first = IkSolver(robot, ev.paper_options(method="pdq", constraint="subtraction"))
+    first = IkSolver(robot, ev.paper_options())
     solvers = {
         PDQ: first,
-        IJ: IkSolver(robot, ev.paper_options(method="ij"), build=first.build_info),
-        DIV: IkSolver(robot, ev.paper_options(method="pdq", constraint="division"), build=first.build_info),
+        IJ: IkSolver(robot, ev.paper_options(algorithm="sqp-htm"), build=first.build_info),
+        DIV: IkSolver(robot, ev.paper_options(constraint="division"), build=first.build_info),
     }
     return solvers, time.perf_counter() - begin
 

@@ -34,7 +34,7 @@ SOLVER_CFLAGS = (*CFLAGS, "-flto")
 # q (x) qdes^-1. Their scalar parts follow from unit norm and r.d = 0: all 8 rows are redundant
 # (and confuse the SQP), and this 6-row chart is valid wherever the relative rotation is < 180 deg.
 CONSTRAINT_ROWS = (1, 2, 3, 5, 6, 7)
-_BUILD_FORMAT = "pdqik-codegen-4"  # bump when the generated code's shape changes
+_BUILD_FORMAT = "pdqik-codegen-5"  # bump when the generated code's shape changes
 
 
 @dataclass(frozen=True)
@@ -82,6 +82,7 @@ DRIVER_FILES = (
     "pdq_solver.h",
     "pdq_step.c",
     "pdq_sqp.c",
+    "pdq_jacobian.c",
     "pdq_restore.c",
     "pdq_continuation.c",
     "pdq_motion.c",
@@ -100,7 +101,7 @@ def _driver_source() -> str:
 
 
 #: The Python that writes the model and the layout
-MODEL_MODULES = ("codegen.py", "kinematics.py", "dual_quaternion.py", "layout.py")
+MODEL_MODULES = ("codegen.py", "kinematics.py", "dual_quaternion.py", "htm_model.py", "layout.py")
 
 
 def _model_source() -> str:
@@ -128,10 +129,12 @@ def build_key(robot: RobotModel, cc: str | None = None) -> str:
 
 
 def _functions(robot: RobotModel) -> list:
-    """The three generated model functions, each (x, qdes) -> (q, c, J)."""
+    """The generated model functions: three on the dual quaternion, each (x, qdes) -> (q, c, J), and
+    the HTM model of the Jacobian baselines (htm_model.htm_function)."""
     import casadi as ca
 
     from pdqik.server.core.dual_quaternion import dq_conj, dq_mul, quat_conj, quat_mul
+    from pdqik.server.core.htm_model import htm_function
     from pdqik.server.core.kinematics import chain_dq_symbolic
 
     nx = 2 * robot.n_sections
@@ -142,25 +145,25 @@ def _functions(robot: RobotModel) -> list:
     sub = ca.vertcat(*[q[k] - qdl[k] for k in range(8)])
     div_q = dq_mul(q, dq_conj(qdl))  # Eq. 15; Eq. 16 asks its vector parts to vanish
     div = ca.vertcat(*[div_q[k] for k in CONSTRAINT_ROWS])
-    # IJ: pose error, position (mm) and twice the vector part of the relative rotation (rad).
+    # The restoration's pose error, position (mm) and twice the vector part of the relative rotation (rad).
     pos = quat_mul([2 * v for v in q[4:8]], quat_conj(q[0:4]))[1:4]
     pos_d = quat_mul([2 * v for v in qdl[4:8]], quat_conj(qdl[0:4]))[1:4]
     rel = quat_mul(q[0:4], quat_conj(qdl[0:4]))
-    # IJ: the pose error in the same units as the PDQ rows (half the rotation vector, then half the
-    # position error in mm), so that one tolerance means the same for both methods.
-    ij = ca.vertcat(*[rel[k] for k in (1, 2, 3)], *[0.5 * (pos[k] - pos_d[k]) for k in range(3)])
+    # Its rows are in the units of the PDQ rows (half the rotation vector, then half the position error
+    # in mm), so that one tolerance means the same for both.
+    pose = ca.vertcat(*[rel[k] for k in (1, 2, 3)], *[0.5 * (pos[k] - pos_d[k]) for k in range(3)])
     qv = ca.vertcat(*q)
     # Rows in mm: a rotation error of the real part turns a robot of length L by about twice that
     # angle, which moves the tip by about L times the row, so the real-part rows are scaled by L.
     scale = ca.DM([robot.total_length_mm] * 3 + [1.0] * 3)
     sub = ca.DM([robot.total_length_mm] * 4 + [1.0] * 4) * sub
     div = scale * div
-    ij = scale * ij
+    pose = scale * pose
     out = []
-    for name, c in (("pdq_eval_sub", sub), ("pdq_eval_div", div), ("pdq_eval_ij", ij)):
+    for name, c in (("pdq_eval_sub", sub), ("pdq_eval_div", div), ("pdq_eval_pose", pose)):
         jac = ca.densify(ca.jacobian(c, x))
         out.append(ca.Function(name, [x, qd], [qv, c, jac]))
-    return out
+    return [*out, htm_function(robot)]
 
 
 def config_header(robot: RobotModel, eval_work: int) -> str:

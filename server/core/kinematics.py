@@ -1,5 +1,5 @@
 """Piecewise-constant-curvature (PCC) forward kinematics: transforms (Eq. 1-3), dual quaternions
-(Eq. 4-8) and sampled backbones.
+(Eq. 4-8) and sampled backbones, numerically and as CasADi expressions for the generated solvers.
 
 A configuration is (theta_i, phi_i) per section, base to tip, in rad: theta bends the section in
 the plane at angle phi about its base Z axis. Each section's frame is Rz(phi) Ry(theta) Rz(-phi)
@@ -116,6 +116,45 @@ def chain_dq_symbolic(config: Any, lengths_mm: Sequence[float]) -> list:
     for i in range(1, len(lengths_mm)):
         q = dq_mul(q, section_dq_closed(config[2 * i], config[2 * i + 1], lengths_mm[i], _CasadiOps))
     return q
+
+
+def section_transform_closed(
+    theta: Any, phi: Any, length_mm: float, ops: Any = _FloatOps
+) -> tuple[list, list]:
+    """One section's transform, Eq. 1-3, entry by entry: (R as 3 rows of 3, t as 3).
+
+    R = Rz(phi) Ry(theta) Rz(-phi) written out (Eq. 2 as printed has four wrong entries; these are
+    the product's), t = l (c phi (theta/2) sinc^2(theta/2), s phi (theta/2) sinc^2(theta/2), sinc(theta))
+    = Eq. 1 without the l / theta factor. Works on floats and on CasADi symbols (``ops``).
+    """
+    cp, sp, ct, st = ops.cos(phi), ops.sin(phi), ops.cos(theta), ops.sin(theta)
+    v = ct - 1.0
+    rot = [
+        [cp * cp * v + 1.0, sp * cp * v, cp * st],
+        [sp * cp * v, sp * sp * v + 1.0, sp * st],
+        [-cp * st, -sp * st, ct],
+    ]
+    half = ops.sinc(0.5 * theta)
+    bend = 0.5 * theta * half * half
+    return rot, [length_mm * cp * bend, length_mm * sp * bend, length_mm * ops.sinc(theta)]
+
+
+def chain_transform(config: Sequence, lengths_mm: Sequence[float], ops: Any = _FloatOps) -> tuple[list, list]:
+    """Tip transform of the chain, base first: (R as 3 rows of 3, t as 3), the HTM product of Eq. 3.
+
+    Each section's proximal frame is the previous one's distal frame: R = R_a R_b, t = t_a + R_a t_b.
+    """
+    rot, pos = section_transform_closed(config[0], config[1], lengths_mm[0], ops)
+    for i in range(1, len(lengths_mm)):
+        rb, pb = section_transform_closed(config[2 * i], config[2 * i + 1], lengths_mm[i], ops)
+        pos = [pos[r] + sum(rot[r][k] * pb[k] for k in range(3)) for r in range(3)]
+        rot = [[sum(rot[r][k] * rb[k][c] for k in range(3)) for c in range(3)] for r in range(3)]
+    return rot, pos
+
+
+def chain_transform_symbolic(config: Any, lengths_mm: Sequence[float]) -> tuple[list, list]:
+    """``chain_transform`` on a CasADi vector (theta_1, phi_1, ...): 9 + 3 expressions."""
+    return chain_transform(config, lengths_mm, _CasadiOps)
 
 
 def section_transform(theta: float, phi: float, length_mm: float) -> np.ndarray:

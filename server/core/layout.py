@@ -28,6 +28,7 @@ PARAMETERS: tuple[str, ...] = (
     "continuation_steps",
     "max_evaluations",
     "restore",
+    "dls_damping_mm",
 )
 
 #: The motion limiter's input vector (pdq_limit): cable speed mm/s, bending speed rad/s, time step s.

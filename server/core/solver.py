@@ -1,5 +1,6 @@
-"""The PDQ inverse-kinematics solver (section II-B/C of Wild et al.) and the IJ baseline, both
-compiled: Python only fills preallocated buffers and makes one ctypes call per target.
+"""The PDQ inverse-kinematics solver (section II-B/C of Wild et al.) and its baselines on the
+homogeneous-transform model (``algorithms.py``), all compiled: Python only fills preallocated
+buffers and makes one ctypes call per target.
 
     robot = load_robot("robots/paper3.toml")
     solver = IkSolver(robot)                 # builds or loads the compiled solver
@@ -22,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pdqik.proto.pose import QUATERNION_NORM_TOLERANCE, Pose
+from pdqik.server.core.algorithms import SQP_DQ, mode_of
 from pdqik.server.core.codegen import BuildInfo, build_library
 from pdqik.server.core.errors import (
     InvalidConfigurationError,
@@ -34,9 +36,8 @@ from pdqik.server.core.result import IkResult, SolveStatus
 from pdqik.server.core.robot import RobotModel
 
 INITIAL_GUESS_RAD = 0.01  # the paper's first guess for every angle
-METHODS = ("pdq", "ij")
-CONSTRAINTS = ("subtraction", "division")
-_MODE = {("pdq", "subtraction"): 0, ("pdq", "division"): 1, ("ij", "subtraction"): 2, ("ij", "division"): 2}
+#: Damped least squares' lambda, mm (see SolverOptions.dls_damping_mm).
+DLS_DAMPING_MM = 0.01
 
 
 @dataclass(frozen=True)
@@ -44,17 +45,30 @@ class SolverOptions:
     """Solver settings; defaults are the paper's (optimality 5e-5, step 5e-4, constraint 1e-6).
 
     Attributes:
-        method: "pdq" (Eq. 9-12) or "ij" (pseudo-inverse Jacobian on the pose error).
-        constraint: "subtraction" (Eq. 12) or "division" (Eq. 15-16); PDQ only.
+        algorithm: What iterates (``algorithms.ALGORITHMS``): "sqp-dq" (PDQ, Eq. 9-12, the default),
+            "sqp-htm" (the same SQP driver, no cost, on the HTM pose error), "pinv-jacobian" (the
+            paper's IJ: dx = J+ e on the HTM pose error) or "dls-jacobian" (Buss's damped least
+            squares). ``algorithms.DESCRIPTIONS`` says more.
+        constraint: "subtraction" (Eq. 12) or "division" (Eq. 15-16); sqp-dq only.
         tol_constraint: Largest constraint residual accepted, mm: the rows are the vector parts of
             the dual part (half the position error, mm) and of the real part scaled by the robot
-            length L (about half the rotation error times L, mm); IJ uses the same units.
-        tol_step_rad: Converged when the next step is at most this long (max norm), rad.
-        tol_optimality: Converged when |W p| (the projected cost gradient) is at most this.
-        max_iterations: SQP steps per attempt (the direct one, each polish, each sub-target).
+            length L (about half the rotation error times L, mm); the HTM algorithms' pose-error
+            rows use the same units, and every answer is checked on the Eq. 12 rows.
+        tol_step_rad: Converged when the next step is at most this long (max norm), rad (the SQP
+            algorithms: with no cost, the Jacobian ones stop on tol_constraint alone).
+        tol_optimality: Converged when |W p| (the projected cost gradient) is at most this (SQP).
+        max_iterations: Steps per attempt (the direct one, each polish, each sub-target).
         weight_theta: Cost weight of (delta theta)^2 (Eq. 11: 0.5).
         weight_phi: Cost weight of (delta phi)^2 (Eq. 11: 1.0).
         max_step_rad: Longest step per iteration, rad: keeps far first targets from overshooting.
+        dls_damping_mm: lambda of dls-jacobian, mm (the unit of the error rows; J in mm/rad): its
+            step solves (J J' + lambda^2 I) y = e. Each iteration leaves a share
+            lambda^2 / (sigma^2 + lambda^2) of the error along a singular direction sigma of J.
+            0.01 mm is below 0.5 % of J's smallest singular value along the paper's paths (10th
+            percentile 2.8 mm/rad for 3 sections, 44 for 12), so there DLS takes the pseudo-inverse's
+            iterations; it differs where J is singular: the straight robot, and the planar S-shape
+            where the spiral and the dual loop start (measured on 3 sections: of the first 4000
+            spiral steps at 0.01 mm, 4 end above the tolerance with 0.01 mm, 8 with 0.03, 28 with 0.1).
         quaternion_norm_tolerance: | |q| - 1 | allowed before a target is rejected; within it q is normalised.
         regularisation: Relative damping of the KKT system, raised automatically when singular.
         max_backtracks: Halvings of a step that does not reduce the merit before giving up.
@@ -75,7 +89,7 @@ class SolverOptions:
         search_seed: Seed of the random starts (the search is deterministic for one seed).
     """
 
-    method: str = "pdq"
+    algorithm: str = SQP_DQ
     constraint: str = "subtraction"
     tol_constraint: float = 1e-6
     tol_step_rad: float = 5e-4
@@ -84,6 +98,7 @@ class SolverOptions:
     weight_theta: float = 0.5
     weight_phi: float = 1.0
     max_step_rad: float = 0.5
+    dls_damping_mm: float = DLS_DAMPING_MM
     quaternion_norm_tolerance: float = QUATERNION_NORM_TOLERANCE
     regularisation: float = 1e-12
     max_backtracks: int = 12
@@ -94,10 +109,7 @@ class SolverOptions:
     search_seed: int = 0
 
     def __post_init__(self) -> None:
-        if self.method not in METHODS:
-            raise SolverOptionsError(f"method = {self.method!r}, allowed {METHODS}")
-        if self.constraint not in CONSTRAINTS:
-            raise SolverOptionsError(f"constraint = {self.constraint!r}, allowed {CONSTRAINTS}")
+        mode_of(self.algorithm, self.constraint)  # raises for an unknown algorithm or constraint form
         for name in (
             "tol_constraint",
             "tol_step_rad",
@@ -105,6 +117,7 @@ class SolverOptions:
             "weight_theta",
             "weight_phi",
             "max_step_rad",
+            "dls_damping_mm",
             "quaternion_norm_tolerance",
         ):
             v = getattr(self, name)
@@ -129,7 +142,7 @@ class SolverOptions:
     def as_params(self) -> list[float]:
         """The C driver's parameter vector, in the order of layout.PARAMETERS."""
         values = {name: getattr(self, name) for name in PARAMETERS if name != "mode"}
-        values["mode"] = _MODE[(self.method, self.constraint)]
+        values["mode"] = mode_of(self.algorithm, self.constraint)
         return [float(values[name]) for name in PARAMETERS]
 
 
@@ -140,7 +153,8 @@ _P_MAX_EVALS = PARAMETERS.index("max_evaluations")
 
 
 class IkSolver:
-    """A compiled PDQ (or IJ) solver for one robot, warm-started from its previous solution.
+    """A compiled solver (PDQ or a baseline: SolverOptions.algorithm) for one robot, warm-started
+    from its previous solution.
 
     Not thread-safe: give each thread its own solver (they may share the compiled library).
 

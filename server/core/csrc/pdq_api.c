@@ -104,7 +104,7 @@ static void restore_and_polish(const double* params, const double* qdes_in, cons
   best->evaluations += lr.evaluations;
   if (st == ST_BAD_NUMBER) return;
   keep_if_better(best, x, lr.q, qdes, st, SRC_RESTORE);
-  if (st != ST_CONVERGED || (int)params[P_MODE] == MODE_IJ) return;
+  if (st != ST_CONVERGED || (int)params[P_MODE] == MODE_SQP_HTM) return;
   /* feasible: move along the solutions towards ref (Eq. 11), a few iterations at most */
   memcpy(pol, params, sizeof pol);
   pol[P_MAX_ITER] = fmin(params[P_MAX_ITER], POLISH_MAX_ITER);
@@ -138,7 +138,10 @@ int pdq_solve_from(const double* params, const double* target, const double* sta
   if (st != ST_CONVERGED) return st;
   int budget = params[P_MAX_EVALS] > 0.0 ? (int)params[P_MAX_EVALS] : 0x7fffffff;
   attempt best = {.status = -1, .residual = INFINITY, .source = SRC_DIRECT};
-  int restore = (flags & PDQ_RESTORE) && mode != MODE_IJ;
+  /* the HTM algorithms have no restoration of their own: a further start (the search's) is tried
+   * with their own iteration, as the direct attempt */
+  if (mode >= MODE_SQP_HTM && (flags & (PDQ_DIRECT | PDQ_RESTORE))) flags = (flags & PDQ_CONTINUATION) | PDQ_DIRECT;
+  int restore = (flags & PDQ_RESTORE) != 0;
   /* a jump rather than a path step: restoring first finds a nearby solution in a fraction of the
    * SQP's iterations (the SQP's cost-only Hessian converges linearly over long distances) */
   int restored = restore && (flags & PDQ_DIRECT) &&
@@ -149,7 +152,7 @@ int pdq_solve_from(const double* params, const double* target, const double* sta
     sqp_result res;
     memcpy(x, start, sizeof x);
     align(state + S_Q, qdes); /* the warm start's cover: start is the warm start here */
-    int sd = sqp_iterate(params, mode, qdes, ref, x, budget, &res);
+    int sd = iterate(params, mode, qdes, ref, x, budget, &res);
     best.iterations += res.iterations;
     best.evaluations += res.evaluations;
     if (sd == ST_BAD_NUMBER) { out[O_STATUS] = sd; return sd; } /* broken warm start: caller resets */

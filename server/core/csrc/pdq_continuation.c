@@ -43,7 +43,7 @@ int continuation(const double* params, int mode, const double* state, const doub
     for (int i = 0; i < 4; i++) dot += qs[i] * qdes[i];
     if (dot < 0.0) for (int i = 0; i < 8; i++) qs[i] = -qs[i];
     memcpy(xref, x, sizeof xref);
-    st = sqp_iterate(params, mode, qs, xref, x, budget - *evals, res);
+    st = iterate(params, mode, qs, xref, x, budget - *evals, res);
     *iters += res->iterations;
     *evals += res->evaluations;
     if (st != ST_CONVERGED) break;

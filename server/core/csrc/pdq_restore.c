@@ -1,7 +1,7 @@
 /* Restoration: Levenberg-Marquardt on the pose residual within the bending limits (see
  * pdq_solver.h).
  *
- * It minimises 1/2 |c(x)|^2 over the pose-error rows (the generated pdq_eval_ij: L times the vector
+ * It minimises 1/2 |c(x)|^2 over the pose-error rows (the generated pdq_eval_pose: L times the vector
  * part of the relative rotation r rdes^-1, and half the position error, mm), so that
  * |c|^2 = E^2 / 4 with E^2 = |dp|^2 + (2 L sin(angle / 2))^2 exactly, whatever the rotation and
  * wherever the base. Those rows vanish at q = qdes and at q = -qdes alike, so unlike the
@@ -33,7 +33,7 @@ static double sum_sq(const double* v, int n) {
 int lm_iterate(const double* params, const double* qdes, double* x, int max_iter, int eval_budget,
                lm_result* res) {
   evaluator ev;
-  ev.fn = pdq_eval_ij;
+  ev.fn = pdq_eval_pose;
   ev.subtraction = 0;
   double w[NX], q[8], c[NC], J[NC * NX], qt[8], ct[NC], Jt[NC * NX], p[NX], xt[NX], zero[NX] = {0};
   for (int j = 0; j < NX; j++) w[j] = (j & 1) ? params[P_W_PHI] : params[P_W_THETA];

@@ -15,6 +15,7 @@ void choose_chart(evaluator* e, const double* qdes) {
 }
 
 int evaluate(evaluator* e, const double* x, const double* qdes, double* q, double* c, double* J) {
+  if (e->fn == pdq_eval_htm) return evaluate_htm(e, x, q, c, J);
   const double* arg[2] = {x, qdes};
   if (!e->subtraction) {
     double* res[3] = {q, c, J};
@@ -52,7 +53,7 @@ static double gradient(const double* x, const double* xref, const double* w, int
   for (int j = 0; j < NX; j++) {
     double d = x[j] - xref[j];
     if (j & 1) d = wrap_pi(d);
-    g[j] = (mode == MODE_IJ) ? 0.0 : w[j] * d;
+    g[j] = (mode == MODE_SQP_HTM) ? 0.0 : w[j] * d;
     f += 0.5 * g[j] * d;
   }
   return f;
@@ -179,10 +180,12 @@ static int sqp_step(problem* pb, point* pts, int* cur, double* rho, int first_ch
 int sqp_iterate(const double* params, int mode, const double* qdes, const double* xref, double* x,
                        int eval_budget, sqp_result* res) {
   problem pb = {.params = params, .qdes = qdes, .xref = xref, .mode = mode, .evals = 0};
-  pb.ev.fn = mode == MODE_DIV ? pdq_eval_div : (mode == MODE_IJ ? pdq_eval_ij : pdq_eval_sub);
+  pb.ev.fn = mode == MODE_DIV ? pdq_eval_div : (mode == MODE_SQP_HTM ? pdq_eval_htm : pdq_eval_sub);
   pb.ev.subtraction = mode == MODE_SUB;
   choose_chart(&pb.ev, qdes);
-  for (int j = 0; j < NX; j++) pb.w[j] = (mode == MODE_IJ) ? 1.0 : ((j & 1) ? params[P_W_PHI] : params[P_W_THETA]);
+  if (mode == MODE_SQP_HTM) htm_target(qdes, pb.ev.target);
+  for (int j = 0; j < NX; j++)
+    pb.w[j] = (mode == MODE_SQP_HTM) ? 1.0 : ((j & 1) ? params[P_W_PHI] : params[P_W_THETA]);
   point pts[2];
   int cur = 0, iter = 0, st = ST_BAD_NUMBER, max_iter = (int)params[P_MAX_ITER];
   double rho = RHO_MIN;

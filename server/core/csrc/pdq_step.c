@@ -78,6 +78,13 @@ int solve_free(const double* J, const double* r, const double* g, const double* 
 unsigned compute_step(const double* x, const double* c, const double* J, const double* g,
                              const double* w, double mu_min, double max_step, double* p, double* lam_inf,
                              int* free, int* ok) {
+  return damped_step(x, c, J, g, w, mu_min, 0.0, max_step, p, lam_inf, free, ok);
+}
+
+/* compute_step with an absolute damping mu_abs on top of the relative regularisation. */
+unsigned damped_step(const double* x, const double* c, const double* J, const double* g, const double* w,
+                     double mu_min, double mu_abs, double max_step, double* p, double* lam_inf, int* free,
+                     int* ok) {
   double r[NC];
   double scale = 0.0;
   for (int j = 0; j < NX; j++) {
@@ -92,7 +99,7 @@ unsigned compute_step(const double* x, const double* c, const double* J, const d
     memcpy(r, c, sizeof r);
     for (int j = 0; j < NX; j++)
       if (!free[j]) for (int i = 0; i < NC; i++) r[i] += J[j * NC + i] * p[j];
-    double mu = mu_min * scale;
+    double mu = mu_min * scale + mu_abs;
     int solved = 0;
     for (int attempt = 0; attempt < 8 && !solved; attempt++, mu = 100.0 * mu + 1e-14 * scale)
       solved = solve_free(J, r, g, w, free, mu, p, lam_inf);

@@ -25,7 +25,7 @@ def robot3():
 
 @pytest.fixture(scope="module")
 def pdq3(robot3):
-    return IkSolver(robot3, SolverOptions(method="pdq"))
+    return IkSolver(robot3, SolverOptions())
 
 
 def fake_trace(config: np.ndarray, tips: np.ndarray, quats: np.ndarray, status=None) -> PathTrace:

@@ -70,7 +70,7 @@ def test_the_paper_circle_value_sits_under_the_floor_at_its_step_and_implies_a_l
 def test_a_real_pdq_run_along_the_circle_sits_on_its_floor():
     robot = uniform_robot(3)
     path = paths.circle(robot.total_length_mm, step_mm=0.5)
-    trace = ev.track_path(IkSolver(robot, SolverOptions(method="pdq")), path, 60.0)
+    trace = ev.track_path(IkSolver(robot, SolverOptions()), path, 60.0)
     theta, phi = trace.outputs[:, 0:6:2], trace.outputs[:, 1:6:2]
     turns = sbs.phi_turns(phi)
     np.testing.assert_allclose(turns, 1.0, atol=1e-9)  # every section's phi turns once

@@ -70,6 +70,18 @@ def test_dual_quaternion_and_transform_chains_agree_to_1e_12(n):
         assert np.max(np.abs(t[:3, :3] - quat_to_matrix(quat))) < 1e-12
 
 
+@pytest.mark.parametrize("n", [1, 3, 12])
+def test_the_entrywise_transform_chain_equals_the_matrix_product(n):
+    robot = uniform_robot(n)
+    rng = np.random.default_rng(200 + n)
+    for _ in range(20):
+        x = rng.uniform(-math.radians(100), math.radians(100), 2 * n)
+        t = kin.forward_transforms(robot, x)[-1]
+        rot, pos = kin.chain_transform(list(x), robot.lengths_mm())
+        assert np.array(rot) == pytest.approx(t[:3, :3], abs=1e-14)
+        assert np.array(pos) == pytest.approx(t[:3, 3], abs=1e-12)
+
+
 def test_closed_form_section_equals_the_product_of_eq4_to_eq7():
     rng = np.random.default_rng(8)
     for theta, phi in rng.uniform(-3, 3, size=(50, 2)):

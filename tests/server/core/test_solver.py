@@ -1,4 +1,4 @@
-"""The compiled PDQ / IJ solver through its public Python API."""
+"""The compiled solver through its public Python API (every algorithm: test_algorithms.py)."""
 
 from __future__ import annotations
 
@@ -104,9 +104,11 @@ def test_tracks_the_papers_circle_with_every_step_converged(paper_robot):
         assert result.position_error_mm < TIP_TOL_MM and result.orientation_error_rad < ORIENT_TOL_RAD
 
 
-@pytest.mark.parametrize("method,constraint", [("pdq", "division"), ("ij", "subtraction")])
-def test_division_constraints_and_the_ij_baseline_reach_the_same_targets(paper_robot, method, constraint):
-    solver = IkSolver(paper_robot, SolverOptions(method=method, constraint=constraint))
+@pytest.mark.parametrize("algorithm,constraint", [("sqp-dq", "division"), ("sqp-htm", "subtraction")])
+def test_division_constraints_and_the_sqp_on_the_htm_model_reach_the_same_targets(
+    paper_robot, algorithm, constraint
+):
+    solver = IkSolver(paper_robot, SolverOptions(algorithm=algorithm, constraint=constraint))
     rng = np.random.default_rng(8)
     for _ in range(10):
         x = _random_config(paper_robot, rng)
@@ -115,9 +117,9 @@ def test_division_constraints_and_the_ij_baseline_reach_the_same_targets(paper_r
         _assert_reaches(paper_robot, solver.solve(target), target)
 
 
-def test_redundant_robot_stays_closer_to_the_previous_solution_with_pdq_than_ij():
+def test_redundant_robot_stays_closer_to_the_previous_solution_with_pdq_than_without_a_cost():
     robot = uniform_robot(6)
-    pdq, ij = IkSolver(robot), IkSolver(robot, SolverOptions(method="ij"))
+    pdq, ij = IkSolver(robot), IkSolver(robot, SolverOptions(algorithm="sqp-htm"))
     rng = np.random.default_rng(9)
     x = _random_config(robot, rng, fraction=0.5)
     target = _target(robot, x + rng.normal(scale=0.02, size=x.size))
@@ -262,8 +264,13 @@ def test_reset_rejects_bad_configurations(paper_robot, config, match):
 @pytest.mark.parametrize(
     "kwargs,match",
     [
-        ({"method": "newton"}, r"method = 'newton', allowed \('pdq', 'ij'\)"),
+        ({"algorithm": "newton"}, r"algorithm = 'newton', allowed \('sqp-dq', 'sqp-htm', 'pinv-jacobian', "),
         ({"constraint": "product"}, r"constraint = 'product'"),
+        (
+            {"algorithm": "pinv-jacobian", "constraint": "division"},
+            r"constraint = 'division' applies to 'sqp-dq' only",
+        ),
+        ({"dls_damping_mm": 0.0}, r"dls_damping_mm = 0\.0, allowed a finite number > 0"),
         ({"tol_constraint": 0.0}, r"tol_constraint = 0\.0, allowed a finite number > 0"),
         ({"tol_step_rad": math.inf}, r"tol_step_rad = inf"),
         ({"max_iterations": -1}, r"max_iterations = -1, allowed an integer in \[0, 100000\]"),

@@ -21,7 +21,7 @@ PROGRAM = "pdq-bench"
 DESCRIPTION = """\
 The project's benchmarks, one sub-command each; `pdq-bench COMMAND --help` explains its flags.
 
-    pdq-bench solver [--sections N ...] [--json PATH]   per-solve timing, PDQ and IJ side by side
+    pdq-bench solver [--sections N ...] [--json PATH]   per-solve timing, PDQ and its baselines
     pdq-bench paper [--quick] [--out DIR]               the paper's evaluation (Tables I-IV, Fig. 3-4)
     pdq-bench loop [--seconds S] [--rate HZ] [--json PATH]   the 1 kHz server loop over Zenoh
     pdq-bench robustness [--json PATH]                  far jumps, phi-free departures, unreachable
@@ -34,7 +34,7 @@ The project's benchmarks, one sub-command each; `pdq-bench COMMAND --help` expla
 Timing figures need a quiet machine: any other busy process moves the tails by milliseconds."""
 
 COMMANDS = {
-    "solver": "per-solve timing along the paper's circle, PDQ and IJ in the same run",
+    "solver": "per-solve timing along the paper's circle: PDQ, the paper's IJ, DLS and SQP on HTM, same run",
     "paper": "the paper's evaluation: paths, metrics, Tables I-IV, Fig. 3 and Fig. 4",
     "loop": "server loop benchmark: tick lateness, receive-to-publish, round trip, accounting",
     "robustness": "far jumps, phi-free departures, unreachable episodes: success, truth, continuity",

@@ -1,8 +1,11 @@
-"""`pdq-bench solver`: per-solve timing along the paper's circle, PDQ and IJ side by side.
+"""`pdq-bench solver`: per-solve timing along the paper's circle, PDQ and its baselines side by side.
 
 Each pass resets the solver to the paper's first guess (0.01 rad) and tracks the whole circle
 (radius 12% of L at 90% height, tip along Z0) through the public Python API, timing every call.
-Passes of the methods alternate, so both see the same machine state.
+The algorithms (``server/core/algorithms.py``: PDQ ``sqp-dq``, the paper's IJ ``pinv-jacobian``,
+``dls-jacobian``, ``sqp-htm``) share one compiled library per robot and their passes alternate,
+so all see the same machine state. Each record carries the iterations and model evaluations per
+step, and the time per iteration (the call's own cost spread over its iterations).
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from pdqik.bench.errors import BenchOptionsError
 from pdqik.bench.paper.metrics import percentiles_us
 from pdqik.common.progress import Progress
 from pdqik.common.target_paths import circle
+from pdqik.server.core.algorithms import ALGORITHMS, SQP_DQ
 from pdqik.server.core.robot import uniform_robot
 from pdqik.server.core.solver import IkSolver, SolverOptions, SolveStatus
 
@@ -30,9 +34,13 @@ DEFAULT_SECTIONS = tuple(range(3, 13))
 
 @dataclass(frozen=True)
 class SolverBenchRecord:
-    """One method on one robot, pooled over all passes (times in us, errors in mm / rad)."""
+    """One algorithm on one robot, pooled over all passes (times in us, errors in mm / rad).
 
-    method: str
+    ``hz`` is steps over the median pass time; ``us_per_iteration`` the mean solve time over the
+    mean iterations per step.
+    """
+
+    algorithm: str
     sections: int
     steps: int
     passes: int
@@ -42,6 +50,8 @@ class SolverBenchRecord:
     max_us: float
     hz: float
     iterations_mean: float
+    evaluations_mean: float
+    us_per_iteration: float
     converged_fraction: float
     tip_error_mm_max: float
     tip_error_mm_mean: float
@@ -59,14 +69,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="robots to time: N sections of 55 mm, 100 deg (default: 3 to 12)",
     )
     p.add_argument(
-        "--methods",
+        "--algorithms",
         nargs="+",
-        default=["pdq", "ij"],
-        choices=["pdq", "ij"],
-        help="methods to time in the same run (default: both)",
+        default=list(ALGORITHMS),
+        choices=list(ALGORITHMS),
+        help=f"algorithms to time in the same run (default: all, {', '.join(ALGORITHMS)})",
     )
     p.add_argument("--step-mm", type=float, default=0.01, help="path step, mm (default: the paper's 0.01)")
-    p.add_argument("--passes", type=int, default=5, help="passes over the circle per method (default: 5)")
+    p.add_argument("--passes", type=int, default=5, help="passes over the circle per algorithm (default: 5)")
     p.add_argument(
         "--tolerance-sweep",
         action="store_true",
@@ -85,7 +95,7 @@ def _one_pass(solver: IkSolver, poses: np.ndarray, times_ns: np.ndarray, out: np
         t0 = clock()
         r = solve(poses[k])
         times_ns[k] = clock() - t0
-        out[k] = (r.status, r.position_error_mm, r.orientation_error_rad, r.iterations)
+        out[k] = (r.status, r.position_error_mm, r.orientation_error_rad, r.iterations, r.evaluations)
     return time.perf_counter() - start
 
 
@@ -96,16 +106,18 @@ def _bench(
     solvers: list[IkSolver] = []
     paths: list[np.ndarray] = []
     data: list[tuple[list[np.ndarray], list[np.ndarray], list[float]]] = []  # times, outputs, walls
+    builds: dict = {}  # one compiled library per robot, shared by its algorithms
     for _, n, opts in configs:
         robot = uniform_robot(n)
-        solvers.append(IkSolver(robot, opts))
+        solvers.append(IkSolver(robot, opts, build=builds.get(n)))
+        builds[n] = solvers[-1].build_info
         paths.append(np.ascontiguousarray(circle(robot.total_length_mm, step_mm).poses()))
         data.append(([], [], []))
     with Progress(passes * len(configs), "pdq-bench solver", unit="pass") as bar:
         for _ in range(passes):
             for i, solver in enumerate(solvers):
                 times = np.empty(len(paths[i]), dtype=np.int64)
-                out = np.empty((len(paths[i]), 4))
+                out = np.empty((len(paths[i]), 5))
                 wall = _one_pass(solver, paths[i], times, out)
                 data[i][0].append(times)
                 data[i][1].append(out)
@@ -120,7 +132,7 @@ def _record(cfg, path, times, outs, walls, passes) -> SolverBenchRecord:
     o = np.concatenate(outs)
     pc = percentiles_us(t_us)
     return SolverBenchRecord(
-        method=label,
+        algorithm=label,
         sections=n,
         steps=len(path),
         passes=passes,
@@ -130,6 +142,8 @@ def _record(cfg, path, times, outs, walls, passes) -> SolverBenchRecord:
         max_us=pc["max"],
         hz=float(len(path) / np.median(walls)),
         iterations_mean=float(o[:, 3].mean()),
+        evaluations_mean=float(o[:, 4].mean()),
+        us_per_iteration=float(t_us.mean() / max(o[:, 3].mean(), 1e-12)),
         converged_fraction=float(np.mean(o[:, 0] == SolveStatus.OK)),
         tip_error_mm_max=float(o[:, 1].max()),
         tip_error_mm_mean=float(o[:, 1].mean()),
@@ -139,14 +153,16 @@ def _record(cfg, path, times, outs, walls, passes) -> SolverBenchRecord:
 
 def _print_table(records: list[SolverBenchRecord]) -> None:
     head = (
-        f"{'method':<8}{'n':>3}{'tol':>7}{'steps':>8}{'p50 us':>9}{'p99 us':>9}{'max us':>9}{'kHz':>8}"
-        f"{'iter':>6}{'conv':>7}{'tip max mm':>12}{'tip mean mm':>12}{'ori max rad':>12}"
+        f"{'algorithm':<14}{'n':>3}{'tol':>7}{'steps':>8}{'p50 us':>9}{'p99 us':>9}{'max us':>9}{'kHz':>8}"
+        f"{'iter':>6}{'evals':>6}{'us/it':>7}{'conv':>7}{'tip max mm':>12}{'tip mean mm':>12}"
+        f"{'ori max rad':>12}"
     )
     print(head)
     for r in records:
         print(
-            f"{r.method:<8}{r.sections:>3}{r.tol_constraint:>7.0e}{r.steps:>8}{r.p50_us:>9.2f}{r.p99_us:>9.2f}{r.max_us:>9.1f}"
-            f"{r.hz / 1e3:>8.1f}{r.iterations_mean:>6.2f}{r.converged_fraction:>7.3f}"
+            f"{r.algorithm:<14}{r.sections:>3}{r.tol_constraint:>7.0e}{r.steps:>8}{r.p50_us:>9.2f}{r.p99_us:>9.2f}"
+            f"{r.max_us:>9.1f}{r.hz / 1e3:>8.1f}{r.iterations_mean:>6.2f}{r.evaluations_mean:>6.2f}"
+            f"{r.us_per_iteration:>7.2f}{r.converged_fraction:>7.3f}"
             f"{r.tip_error_mm_max:>12.2e}{r.tip_error_mm_mean:>12.2e}{r.orientation_error_rad_max:>12.2e}"
         )
 
@@ -160,15 +176,13 @@ def run(args: argparse.Namespace) -> int:
         )
     records: list[SolverBenchRecord] = []
     for n in args.sections:
-        configs = [
-            (m, n, SolverOptions(algorithm={"pdq": "sqp-dq", "ij": "sqp-htm"}[m])) for m in args.methods
-        ]
+        configs = [(a, n, SolverOptions(algorithm=a)) for a in args.algorithms]
         _log.info("%d sections: building/loading solvers, then %d passes each", n, args.passes)
         records += _bench(configs, args.step_mm, args.passes)
     if args.tolerance_sweep:
         n = args.sections[0]
-        # method stays "pdq": the records tell the tolerances apart by tol_constraint
-        configs = [("pdq", n, SolverOptions(tol_constraint=t)) for t in (1e-6, 1e-8, 1e-10)]
+        # the algorithm stays sqp-dq: the records tell the tolerances apart by tol_constraint
+        configs = [(SQP_DQ, n, SolverOptions(tol_constraint=t)) for t in (1e-6, 1e-8, 1e-10)]
         records += _bench(configs, args.step_mm, args.passes)
     _print_table(records)
     if args.json:

@@ -14,9 +14,10 @@ CAPTIONS = (
     ),
     (
         "fig4_pdq_vs_ij",
-        "The paper's Fig. 4: PDQ (blue) against IJ (red), median frequency over "
-        "repetitions (top) and mean tip error (bottom) per robot and path, from the same run. A run "
-        "that did not converge would be hatched and marked DNC.",
+        "The paper's Fig. 4: PDQ (blue) against the paper's IJ (pinv-jacobian, red), with damped "
+        "least squares (orange) and the SQP on the HTM model (purple) beside them: median "
+        "frequency over repetitions (top) and mean tip error (bottom) per robot and path, from the "
+        "same run. A run that did not converge would be hatched and marked DNC.",
     ),
     (
         "fig3_density",

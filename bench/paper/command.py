@@ -1,6 +1,6 @@
 """`pdq-bench paper`: the paper's evaluation (Section III) reproduced, with its values beside ours.
 
-    pdq-bench paper --quick --out /tmp/paper-quick     # about 20-40 s: checks the whole pipeline
+    pdq-bench paper --quick --out /tmp/paper-quick     # about 1-2 min: checks the whole pipeline
     pdq-bench paper --out /tmp/paper-full              # the paper's setting, 3-12 sections: long
 
 Writes report.md (Tables I-IV, Fig. 4 data, targets, choices), runs.csv, results.json,
@@ -39,9 +39,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add(
         "--quick",
         action="store_true",
-        help="coarse run that finishes in under a minute: 0.5 mm steps, 2 repetitions, 3-7 "
+        help="coarse run that finishes in a minute or two: 0.5 mm steps, 2 repetitions, 3-7 "
         "sections, the complex path aimed at (0, 0, L) on 3 sections only, a small Fig. 3 "
-        "map (default: the paper's 0.01 mm, 20 repetitions, 3-12 sections; about 30 min)",
+        "map (default: the paper's 0.01 mm, 20 repetitions, 3-12 sections; about 50 min)",
     )
     add(
         "--out",

@@ -1,4 +1,4 @@
-"""Running one IK method along one target path and measuring it as the paper does (Section III).
+"""Running one IK algorithm along one target path and measuring it as the paper does (Section III).
 
 One *run* solves every pose of a path in order, warm-started from the previous solution and
 starting from the paper's first guess (0.01 rad for every angle). It is timed as Eq. 13 asks:
@@ -28,15 +28,18 @@ from pdqik.server.core.layout import OUTPUT_OFFSET
 from pdqik.server.core.solver import IkSolver, SolverOptions
 
 # offsets after the nx angles in the solver's output buffer
-OUT_Q, OUT_TIP, OUT_ITER = (OUTPUT_OFFSET[k] for k in ("tip_dq", "tip_position_mm", "iterations"))
+OUT_Q, OUT_TIP, OUT_ITER, OUT_EVALS = (
+    OUTPUT_OFFSET[k] for k in ("tip_dq", "tip_position_mm", "iterations", "evaluations")
+)
 STATUS_NAMES = ("ok", "at_bound", "unreachable", "not_converged", "invalid")
 
 
 def paper_options(**changes: object) -> SolverOptions:
-    """The method the paper evaluates: its SQP from the previous solution (0.01 rad first), with
-    the continuation fallback of this project's earlier reports for a first step the SQP misses,
-    and without the product's restoration and restarts (they would change which solution a path
-    starts on, and the figures would no longer be the paper's method)."""
+    """The options of the paper's evaluation, for every algorithm alike (``changes`` picks it):
+    each iteration from the previous solution (0.01 rad first), with the continuation fallback of
+    this project's earlier reports for a first step the iteration misses, and without the
+    product's restoration and restarts (they would change which solution a path starts on, and
+    the figures would no longer be the paper's methods)."""
     return SolverOptions(**{"restore": False, "restarts": 0, "continuation_steps": 16, **changes})  # type: ignore[arg-type]
 
 
@@ -51,7 +54,7 @@ class EvaluationOptions:
     """How runs are repeated, capped and judged.
 
     Attributes:
-        repetitions: Runs per (method, path), integer >= 1 (the paper: 20).
+        repetitions: Runs per (algorithm, path), integer >= 1 (the paper: 20).
         time_cap_s: Wall-clock limit of one run, s; a run that passes it is "did not converge".
         feasible_tip_mm: Largest tip error of a feasible step, mm.
         feasible_orientation_rad: Largest pitch, yaw or roll error of a feasible step, rad (the
@@ -159,7 +162,7 @@ class RunRecord:
     ``sbs_squared_without_first_step`` rad^2 per step.
     """
 
-    method: str
+    algorithm: str
     constraint: str
     sections: int
     path: str
@@ -190,6 +193,7 @@ class RunRecord:
     sbs_squared: float
     sbs_squared_without_first_step: float
     iterations_mean: float
+    evaluations_mean: float
 
     @classmethod
     def field_names(cls) -> tuple[str, ...]:
@@ -199,9 +203,9 @@ class RunRecord:
 
 @dataclass(frozen=True)
 class RunLabel:
-    """What a run was: method, constraint, robot and path, and which repetition."""
+    """What a run was: algorithm, constraint, robot and path, and which repetition."""
 
-    method: str
+    algorithm: str
     constraint: str
     sections: int
     path: str
@@ -298,7 +302,7 @@ def summarise(
     times = _timing(trace)
     counts = dict(zip(_STATUS_FIELDS, _status_counts(trace.status), strict=True))
     return RunRecord(
-        method=label.method,
+        algorithm=label.algorithm,
         constraint=label.constraint,
         sections=label.sections,
         path=label.path,
@@ -325,6 +329,7 @@ def summarise(
         sbs_squared=smooth.squared,
         sbs_squared_without_first_step=smooth.squared_without_first_step,
         iterations_mean=_mean(out[:, nx + OUT_ITER]),
+        evaluations_mean=_mean(out[:, nx + OUT_EVALS]),
     )
 
 

@@ -2,9 +2,11 @@
 
 For every robot of ``sections`` uniform 55 mm sections (100 deg limit, the paper's section):
 
-* the four primitive paths with PDQ (subtraction, Eq. 12) and IJ: Tables I and II, Fig. 4;
+* the four primitive paths with PDQ (``sqp-dq``, subtraction, Eq. 12), the paper's IJ
+  (``pinv-jacobian``), Buss's damped least squares (``dls-jacobian``) and the SQP driver on the
+  HTM pose error (``sqp-htm``): Tables I and II, Fig. 4 (``server/core/algorithms.py``);
 * the circle and the square with PDQ and the division constraint (Eq. 16): Table IV;
-* the complex path with PDQ and IJ: Table III. Its tip z axis points *away from the base origin*
+* the complex path with PDQ and the paper's IJ: Table III. Its tip z axis points *away from the base origin*
   (reachable throughout); the paper's wording, pointing *at* (0, 0, L), is run as well, as
   ``complex_aim_at_L`` with PDQ, and reported with its errors (it leaves the workspace).
 
@@ -27,14 +29,22 @@ from pdqik.bench.paper.rawdata import RunGroup, save_group
 from pdqik.bench.paper.summary import Summary, fold_runs
 from pdqik.common import target_paths as paths
 from pdqik.common.progress import Progress
+from pdqik.server.core import algorithms as alg
 from pdqik.server.core.robot import RobotModel, uniform_robot
-from pdqik.server.core.solver import IkSolver
+from pdqik.server.core.solver import IkSolver, SolverOptions
 
 COMPLEX = "complex"
 COMPLEX_AIM_AT_L = "complex_aim_at_L"
 PLAN_PATHS = (*paths.PRIMITIVE_PATH_NAMES, COMPLEX, COMPLEX_AIM_AT_L)
 DIVISION_PATHS = ("circle", "square")  # Table IV
-PDQ, IJ, DIV = ("pdq", "subtraction"), ("ij", "subtraction"), ("pdq", "division")
+#: The constraint label of the HTM algorithms' records: they iterate on the pose error.
+POSE_ERROR = "pose_error"
+# The variants (algorithm, constraint): PDQ in both constraint forms, the paper's IJ and the other
+# two baselines on the HTM model.
+PDQ, DIV = (alg.SQP_DQ, "subtraction"), (alg.SQP_DQ, "division")
+IJ, DLS, SQP_HTM = (alg.PINV_JACOBIAN, POSE_ERROR), (alg.DLS_JACOBIAN, POSE_ERROR), (alg.SQP_HTM, POSE_ERROR)
+BASELINES = (IJ, DLS, SQP_HTM)  # what PDQ is compared with, the paper's IJ first
+VARIANTS = (PDQ, *BASELINES, DIV)  # the order of every table and plot
 PLOT_POINTS = 1500  # path points kept per path for the plots
 
 
@@ -81,15 +91,15 @@ class PaperResults:
     Attributes:
         config: What was run.
         runs: One record per run (CSV rows).
-        summaries: One per (method, constraint, sections, path).
-        backbones: (sections, path, method, constraint) -> sampled configurations, rad.
+        summaries: One per (algorithm, constraint, sections, path).
+        backbones: (sections, path, algorithm, constraint) -> sampled configurations, rad.
         path_points: (sections, path) -> (<= PLOT_POINTS, 3) path positions, mm.
         density: The Fig. 3 map, or None.
         build_seconds: sections -> time to build or load the compiled solver, s.
         solver_keys: sections -> cache key of the compiled solver (identifies its source code).
         elapsed_s: Wall-clock time of the whole evaluation, s.
         machine: Where it ran (platform, CPU, git revision, load).
-        groups: (sections, path, method, constraint) -> the runs' per-step data, for the
+        groups: (sections, path, algorithm, constraint) -> the runs' per-step data, for the
             robot of ``plot_sections`` only (the plots use it; every robot's is in ``raw_files``).
         raw_files: The ``.npz`` files written, one per group (none without a raw folder).
         command: The command line that ran the evaluation, for the report.
@@ -116,12 +126,23 @@ def plot_sections(config: PaperConfig) -> int:
 
 
 def variants_for(path_name: str) -> tuple[tuple[str, str], ...]:
-    """(method, constraint) pairs run on a path."""
+    """(algorithm, constraint) pairs run on a path."""
     if path_name == COMPLEX_AIM_AT_L:
         return (PDQ,)
+    if path_name == COMPLEX:
+        return (PDQ, IJ)
     if path_name in DIVISION_PATHS:
-        return (PDQ, IJ, DIV)
-    return (PDQ, IJ)
+        return (PDQ, *BASELINES, DIV)
+    return (PDQ, *BASELINES)
+
+
+def variant_options(variant: tuple[str, str]) -> SolverOptions:
+    """The solver options of a variant: the paper's (``evaluation.paper_options``) for every
+    algorithm, so that all are warm-started, capped and judged alike."""
+    algorithm, constraint = variant
+    if algorithm == alg.SQP_DQ:
+        return ev.paper_options(constraint=constraint)
+    return ev.paper_options(algorithm=algorithm)
 
 
 def build_path(path_name: str, total_length_mm: float, step_mm: float) -> paths.TargetPath:
@@ -160,13 +181,9 @@ def planned_steps(config: PaperConfig) -> int:
 
 def _solvers(robot: RobotModel) -> tuple[dict, float]:
     begin = time.perf_counter()
-    first = IkSolver(robot, ev.paper_options())
-    solvers = {
-        PDQ: first,
-        IJ: IkSolver(robot, ev.paper_options(algorithm="sqp-htm"), build=first.build_info),
-        DIV: IkSolver(robot, ev.paper_options(constraint="division"), build=first.build_info),
-    }
-    return solvers, time.perf_counter() - begin
+    first = IkSolver(robot, variant_options(PDQ))
+    solvers = {v: IkSolver(robot, variant_options(v), build=first.build_info) for v in VARIANTS if v != PDQ}
+    return {PDQ: first, **solvers}, time.perf_counter() - begin
 
 
 def _new_groups(config: PaperConfig, n: int, name: str, path: paths.TargetPath) -> dict[tuple, RunGroup]:

@@ -1,4 +1,5 @@
-"""Fig. 4 of the paper: PDQ (blue) vs IJ (red) frequency and mean tip error per robot and path.
+"""Fig. 4 of the paper: PDQ (blue) vs the paper's IJ (red) frequency and mean tip error per robot and
+path, with the other two baselines (damped least squares, the SQP on the HTM model) beside them.
 
 A bar whose run did not converge is hatched and marked DNC; the legend names that marking only
 when the figure has such a bar.
@@ -10,17 +11,20 @@ import math
 
 import numpy as np
 
-from pdqik.bench.paper.plan import IJ, PDQ, PaperResults
+from pdqik.bench.paper.plan import BASELINES, PDQ, PaperResults
 from pdqik.bench.paper.plotting import VARIANT_STYLE, pyplot
 from pdqik.bench.paper.tables import find
 from pdqik.common import target_paths as paths
+
+SHOWN = (PDQ, *BASELINES)
+WIDTH = 0.8 / len(SHOWN)
 
 
 def _bar(ax, x: float, value: float, colour: str, converged: bool) -> None:
     ax.bar(
         x,
         value,
-        width=0.38,
+        width=0.95 * WIDTH,
         color=colour,
         hatch=None if converged else "//",
         edgecolor="white" if converged else "black",
@@ -30,14 +34,15 @@ def _bar(ax, x: float, value: float, colour: str, converged: bool) -> None:
 
 
 def _bars(ax, results: PaperResults, sections: int, field: str, log: bool) -> bool:
-    """PDQ and IJ bars per primitive path; returns whether any of them did not converge.
+    """PDQ and baseline bars per primitive path; returns whether any of them did not converge.
 
     Frequencies use a linear axis from 0 so that bar heights compare honestly; tip errors span
     decades and use a log axis whose floor is a decade below the smallest bar.
     """
     names = paths.PRIMITIVE_PATH_NAMES
     shown, failed = [], False
-    for offset, variant in ((-0.2, PDQ), (0.2, IJ)):
+    for k, variant in enumerate(SHOWN):
+        offset = (k - 0.5 * (len(SHOWN) - 1)) * WIDTH
         for i, name in enumerate(names):
             s = find(results, sections, name, variant)
             if s is None:
@@ -58,8 +63,8 @@ def _bars(ax, results: PaperResults, sections: int, field: str, log: bool) -> bo
 
 
 def _legend(fig, plt, failed: bool) -> None:
-    handles = [plt.Rectangle((0, 0), 1, 1, color=VARIANT_STYLE[v][0]) for v in (PDQ, IJ)]
-    labels = [VARIANT_STYLE[v][1] for v in (PDQ, IJ)]
+    handles = [plt.Rectangle((0, 0), 1, 1, color=VARIANT_STYLE[v][0]) for v in SHOWN]
+    labels = [VARIANT_STYLE[v][1] for v in SHOWN]
     if failed:
         handles.append(plt.Rectangle((0, 0), 1, 1, facecolor="white", edgecolor="black", hatch="//"))
         labels.append("did not converge (DNC)")
@@ -78,6 +83,6 @@ def fig4_figure(results: PaperResults, sections: tuple[int, ...]):
         failed |= _bars(axes[1, col], results, n, "tip_error_mm_mean", log=True)
         axes[0, col].set_title(f"{letter}1: {n} sections, frequency / Hz", fontsize=9)
         axes[1, col].set_title(f"{letter}2: {n} sections, mean tip error / mm", fontsize=9)
-    fig.suptitle("PDQ vs IJ, same run: median frequency over repetitions, and mean tip error")
+    fig.suptitle("PDQ vs the IJ baselines, same run: median frequency and mean tip error")
     _legend(fig, plt, failed)
     return fig

@@ -7,13 +7,16 @@ import math
 from pathlib import Path
 
 from pdqik.bench.errors import PlotError
-from pdqik.bench.paper.plan import DIV, IJ, PDQ
+from pdqik.bench.paper.plan import DIV, DLS, IJ, PDQ, SQP_HTM
+from pdqik.server.core.algorithms import LABELS
 
 FORMATS = ("png", "svg")
 DPI = 110
-VARIANT_STYLE = {  # (colour, legend label) per (method, constraint)
+VARIANT_STYLE = {  # (colour, legend label) per (algorithm, constraint)
     PDQ: ("tab:blue", "PDQ"),
-    IJ: ("tab:red", "IJ"),
+    IJ: ("tab:red", LABELS[IJ[0]]),
+    DLS: ("tab:orange", LABELS[DLS[0]]),
+    SQP_HTM: ("tab:purple", LABELS[SQP_HTM[0]]),
     DIV: ("tab:green", "PDQ, division (Eq. 16)"),
 }
 PAPER_COLOUR = "0.55"  # the paper's values: grey beside ours

@@ -1,4 +1,4 @@
-"""The raw per-step data of every run: one compressed ``.npz`` per (robot, path, method, constraint).
+"""The raw per-step data of every run: one compressed ``.npz`` per (robot, path, algorithm, constraint).
 
 Every repetition of a variant is in its file, so that any metric of the report can be recomputed
 from it (the test suite does so for the quick run). Runs start from the same first guess and the
@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pdqik.bench.paper.evaluation import OUT_ITER, OUT_Q, OUT_TIP, PathTrace, RunLabel, StepErrors
+from pdqik.bench.paper.evaluation import OUT_EVALS, OUT_ITER, OUT_Q, OUT_TIP, PathTrace, RunLabel, StepErrors
 
 RAW_DIR_NAME = "raw"
 NOT_RUN = -1  # status and step_ns past the end of a run (a capped run, a repetition not run)
@@ -30,7 +30,8 @@ PER_STEP_KEYS = {
     "tip_orientation_wxyz": "(K, 4) achieved tip quaternion, w first",
     "tip_error_mm": "(K,) distance from the path point, mm (NaN: output not finite)",
     "orientation_error_rad": "(K, 3) |pitch|, |yaw|, |roll| from desired to achieved, rad",
-    "iterations": "(K,) SQP iterations of each step",
+    "iterations": "(K,) iterations of each step (SQP or inverse-Jacobian steps)",
+    "evaluations": "(K,) model evaluations of each step (the line searches' included)",
 }
 PER_RUN_KEYS = {
     "status": "(R, K) solver status per step (0 ok, 1 at bound, 2 unreachable, 3 not converged, "
@@ -44,8 +45,8 @@ PER_RUN_KEYS = {
 META_KEYS = {
     "sections": "number of 55 mm sections",
     "path": "path name",
-    "method": "pdq or ij",
-    "constraint": "subtraction or division",
+    "algorithm": "sqp-dq, pinv-jacobian, dls-jacobian or sqp-htm (server/core/algorithms.py)",
+    "constraint": "subtraction or division (sqp-dq); pose_error (the HTM algorithms)",
     "step_mm": "path point spacing asked for, mm",
     "total_length_mm": "robot length L, mm",
 }
@@ -61,12 +62,13 @@ def per_step_arrays(trace: PathTrace, errors: StepErrors) -> dict[str, np.ndarra
         "tip_error_mm": errors.tip_mm,
         "orientation_error_rad": errors.orientation_rad,
         "iterations": out[:, nx + OUT_ITER].astype(np.int32),
+        "evaluations": out[:, nx + OUT_EVALS].astype(np.int32),
     }
 
 
 @dataclass
 class RunGroup:
-    """Every repetition of one (robot, path, method, constraint), collected as they run.
+    """Every repetition of one (robot, path, algorithm, constraint), collected as they run.
 
     Attributes:
         label: The variant (``repetition`` is 0).
@@ -99,9 +101,9 @@ class RunGroup:
 
     @property
     def name(self) -> str:
-        """File stem: ``<sections>s_<path>_<method>_<constraint>``."""
+        """File stem: ``<sections>s_<path>_<algorithm>_<constraint>``."""
         lab = self.label
-        return f"{lab.sections}s_{lab.path}_{lab.method}_{lab.constraint}"
+        return f"{lab.sections}s_{lab.path}_{lab.algorithm}_{lab.constraint}"
 
     def add(self, repetition: int, trace: PathTrace, errors: StepErrors) -> None:
         """Records run ``repetition`` (its errors from ``evaluation.step_errors``)."""
@@ -134,7 +136,7 @@ class RunGroup:
         meta = dict(
             sections=lab.sections,
             path=lab.path,
-            method=lab.method,
+            algorithm=lab.algorithm,
             constraint=lab.constraint,
             step_mm=self.step_mm,
             total_length_mm=self.total_length_mm,
@@ -167,7 +169,7 @@ def describe(files: tuple[Path, ...], folder_name: str = RAW_DIR_NAME) -> list[s
     lines = [
         "## Raw data",
         "",
-        f"Every run's per-step data: `{folder_name}/<sections>s_<path>_<method>_<constraint>.npz` "
+        f"Every run's per-step data: `{folder_name}/<sections>s_<path>_<algorithm>_<constraint>.npz` "
         f"next to this report in the run's output folder ({len(files)} files, {size_mb:.1f} MB; "
         "a copy of the report published in the repository leaves them out for their size, and "
         "the command above writes them again). Load one with `numpy.load`; K is the number of "

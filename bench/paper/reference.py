@@ -18,6 +18,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from pdqik.server.core.algorithms import PINV_JACOBIAN, SQP_DQ
+
 PAPER_SECTIONS = 3  # Tables I-IV are for the 3 x 55 mm robot
 PAPER_PATH_ORDER = ("circle", "square", "spiral", "dual_loop")  # assumed row order, see above
 MEAN = "mean"  # the tables' "Mean" row: the plain mean of the four path rows
@@ -107,21 +109,22 @@ PAPER_PDQ_IJ_FREQUENCY_RATIO = TABLE_I[MEAN].frequency_hz / TABLE_II[MEAN].frequ
 PAPER_PLATFORM = "MATLAB R2022b fmincon/SQP on macOS Ventura, Apple M1 Pro P-core 3220 MHz, 16 GB"
 
 
-def table_for(method: str, constraint: str = "subtraction") -> dict[str, PaperRow]:
-    """The paper's 3-section table for a method: Table I (PDQ), II (IJ) or IV (division).
+def table_for(algorithm: str, constraint: str = "subtraction") -> dict[str, PaperRow]:
+    """The paper's 3-section table for an algorithm: Table I (PDQ), II (IJ) or IV (division).
 
     Args:
-        method: ``"pdq"`` or ``"ij"``.
+        algorithm: A name of ``server/core/algorithms.py``: ``"sqp-dq"`` (PDQ) or
+            ``"pinv-jacobian"`` (the paper's IJ); the paper ran no other.
         constraint: ``"subtraction"`` or ``"division"`` (PDQ only).
 
     Returns:
         Rows keyed by path name (``MEAN`` included where the paper has one); empty when the
         paper has no such table.
     """
-    if method == "ij":
+    if algorithm == PINV_JACOBIAN:
         return TABLE_II
-    if method == "pdq" and constraint == "subtraction":
+    if algorithm == SQP_DQ and constraint == "subtraction":
         return TABLE_I
-    if method == "pdq" and constraint == "division":
+    if algorithm == SQP_DQ and constraint == "division":
         return TABLE_IV["division"]
     return {}

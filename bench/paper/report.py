@@ -1,13 +1,16 @@
 """The report folder of `pdq-bench paper`: report.md, runs.csv, results.json, run_info.json, plots.
 
 * ``report.md``: Tables I-IV and the data of Fig. 4, ours beside the paper's with the ratio,
-  the targets with what was measured, the same tables for every robot run, the solve-time
+  the targets with what was measured, whether the paper's ~10x over its IJ holds for compiled
+  code and why (``ij_claim.py``, from the records of results.json), the same tables for every
+  robot run, the solve-time
   spikes, the raw data's keys, every choice the paper left open, and the plots.
-* ``runs.csv``: one row per run (every repetition of every method, path and robot).
-* ``results.json``: a list of records, one per (method, sections, path, constraint), with the
-  fields of ``summary.Summary``, the run's ``step_mm``, ``sbs_compared`` (the SBS field compared
-  with the paper's) and the paper's values where it has them (``paper``, with ``sbs_at_step``:
-  its SBS scaled to this run's step, ``sbs.paper_at_step``).
+* ``runs.csv``: one row per run (every repetition of every algorithm, path and robot).
+* ``results.json``: a list of records, one per (algorithm, sections, path, constraint), with the
+  fields of ``summary.Summary`` (``algorithm``: ``sqp-dq``, ``sqp-htm``, ``pinv-jacobian`` or
+  ``dls-jacobian``; iterations and evaluations per step), the run's ``step_mm``,
+  ``sbs_compared`` (the SBS field compared with the paper's) and the paper's values where it has
+  them (``paper``, with ``sbs_at_step``: its SBS scaled to this run's step, ``sbs.paper_at_step``).
 * ``run_info.json``: configuration, command, machine, solver build times and the Fig. 3 maps.
 * ``raw/``: the per-step data of every run (``rawdata.py``), written while the runs go.
 * PNG and SVG plots (``plots.py``).
@@ -25,9 +28,20 @@ from pdqik.bench.paper import reference as ref
 from pdqik.bench.paper import sbs
 from pdqik.bench.paper import tables as rt
 from pdqik.bench.paper.captions import plots_section
-from pdqik.bench.paper.plan import COMPLEX, COMPLEX_AIM_AT_L, IJ, PDQ, PaperResults, plot_sections
+from pdqik.bench.paper.ij_claim import claim_section
+from pdqik.bench.paper.plan import (
+    COMPLEX,
+    COMPLEX_AIM_AT_L,
+    DLS,
+    IJ,
+    PDQ,
+    SQP_HTM,
+    PaperResults,
+    plot_sections,
+)
 from pdqik.bench.paper.rawdata import RAW_DIR_NAME, describe
 from pdqik.bench.paper.text import choices_section, header_section, targets_section
+from pdqik.server.core import algorithms as alg
 
 REPORT_NAME, CSV_NAME, JSON_NAME, INFO_NAME = "report.md", "runs.csv", "results.json", "run_info.json"
 
@@ -41,14 +55,10 @@ def _finite_or_none(value):
 def _paper_row(summary, step_mm: float) -> dict | None:
     if summary.sections != ref.PAPER_SECTIONS:
         return None
-    if (
-        summary.path in (COMPLEX, COMPLEX_AIM_AT_L)
-        and summary.method == "pdq"
-        and summary.constraint == "subtraction"
-    ):
+    if summary.path in (COMPLEX, COMPLEX_AIM_AT_L) and (summary.algorithm, summary.constraint) == PDQ:
         row: ref.PaperRow | None = ref.TABLE_III["complex"]
     else:
-        row = ref.table_for(summary.method, summary.constraint).get(summary.path)
+        row = ref.table_for(summary.algorithm, summary.constraint).get(summary.path)
     return {**asdict(row), "sbs_at_step": sbs.paper_at_step(row.sbs, step_mm)} if row else None
 
 
@@ -120,7 +130,11 @@ def _paper_tables(results: PaperResults) -> list[str]:
         "",
         "## Table II: three sections, pseudo-inverse Jacobian (IJ)",
         "",
-        rt.paper_table(results, IJ, ref.TABLE_II),
+        f"`{alg.PINV_JACOBIAN}` is the paper's IJ ({alg.DESCRIPTIONS[alg.PINV_JACOBIAN]}), compared "
+        f"with Table II; `{alg.DLS_JACOBIAN}` ({alg.DESCRIPTIONS[alg.DLS_JACOBIAN]}) and "
+        f"`{alg.SQP_HTM}` ({alg.DESCRIPTIONS[alg.SQP_HTM]}) follow each path, ours only.",
+        "",
+        rt.paper_table(results, IJ, ref.TABLE_II, others=(DLS, SQP_HTM)),
         "",
         "## Table III: three sections, PDQ on the complex path",
         "",
@@ -145,11 +159,14 @@ def _fig4_section(results: PaperResults) -> list[str]:
         "## Fig. 4 data: PDQ vs IJ per robot and path (same run)",
         "",
         "The paper's Fig. 4 bar heights are not given in its text, so no paper value is "
-        "printed per bar; only the figure's stated facts are, below. `paper PDQ/IJ` is from "
-        "Tables I and II. Frequency: median over repetitions; p99: median over repetitions "
-        "of each run's 99th-percentile solve time.",
+        "printed per bar; only the figure's stated facts are, below. Per robot and path, PDQ "
+        f"(`{alg.SQP_DQ}`) and each baseline: the paper's IJ (`{alg.PINV_JACOBIAN}`), "
+        f"`{alg.DLS_JACOBIAN}` and `{alg.SQP_HTM}`. `paper PDQ/IJ` is from Tables I and II. "
+        "Frequency: median over repetitions; iterations and evaluations: per step, mean over "
+        "the path and the repetitions; p99: median over repetitions of each run's "
+        "99th-percentile solve time.",
         "",
-        rt.pdq_vs_ij_table(results),
+        rt.fig4_table(results),
         "",
         "What the paper's text states about Fig. 4:",
         "",
@@ -196,6 +213,7 @@ def markdown(results: PaperResults, plot_files: list[Path]) -> str:
     """The whole report.md text."""
     parts = header_section(results)
     parts += targets_section(results)
+    parts += claim_section(result_records(results))
     parts += _paper_tables(results)
     parts += _fig4_section(results)
     parts += _spikes_section(results)

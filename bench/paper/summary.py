@@ -1,4 +1,4 @@
-"""The repetitions of one (method, constraint, robot, path) folded into one record (Tables I-IV).
+"""The repetitions of one (algorithm, constraint, robot, path) folded into one record (Tables I-IV).
 
 Timing figures are medians over repetitions, so that one slow spell of the shared machine does not
 move a table cell; accuracy figures are means and worst cases.
@@ -17,7 +17,7 @@ from pdqik.bench.paper.evaluation import RunRecord
 
 @dataclass(frozen=True)
 class Summary:
-    """The repetitions of one (method, constraint, sections, path) folded into one record.
+    """The repetitions of one (algorithm, constraint, sections, path) folded into one record.
 
     Timing: ``frequency_hz`` is the median over repetitions (``_min``/``_max`` the extremes);
     ``step_us_p50`` and ``step_us_p99`` are medians over repetitions of each run's percentile;
@@ -26,7 +26,7 @@ class Summary:
     SBS forms are means of the runs' values, in the units of ``RunRecord``.
     """
 
-    method: str
+    algorithm: str
     constraint: str
     sections: int
     path: str
@@ -54,6 +54,7 @@ class Summary:
     sbs_squared: float
     sbs_squared_without_first_step: float
     iterations_mean: float
+    evaluations_mean: float
 
 
 def _outcome(runs: list[RunRecord], time_cap_s: float) -> str:
@@ -89,6 +90,7 @@ _FOLDS = (
     ("sbs_squared", "sbs_squared", np.mean),
     ("sbs_squared_without_first_step", "sbs_squared_without_first_step", np.mean),
     ("iterations_mean", "iterations_mean", np.mean),
+    ("evaluations_mean", "evaluations_mean", np.mean),
 )
 
 
@@ -99,19 +101,19 @@ def _fold(runs: list[RunRecord], field: str, fn) -> float:
 
 
 def fold_runs(runs: list[RunRecord], time_cap_s: float) -> Summary:
-    """Folds the repetitions of one (method, constraint, sections, path) into a Summary.
+    """Folds the repetitions of one (algorithm, constraint, sections, path) into a Summary.
 
     Raises:
-        EvaluationError: ``runs`` is empty or mixes different methods, robots or paths.
+        EvaluationError: ``runs`` is empty or mixes different algorithms, robots or paths.
     """
     if not runs:
         raise EvaluationError("fold_runs needs at least one run; got none.")
-    keys = {(r.method, r.constraint, r.sections, r.path) for r in runs}
+    keys = {(r.algorithm, r.constraint, r.sections, r.path) for r in runs}
     if len(keys) != 1:
         raise EvaluationError(f"fold_runs got runs of {sorted(keys)}; pass one group at a time.")
     first = runs[0]
     return Summary(
-        method=first.method,
+        algorithm=first.algorithm,
         constraint=first.constraint,
         sections=first.sections,
         path=first.path,

@@ -12,7 +12,17 @@ from collections.abc import Iterable, Sequence
 
 from pdqik.bench.paper import reference as ref
 from pdqik.bench.paper import sbs
-from pdqik.bench.paper.plan import COMPLEX, COMPLEX_AIM_AT_L, DIV, IJ, PDQ, PLAN_PATHS, PaperResults
+from pdqik.bench.paper.plan import (
+    BASELINES,
+    COMPLEX,
+    COMPLEX_AIM_AT_L,
+    DIV,
+    IJ,
+    PDQ,
+    PLAN_PATHS,
+    VARIANTS,
+    PaperResults,
+)
 from pdqik.bench.paper.spikes import spike_stats
 from pdqik.bench.paper.summary import Summary
 
@@ -66,9 +76,9 @@ def table(headers: Sequence[str], rows: Iterable[Sequence[str]]) -> str:
 
 
 def find(results: PaperResults, sections: int, path: str, variant: tuple[str, str]) -> Summary | None:
-    """The summary of one (sections, path, method, constraint), or None when not run."""
+    """The summary of one (sections, path, algorithm, constraint), or None when not run."""
     for s in results.summaries:
-        if (s.sections, s.path, s.method, s.constraint) == (sections, path, *variant):
+        if (s.sections, s.path, s.algorithm, s.constraint) == (sections, path, *variant):
             return s
     return None
 
@@ -112,17 +122,32 @@ def paper_table(
     variant: tuple[str, str],
     paper: dict[str, ref.PaperRow],
     sections: int = ref.PAPER_SECTIONS,
+    others: tuple[tuple[str, str], ...] = (),
 ) -> str:
-    """Table I (PDQ) or II (IJ): the four primitive paths and their mean, beside the paper."""
-    rows, found, step = [], [], results.config.step_mm
+    """Table I (PDQ) or II (IJ): the four primitive paths and their mean, beside the paper; the
+    ``others`` (variants the paper did not run) follow each path as rows of ours alone."""
+    found: dict[tuple[str, str], list[Summary]] = {v: [] for v in (variant, *others)}
+    rows, step = [], results.config.step_mm
     for path in ref.PAPER_PATH_ORDER:
         summary = find(results, sections, path, variant)
         if summary is not None:
-            found.append(summary)
-            rows += triple([path], values_of(summary), paper_values(paper.get(path), step))
-    if found:
-        rows += triple([ref.MEAN], mean_values(found), paper_values(paper.get(ref.MEAN), step))
-    return table(["Path", "Source", *METRIC_HEADERS], rows)
+            found[variant].append(summary)
+            rows += triple([path, variant[0]], values_of(summary), paper_values(paper.get(path), step))
+        for other in others:
+            extra = find(results, sections, path, other)
+            if extra is not None:
+                found[other].append(extra)
+                rows.append(_ours_row([path, other[0]], values_of(extra)))
+    if found[variant]:
+        rows += triple(
+            [ref.MEAN, variant[0]], mean_values(found[variant]), paper_values(paper.get(ref.MEAN), step)
+        )
+    rows += [_ours_row([ref.MEAN, v[0]], mean_values(found[v])) for v in others if found[v]]
+    return table(["Path", "Algorithm", "Source", *METRIC_HEADERS], rows)
+
+
+def _ours_row(label: Sequence[str], ours: dict[str, float]) -> list[str]:
+    return [*label, OURS] + [fmt(ours[m], m == "frequency_hz") for m in METRICS]
 
 
 def aim_text(summary: Summary) -> str:
@@ -182,48 +207,55 @@ def division_table(results: PaperResults, sections: int = ref.PAPER_SECTIONS) ->
     return table(headers, rows)
 
 
-def pdq_vs_ij_table(results: PaperResults) -> str:
-    """Fig. 4's data and beyond: PDQ and IJ frequency and tip error per robot and path, same run."""
-    headers = [
-        "Sections",
-        "Path",
-        "PDQ Hz",
-        "IJ Hz",
-        "PDQ/IJ",
-        "paper PDQ/IJ",
-        "PDQ p99 / us",
-        "IJ p99 / us",
-        "PDQ tip / mm",
-        "IJ tip / mm",
-        "PDQ outcome",
-        "IJ outcome",
-    ]
+FIG4_HEADERS = (
+    "Sections",
+    "Path",
+    "Algorithm",
+    "Hz",
+    "PDQ Hz / this",
+    "paper PDQ/IJ",
+    "Iterations",
+    "Evaluations",
+    "p99 / us",
+    "Tip mean / mm",
+    "Outcome",
+)
+
+
+def fig4_table(results: PaperResults) -> str:
+    """Fig. 4's data and beyond: PDQ and every baseline per robot and path, same run: frequency,
+    PDQ's frequency over it, iterations and evaluations per step, p99, tip error, outcome."""
     rows = []
     for n in results.config.sections:
         for path in PLAN_PATHS:
-            pdq, ij = find(results, n, path, PDQ), find(results, n, path, IJ)
-            if pdq is None or ij is None:
+            pdq = find(results, n, path, PDQ)
+            if pdq is None:
                 continue
-            paper = None
-            if n == ref.PAPER_SECTIONS and path in ref.TABLE_I:
-                paper = ref.TABLE_I[path].frequency_hz / ref.TABLE_II[path].frequency_hz
-            rows.append(
-                [
-                    str(n),
-                    path,
-                    fmt(pdq.frequency_hz, True),
-                    fmt(ij.frequency_hz, True),
-                    fmt(ratio(pdq.frequency_hz, ij.frequency_hz)),
-                    fmt(paper),
-                    fmt(pdq.step_us_p99),
-                    fmt(ij.step_us_p99),
-                    fmt(pdq.tip_error_mm_mean),
-                    fmt(ij.tip_error_mm_mean),
-                    pdq.outcome,
-                    ij.outcome,
-                ]
-            )
-    return table(headers, rows)
+            for variant in (PDQ, *BASELINES):
+                s = find(results, n, path, variant)
+                if s is None or (
+                    variant == PDQ and all(find(results, n, path, b) is None for b in BASELINES)
+                ):
+                    continue
+                paper = None
+                if variant == IJ and n == ref.PAPER_SECTIONS and path in ref.TABLE_I:
+                    paper = ref.TABLE_I[path].frequency_hz / ref.TABLE_II[path].frequency_hz
+                rows.append(
+                    [
+                        str(n),
+                        path,
+                        s.algorithm,
+                        fmt(s.frequency_hz, True),
+                        DASH if variant == PDQ else fmt(ratio(pdq.frequency_hz, s.frequency_hz)),
+                        fmt(paper),
+                        fmt(s.iterations_mean),
+                        fmt(s.evaluations_mean),
+                        fmt(s.step_us_p99),
+                        fmt(s.tip_error_mm_mean),
+                        s.outcome,
+                    ]
+                )
+    return table(FIG4_HEADERS, rows)
 
 
 def _primitive_pdq(results: PaperResults, sections: int) -> list[Summary]:
@@ -273,7 +305,7 @@ def detail_table(results: PaperResults, sections: int) -> str:
     """Every measured figure of one robot: the complete Tables I-IV layout for any section count."""
     headers = [
         "Path",
-        "Method",
+        "Algorithm",
         "Constraint",
         "Hz (median)",
         "Hz (min)",
@@ -290,19 +322,20 @@ def detail_table(results: PaperResults, sections: int) -> str:
         "SBS² w/o step 1 / rad²",
         "SBS Eq. 14 / rad",
         "Iterations",
+        "Evaluations",
         "Runs",
         "Outcome",
     ]
     rows = []
     for path in PLAN_PATHS:
-        for variant in (PDQ, IJ, DIV):
+        for variant in VARIANTS:
             s = find(results, sections, path, variant)
             if s is None:
                 continue
             rows.append(
                 [
                     path,
-                    s.method,
+                    s.algorithm,
                     s.constraint,
                     fmt(s.frequency_hz, True),
                     fmt(s.frequency_hz_min, True),
@@ -319,6 +352,7 @@ def detail_table(results: PaperResults, sections: int) -> str:
                     fmt(s.sbs_squared_without_first_step),
                     fmt(s.sbs_eq14),
                     fmt(s.iterations_mean),
+                    fmt(s.evaluations_mean),
                     str(s.repetitions),
                     s.outcome,
                 ]
@@ -330,7 +364,7 @@ def spikes_table(results: PaperResults) -> str:
     """Solve-time spikes per path and variant of the plotted robot (``spikes.py``)."""
     headers = [
         "Path",
-        "Method",
+        "Algorithm",
         "Constraint",
         "Runs",
         "Steps",
@@ -342,12 +376,12 @@ def spikes_table(results: PaperResults) -> str:
         "Same steps, other runs / us",
     ]
     rows = []
-    for (_n, path, method, constraint), group in results.groups.items():
+    for (_n, path, algorithm, constraint), group in results.groups.items():
         stats = spike_stats(group.timed_runs())
         rows.append(
             [
                 path,
-                method,
+                algorithm,
                 constraint,
                 str(stats.runs),
                 str(stats.steps),

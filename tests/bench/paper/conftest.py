@@ -10,7 +10,7 @@ import pytest
 
 from pdqik.bench.paper import evaluation as ev
 from pdqik.bench.paper.density import DensityOptions
-from pdqik.bench.paper.plan import DIV, PLAN_PATHS, PaperConfig, PaperResults, run_plan, variants_for
+from pdqik.bench.paper.plan import DIV, PDQ, PLAN_PATHS, PaperConfig, PaperResults, run_plan, variants_for
 from pdqik.bench.paper.summary import Summary
 
 MACHINE = {
@@ -29,7 +29,7 @@ MACHINE = {
 def make_summary(n: int, path: str, variant: tuple[str, str], **changes) -> Summary:
     """A converged Summary with round numbers; ``changes`` override fields."""
     values = dict(
-        method=variant[0],
+        algorithm=variant[0],
         constraint=variant[1],
         sections=n,
         path=path,
@@ -57,6 +57,7 @@ def make_summary(n: int, path: str, variant: tuple[str, str], **changes) -> Summ
         sbs_squared=2e-6,
         sbs_squared_without_first_step=1e-6,
         iterations_mean=2.0,
+        evaluations_mean=3.0,
     )
     values.update(changes)
     return Summary(**values)
@@ -76,7 +77,7 @@ def results() -> PaperResults:
         for p in PLAN_PATHS
         for v in variants_for(p)
     ]
-    summaries.append(make_summary(4, "circle", ("pdq", "subtraction"), tip_error_mm_max=math.nan))
+    summaries.append(make_summary(4, "circle", PDQ, tip_error_mm_max=math.nan))
     config = PaperConfig(sections=(3, 4), density=None, label="quick")
     return PaperResults(
         config, (), tuple(summaries), {}, {}, None, {3: 0.1, 4: 0.2}, {3: "key3", 4: "key4"}, 1.0, MACHINE

@@ -14,7 +14,8 @@ from pdqik.bench import cli as bench_cli
 from pdqik.bench.paper import command as bench_paper
 from pdqik.bench.paper import reference as ref
 from pdqik.bench.paper import report, sbs
-from pdqik.bench.paper.plan import QUICK, plan_paths, variants_for
+from pdqik.bench.paper.ij_claim import paragraph
+from pdqik.bench.paper.plan import BASELINES, DLS, IJ, PDQ, QUICK, SQP_HTM, VARIANTS, plan_paths, variants_for
 from pdqik.bench.paper.rawdata import RAW_DIR_NAME, load_group
 from pdqik.bench.paper.tables import DASH, OURS, PAPER, RATIO
 
@@ -86,10 +87,14 @@ def test_tables_i_to_iv_have_every_row_and_only_finite_numbers(quick):
     found = tables((quick[2] / report.REPORT_NAME).read_text())
     table_i = found["Table I: three sections, PDQ (subtraction, Eq. 12)"]
     table_ii = found["Table II: three sections, pseudo-inverse Jacobian (IJ)"]
-    expected = [(p, s) for p in (*ref.PAPER_PATH_ORDER, ref.MEAN) for s in SOURCES]
+    paths = (*ref.PAPER_PATH_ORDER, ref.MEAN)
+    assert [tuple(r[:3]) for r in table_i[1:]] == [(p, PDQ[0], s) for p in paths for s in SOURCES]
+    paper_ij = [[(p, IJ[0], s) for s in SOURCES] for p in paths]
+    ours_only = [[(p, v[0], OURS) for v in (DLS, SQP_HTM)] for p in paths]
+    expected_ii = [row for k in range(4) for row in paper_ij[k] + ours_only[k]] + paper_ij[4] + ours_only[4]
+    assert [tuple(r[:3]) for r in table_ii[1:]] == expected_ii
     for rows in (table_i, table_ii):
-        assert [(r[0], r[1]) for r in rows[1:]] == expected
-        assert_numeric_cells_finite(rows, 2)
+        assert_numeric_cells_finite(rows, 3)
     table_iii = found["Table III: three sections, PDQ on the complex path"]
     assert [(r[0], r[2]) for r in table_iii[1:]] == [
         (p, s) for p in ("complex", "complex_aim_at_L") for s in SOURCES
@@ -110,21 +115,20 @@ def test_per_robot_tables_and_fig4_data_cover_every_robot_path_and_method(quick)
     for n in QUICK.sections:
         rows = found[f"{n} sections ({n} x 55 mm, L = {55 * n} mm)"]
         expected = [
-            (p, m, c)
-            for p in plan_paths(QUICK, n)
-            for (m, c) in sorted(
-                variants_for(p),
-                key=[("pdq", "subtraction"), ("ij", "subtraction"), ("pdq", "division")].index,
-            )
+            (p, a, c) for p in plan_paths(QUICK, n) for (a, c) in sorted(variants_for(p), key=VARIANTS.index)
         ]
         assert [tuple(r[:3]) for r in rows[1:]] == expected
-        assert_numeric_cells_finite(rows, 3, text_columns=(19,))
+        assert_numeric_cells_finite(rows, 3, text_columns=(20,))
     fig4 = found["Fig. 4 data: PDQ vs IJ per robot and path (same run)"]
-    assert len(fig4) - 1 == sum(
-        len([p for p in plan_paths(QUICK, n) if ("ij", "subtraction") in variants_for(p)])
+    expected = [
+        (str(n), p, a)
         for n in QUICK.sections
-    )
-    assert_numeric_cells_finite(fig4, 2, text_columns=(10, 11))
+        for p in plan_paths(QUICK, n)
+        for (a, _c) in (PDQ, *BASELINES)
+        if IJ in variants_for(p) and (a, _c) in variants_for(p)
+    ]
+    assert [tuple(r[:3]) for r in fig4[1:]] == expected
+    assert_numeric_cells_finite(fig4, 3, text_columns=(10,))
     statements = found["Fig. 4 data: PDQ vs IJ per robot and path (same run) #2"]
     assert len(statements) - 1 == 3  # 6-section tip error and frequency, 5-6 section square
     assert_numeric_cells_finite(statements, 1)
@@ -149,21 +153,36 @@ def test_results_json_and_csv_hold_every_record_with_finite_numbers(quick):
         ):
             assert isinstance(r[key], float) and math.isfinite(r[key]), (key, r)
         assert r["sbs_compared"] in (sbs.SQUARED, sbs.WITHOUT_FIRST) and r["step_mm"] == QUICK.step_mm
-        assert r["constraint"] in ("subtraction", "division") and isinstance(r["converged"], bool)
+        assert r["constraint"] in ("subtraction", "division", "pose_error") and isinstance(
+            r["converged"], bool
+        )
+        assert r["iterations_mean"] >= 1.0 and r["evaluations_mean"] >= r["iterations_mean"]
     with (out / report.CSV_NAME).open() as handle:
         runs = list(csv.DictReader(handle))
     assert len(runs) == sum(r["repetitions"] for r in records)
+
+
+def test_every_robot_has_pinv_and_dls_records_on_every_primitive_path(quick):
+    records = json.loads((quick[2] / report.JSON_NAME).read_text())
+    have = {(r["sections"], r["path"], r["algorithm"]) for r in records}
+    for n in QUICK.sections:
+        for path in ref.PAPER_PATH_ORDER:
+            for algorithm in ("sqp-dq", "pinv-jacobian", "dls-jacobian", "sqp-htm"):
+                assert (n, path, algorithm) in have
+
+
+def test_the_pdq_ij_paragraph_of_the_report_is_the_one_results_json_gives(quick):
+    records = json.loads((quick[2] / report.JSON_NAME).read_text())
+    text = paragraph(records)
+    assert text in (quick[2] / report.REPORT_NAME).read_text()
+    assert "at 3 sections" in text and "pinv-jacobian" in text
 
 
 def test_sbs_squared_meets_the_bar_the_paper_sets_at_this_run_step(quick):
     # The circle's SBS² is at its floor n (2 pi / P)^2 (every phi turns once), and no primitive
     # path is above the paper's value scaled to this step (first step left out where said).
     records = json.loads((quick[2] / report.JSON_NAME).read_text())
-    pdq3 = {
-        r["path"]: r
-        for r in records
-        if (r["sections"], r["method"], r["constraint"]) == (3, "pdq", "subtraction")
-    }
+    pdq3 = {r["path"]: r for r in records if (r["sections"], r["algorithm"], r["constraint"]) == (3, *PDQ)}
     circle = pdq3["circle"]
     floor = 3 * (2 * math.pi / (circle["steps"] - 1)) ** 2
     assert circle["sbs_squared"] == pytest.approx(floor, rel=0.05)
@@ -183,7 +202,7 @@ def test_every_record_has_its_raw_per_step_data(quick):
     assert len(files) == len(records)
     for r in records:
         data = load_group(
-            out / RAW_DIR_NAME / f"{r['sections']}s_{r['path']}_{r['method']}_{r['constraint']}.npz"
+            out / RAW_DIR_NAME / f"{r['sections']}s_{r['path']}_{r['algorithm']}_{r['constraint']}.npz"
         )
         assert data["configuration_rad"].shape[1] == 2 * r["sections"]
         assert data["step_ns"].shape == (data["wall_s"].size, r["steps"])

@@ -43,7 +43,7 @@ def line_path(points: np.ndarray) -> paths.TargetPath:
     return paths.TargetPath("line", points, quat, 1.0, "test line")
 
 
-LABEL = RunLabel("pdq", "subtraction", 1, "line", 0)
+LABEL = RunLabel("sqp-dq", "subtraction", 1, "line", 0)
 
 
 # ------------------------------------------------------------------ options
@@ -115,7 +115,7 @@ def test_step_errors_are_nan_exactly_where_the_output_is_not_finite():
 def test_pdq_run_along_a_coarse_circle_converges_and_matches_the_solver_own_errors(robot3, pdq3):
     path = paths.circle(robot3.total_length_mm, step_mm=1.0)
     trace = ev.track_path(pdq3, path, time_cap_s=60.0)
-    rec = ev.summarise(trace, path, RunLabel("pdq", "subtraction", 3, "circle", 0), EvaluationOptions())
+    rec = ev.summarise(trace, path, RunLabel("sqp-dq", "subtraction", 3, "circle", 0), EvaluationOptions())
     assert rec.completed and rec.converged and rec.steps_solved == rec.steps == len(path)
     assert rec.status_ok == len(path)
     # Our tip error (achieved forward kinematics vs the path) agrees with the solver's field.
@@ -137,7 +137,7 @@ def test_time_cap_stops_the_run_and_the_summary_says_did_not_converge(robot3, pd
     path = paths.circle(robot3.total_length_mm, step_mm=1.0)
     trace = ev.track_path(pdq3, path, time_cap_s=1e-9)
     assert not trace.completed and trace.outputs.shape[0] == 1
-    rec = ev.summarise(trace, path, RunLabel("pdq", "subtraction", 3, "circle", 0), EvaluationOptions())
+    rec = ev.summarise(trace, path, RunLabel("sqp-dq", "subtraction", 3, "circle", 0), EvaluationOptions())
     summary = fold_runs([rec], time_cap_s=1e-9)
     assert not summary.converged and not summary.completed
     assert summary.outcome.startswith("did not converge: time cap of 1e-09 s reached after 1 of")

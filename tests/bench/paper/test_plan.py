@@ -8,16 +8,20 @@ import pytest
 
 from pdqik.bench.paper import evaluation as ev
 from pdqik.bench.paper.plan import (
+    COMPLEX,
     COMPLEX_AIM_AT_L,
     DIV,
+    DLS,
     IJ,
     PDQ,
     QUICK,
+    SQP_HTM,
     PaperConfig,
     plan_paths,
     planned_steps,
     plot_sections,
     run_plan,
+    variant_options,
     variants_for,
 )
 
@@ -37,14 +41,23 @@ def small(tmp_path_factory):
     return run_plan(SMALL, raw_dir=raw), raw
 
 
+def test_every_variant_gets_the_papers_options_and_its_own_algorithm():
+    for variant in (PDQ, IJ, DLS, SQP_HTM, DIV):
+        options = variant_options(variant)
+        assert options.algorithm == variant[0] and not options.restore and options.restarts == 0
+        assert options.continuation_steps == ev.paper_options().continuation_steps
+    assert variant_options(DIV).constraint == "division" and variant_options(IJ).constraint == "subtraction"
+
+
 def test_the_paper_robot_is_plotted_when_run_and_the_first_robot_otherwise():
     assert plot_sections(QUICK) == 3
     assert plot_sections(dataclasses.replace(QUICK, sections=(5, 4))) == 5
 
 
 def test_variants_per_path_follow_the_paper_tables():
-    assert variants_for("circle") == (PDQ, IJ, DIV) and variants_for("spiral") == (PDQ, IJ)
-    assert variants_for(COMPLEX_AIM_AT_L) == (PDQ,)
+    assert variants_for("circle") == (PDQ, IJ, DLS, SQP_HTM, DIV)
+    assert variants_for("spiral") == (PDQ, IJ, DLS, SQP_HTM)
+    assert variants_for(COMPLEX) == (PDQ, IJ) and variants_for(COMPLEX_AIM_AT_L) == (PDQ,)
     assert COMPLEX_AIM_AT_L in plan_paths(QUICK, 3) and COMPLEX_AIM_AT_L not in plan_paths(QUICK, 4)
 
 

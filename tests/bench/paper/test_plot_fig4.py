@@ -1,5 +1,5 @@
-"""Fig. 4: PDQ vs IJ bars, a DNC legend entry only when a run failed, the title inside the figure
-(pdqik.bench.paper.plot_fig4)."""
+"""Fig. 4: PDQ vs the IJ baselines' bars, a DNC legend entry only when a run failed, the title
+inside the figure (pdqik.bench.paper.plot_fig4)."""
 
 from __future__ import annotations
 
@@ -7,8 +7,10 @@ import dataclasses
 
 import pytest
 
-from pdqik.bench.paper.plot_fig4 import fig4_figure
+from pdqik.bench.paper.plot_fig4 import SHOWN, fig4_figure
 from pdqik.bench.paper.plotting import pyplot
+
+LEGEND = ["PDQ", "IJ (pinv)", "IJ (DLS)", "SQP on HTM"]
 
 pytest.importorskip("matplotlib")
 
@@ -26,7 +28,7 @@ def assert_title_inside(fig) -> None:
 
 def test_no_did_not_converge_entry_when_every_run_converged(results):
     fig = fig4_figure(results, (3,))
-    assert legend_labels(fig) == ["PDQ", "IJ"]
+    assert legend_labels(fig) == LEGEND
     assert_title_inside(fig)  # one robot: the narrowest figure
     pyplot().close(fig)
 
@@ -36,13 +38,13 @@ def test_a_failed_run_is_hatched_and_named_in_the_legend(results):
         results,
         summaries=tuple(
             dataclasses.replace(s, converged=False, outcome="did not converge: 5 of 100 steps infeasible")
-            if (s.path, s.method) == ("square", "ij")
+            if (s.path, s.algorithm) == ("square", "pinv-jacobian")
             else s
             for s in results.summaries
         ),
     )
     fig = fig4_figure(failed, (3,))
-    assert legend_labels(fig) == ["PDQ", "IJ", "did not converge (DNC)"]
+    assert legend_labels(fig) == [*LEGEND, "did not converge (DNC)"]
     hatched = [p for p in fig.axes[0].patches if p.get_hatch()]
     assert len(hatched) == 1
     assert [t.get_text() for t in fig.axes[0].texts] == ["DNC"]
@@ -58,7 +60,7 @@ def test_four_robots_give_four_columns_of_two_panels(results, summary_factory):
             summary_factory(n, p, v)
             for n in (4, 5, 6)
             for p in ("circle", "square", "spiral", "dual_loop")
-            for v in (("pdq", "subtraction"), ("ij", "subtraction"))
+            for v in SHOWN
         ),
     )
     fig = fig4_figure(more, (3, 4, 5, 6))

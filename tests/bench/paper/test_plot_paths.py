@@ -17,7 +17,7 @@ def test_one_3d_panel_per_path_with_its_outcome_and_backbones(tiny_run):
     assert [ax.get_title().split("\n")[0] for ax in fig.axes] == drawn
     assert all(ax.name == "3d" for ax in fig.axes)
     assert "PDQ: converged" in fig.axes[0].get_title()
-    backbones = tiny_run.backbones[(3, "circle", "pdq", "subtraction")]
+    backbones = tiny_run.backbones[(3, "circle", "sqp-dq", "subtraction")]
     assert len(fig.axes[0].lines) == 1 + 3 * len(backbones)  # the path, then 3 arcs per sample
     pyplot().close(fig)
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pdqik.bench.paper.plan import PDQ
+from pdqik.bench.paper.plan import PDQ, variants_for
 from pdqik.bench.paper.plot_timing import CDF_POINTS, cdf_figure, cdf_points, trace_figure
 from pdqik.bench.paper.plotting import pyplot
 from pdqik.bench.paper.spikes import spike_mask
@@ -40,7 +40,7 @@ def test_the_cdf_has_one_curve_per_variant_with_its_percentiles_in_the_legend(ti
     fig = cdf_figure(tiny_run)
     circle = fig.axes[0]
     labels = [t.get_text() for t in circle.get_legend().get_texts()]
-    assert len(labels) == 3 and labels[0].startswith("PDQ: p50 ")  # PDQ, IJ, division
+    assert len(labels) == len(variants_for("circle")) and labels[0].startswith("PDQ: p50 ")
     assert circle.get_yscale() == "logit" and circle.get_xscale() == "log"
     pyplot().close(fig)
 

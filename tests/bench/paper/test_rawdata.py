@@ -14,7 +14,7 @@ from pdqik.bench.paper.plan import build_path
 from pdqik.bench.paper.rawdata import NOT_RUN, RunGroup, load_group, save_group
 from pdqik.server.core.layout import OUTPUT_EXTRA
 
-LABEL = RunLabel("pdq", "subtraction", 3, "circle", 0)
+LABEL = RunLabel("sqp-dq", "subtraction", 3, "circle", 0)
 
 
 def trace_of(config: np.ndarray, steps_ns: np.ndarray, completed: bool = True) -> PathTrace:
@@ -63,15 +63,15 @@ def test_the_description_names_every_key_a_file_holds(tmp_path):
     text = "\n".join(rawdata.describe((tmp_path / f"{group.name}.npz",)))
     for key in data:
         assert f"`{key}`" in text, key
-    assert group.name == "3s_circle_pdq_subtraction"
+    assert group.name == "3s_circle_sqp-dq_subtraction"
 
 
 def test_the_metrics_of_a_real_run_are_recomputed_from_its_file(tiny_run):
-    runs = {(r.path, r.method, r.constraint, r.repetition): r for r in tiny_run.runs}
+    runs = {(r.path, r.algorithm, r.constraint, r.repetition): r for r in tiny_run.runs}
     assert len(tiny_run.raw_files) == len(tiny_run.summaries)
     for file in tiny_run.raw_files:
         data = load_group(file)
-        key = (str(data["path"]), str(data["method"]), str(data["constraint"]))
+        key = (str(data["path"]), str(data["algorithm"]), str(data["constraint"]))
         path = build_path(key[0], float(data["total_length_mm"]), float(data["step_mm"]))
         assert data["same_as_first"].all()
         np.testing.assert_allclose(

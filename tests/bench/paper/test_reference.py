@@ -47,5 +47,6 @@ def test_table_iv_frequency_change_follows_from_its_frequencies():
 def test_fig4_has_no_invented_bar_values_and_the_paper_ratio_is_about_ten():
     assert ref.FIG4_VALUES_GIVEN is False
     assert pytest.approx(1220 / 123) == ref.PAPER_PDQ_IJ_FREQUENCY_RATIO
-    assert ref.table_for("pdq") is ref.TABLE_I and ref.table_for("ij") is ref.TABLE_II
-    assert ref.table_for("pdq", "division") is ref.TABLE_IV["division"]
+    assert ref.table_for("sqp-dq") is ref.TABLE_I and ref.table_for("pinv-jacobian") is ref.TABLE_II
+    assert ref.table_for("sqp-dq", "division") is ref.TABLE_IV["division"]
+    assert ref.table_for("dls-jacobian") == {} and ref.table_for("sqp-htm") == {}  # the paper ran neither

@@ -11,7 +11,7 @@ import pytest
 from pdqik.bench.paper import report
 
 REQUIRED_KEYS = (
-    "method",
+    "algorithm",
     "sections",
     "path",
     "constraint",
@@ -27,6 +27,8 @@ REQUIRED_KEYS = (
     "sbs_compared",
     "step_mm",
     "converged",
+    "iterations_mean",
+    "evaluations_mean",
 )
 
 
@@ -39,7 +41,7 @@ def test_result_records_have_the_required_keys_the_paper_row_and_null_for_nan(re
     circle = next(
         r
         for r in records
-        if (r["sections"], r["path"], r["method"]) == (3, "circle", "pdq")
+        if (r["sections"], r["path"], r["algorithm"]) == (3, "circle", "sqp-dq")
         and r["constraint"] == "subtraction"
     )
     assert circle["paper"]["frequency_hz"] == 1230.0

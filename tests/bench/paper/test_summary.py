@@ -14,7 +14,7 @@ from pdqik.bench.paper.summary import Summary, fold_runs
 from pdqik.common import target_paths as paths
 from pdqik.server.core.layout import OUTPUT_EXTRA
 
-LABEL = RunLabel("pdq", "subtraction", 1, "line", 0)
+LABEL = RunLabel("sqp-dq", "subtraction", 1, "line", 0)
 
 
 def base_record() -> ev.RunRecord:

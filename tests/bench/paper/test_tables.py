@@ -10,7 +10,17 @@ import pytest
 from pdqik.bench.paper import reference as ref
 from pdqik.bench.paper import sbs
 from pdqik.bench.paper import tables as rt
-from pdqik.bench.paper.plan import COMPLEX, COMPLEX_AIM_AT_L, IJ, PDQ, PLAN_PATHS, variants_for
+from pdqik.bench.paper.plan import (
+    BASELINES,
+    COMPLEX,
+    COMPLEX_AIM_AT_L,
+    DLS,
+    IJ,
+    PDQ,
+    PLAN_PATHS,
+    SQP_HTM,
+    variants_for,
+)
 
 
 def rows_of(markdown: str) -> list[list[str]]:
@@ -19,12 +29,26 @@ def rows_of(markdown: str) -> list[list[str]]:
 
 def test_table_i_has_ours_paper_and_ratio_rows_for_every_path_and_the_mean(results):
     rows = rows_of(rt.paper_table(results, PDQ, ref.TABLE_I))
-    assert [(r[0], r[1]) for r in rows] == [
-        (p, s) for p in (*ref.PAPER_PATH_ORDER, ref.MEAN) for s in (rt.OURS, rt.PAPER, rt.RATIO)
+    assert [(r[0], r[1], r[2]) for r in rows] == [
+        (p, "sqp-dq", s) for p in (*ref.PAPER_PATH_ORDER, ref.MEAN) for s in (rt.OURS, rt.PAPER, rt.RATIO)
     ]
     circle_ratio = rows[2]
-    assert float(circle_ratio[2]) == pytest.approx(2e5 / 1230, rel=5e-3)  # frequency, printed to 3 digits
-    assert float(circle_ratio[3]) == pytest.approx(1e-6 / 1.77e-5, rel=5e-3)  # tip error
+    assert float(circle_ratio[3]) == pytest.approx(2e5 / 1230, rel=5e-3)  # frequency, printed to 3 digits
+    assert float(circle_ratio[4]) == pytest.approx(1e-6 / 1.77e-5, rel=5e-3)  # tip error
+
+
+def test_table_ii_follows_each_path_of_the_papers_ij_with_the_other_baselines_ours_only(results):
+    rows = rows_of(rt.paper_table(results, IJ, ref.TABLE_II, others=(DLS, SQP_HTM)))
+    circle = [(r[1], r[2]) for r in rows if r[0] == "circle"]
+    assert circle == [
+        ("pinv-jacobian", rt.OURS),
+        ("pinv-jacobian", rt.PAPER),
+        ("pinv-jacobian", rt.RATIO),
+        ("dls-jacobian", rt.OURS),
+        ("sqp-htm", rt.OURS),
+    ]
+    assert float(rows[1][3]) == 127.0  # the paper's IJ circle
+    assert [r[1] for r in rows if r[0] == ref.MEAN] == ["pinv-jacobian"] * 3 + ["dls-jacobian", "sqp-htm"]
 
 
 def test_sbs_columns_compare_our_forms_with_the_paper_scaled_to_the_run_step(results):
@@ -34,7 +58,7 @@ def test_sbs_columns_compare_our_forms_with_the_paper_scaled_to_the_run_step(res
         c.strip() for c in rt.paper_table(results, PDQ, ref.TABLE_I).splitlines()[0].strip("|").split("|")
     ]
     col = {h: i for i, h in enumerate(headers)}
-    ours, paper, ratio = rows[0], rows[1], rows[2]
+    ours, paper, ratio = rows[0], rows[1], rows[2]  # headers and rows both lead with Path, Algorithm
     assert float(ours[col["SBS² / rad²"]]) == 2e-6 and float(ours[col["SBS Eq. 14 / rad"]]) == 1e-3
     assert float(paper[col["SBS² / rad²"]]) == 7.53e-7 == float(paper[col["SBS Eq. 14 / rad"]])
     assert float(ratio[col["SBS² without step 1 / rad²"]]) == pytest.approx(1e-6 / 7.53e-7, rel=5e-3)
@@ -77,10 +101,20 @@ def test_table_iv_shows_our_frequency_change_from_the_same_run(results):
     assert [float(r[4]) for r in paper] == [-44.0, -46.0]
 
 
-def test_pdq_vs_ij_table_has_one_row_per_robot_and_path_with_the_ratio(results):
-    rows = rows_of(rt.pdq_vs_ij_table(results))
-    assert [(r[0], r[1]) for r in rows] == [("3", p) for p in PLAN_PATHS if IJ in variants_for(p)]
-    assert all(float(r[4]) == pytest.approx(1.0) for r in rows)
+def test_the_fig4_table_has_pdq_and_every_baseline_run_per_robot_and_path_with_the_ratio(results):
+    rows = rows_of(rt.fig4_table(results))
+    assert [(r[0], r[1], r[2]) for r in rows] == [
+        ("3", p, v[0])
+        for p in PLAN_PATHS
+        if IJ in variants_for(p)
+        for v in (PDQ, *BASELINES)
+        if v in variants_for(p)
+    ]
+    assert all(r[4] == rt.DASH for r in rows if r[2] == "sqp-dq")
+    assert all(float(r[4]) == pytest.approx(1.0) for r in rows if r[2] != "sqp-dq")
+    assert [float(r[5]) for r in rows if r[2] == "pinv-jacobian" and r[1] == "circle"] == [
+        pytest.approx(1230 / 127, rel=5e-3)
+    ]
 
 
 def test_cells_print_nan_instead_of_hiding_it_and_dash_only_for_missing_values():

@@ -1,5 +1,5 @@
 """Copies a full run of `pdq-bench paper` into the repository (docs/paper/), so that a reader sees
-the results without a 30-minute run.
+the results without a 50-minute run.
 
     pdq-bench paper --out /tmp/paper-full
     python -m pdqik.bench.paper.publish /tmp/paper-full docs/paper
@@ -7,7 +7,7 @@ the results without a 30-minute run.
 The run's report already names its command, commit and machine (its header is written from
 ``run_info.json``). This step checks that the folder holds a finished full run of a committed
 tree, that every figure the report shows is there, and copies the report, its data files and
-its figures (PNG and SVG); the raw per-step data stays behind (about 2 GB). Files of an earlier
+its figures (PNG and SVG); the raw per-step data stays behind (about 3 GB). Files of an earlier
 publication that the new run does not write are removed, so the folder is one run.
 """
 

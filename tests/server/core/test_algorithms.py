@@ -88,6 +88,20 @@ def test_answers_respect_the_bending_limits_for_targets_beyond_them():
             assert all(math.isfinite(v) for v in result.values)
 
 
+def test_a_target_just_past_a_bending_limit_ends_at_bound_at_the_limit():
+    tight, wide = uniform_robot(3, max_bending_deg=30.0), uniform_robot(3)
+    limit = math.radians(30.0)
+    x = np.array([1.05 * limit, 0.3, 0.2, 1.0, -0.1, -0.5])  # section 1 bent 5 % past its limit
+    start = x.copy()
+    start[0] = limit
+    for solver in _solvers(tight, **ALONE):
+        solver.reset(start)
+        result = solver.solve(_target(wide, x))
+        assert result.status == SolveStatus.AT_BOUND and result.at_bound_mask == 1
+        assert result.theta_rad[0] == pytest.approx(limit, abs=1e-12)
+        assert result.iterations < solver.options.max_iterations  # it stops when no step helps
+
+
 def test_seeded_random_far_targets_stay_within_the_limits_and_are_ok_only_when_reached(paper_robot):
     rng = np.random.default_rng(12)
     limit = math.radians(100.0)

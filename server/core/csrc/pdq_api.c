@@ -140,7 +140,8 @@ int pdq_solve_from(const double* params, const double* target, const double* sta
   attempt best = {.status = -1, .residual = INFINITY, .source = SRC_DIRECT};
   /* the HTM algorithms have no restoration of their own: a further start (the search's) is tried
    * with their own iteration, as the direct attempt */
-  if (mode >= MODE_SQP_HTM && (flags & (PDQ_DIRECT | PDQ_RESTORE))) flags = (flags & PDQ_CONTINUATION) | PDQ_DIRECT;
+  if (mode >= MODE_SQP_HTM && (flags & (PDQ_DIRECT | PDQ_RESTORE)))
+    flags = (flags & PDQ_CONTINUATION) | PDQ_DIRECT;
   int restore = (flags & PDQ_RESTORE) != 0;
   /* a jump rather than a path step: restoring first finds a nearby solution in a fraction of the
    * SQP's iterations (the SQP's cost-only Hessian converges linearly over long distances) */

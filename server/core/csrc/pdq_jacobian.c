@@ -58,7 +58,8 @@ void htm_to_dq(const double* tip, double* q) {
     s = 2.0 * sqrt(1.0 + m22 - m00 - m11);
     r[0] = (m10 - m01) / s; r[1] = (m02 + m20) / s; r[2] = (m12 + m21) / s; r[3] = 0.25 * s;
   }
-  double n = sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + r[3] * r[3]), t[4] = {0.0, tip[9], tip[10], tip[11]};
+  double n = sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + r[3] * r[3]);
+  double t[4] = {0.0, tip[9], tip[10], tip[11]};
   for (int i = 0; i < 4; i++) q[i] = r[i] / n;
   quat_mul(t, q, q + 4);
   for (int i = 4; i < 8; i++) q[i] *= 0.5;
@@ -142,8 +143,8 @@ int jacobian_iterate(const double* params, int mode, const double* qdes, double*
   return st;
 }
 
-int iterate(const double* params, int mode, const double* qdes, const double* xref, double* x, int eval_budget,
-            sqp_result* res) {
+int iterate(const double* params, int mode, const double* qdes, const double* xref, double* x,
+            int eval_budget, sqp_result* res) {
   if (IS_JACOBIAN(mode)) return jacobian_iterate(params, mode, qdes, x, eval_budget, res);
   return sqp_iterate(params, mode, qdes, xref, x, eval_budget, res);
 }

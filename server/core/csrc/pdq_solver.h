@@ -158,8 +158,8 @@ PDQ_INTERNAL void htm_to_dq(const double* tip, double* q);
 PDQ_INTERNAL int evaluate_htm(evaluator* e, const double* x, double* q, double* c, double* J);
 /* dx = J+ e (MODE_PINV) or J' (J J' + lambda^2 I)^-1 e (MODE_DLS) from x (updated in place), within the
  * bending limits, the iteration cap and eval_budget evaluations. Returns the status. */
-PDQ_INTERNAL int jacobian_iterate(const double* params, int mode, const double* qdes, double* x, int eval_budget,
-                                  sqp_result* res);
+PDQ_INTERNAL int jacobian_iterate(const double* params, int mode, const double* qdes, double* x,
+                                  int eval_budget, sqp_result* res);
 /* The iteration of the algorithm `mode` for one target: sqp_iterate or jacobian_iterate (xref unused). */
 PDQ_INTERNAL int iterate(const double* params, int mode, const double* qdes, const double* xref, double* x,
                          int eval_budget, sqp_result* res);

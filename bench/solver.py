@@ -36,8 +36,9 @@ DEFAULT_SECTIONS = tuple(range(3, 13))
 class SolverBenchRecord:
     """One algorithm on one robot, pooled over all passes (times in us, errors in mm / rad).
 
-    ``hz`` is steps over the median pass time; ``us_per_iteration`` the mean solve time over the
-    mean iterations per step.
+    ``hz`` is steps over the median pass time; ``us_per_iteration`` is that pass time per step over
+    the mean iterations per step (1 / (hz x iterations), the call's own cost included), as the
+    paper report's PDQ/IJ paragraph counts it.
     """
 
     algorithm: str
@@ -143,7 +144,7 @@ def _record(cfg, path, times, outs, walls, passes) -> SolverBenchRecord:
         hz=float(len(path) / np.median(walls)),
         iterations_mean=float(o[:, 3].mean()),
         evaluations_mean=float(o[:, 4].mean()),
-        us_per_iteration=float(t_us.mean() / max(o[:, 3].mean(), 1e-12)),
+        us_per_iteration=float(1e6 * np.median(walls) / len(path) / max(o[:, 3].mean(), 1e-12)),
         converged_fraction=float(np.mean(o[:, 0] == SolveStatus.OK)),
         tip_error_mm_max=float(o[:, 1].max()),
         tip_error_mm_mean=float(o[:, 1].mean()),
@@ -153,7 +154,7 @@ def _record(cfg, path, times, outs, walls, passes) -> SolverBenchRecord:
 
 def _print_table(records: list[SolverBenchRecord]) -> None:
     head = (
-        f"{'algorithm':<14}{'n':>3}{'tol':>7}{'steps':>8}{'p50 us':>9}{'p99 us':>9}{'max us':>9}{'kHz':>8}"
+        f"{'algorithm':<14}{'n':>3}{'tol':>7}{'steps':>8}{'p50 us':>9}{'p99 us':>9}{'max us':>10}{'kHz':>8}"
         f"{'iter':>6}{'evals':>6}{'us/it':>7}{'conv':>7}{'tip max mm':>12}{'tip mean mm':>12}"
         f"{'ori max rad':>12}"
     )
@@ -161,7 +162,7 @@ def _print_table(records: list[SolverBenchRecord]) -> None:
     for r in records:
         print(
             f"{r.algorithm:<14}{r.sections:>3}{r.tol_constraint:>7.0e}{r.steps:>8}{r.p50_us:>9.2f}{r.p99_us:>9.2f}"
-            f"{r.max_us:>9.1f}{r.hz / 1e3:>8.1f}{r.iterations_mean:>6.2f}{r.evaluations_mean:>6.2f}"
+            f" {r.max_us:>9.0f}{r.hz / 1e3:>8.1f}{r.iterations_mean:>6.2f}{r.evaluations_mean:>6.2f}"
             f"{r.us_per_iteration:>7.2f}{r.converged_fraction:>7.3f}"
             f"{r.tip_error_mm_max:>12.2e}{r.tip_error_mm_mean:>12.2e}{r.orientation_error_rad_max:>12.2e}"
         )

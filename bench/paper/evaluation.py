@@ -193,6 +193,7 @@ class RunRecord:
     sbs_squared: float
     sbs_squared_without_first_step: float
     iterations_mean: float
+    iterations_max: float
     evaluations_mean: float
 
     @classmethod
@@ -329,6 +330,7 @@ def summarise(
         sbs_squared=smooth.squared,
         sbs_squared_without_first_step=smooth.squared_without_first_step,
         iterations_mean=_mean(out[:, nx + OUT_ITER]),
+        iterations_max=_max(out[:, nx + OUT_ITER]),
         evaluations_mean=_mean(out[:, nx + OUT_EVALS]),
     )
 

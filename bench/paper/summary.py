@@ -54,6 +54,7 @@ class Summary:
     sbs_squared: float
     sbs_squared_without_first_step: float
     iterations_mean: float
+    iterations_max: float
     evaluations_mean: float
 
 
@@ -90,6 +91,7 @@ _FOLDS = (
     ("sbs_squared", "sbs_squared", np.mean),
     ("sbs_squared_without_first_step", "sbs_squared_without_first_step", np.mean),
     ("iterations_mean", "iterations_mean", np.mean),
+    ("iterations_max", "iterations_max", np.max),
     ("evaluations_mean", "evaluations_mean", np.mean),
 )
 

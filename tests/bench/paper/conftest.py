@@ -57,6 +57,7 @@ def make_summary(n: int, path: str, variant: tuple[str, str], **changes) -> Summ
         sbs_squared=2e-6,
         sbs_squared_without_first_step=1e-6,
         iterations_mean=2.0,
+        iterations_max=7.0,
         evaluations_mean=3.0,
     )
     values.update(changes)

@@ -156,7 +156,8 @@ def test_results_json_and_csv_hold_every_record_with_finite_numbers(quick):
         assert r["constraint"] in ("subtraction", "division", "pose_error") and isinstance(
             r["converged"], bool
         )
-        assert r["iterations_mean"] >= 1.0 and r["evaluations_mean"] >= r["iterations_mean"]
+        assert 1.0 <= r["iterations_mean"] <= r["iterations_max"] <= r["evaluations_mean"] * r["steps"]
+        assert r["evaluations_mean"] >= r["iterations_mean"]
     with (out / report.CSV_NAME).open() as handle:
         runs = list(csv.DictReader(handle))
     assert len(runs) == sum(r["repetitions"] for r in records)

@@ -28,6 +28,7 @@ REQUIRED_KEYS = (
     "step_mm",
     "converged",
     "iterations_mean",
+    "iterations_max",
     "evaluations_mean",
 )
 

@@ -206,10 +206,11 @@ def paragraph(records: Sequence[dict]) -> str:
         f"{_span([c.pdq.us_per_iteration for c in found], '.3g')} us (factor "
         f"{_span([c.cost_ratio for c in found])}); at {first.pdq.sections} sections "
         f"{fmt(first.ratio)} = {fmt(first.iteration_ratio)} x {fmt(first.cost_ratio)}. "
-        f"{_why(found)} {_others(records)} The paper's 10x compares MATLAB's fmincon with a MATLAB "
-        "IJ loop; here both come from the same CasADi model code and are compiled C called the "
-        "same way, so what is left is the algorithms: iterations, and the model and step each "
-        "iteration evaluates (the HTM chain of Eq. 1-3 against the dual quaternions of Eq. 4-8)."
+        f"{_why(found)} {_others(records)} The paper's 10x was measured in MATLAB (PDQ through "
+        "fmincon, its IJ in the same MATLAB study, Section III); here both come from the same "
+        "CasADi model code and are compiled C called the same way, so what is left is the "
+        "algorithms: their iterations, and the model and step each iteration evaluates (the HTM "
+        "chain of Eq. 1-3 against the dual quaternions of Eq. 4-8)."
     )
 
 

@@ -130,7 +130,7 @@ def _paper_tables(results: PaperResults) -> list[str]:
         "",
         "## Table II: three sections, pseudo-inverse Jacobian (IJ)",
         "",
-        f"`{alg.PINV_JACOBIAN}` is the paper's IJ ({alg.DESCRIPTIONS[alg.PINV_JACOBIAN]}), compared "
+        f"The paper's IJ is `{alg.PINV_JACOBIAN}` ({alg.DESCRIPTIONS[alg.PINV_JACOBIAN]}), compared "
         f"with Table II; `{alg.DLS_JACOBIAN}` ({alg.DESCRIPTIONS[alg.DLS_JACOBIAN]}) and "
         f"`{alg.SQP_HTM}` ({alg.DESCRIPTIONS[alg.SQP_HTM]}) follow each path, ours only.",
         "",

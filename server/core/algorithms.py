@@ -28,8 +28,8 @@ DESCRIPTIONS = {
     "bending limits",
     SQP_HTM: "the same SQP driver with no cost on the HTM pose error (Eq. 1-3): minimum-norm Newton steps, "
     "L1-merit line search",
-    PINV_JACOBIAN: "the paper's IJ: dx = J+(x) e(x) on the HTM pose error (Eq. 1-3), step at most "
-    "max_step_rad, halved until |e| falls",
+    PINV_JACOBIAN: "dx = J+(x) e(x) on the HTM pose error (Eq. 1-3), the step at most max_step_rad, "
+    "halved until |e| falls",
     DLS_JACOBIAN: "Buss's damped least squares: dx = J'(J J' + lambda^2 I)^-1 e on the HTM pose error, "
     "lambda = dls_damping_mm, the same step rule",
 }

@@ -286,8 +286,8 @@ def _process_cpu() -> dict[str, float]:
 
 
 def _cpu_figures(at_start: dict[str, float], at_end: dict[str, float]) -> dict:
-    """The --stats-json ``cpu``: the whole process's, and the share of the loop's run
-    (``serving``: CPU s per robot answer = (user_s + system_s) / answered)."""
+    """The --stats-json ``cpu``: the whole process's, and what it used while the loop ran
+    (``serving``; its CPU per answer is (user_s + system_s) / the robots' answered)."""
     return {"whole_process": at_end, "serving": {k: at_end[k] - at_start[k] for k in at_end}}
 
 

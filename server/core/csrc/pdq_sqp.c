@@ -138,7 +138,10 @@ static int try_step(problem* pb, const point* cur, const double* p, const int* f
 #define LM_GROWTH 100.0
 #define LM_ABOVE_TOL 100.0
 
-/* One SQP iteration from cur: 1 = moved (cur updated), else the final status. */
+/* What sqp_step returns when it moved: apart from every status (ST_AT_BOUND is 1). */
+#define SQP_MOVED (-1)
+
+/* One SQP iteration from cur: SQP_MOVED (cur updated), else the final status. */
 static int sqp_step(problem* pb, point* pts, int* cur, double* rho, int first_check) {
   const double* prm = pb->params;
   point* c = &pts[*cur];
@@ -167,7 +170,7 @@ static int sqp_step(problem* pb, point* pts, int* cur, double* rho, int first_ch
     double slope = (lm && b > 0) ? -INFINITY : merit_slope(c, p, *rho);
     if (try_step(pb, c, p, free, *rho, alpha, slope, &pts[1 - *cur])) {
       *cur = 1 - *cur;
-      return 1;
+      return SQP_MOVED;
     }
     if (!lm) alpha *= 0.5;
   }
@@ -195,7 +198,7 @@ int sqp_iterate(const double* params, int mode, const double* qdes, const double
       /* the evaluation budget bounds the time of one solve (a line search may overrun it by its
        * backtracks); when spent, the iteration stops as at the iteration cap */
       st = sqp_step(&pb, pts, &cur, &rho, iter < max_iter && pb.evals < eval_budget);
-      if (st != 1) break;
+      if (st != SQP_MOVED) break;
       iter++;
     }
   }

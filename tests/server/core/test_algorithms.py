@@ -94,7 +94,7 @@ def test_a_target_just_past_a_bending_limit_ends_at_bound_at_the_limit():
     x = np.array([1.05 * limit, 0.3, 0.2, 1.0, -0.1, -0.5])  # section 1 bent 5 % past its limit
     start = x.copy()
     start[0] = limit
-    for solver in _solvers(tight, **ALONE):
+    for solver in _solvers(tight, alg.ALGORITHMS, **ALONE):  # the SQPs too: AT_BOUND, not the cap
         solver.reset(start)
         result = solver.solve(_target(wide, x))
         assert result.status == SolveStatus.AT_BOUND and result.at_bound_mask == 1

@@ -40,6 +40,8 @@ The project's benchmarks, one sub-command each; `pdq-bench COMMAND --help` expla
     pdq-bench fuzz [--payloads N] [--keys N] [--seed S] [--json PATH]   seeded fuzz of Targets
     pdq-bench reconnect [--outage-s S] [--json PATH]    router, server, client killed and restarted
     pdq-bench soak --minutes N [--json PATH]            1 kHz for minutes: losses, misses, growth
+    pdq-bench capacity [--layout single|workers|both] [--json PATH]   the most robots x 1 kHz
+                                                        one deployment serves
     pdq-bench ros2 [--seconds S] [--face dds|zenoh|both] [--json PATH]   PoseStamped in to
                                                         JointState out through the ROS 2 faces
     pdq-bench teleop --delay-ms D [D ...] [--passivity on|off|both] [--json PATH]   a simulated
@@ -60,6 +62,8 @@ COMMANDS = {
     "ros2": "PoseStamped in to JointState out at 1 kHz through the rmw_zenoh and DDS faces: p50/p99, lost",
     "link": "pdq-haptic through a link with delay and jitter: round trip, EXPIRED, stale, tracking error",
     "teleop": "a simulated hand through a delayed link, passivity on and off: energy, force, wall, clutch",
+    "capacity": "N robots x R Hz from one light generator, N raised until misses or superseded exceed "
+    "their limits: the largest N, the server's CPU per answer, who saturated",
 }
 
 
@@ -76,6 +80,7 @@ MODULES = {
     "ros2": "pdqik.bench.ros2",
     "link": "pdqik.bench.link",
     "teleop": "pdqik.bench.teleop",
+    "capacity": "pdqik.bench.capacity",
 }
 
 

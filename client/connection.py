@@ -24,6 +24,11 @@ from typing import cast
 
 import zenoh
 
+from pdqik.client.approach import (
+    DEFAULT_APPROACH_TIMEOUT_S,
+    SETTLED_STATUSES,
+    approach_failure,
+)
 from pdqik.client.errors import (
     ApproachTimeoutError,
     ClientError,
@@ -48,15 +53,10 @@ from pdqik.proto.keys import DEFAULT_PREFIX, RobotKeys
 from pdqik.proto.limits import MAX_TARGET_AGE_MS, validate_client_id
 from pdqik.proto.messages import decode_robot_info, decode_solution
 from pdqik.proto.pose import Pose
-from pdqik.proto.status import WireStatus
 from pdqik.proto.transport import TransportOptions, open_from_options, zenoh_config
 from pdqik.proto.version import PROTOCOL_VERSION
 
 DEFAULT_QUERY_TIMEOUT_S = 1.0
-#: How long approach() streams its pose before it gives up, by default, s.
-DEFAULT_APPROACH_TIMEOUT_S = 5.0
-#: Answers after which approach() ends: the robot holds the server's answer for the pose.
-SETTLED_STATUSES = frozenset({WireStatus.OK, WireStatus.AT_BOUND, WireStatus.UNREACHABLE})
 #: A query that ends without a reply this much sooner than its timeout was dropped by the
 #: server (its query queue was full), not timed out.
 DROPPED_BEFORE_TIMEOUT_S = 0.05
@@ -225,7 +225,7 @@ class RobotClient:
                 status=error.status,
                 sequence=error.sequence,
             )
-        raise ApproachTimeoutError(_approach_failure(pose, timeout_s, sol, first))
+        raise ApproachTimeoutError(approach_failure(pose, timeout_s, sol, first))
 
     def latest_solution(self) -> Solution | None:
         """The newest solution to this client's targets (non-blocking), or None."""
@@ -380,33 +380,6 @@ class RobotClient:
             self._present.clear()
         if self._on_presence is not None:
             self._on_presence(present)
-
-
-#: What an approach that ends on each status means, and what to do.
-_APPROACH_CAUSES = {
-    WireStatus.EXPIRED: "the targets arrived older than their maximum age (latency or jitter of the "
-    "link, a stalled client, or its clock): check the link, or raise ClientOptions.max_age_ms",
-    WireStatus.DEADLINE_MISSED: "the server answered late (it is overloaded or its machine is busy): "
-    "reduce the load or allow longer",
-    WireStatus.LIMITED: "the robot was still moving there at its motion limits: allow longer",
-    WireStatus.SEARCHING: "the server was still searching for a far solution: allow longer",
-    WireStatus.NOT_CONVERGED: "the solver found no configuration: choose a nearer or reachable pose",
-}
-
-
-def _approach_failure(pose: Pose, timeout_s: float, sol: Solution | None, first: int) -> str:
-    where = f"tip position {tuple(round(v, 3) for v in pose.position_mm)} mm"
-    if sol is None or sol.sequence < first:
-        return (
-            f"no answer to the approach of {where} within {timeout_s:g} s; "
-            "check that the server is present (wait_for_server)"
-        )
-    cause = _APPROACH_CAUSES.get(sol.status, "allow longer or choose a reachable pose")
-    return (
-        f"the approach of {where} did not settle within {timeout_s:g} s: last status "
-        f"{sol.status.name} ({sol.message or 'no message'}), position error "
-        f"{sol.position_error_mm:.3g} mm: {cause}"
-    )
 
 
 def _matching(publisher: zenoh.Publisher) -> bool:

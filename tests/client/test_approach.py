@@ -53,4 +53,4 @@ def test_the_last_status_names_the_cause(status, cause):
 
 
 def test_an_approach_settles_only_where_the_robot_holds_the_answer():
-    assert SETTLED_STATUSES == {WireStatus.OK, WireStatus.AT_BOUND, WireStatus.UNREACHABLE}
+    assert {WireStatus.OK, WireStatus.AT_BOUND, WireStatus.UNREACHABLE} == SETTLED_STATUSES

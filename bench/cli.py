@@ -30,6 +30,8 @@ The project's benchmarks, one sub-command each; `pdq-bench COMMAND --help` expla
     pdq-bench fuzz [--payloads N] [--keys N] [--seed S] [--json PATH]   seeded fuzz of Targets
     pdq-bench reconnect [--outage-s S] [--json PATH]    router, server, client killed and restarted
     pdq-bench soak --minutes N [--json PATH]            1 kHz for minutes: losses, misses, growth
+    pdq-bench callgrind [--rounds N] [--robots K] [--json PATH]   instructions per streamed answer
+                                                        (valgrind's callgrind; load-independent)
     pdq-bench ros2 [--seconds S] [--face dds|zenoh|both] [--json PATH]   PoseStamped in to
                                                         JointState out through the ROS 2 faces
 
@@ -44,6 +46,7 @@ COMMANDS = {
     "fuzz": "seeded byte-level fuzz of Target payloads and keys under the robot's prefix",
     "reconnect": "router, server and a client killed and restarted through a router: time to a fresh answer",
     "soak": "server and client processes at 1 kHz for minutes: accounting, misses, RSS, fds, threads",
+    "callgrind": "instructions per streamed answer (receive, decode, Tracker, encode, put), by callgrind",
     "ros2": "PoseStamped in to JointState out at 1 kHz through the rmw_zenoh and DDS faces: p50/p99, lost",
 }
 
@@ -59,6 +62,7 @@ MODULES = {
     "reconnect": "pdqik.bench.reconnect",
     "soak": "pdqik.bench.soak",
     "ros2": "pdqik.bench.ros2",
+    "callgrind": "pdqik.bench.callgrind",
 }
 
 

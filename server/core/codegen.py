@@ -34,7 +34,7 @@ SOLVER_CFLAGS = (*CFLAGS, "-flto")
 # q (x) qdes^-1. Their scalar parts follow from unit norm and r.d = 0: all 8 rows are redundant
 # (and confuse the SQP), and this 6-row chart is valid wherever the relative rotation is < 180 deg.
 CONSTRAINT_ROWS = (1, 2, 3, 5, 6, 7)
-_BUILD_FORMAT = "pdqik-codegen-4"  # bump when the generated code's shape changes
+_BUILD_FORMAT = "pdqik-codegen-5"  # bump when the generated code's shape changes
 
 
 @dataclass(frozen=True)
@@ -80,11 +80,13 @@ def c_compiler() -> str:
 #: The hand-written driver (csrc/pdq_solver.h tells what each file holds).
 DRIVER_FILES = (
     "pdq_solver.h",
+    "pdq_tendons.h",
     "pdq_step.c",
     "pdq_sqp.c",
     "pdq_restore.c",
     "pdq_continuation.c",
     "pdq_motion.c",
+    "pdq_track.c",
     "pdq_api.c",
 )
 

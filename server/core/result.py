@@ -4,8 +4,8 @@ microsecond on the hot path."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from enum import IntEnum
+from typing import NamedTuple
 
 from pdqik.server.core.layout import OUTPUT_EXTRA, OUTPUT_OFFSET
 
@@ -33,7 +33,7 @@ _RES, _POS, _ORI = (
     OUTPUT_OFFSET["position_error_mm"],
     OUTPUT_OFFSET["orientation_error_rad"],
 )
-_SOURCE = OUTPUT_OFFSET["source"]
+_SOURCE, _SOLVE_STATUS = OUTPUT_OFFSET["source"], OUTPUT_OFFSET["solve_status"]
 _ITER, _EVALS, _MASK = (
     OUTPUT_OFFSET["iterations"],
     OUTPUT_OFFSET["evaluations"],
@@ -41,12 +41,12 @@ _ITER, _EVALS, _MASK = (
 )
 
 
-@dataclass(frozen=True, slots=True)
-class IkResult:
+class IkResult(NamedTuple):
     """The configuration found for one target and how good it is.
 
     It holds the solver's output buffer as one immutable tuple and reads the named values from it
-    on access, so that building a result costs well under a microsecond on the hot path.
+    on access, so that building a result costs well under a microsecond on the hot path (a
+    NamedTuple: about a third of what a frozen dataclass costs to build).
 
     Attributes:
         status: SolveStatus.OK when converged; otherwise the best configuration within the limits.
@@ -115,6 +115,12 @@ class IkResult:
         return int(self.values[self._nx + _EVALS])
 
     @property
+    def solve_status(self) -> SolveStatus:
+        """The status of the goal when this is a Tracker's answer on its way there (else the
+        same as ``status``)."""
+        return _STATUSES[int(self.values[self._nx + _SOLVE_STATUS])]
+
+    @property
     def at_bound_mask(self) -> int:
         """Bit i set when section i ends at its bending limit."""
         return int(self.values[self._nx + _MASK])
@@ -137,3 +143,13 @@ class IkResult:
             f"orientation_error_rad={self.orientation_error_rad:.3g}, residual={self.residual:.3g}, "
             f"iterations={self.iterations}, at_bound_mask={self.at_bound_mask})"
         )
+
+
+_STATUSES = tuple(SolveStatus)
+_new_result = tuple.__new__
+
+
+def result_of_row(status: int, values: tuple[float, ...]) -> IkResult:
+    """The IkResult of an output row (``values``) whose status code is ``status`` (a valid
+    SolveStatus value), built at the least cost: the solver's hot path."""
+    return _new_result(IkResult, (_STATUSES[status], values))

@@ -16,154 +16,62 @@ import ctypes
 import math
 import struct
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
-from pdqik.proto.pose import QUATERNION_NORM_TOLERANCE, Pose
+from pdqik.proto.pose import Pose
 from pdqik.server.core.codegen import BuildInfo, build_library
-from pdqik.server.core.errors import (
-    InvalidConfigurationError,
-    InvalidPoseError,
-    SolverBuildError,
-    SolverOptionsError,
+from pdqik.server.core.errors import InvalidConfigurationError, InvalidPoseError, SolverBuildError
+from pdqik.server.core.layout import (
+    OUTPUT_EXTRA,
+    OUTPUT_OFFSET,
+    PARAMETERS,
+    STATE_EXTRA,
+    expected_layout,
+    state_size,
 )
-from pdqik.server.core.layout import OUTPUT_EXTRA, OUTPUT_OFFSET, PARAMETERS, STATE_EXTRA, expected_layout
-from pdqik.server.core.result import IkResult, SolveStatus
+from pdqik.server.core.result import IkResult, SolveStatus, result_of_row
 from pdqik.server.core.robot import RobotModel
+from pdqik.server.core.solver_options import (  # the solver's settings, imported from here too
+    OkTolerances,
+    SolverOptions,
+    ok_tolerances,
+)
+
+__all__ = ["INITIAL_GUESS_RAD", "IkResult", "IkSolver", "OkTolerances", "SolveStatus", "SolverOptions"]
+__all__ += ["ok_tolerances"]
 
 INITIAL_GUESS_RAD = 0.01  # the paper's first guess for every angle
-METHODS = ("pdq", "ij")
-CONSTRAINTS = ("subtraction", "division")
-_MODE = {("pdq", "subtraction"): 0, ("pdq", "division"): 1, ("ij", "subtraction"): 2, ("ij", "division"): 2}
-
-
-@dataclass(frozen=True)
-class SolverOptions:
-    """Solver settings; defaults are the paper's (optimality 5e-5, step 5e-4, constraint 1e-6).
-
-    Attributes:
-        method: "pdq" (Eq. 9-12) or "ij" (pseudo-inverse Jacobian on the pose error).
-        constraint: "subtraction" (Eq. 12) or "division" (Eq. 15-16); PDQ only.
-        tol_constraint: Largest constraint residual accepted, mm: the rows are the vector parts of
-            the dual part (half the position error, mm) and of the real part scaled by the robot
-            length L (about half the rotation error times L, mm); IJ uses the same units.
-        tol_step_rad: Converged when the next step is at most this long (max norm), rad.
-        tol_optimality: Converged when |W p| (the projected cost gradient) is at most this.
-        max_iterations: SQP steps per attempt (the direct one, each polish, each sub-target).
-        weight_theta: Cost weight of (delta theta)^2 (Eq. 11: 0.5).
-        weight_phi: Cost weight of (delta phi)^2 (Eq. 11: 1.0).
-        max_step_rad: Longest step per iteration, rad: keeps far first targets from overshooting.
-        quaternion_norm_tolerance: | |q| - 1 | allowed before a target is rejected; within it q is normalised.
-        regularisation: Relative damping of the KKT system, raised automatically when singular.
-        max_backtracks: Halvings of a step that does not reduce the merit before giving up.
-        continuation_steps: When a target is not reached from the warm start (a jump rather than a
-            path), it is approached again through this many sub-targets on the straight path from
-            the warm start's tip pose; 0 or 1 (the default) turns this fallback off: the
-            restoration and the search's restarts find more jumps in less time.
-        max_evaluations: Budget of model evaluations per solve, continuation included, which bounds
-            its time (a line search may overrun it by max_backtracks + 2); 0 = no budget. When it
-            is spent the best point so far is returned as NOT_CONVERGED.
-        restore: When the direct SQP does not meet the tolerance, restore feasibility from the
-            warm start with Levenberg-Marquardt on the pose residual (division rows, within the
-            bending limits) and polish the cost from there; it also gives the best effort for an
-            unreachable target. False keeps the paper's SQP and continuation only.
-        restarts: Further starts that IkSolver.solve tries when the warm start's attempts fail
-            (pdqik.server.core.search: the warm start turned about the base Z axis, then seeded
-            random configurations within the limits), each restored and polished; 0 = none.
-        search_seed: Seed of the random starts (the search is deterministic for one seed).
-    """
-
-    method: str = "pdq"
-    constraint: str = "subtraction"
-    tol_constraint: float = 1e-6
-    tol_step_rad: float = 5e-4
-    tol_optimality: float = 5e-5
-    max_iterations: int = 100
-    weight_theta: float = 0.5
-    weight_phi: float = 1.0
-    max_step_rad: float = 0.5
-    quaternion_norm_tolerance: float = QUATERNION_NORM_TOLERANCE
-    regularisation: float = 1e-12
-    max_backtracks: int = 12
-    continuation_steps: int = 0
-    max_evaluations: int = 0
-    restore: bool = True
-    restarts: int = 24
-    search_seed: int = 0
-
-    def __post_init__(self) -> None:
-        if self.method not in METHODS:
-            raise SolverOptionsError(f"method = {self.method!r}, allowed {METHODS}")
-        if self.constraint not in CONSTRAINTS:
-            raise SolverOptionsError(f"constraint = {self.constraint!r}, allowed {CONSTRAINTS}")
-        for name in (
-            "tol_constraint",
-            "tol_step_rad",
-            "tol_optimality",
-            "weight_theta",
-            "weight_phi",
-            "max_step_rad",
-            "quaternion_norm_tolerance",
-        ):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (0.0 < v < math.inf):
-                raise SolverOptionsError(f"{name} = {v!r}, allowed a finite number > 0")
-        if not isinstance(self.restore, bool):
-            raise SolverOptionsError(f"restore = {self.restore!r}, allowed True or False")
-        if not isinstance(self.regularisation, (int, float)) or not 0.0 <= self.regularisation < 1.0:
-            raise SolverOptionsError(f"regularisation = {self.regularisation!r}, allowed [0, 1)")
-        for name, high in (
-            ("max_iterations", 100_000),
-            ("max_backtracks", 60),
-            ("continuation_steps", 1000),
-            ("max_evaluations", 10_000_000),
-            ("restarts", 10_000),
-            ("search_seed", 2**63 - 1),
-        ):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= high:
-                raise SolverOptionsError(f"{name} = {v!r}, allowed an integer in [0, {high}]")
-
-    def as_params(self) -> list[float]:
-        """The C driver's parameter vector, in the order of layout.PARAMETERS."""
-        values = {name: getattr(self, name) for name in PARAMETERS if name != "mode"}
-        values["mode"] = _MODE[(self.method, self.constraint)]
-        return [float(values[name]) for name in PARAMETERS]
-
-
-@dataclass(frozen=True, slots=True)
-class OkTolerances:
-    """What an OK answer guarantees of its tip errors (RobotInfo.ok_*_tolerance_*).
-
-    Attributes:
-        position_mm: position_error_mm of an OK answer is at most this, mm.
-        orientation_rad: orientation_error_rad of an OK answer is at most this, rad.
-    """
-
-    position_mm: float
-    orientation_rad: float
-
-
-def ok_tolerances(options: SolverOptions, length_mm: float) -> OkTolerances:
-    """The tip errors an OK answer of a robot of ``length_mm`` stays within.
-
-    OK means every row of the pose residual is at most tol = options.tol_constraint: each
-    component of the dual part (d) and L times each of the real part (r) differs from the
-    target's by at most tol (pdq_api.c, pose_residual). The tip is t = 2 d r*, so
-    |dt| <= 2 (|dd| + |d| |dr|) <= 2 (2 tol + (L / 2)(2 tol / L)) = 6 tol (|d| = |t| / 2 <= L / 2
-    within reach), and the rotation between tip and target is 2 |dr| <= 4 tol / L to first
-    order; 1 % is added for the higher orders. tests/server/core/test_solver.py checks random
-    OK answers against both.
-    """
-    tol = options.tol_constraint
-    return OkTolerances(6.06 * tol, 4.04 * tol / length_mm)
-
-
-_STATUS = tuple(SolveStatus)
 _RESTORE = 2  # PDQ_RESTORE of csrc/pdq_solver.h
 _TIP_DQ = OUTPUT_OFFSET["tip_dq"]
 _P_MAX_EVALS = PARAMETERS.index("max_evaluations")
+_INVALID = int(SolveStatus.INVALID_NUMBER)
+_P, _I, _D = ctypes.c_void_p, ctypes.c_int, ctypes.c_double
+#: Every function of the compiled library: (argument types, result type); csrc/pdq_solver.h says
+#: what each does. Bound once per solver here, the one place that calls into the library.
+_FUNCTIONS = {
+    "pdq_layout": ([_P], None),
+    "pdq_solve": ([_P] * 4, _I),
+    "pdq_solve_from": ([_P] * 6 + [_I], _I),
+    "pdq_forward": ([_P] * 2, None),
+    "pdq_evaluate": ([_P] * 4, _I),
+    "pdq_held": ([_P] * 2, None),
+    "pdq_limit": ([_P] * 5, _D),
+    "pdq_track_hold": ([_P], None),
+    "pdq_track_step": ([_P] * 4, _D),
+    "pdq_track_answer": ([_P] * 8, _I),
+    "pdq_track_send": ([_P] * 7 + [_I], _I),
+    "pdq_track_hold_row": ([_P] * 6, _I),
+}
+
+
+def _bind(lib: ctypes.CDLL) -> dict:
+    functions = {}
+    for name, (argtypes, restype) in _FUNCTIONS.items():
+        fn = getattr(lib, name)
+        fn.argtypes, fn.restype = argtypes, restype
+        functions[name] = fn
+    return functions
 
 
 class IkSolver:
@@ -183,40 +91,38 @@ class IkSolver:
         self.robot = robot
         self.options = options or SolverOptions()
         self.build_info = build or build_library(robot)
-        self._lib = ctypes.CDLL(str(self.build_info.library_path))
+        self._c = _bind(ctypes.CDLL(str(self.build_info.library_path)))
         n = robot.n_sections
         self._nx = 2 * n
-        layout = (ctypes.c_long * 10)()
-        self._lib.pdq_layout(layout)
         expected = expected_layout(n)
-        if list(layout) != expected:
+        if self.compiled_layout() != expected:
             raise SolverBuildError(
-                f"compiled solver layout {list(layout)} does not match {expected}; "
+                f"compiled solver layout {self.compiled_layout()} does not match {expected}; "
                 "delete the solver cache folder and start again"
             )
         self._params = (ctypes.c_double * len(PARAMETERS))(*self.options.as_params())
         self._target = (ctypes.c_double * 7)()
         self._target_view = np.frombuffer(memoryview(self._target), dtype=np.float64)
         self._pack = struct.Struct("7d").pack_into  # the cheapest way from Python floats into the buffer
-        self._state = (ctypes.c_double * (self._nx + STATE_EXTRA))()
+        self._state = (ctypes.c_double * state_size(self._nx))()
         self._out = (ctypes.c_double * (self._nx + OUTPUT_EXTRA))()
         self._unpack = struct.Struct(f"{self._nx + OUTPUT_EXTRA}d").unpack_from
-        fn = self._lib.pdq_solve
-        fn.argtypes = [ctypes.c_void_p] * 4
-        fn.restype = ctypes.c_int
-        self._call = fn
+        self._call = self._c["pdq_solve"]
         self._args = tuple(ctypes.addressof(b) for b in (self._params, self._target, self._state, self._out))
-        self._fk = self._lib.pdq_forward
-        self._fk.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
         self._start = (ctypes.c_double * self._nx)()
         self._ref = (ctypes.c_double * self._nx)()
-        self._lib.pdq_solve_from.argtypes = [ctypes.c_void_p] * 6 + [ctypes.c_int]
-        self._lib.pdq_solve_from.restype = ctypes.c_int
         self._from_args = tuple(
             ctypes.addressof(b)
             for b in (self._params, self._target, self._start, self._ref, self._state, self._out)
         )
+        self._start_at = self._nx + STATE_EXTRA  # the warm start of the last solve, in the state
         self.reset()
+
+    def compiled_layout(self) -> list[int]:
+        """The buffer layout the compiled library reports (pdq_layout; layout.expected_layout)."""
+        layout = (ctypes.c_long * 10)()
+        self._c["pdq_layout"](ctypes.addressof(layout))
+        return list(layout)
 
     # -- state -----------------------------------------------------------------------------------
     def reset(self, configuration: Sequence[float] | np.ndarray | None = None) -> None:
@@ -240,21 +146,7 @@ class IkSolver:
                     )
         self._state[0 : self._nx] = x.tolist()
         self._state[self._nx : self._nx + 8] = self.forward_dq(x).tolist()
-
-    @property
-    def library(self) -> ctypes.CDLL:
-        """The compiled library (its functions take caller-owned buffers; see csrc/pdq_solver.h)."""
-        return self._lib
-
-    @property
-    def parameters_address(self) -> int:
-        """Address of the parameter vector (layout.PARAMETERS) for calls into the library."""
-        return ctypes.addressof(self._params)
-
-    @property
-    def target_address(self) -> int:
-        """Address of the target buffer of the last solve_raw (7 doubles)."""
-        return ctypes.addressof(self._target)
+        self._state[self._start_at : self._start_at + self._nx] = x.tolist()
 
     @property
     def nx(self) -> int:
@@ -288,7 +180,7 @@ class IkSolver:
         """Tip dual quaternion (8,) of a configuration, through the compiled model."""
         x = (ctypes.c_double * self._nx)(*[float(v) for v in configuration])
         q = (ctypes.c_double * 8)()
-        self._fk(ctypes.addressof(x), ctypes.addressof(q))
+        self._c["pdq_forward"](ctypes.addressof(x), ctypes.addressof(q))
         return np.array(q[:])
 
     # -- solving ---------------------------------------------------------------------------------
@@ -301,17 +193,17 @@ class IkSolver:
         Raises:
             InvalidPoseError: wrong shape, NaN/inf, or a quaternion norm outside 1 +/- tolerance.
         """
-        before = self.configuration
         status = self.solve_raw(target)
-        if status >= SolveStatus.INVALID_NUMBER:
-            raise self._invalid(status)
-        if status != SolveStatus.OK and self.options.restarts:
-            from pdqik.server.core.search import Search  # the search imports this module
+        if status:  # not OK: invalid, or the further starts of a search
+            if status >= _INVALID:
+                raise self._invalid(status)
+            if self.options.restarts:
+                from pdqik.server.core.search import Search  # the search imports this module
 
-            search = Search(self, before)
-            search.run()
-            status = search.finish()
-        return self.result_of(status)
+                search = Search(self, self._state[self._start_at : self._start_at + self._nx])
+                search.run()
+                status = search.finish()
+        return result_of_row(status, self._unpack(self._out))
 
     def solve_from(
         self,
@@ -325,12 +217,13 @@ class IkSolver:
         returns the status code (the search's primitive)."""
         self._start[:] = [float(v) for v in start]
         self._ref[:] = [float(v) for v in reference]
+        solve_from = self._c["pdq_solve_from"]
         if not max_evaluations:
-            return self._lib.pdq_solve_from(*self._from_args, _RESTORE)
+            return solve_from(*self._from_args, _RESTORE)
         saved = self._params[_P_MAX_EVALS]
         self._params[_P_MAX_EVALS] = float(max_evaluations)
         try:
-            return self._lib.pdq_solve_from(*self._from_args, _RESTORE)
+            return solve_from(*self._from_args, _RESTORE)
         finally:
             self._params[_P_MAX_EVALS] = saved
 
@@ -345,11 +238,20 @@ class IkSolver:
     def result_of(self, status: int) -> IkResult:
         """The IkResult of the last solve_raw, which returned ``status`` (a valid SolveStatus),
         read from the output buffer (valid until the next solve of this solver)."""
-        return IkResult(_STATUS[status], self._unpack(self._out))
+        return result_of_row(status, self._unpack(self._out))
 
     def solve_raw(self, target: Pose | Sequence[float] | np.ndarray) -> int:
         """Solves into the preallocated output buffer and returns the status code (no exception
         for a non-finite target: INVALID_NUMBER / INVALID_QUATERNION come back as codes).
+
+        Raises:
+            InvalidPoseError: the target does not have the shape of a pose.
+        """
+        self.load_target(target)
+        return self._call(*self._args)
+
+    def load_target(self, target: Pose | Sequence[float] | np.ndarray) -> None:
+        """Writes ``target`` into the target buffer: what the next solve (or track_answer) is for.
 
         Raises:
             InvalidPoseError: the target does not have the shape of a pose.
@@ -373,11 +275,84 @@ class IkSolver:
             raise InvalidPoseError(
                 f"target must be a Pose or 7 numbers (x_mm, y_mm, z_mm, w, qx, qy, qz), got {target!r}"
             ) from None
-        return self._call(*self._args)
 
     def raw_output(self) -> ctypes.Array[ctypes.c_double]:
         """The output buffer of the last solve_raw (layout.OUTPUT_FIELDS after the configuration)."""
         return self._out
+
+    # -- the compiled motion and tracking stages (caller-owned buffers; csrc/pdq_solver.h) --------
+    def evaluate(self, configuration: ctypes.Array, row: ctypes.Array) -> int:
+        """Writes the output row of ``configuration`` against the target of the last solve into
+        ``row``, as a solve that ended there would (status OK exactly when it meets the
+        tolerance, else NOT_CONVERGED); returns that status code."""
+        return self._c["pdq_evaluate"](self._args[0], self._args[1], _addr(configuration), _addr(row))
+
+    def held_row(self, configuration: ctypes.Array, row: ctypes.Array) -> None:
+        """Writes the output row of ``configuration`` held without a target into ``row``: its tip,
+        NaN residual and errors, no iterations (what an EXPIRED answer carries)."""
+        self._c["pdq_held"](_addr(configuration), _addr(row))
+
+    def limit(
+        self,
+        limits: ctypes.Array,
+        previous: ctypes.Array,
+        goal: ctypes.Array,
+        out: ctypes.Array,
+        info: ctypes.Array,
+    ) -> float:
+        """Writes ``previous`` moved towards ``goal`` within ``limits`` (layout.LIMITS) into ``out``
+        and what the step took into ``info`` (layout.LIMIT_INFO); returns the share of the way
+        taken (1: the goal itself)."""
+        return self._c["pdq_limit"](_addr(limits), _addr(previous), _addr(goal), _addr(out), _addr(info))
+
+    def track_hold(self, state: ctypes.Array) -> None:
+        """Keeps the motion time granted to this answer (a Tracker's ``state``, layout.TRACK_FIELDS)
+        for later: the robot holds."""
+        self._c["pdq_track_hold"](_addr(state))
+
+    def track_step(self, state: ctypes.Array, sent: ctypes.Array, info: ctypes.Array) -> float:
+        """Moves ``sent`` in place towards the goal in the output buffer within the time granted
+        by ``state``; returns the share of the way taken (1: arrived)."""
+        return self._c["pdq_track_step"](_addr(state), _addr(sent), self._args[3], _addr(info))
+
+    def track_answer(
+        self, state: ctypes.Array, sent: ctypes.Array, row: ctypes.Array, info: ctypes.Array
+    ) -> int:
+        """A Tracker's answer for the loaded target (load_target): the solve and, unless the answer
+        needs a search (returns -1, the solve's result left in the output buffer), the motion
+        towards it, the row of what is sent written into ``row``; returns its status code."""
+        return self._c["pdq_track_answer"](*self._args, _addr(state), _addr(sent), _addr(row), _addr(info))
+
+    def track_send(
+        self, state: ctypes.Array, sent: ctypes.Array, row: ctypes.Array, info: ctypes.Array, code: int
+    ) -> int:
+        """The last stage of track_answer on its own: ``sent`` moved towards the goal in the output
+        buffer (status ``code``), its row written into ``row``; returns its status code."""
+        return self._c["pdq_track_send"](
+            self._args[0],
+            self._args[1],
+            self._args[3],
+            _addr(state),
+            _addr(sent),
+            _addr(row),
+            _addr(info),
+            code,
+        )
+
+    def track_hold_row(self, state: ctypes.Array, sent: ctypes.Array, row: ctypes.Array) -> int:
+        """The answer while a search goes on: ``sent`` held (its time kept), its row against the
+        loaded target written into ``row``; returns its status code."""
+        return self._c["pdq_track_hold_row"](
+            self._args[0], self._args[1], self._args[3], _addr(state), _addr(sent), _addr(row)
+        )
+
+    def track_call(
+        self, state: ctypes.Array, sent: ctypes.Array, row: ctypes.Array, info: ctypes.Array
+    ) -> tuple:
+        """(address of pdq_track_answer, the addresses of its eight arguments): what compiled
+        code of its own calls for track_answer (the server's answer step), in the same order."""
+        fn = ctypes.cast(self._c["pdq_track_answer"], ctypes.c_void_p).value
+        return fn, (*self._args, _addr(state), _addr(sent), _addr(row), _addr(info))
 
     def _invalid(self, status: int) -> InvalidPoseError:
         t = list(self._target)
@@ -392,3 +367,7 @@ class IkSolver:
             f"target orientation {t[3:7]} has norm {norm:.6g}, outside 1 +/- {tol:g}; "
             "send a unit quaternion (w, x, y, z)"
         )
+
+
+def _addr(buffer: ctypes.Array) -> int:
+    return ctypes.addressof(buffer)

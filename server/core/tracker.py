@@ -6,11 +6,11 @@ user steering a robot in-process can be one too):
 
     tracker = Tracker(IkSolver(robot))
     answer = tracker.answer(target, dt_s=0.001)   # target: 7 numbers or a Pose
-    answer.status, answer.configuration()          # what to send now, and what it means
+    answer.code, answer.motion, tracker.published # what it is, and what to send now
 
 Each answer goes through four stages:
 
-1. **Solve** (IkSolver.solve_raw) from the previous goal: path steps and most jumps end here.
+1. **Solve** (IkSolver's compiled solve) from the previous goal: path steps and most jumps end here.
 2. **Search** (core/search.py) when that fails: a bounded number of further starts per answer; a
    search that has not finished is continued at the next answers (retargeted to the newest
    target), and meanwhile the robot holds where it is (status SEARCHING). A search that ends
@@ -20,8 +20,12 @@ Each answer goes through four stages:
 3. **Branch**: when a solution is found after a non-OK episode, or lies far from what was sent, the
    solution nearest to what was sent is chosen among those the search finds (nearest = the
    smallest largest cable travel, which is what the actuators have to move).
-4. **Limit** (core/motion.py): the configuration sent moves from the previous one towards the
+4. **Limit** (csrc/pdq_motion.c): the configuration sent moves from the previous one towards the
    goal within the robot's cable and bending speeds (status LIMITED until it arrives).
+
+When no search is needed (every path step) the four stages are one compiled call
+(IkSolver.track_answer, csrc/pdq_track.c, which also decides when the search is needed); the
+search itself is Python's (``Tracker.resume``).
 
 The statuses say what the configuration sent is: OK only when it meets the tolerance for the
 target; LIMITED and SEARCHING report its own tip errors (the output row is evaluated on it).
@@ -40,21 +44,26 @@ import numpy as np
 from pdqik.proto.pose import Pose
 from pdqik.server.core.codegen import BuildInfo
 from pdqik.server.core.errors import SolverOptionsError
-from pdqik.server.core.layout import LIMIT_INFO, OUTPUT_EXTRA, OUTPUT_OFFSET, TRACK_STATE
-from pdqik.server.core.motion import DEFAULT_MAX_DT_S
-from pdqik.server.core.result import IkResult, SolveStatus
+from pdqik.server.core.layout import LIMIT_INFO, OUTPUT_EXTRA, OUTPUT_OFFSET, TRACK_OFFSET, TRACK_SIZE
+from pdqik.server.core.result import IkResult, result_of_row
 from pdqik.server.core.robot import RobotModel
 from pdqik.server.core.search import Search
 from pdqik.server.core.solver import IkSolver, SolverOptions
+from pdqik.server.core.tendons import bending_vectors, cable_matrix
 
-_STATUS = OUTPUT_OFFSET["status"]
-_DT, _RESERVE, _LAST_GAP = (TRACK_STATE.index(n) for n in ("dt_s", "reserve_s", "last_gap_s"))
-_ITER, _SOURCE = OUTPUT_OFFSET["iterations"], OUTPUT_OFFSET["source"]
-
+_DT, _RESERVE, _LAST_GAP = (TRACK_OFFSET[n] for n in ("dt_s", "reserve_s", "last_gap_s"))
+_SEARCHING, _GAVE_UP, _TARGET = (TRACK_OFFSET[n] for n in ("searching", "gave_up", "gave_up_target"))
+_FLAGS = tuple(TRACK_OFFSET[n] for n in ("episode", "searching", "gave_up", "reserve_s", "last_gap_s"))
+_STATUS, _SOLVE_STATUS, _MOTION = (OUTPUT_OFFSET[n] for n in ("status", "solve_status", "motion"))
+#: What track_answer returns when the answer needs the search (PDQ_TRACK_SEARCH).
+_SEARCH = -1
 
 #: The longest stream period whose answers may each spend their whole gap moving the robot, s
 #: (a 10 Hz stream): see TrackerOptions.max_dt_s.
 MAX_PERIOD_S = 0.1
+#: The most motion time one answer may spend by default, s (TrackerOptions.max_dt_s): four periods
+#: of the 1 kHz loop, so that answers jittered around their period keep the robot's full speed.
+DEFAULT_MAX_DT_S = 0.004
 #: Shares of an answer's deadline for the solve and for the search (the rest is the loop's).
 SOLVE_SHARE_OF_DEADLINE = 0.4
 SEARCH_SHARE_OF_DEADLINE = 0.3
@@ -100,11 +109,6 @@ class Motion(IntEnum):
     SEARCHING = 2  # holding while the search for a far target goes on
 
 
-# looked up once: the hot path's values
-_ARRIVED = Motion.ARRIVED
-_OK, _INVALID = int(SolveStatus.OK), int(SolveStatus.INVALID_NUMBER)
-
-
 @dataclass(frozen=True, slots=True)
 class TrackerOptions:
     """How a Tracker spends its time.
@@ -132,7 +136,7 @@ class TrackerOptions:
     search_evaluations_per_answer: int = 0
     branch_starts: int = 6
     research_distance_mm: float = 2.0
-    max_dt_s: float = 4 * DEFAULT_MAX_DT_S
+    max_dt_s: float = DEFAULT_MAX_DT_S
 
     def __post_init__(self) -> None:
         for name, high in (
@@ -157,8 +161,9 @@ class TrackedAnswer(NamedTuple):
             tolerance).
         solve_code: The solver's status for the goal (the exact answer).
         motion: ARRIVED, LIMITED or SEARCHING.
-        row: The output row of the configuration sent (layout.OUTPUT_FIELDS): what the wire
-            codec encodes; valid until the next answer.
+        row: The answer's row (layout.OUTPUT_FIELDS, Tracker.row): the configuration sent, its
+            tip and errors, code, solve_code and motion, what the wire codec encodes; valid until
+            the next answer.
     """
 
     code: int
@@ -170,10 +175,17 @@ class TrackedAnswer(NamedTuple):
 class Tracker:
     """The stream semantics for one robot: solve, search, branch, limit.
 
+    The answers that need no search (every path step) are computed in one compiled call
+    (IkSolver.track_answer, csrc/pdq_track.c); the others go on here (``resume``).
+
     Args:
         solver: The robot's solver (its warm start becomes the tracker's goal).
         options: How the tracker spends its time.
         limited: False sends the goal as it is (no motion limits: for benchmarks and tests).
+
+    Attributes:
+        row: The row of the last answer (layout.OUTPUT_FIELDS): the configuration sent, its tip
+            and errors (against its target), its status, the goal's status and the motion.
     """
 
     def __init__(self, solver: IkSolver, options: TrackerOptions | None = None, limited: bool = True) -> None:
@@ -181,53 +193,49 @@ class Tracker:
         self.options = options or TrackerOptions()
         self.limited = limited
         nx = self.nx = solver.nx
-        lib = solver.library
         motion = solver.robot.motion
-        self._state = (ctypes.c_double * len(TRACK_STATE))()
+        self._state = (ctypes.c_double * TRACK_SIZE)()
         for name, value in (
             ("cable_mm_s", motion.max_cable_speed_mm_s),
             ("bending_rad_s", motion.max_bending_speed_rad_s),
             ("max_dt_s", self.options.max_dt_s),
             ("max_period_s", MAX_PERIOD_S),
+            ("limited", 1.0 if limited else 0.0),
+            ("research_distance_mm", self.options.research_distance_mm),
         ):
-            self._state[TRACK_STATE.index(name)] = value
+            self._state[TRACK_OFFSET[name]] = value
         self._info = (ctypes.c_double * len(LIMIT_INFO))()
-        self._published = (ctypes.c_double * nx)(*solver.configuration)
-        self._row = (ctypes.c_double * (nx + OUTPUT_EXTRA))()
-        self._track = lib.pdq_track_step
-        self._track.argtypes = [ctypes.c_void_p] * 4
-        self._track.restype = ctypes.c_double
-        self._hold = lib.pdq_track_hold
-        self._hold.argtypes = [ctypes.c_void_p]
-        self._hold.restype = None
-        self._evaluate = lib.pdq_evaluate
-        self._evaluate.argtypes = [ctypes.c_void_p] * 4
-        self._evaluate.restype = ctypes.c_int
-        out = solver.raw_output()
-        self._track_args = tuple(ctypes.addressof(b) for b in (self._state, self._published, out, self._info))
-        self._eval_args = (
-            solver.parameters_address,
-            solver.target_address,
-            ctypes.addressof(self._published),
-            ctypes.addressof(self._row),
-        )
-        self._cables = _cable_matrix(solver)
+        self._sent = (ctypes.c_double * nx)(*solver.configuration)
+        self.row = (ctypes.c_double * (nx + OUTPUT_EXTRA))()
+        self._cables = cable_matrix(solver.robot)
         self._search: Search | None = None
-        self._gave_up_at: np.ndarray | None = None  # the target the last exhausted search ended on
-        self._episode = False  # the last answer was not OK
 
     # -- state -------------------------------------------------------------------------------
     @property
     def published(self) -> tuple[float, ...]:
         """The configuration sent last, flat (theta_1, phi_1, ...), rad."""
-        return tuple(self._published)
+        return tuple(self._sent)
 
     def reset(self, configuration: tuple[float, ...] | None = None) -> None:
         """Starts afresh from a configuration (the solver's warm start and what was sent)."""
         self.solver.reset(configuration)
-        self._published[:] = list(self.solver.configuration)
-        self._search, self._gave_up_at, self._episode = None, None, False
-        self._state[_RESERVE] = self._state[_LAST_GAP] = 0.0
+        self._sent[:] = list(self.solver.configuration)
+        self._search = None
+        for at in _FLAGS:
+            self._state[at] = 0.0
+
+    @property
+    def reserve_s(self) -> float:
+        """Motion time granted to earlier answers and not used, s (see TrackerOptions.max_dt_s)."""
+        return self._state[_RESERVE]
+
+    def compiled_answer(self) -> tuple[int, tuple[int, ...], int]:
+        """What compiled code calls for an answer: (address of pdq_track_answer, its eight
+        argument addresses, the address of this answer's dt_s in the state, s, < 0 unknown).
+        The pose goes into the solver's target buffer (the second argument); a call that returns
+        -1 is finished by ``resume``."""
+        fn, args = self.solver.track_call(self._state, self._sent, self.row, self._info)
+        return fn, args, ctypes.addressof(self._state) + 8 * _DT
 
     # -- the stream --------------------------------------------------------------------------
     def answer(
@@ -239,32 +247,43 @@ class Tracker:
             pdqik.server.core.errors.InvalidPoseError: the target does not have the shape of a pose.
         """
         solver = self.solver
-        code = solver.solve_raw(target)
-        if code >= _INVALID:
-            return TrackedAnswer(code, code, _ARRIVED, solver.raw_output())
-        if self._search is not None:
-            self._search.retarget()
-        elif code == _OK:
-            self._gave_up_at = None
-            if self._episode or solver.raw_output()[self.nx + _SOURCE] != 0.0:
-                self._search = self._new_search(collect=self.options.branch_starts)  # nearest branch?
-        elif self._gave_up_at is None or self._moved_far(solver.last_target()):
-            self._search = self._new_search(collect=self.options.branch_starts)
-        if self._search is not None:
-            opts = self.options
-            done = self._search.run(opts.search_starts_per_answer, opts.search_evaluations_per_answer)
-            code = self._search.finish()
-            if not done:  # hold what was sent while the search goes on (its time is kept)
-                self._state[_DT] = -1.0 if dt_s is None else dt_s
-                self._hold(self._track_args[0])
-                return self._report(SolveStatus.NOT_CONVERGED, Motion.SEARCHING)
-            if not self._search.found:
-                self._gave_up_at = solver.last_target()
-            self._search = None
-        self._episode = code != _OK
-        return self._step(code, dt_s)
+        solver.load_target(target)
+        self._state[_DT] = -1.0 if dt_s is None else dt_s
+        code = solver.track_answer(self._state, self._sent, self.row, self._info)
+        if code == _SEARCH:
+            code = self.resume()
+        row, nx = self.row, self.nx
+        return TrackedAnswer(code, int(row[nx + _SOLVE_STATUS]), Motion(int(row[nx + _MOTION])), row)
 
-    # -- stages ------------------------------------------------------------------------------
+    def resume(self) -> int:
+        """Finishes an answer that the compiled step handed over (it returned -1): a bounded slice
+        of the search (a new one, or the one under way retargeted to this target), then the
+        motion towards what it found, or the robot holds while it goes on (SEARCHING). Returns
+        the status code of what is sent (``row`` has the rest)."""
+        solver, state, opts = self.solver, self._state, self.options
+        if self._search is None:  # a jump, an episode's end or an unsolved target: nearest branch
+            self._search = self._new_search(collect=opts.branch_starts)
+            state[_SEARCHING] = 1.0
+        else:
+            self._search.retarget()
+        done = self._search.run(opts.search_starts_per_answer, opts.search_evaluations_per_answer)
+        code = self._search.finish()
+        if not done:  # hold what was sent while the search goes on (its time is kept)
+            return solver.track_hold_row(state, self._sent, self.row)
+        if not self._search.found:
+            state[_GAVE_UP] = 1.0
+            state[_TARGET : _TARGET + 7] = solver.last_target().tolist()
+        self._search = None
+        state[_SEARCHING] = 0.0
+        return solver.track_send(state, self._sent, self.row, self._info, code)
+
+    def held_row(self) -> ctypes.Array:
+        """The row of what was sent, held without a target (an EXPIRED answer): written into
+        ``row`` and returned."""
+        self.solver.held_row(self._sent, self.row)
+        return self.row
+
+    # -- the search --------------------------------------------------------------------------
     def _new_search(self, collect: int) -> Search:
         """A search from what was sent, keeping the solution nearest to it."""
         nx = self.nx
@@ -276,66 +295,11 @@ class Tracker:
             distance=lambda row: self._cable_travel(row[:nx]),
         )
 
-    def _moved_far(self, target: np.ndarray) -> bool:
-        """True when target is far from the one the last search gave up on."""
-        assert self._gave_up_at is not None  # internal: called only once a search gave up
-        length = self.solver.robot.total_length_mm
-        dp = float(np.linalg.norm(target[:3] - self._gave_up_at[:3]))
-        angle = 2.0 * math.acos(min(1.0, abs(float(np.dot(target[3:], self._gave_up_at[3:])))))
-        return max(dp, length * angle) > self.options.research_distance_mm
-
-    def _step(self, code: int, dt_s: float | None) -> TrackedAnswer:
-        """Moves what is sent towards the goal (the solver's output) within the limits."""
-        solver = self.solver
-        if not self.limited:
-            ctypes.memmove(self._published, solver.raw_output(), 8 * self.nx)
-            return TrackedAnswer(code, code, Motion.ARRIVED, solver.raw_output())
-        self._state[_DT] = -1.0 if dt_s is None else dt_s
-        if self._track(*self._track_args) >= 1.0:  # moved within the limits (pdq_motion.c)
-            return TrackedAnswer(code, code, _ARRIVED, solver.raw_output())
-        return self._report(code, Motion.LIMITED)
-
-    @property
-    def reserve_s(self) -> float:
-        """Motion time granted to earlier answers and not used, s (see TrackerOptions.max_dt_s)."""
-        return self._state[_RESERVE]
-
-    def _report(self, solve_code: int, motion: Motion) -> TrackedAnswer:
-        """The answer for a configuration sent that is not the goal: its own row and status."""
-        code = self._evaluate(*self._eval_args)
-        self._row[self.nx + OUTPUT_OFFSET["iterations"]] = self.solver.raw_output()[
-            self.nx + OUTPUT_OFFSET["iterations"]
-        ]
-        return TrackedAnswer(code, solve_code, motion, self._row)
-
     def _cable_travel(self, configuration) -> float:
         """The largest cable displacement between a configuration and what was sent, mm."""
-        a, b = np.asarray(configuration, dtype=float), np.asarray(self._published, dtype=float)
-        delta = _bending(a) - _bending(b)
-        return float(np.max(np.abs(self._cables @ delta))) if delta.size else 0.0
+        delta = bending_vectors(configuration) - bending_vectors(tuple(self._sent))
+        return float(np.max(np.abs(self._cables @ delta))) if self._cables.size else 0.0
 
     def result(self, answer: TrackedAnswer) -> IkResult:
         """The IkResult view of an answer's row (valid until the next answer)."""
-        return IkResult(SolveStatus(answer.code), tuple(answer.row))
-
-
-def _bending(x: np.ndarray) -> np.ndarray:
-    """Bending vectors (theta cos phi, theta sin phi) per section, flattened (2n,)."""
-    out = np.empty_like(x)
-    out[0::2] = x[0::2] * np.cos(x[1::2])
-    out[1::2] = x[0::2] * np.sin(x[1::2])
-    return out
-
-
-def _cable_matrix(solver: IkSolver) -> np.ndarray:
-    """M with M @ bending = every cable's displacement (server/core/tendons.py), mm."""
-    rows = []
-    sections = solver.robot.sections
-    for i, section in enumerate(sections):
-        for sigma in section.tendons.cable_angles_rad():
-            row = np.zeros(2 * len(sections))
-            for k in range(i + 1):
-                row[2 * k] = section.tendons.radius_mm * math.cos(sigma)
-                row[2 * k + 1] = section.tendons.radius_mm * math.sin(sigma)
-            rows.append(row)
-    return np.array(rows) if rows else np.zeros((0, 2 * len(sections)))
+        return result_of_row(answer.code, tuple(answer.row))

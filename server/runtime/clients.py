@@ -23,12 +23,8 @@ longest, once that one has sent nothing for ``yield_ns``. Not thread-safe: the l
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 from pdqik.proto.errors import BusyError, InvalidTargetError, OutOfOrderError
-
-if TYPE_CHECKING:
-    from pdqik.proto.codec import DecodedTarget
+from pdqik.server.runtime.compiled_wire import new_slot
 
 #: The floor of a client's delay is the least of the current and the previous window, ns.
 FLOOR_WINDOW_NS = 250_000_000
@@ -46,13 +42,13 @@ class ClientState:
 
     Attributes:
         client_id: The client's id.
-        id_bytes: The same as ASCII bytes (what the Solution echoes).
+        id_bytes: The same as ASCII bytes (the table's key).
         last_sequence: The last sequence taken from it (0: none yet).
         last_seen_ns: When its last accepted target was taken in, server clock, ns.
-        pending: Its target waiting to be answered (a DecodedTarget), or None.
+        pending: The sequence of its target waiting to be answered, or None.
+        slot: That target, decoded, with its receipt, origin (client send + floor: its age
+            starts there) and maximum age (compiled_wire.new_slot: what the answer step reads).
         receive_ns: When the pending target was taken in, server clock, ns.
-        origin_ns: client send + floor of the pending target, server clock, ns: its age starts here.
-        max_age_ns: The pending target's maximum age, ns (0: none).
         skipped: Sequences of its targets superseded since its last answer.
     """
 
@@ -64,11 +60,10 @@ class ClientState:
         "id_bytes",
         "last_seen_ns",
         "last_sequence",
-        "max_age_ns",
-        "origin_ns",
         "pending",
         "receive_ns",
         "skipped",
+        "slot",
     )
 
     def __init__(self, client_id: str, now_ns: int = 0) -> None:
@@ -76,8 +71,9 @@ class ClientState:
         self.id_bytes = client_id.encode("ascii")
         self.last_sequence = 0
         self.last_seen_ns = now_ns
-        self.pending: DecodedTarget | None = None
-        self.receive_ns = self.origin_ns = self.max_age_ns = 0
+        self.pending: int | None = None
+        self.slot = new_slot()
+        self.receive_ns = 0
         self.skipped: list[int] = []
         self._floor_bucket: int | None = None
         self._floor_cur = self._floor_prev = 0
@@ -124,23 +120,28 @@ class ClientTable:
         self.max_clients = max_clients
         self.idle_ns = idle_ns
         self.yield_ns = min(yield_ns, idle_ns)
-        self._clients: dict[str, ClientState] = {}
+        #: The clients by id, as ASCII bytes (the intake looks them up here directly).
+        self.by_id: dict[bytes, ClientState] = {}
+        self._clients = self.by_id
         self.pending: list[ClientState] = []  # clients with a pending target, in arrival order
         self.yielded = 0  # slots taken over from a silent client while the table was full
 
     def __len__(self) -> int:
         return len(self._clients)
 
-    def find(self, client_id: str) -> ClientState | None:
-        """The client's state, or None when it holds no slot."""
-        return self._clients.get(client_id)
+    def find(self, client_id: bytes | str) -> ClientState | None:
+        """The client's state, or None when it holds no slot (its id as ASCII bytes on the hot
+        path, or as text)."""
+        return self._clients.get(client_id.encode("ascii") if isinstance(client_id, str) else client_id)
 
-    def admit(self, client_id: str, now_ns: int) -> ClientState | None:
+    def admit(self, client_id: bytes | str, now_ns: int) -> ClientState | None:
         """A slot for a new client whose first target is being accepted; None when every slot
         belongs to a client that sent within ``yield_ns`` (or has a target pending)."""
         if len(self._clients) >= self.max_clients and not self._make_room(now_ns):
             return None
-        client = self._clients[client_id] = ClientState(client_id, now_ns)
+        text = client_id.decode("ascii") if isinstance(client_id, bytes) else client_id
+        client = ClientState(text, now_ns)
+        self._clients[client.id_bytes] = client
         return client
 
     def _make_room(self, now_ns: int) -> bool:
@@ -151,7 +152,7 @@ class ClientTable:
         oldest = min(silent, key=lambda c: c.last_seen_ns, default=None)
         if oldest is None or now_ns - oldest.last_seen_ns < self.yield_ns:
             return False
-        del self._clients[oldest.client_id]
+        del self._clients[oldest.id_bytes]
         self.yielded += 1
         return True
 
@@ -171,34 +172,34 @@ class ClientTable:
         return sum(1 for c in self._clients.values() if now_ns - c.last_seen_ns <= self.idle_ns)
 
 
-def busy_error(robot_id: str, table: ClientTable, target: DecodedTarget) -> BusyError:
+def busy_error(robot_id: str, table: ClientTable, sequence: int, client_id: str) -> BusyError:
     """The error answering a target from one client more than the table's cap."""
     return BusyError(
         f"robot {robot_id!r} is steered by {len(table)} clients, the cap (pdq-server --max-clients "
         f"{table.max_clients}), and each sent a target within the last {table.yield_ns / 1e9:g} s: "
-        f"target sequence {target.sequence} of client {target.client_id!r} is not solved; retry "
+        f"target sequence {sequence} of client {client_id!r} is not solved; retry "
         f"(a slot frees when a client has been silent for {table.yield_ns / 1e9:g} s)",
-        sequence=target.sequence,
-        client_id=target.client_id,
+        sequence=sequence,
+        client_id=client_id,
     )
 
 
-def out_of_order_error(target: DecodedTarget, last: int) -> OutOfOrderError:
+def out_of_order_error(sequence: int, client_id: str, last: int) -> OutOfOrderError:
     """The error answering a target whose sequence is not above ``last``, its client's last."""
     return OutOfOrderError(
-        f"target sequence {target.sequence} of client {target.client_id!r} is not above its last "
+        f"target sequence {sequence} of client {client_id!r} is not above its last "
         f"one ({last}): not solved (a newer target was already taken); sequences must increase "
         f"per client, and a client that restarts its count uses a new client_id",
-        sequence=target.sequence,
-        client_id=target.client_id,
+        sequence=sequence,
+        client_id=client_id,
     )
 
 
-def sequence_zero_error(target: DecodedTarget) -> InvalidTargetError:
+def sequence_zero_error(client_id: str) -> InvalidTargetError:
     """The error answering a target of sequence 0 (sequences start at 1)."""
     return InvalidTargetError(
-        f"target of client {target.client_id!r} has sequence 0: not solved; a client's sequences "
+        f"target of client {client_id!r} has sequence 0: not solved; a client's sequences "
         f"start at 1 and rise with every target (0 is protobuf's unset value)",
         sequence=0,
-        client_id=target.client_id,
+        client_id=client_id,
     )

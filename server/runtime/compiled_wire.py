@@ -1,12 +1,14 @@
-"""The compiled codec of the two hot wire messages: Target in, Solution out (csrc/pdq_wire.c).
+"""The compiled wire library's Python side: the codec of the two hot messages, Target in and
+Solution out (csrc/pdq_wire.c), and the structures of the stream's answer step (csrc/pdq_answer.c,
+driven by responder.py).
 
 Python protobuf cost 20-35 us per answered target on this machine (parse and validate the
 Target, gather the result, fill and serialize the Solution); the compiled codec does the
 same in a few microseconds, ctypes calls included. The Python decoder in proto/codec.py
 stays the authority: the compiled one only accepts (the canonical, valid Targets every
 client sends); whatever it does not accept is handed to the Python decoder, which accepts
-what protobuf accepts and names what is wrong. tests/test_wire_codec.py checks both
-against each other and against the generated protobuf classes.
+what protobuf accepts and names what is wrong. tests/server/runtime/test_compiled_wire.py
+checks both against each other and against the generated protobuf classes.
 
 Not thread-safe: one codec per robot, used from the loop's thread.
 """
@@ -35,25 +37,38 @@ if TYPE_CHECKING:
 
 #: No fused multiply-add: the decoder must normalise a quaternion to the same bits as Python.
 WIRE_CFLAGS = (*CFLAGS, "-ffp-contract=off")
-_SOURCE = "pdq_wire.c"
+#: The library's own files (csrc/), and the solver's tendon model it shares (core/csrc/).
+_SOURCES = ("pdq_wire.h", "pdq_wire.c", "pdq_answer.c")
+_SHARED = "pdq_tendons.h"
 _HEADER = struct.Struct("<Qqqqqqdddd")  # pdqw_header
 #: (receive_ns, send_ns, status, solve_status, solve_time_us, deadline_us, target_age_us,
 #: max_age_ms) of one Solution.
 SolutionHeader = tuple[int, int, int, int, float, float, float, float]
-_TARGET = struct.Struct("<Qq7dqqd")  # pdqw_target
 _I64, _F64, _U64 = ctypes.c_int64, ctypes.c_double, ctypes.c_uint64
 _P = ctypes.c_void_p
+MAX_CLIENT_ID_BYTES = 64
+#: The longest payload given to the compiled decoder (its length is a C int); a Target's cap is
+#: far below (proto/limits.py MAX_TARGET_PAYLOAD_BYTES).
+MAX_DECODED_BYTES = 1 << 20
+
+
+class Tendons(ctypes.Structure):
+    """pdq_tendons (core/csrc/pdq_tendons.h): a robot's cables."""
+
+    _fields_ = [
+        ("n_sections", _I64),
+        ("count", ctypes.POINTER(_I64)),
+        ("radius_mm", ctypes.POINTER(_F64)),
+        ("cable_cos", ctypes.POINTER(_F64)),
+        ("cable_sin", ctypes.POINTER(_F64)),
+    ]
 
 
 class _Robot(ctypes.Structure):
     _fields_ = [
         ("robot_id", ctypes.c_char_p),
         ("robot_id_len", _I64),
-        ("n_sections", _I64),
-        ("cable_count", ctypes.POINTER(_I64)),
-        ("radius_mm", ctypes.POINTER(_F64)),
-        ("cable_cos", ctypes.POINTER(_F64)),
-        ("cable_sin", ctypes.POINTER(_F64)),
+        ("tendons", Tendons),
         ("quat_tol", _F64),
         ("protocol_version", ctypes.c_uint32),
         ("max_bending_rad", ctypes.POINTER(_F64)),
@@ -61,11 +76,50 @@ class _Robot(ctypes.Structure):
     ]
 
 
+class TargetSlot(ctypes.Structure):
+    """pdqw_target: a decoded Target and what its intake established (csrc/pdq_wire.h)."""
+
+    _fields_ = [
+        ("sequence", _U64),
+        ("client_send_time_ns", _I64),
+        ("pose", _F64 * 7),
+        ("client_id_offset", _I64),
+        ("client_id_len", _I64),
+        ("max_age_ms", _F64),
+        ("client_id", ctypes.c_char * MAX_CLIENT_ID_BYTES),
+        ("receive_ns", _I64),
+        ("origin_ns", _I64),
+        ("max_age_ns", _I64),
+    ]
+
+
+#: A TargetSlot that ctypes passes by address without argument types: an array of one.
+SlotArray = TargetSlot * 1
+
+
+def new_slot() -> ctypes.Array[TargetSlot]:
+    """A free slot (a SlotArray; its fields are ``slot[0]``)."""
+    return SlotArray()
+
+
+#: sequence, client send, x, y, z, w, qx, qy, qz, client id offset and length, max age: the
+#: first fields of a TargetSlot, read in one call.
+_SLOT_HEAD = struct.Struct("<Qq7dqqd")
+#: receive_ns, origin_ns, max_age_ns of a TargetSlot, written in one call at SLOT_INTAKE_OFFSET.
+SLOT_INTAKE = struct.Struct("<qqq")
+SLOT_INTAKE_OFFSET = TargetSlot.receive_ns.offset
+
+
 def wire_sources() -> dict[str, str]:
-    """The codec's files by name: pdq_wire.c and the solver's output layout it reads
-    (pdq_layout.h, written from pdqik.server.core.layout)."""
-    text = resources.files("pdqik.server.runtime").joinpath("csrc", _SOURCE).read_text(encoding="utf-8")
-    return {"pdq_layout.h": c_defines(), _SOURCE: text}
+    """The library's files by name: the solver's output layout (pdq_layout.h, written from
+    pdqik.server.core.layout), its tendon model (pdq_tendons.h) and csrc/ of this package."""
+    own = resources.files("pdqik.server.runtime").joinpath("csrc")
+    shared = resources.files("pdqik.server.core").joinpath("csrc", _SHARED)
+    return {
+        "pdq_layout.h": c_defines(),
+        _SHARED: shared.read_text(encoding="utf-8"),
+        **{name: own.joinpath(name).read_text(encoding="utf-8") for name in _SOURCES},
+    }
 
 
 def build_wire_library(force: bool = False) -> BuildInfo:
@@ -106,17 +160,17 @@ class WireCodec:
         self._robot = _Robot(
             self._id_bytes,
             len(self._id_bytes),
-            robot.n_sections,
-            self._counts,
-            self._radii,
-            self._cos,
-            self._sin,
+            Tendons(robot.n_sections, self._counts, self._radii, self._cos, self._sin),
             quaternion_tolerance,
             PROTOCOL_VERSION,
             self._limits,
             robot.total_length_mm,
         )
-        self._decode = _bind(lib, "pdqw_decode_target", [_P, ctypes.c_char_p, _I64, _P], ctypes.c_int)
+        self.library = lib
+        #: decoder(robot_address, data, len(data), slot_address): decode_into without a Python frame.
+        self.decoder = self._decode = _bind(
+            lib, "pdqw_decode_target", [_P, ctypes.c_char_p, _I64, _P], ctypes.c_int
+        )
         self._encode = _bind(
             lib,
             "pdqw_encode_solution",
@@ -124,9 +178,9 @@ class WireCodec:
             _I64,
         )
         self._capacity = _bind(lib, "pdqw_solution_capacity", [_P, _I64, _I64], _I64)
-        self._robot_ptr = ctypes.addressof(self._robot)
-        self._target = ctypes.create_string_buffer(_TARGET.size)
-        self._target_ptr = ctypes.addressof(self._target)
+        self.robot = (_Robot * 1)(self._robot)  # what the decoder takes; the struct's own copy
+        self.robot_address = self._robot_ptr = ctypes.addressof(self.robot)
+        self._target = new_slot()
         self._header = ctypes.create_string_buffer(_HEADER.size)
         self._header_ptr = ctypes.addressof(self._header)
         self._superseded = (_U64 * 64)()
@@ -141,10 +195,14 @@ class WireCodec:
     def decode_target(self, data: bytes) -> DecodedTarget | None:
         """The validated Target when the compiled decoder accepts ``data``, else None (then
         proto.codec.decode_target decides: it accepts it or names what is wrong)."""
-        if self._decode(self._robot_ptr, data, len(data), self._target_ptr):
+        if len(data) > MAX_DECODED_BYTES or self._decode(self.robot, data, len(data), self._target):
             return None
-        seq, stamp, x, y, z, w, qx, qy, qz, id_at, id_len, max_age = _TARGET.unpack_from(self._target)
-        client_id = data[id_at : id_at + id_len].decode("ascii")
+        return self.target_of(self._target)
+
+    def target_of(self, slot: ctypes.Array[TargetSlot]) -> DecodedTarget:
+        """The DecodedTarget a slot (new_slot) holds."""
+        seq, stamp, x, y, z, w, qx, qy, qz, _, id_len, max_age = _SLOT_HEAD.unpack_from(slot)
+        client_id = slot[0].client_id[:id_len].decode("ascii")
         return DecodedTarget(
             self._robot_id, seq, stamp, Pose((x, y, z), (w, qx, qy, qz)), PROTOCOL_VERSION, client_id, max_age
         )

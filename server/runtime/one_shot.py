@@ -22,15 +22,15 @@ from pdqik.server.core.result import IkResult, SolveStatus
 from pdqik.server.core.robot import RobotModel
 from pdqik.server.core.search import Search
 from pdqik.server.core.solver import IkSolver, SolverOptions
-from pdqik.server.runtime.compiled_wire import WireCodec
-from pdqik.server.runtime.held import held_output
-from pdqik.server.runtime.outcome import (
+from pdqik.server.runtime.answer import (
     beyond_reach_mm,
     expired_message,
+    held_row,
     rejected_pose_error,
     solve_message,
     solve_wire_status,
 )
+from pdqik.server.runtime.compiled_wire import WireCodec
 
 _mono = time.monotonic_ns
 #: Model evaluations one attempt of a query may spend (its first solve, or one start of its
@@ -140,7 +140,7 @@ class OneShot:
         query = _Query(target, receive_ns, now)
         max_age_ns = round(target.max_age_ms * 1e6)
         if max_age_ns and now - receive_ns > max_age_ns:
-            row = held_output(self.solver, self._held())
+            row = held_row(self.solver, self._held())
             message = expired_message(target.sequence, now - receive_ns, max_age_ns)
             return self._encode(query, row, WireStatus.EXPIRED, WireStatus.UNSPECIFIED, message)
         job = query.job = OneShotSearch(self.solver, target.pose, self._held())
@@ -172,7 +172,8 @@ class OneShot:
         status = solve_wire_status(job.code)
         message = ""
         if status != WireStatus.OK:
-            message = solve_message(job.result(), beyond_reach_mm(query.target, self._reach_mm))
+            beyond = beyond_reach_mm(query.target.pose.position_mm, self._reach_mm)
+            message = solve_message(job.result(), beyond)
         return self._encode(query, job.solver.raw_output(), status, status, message)
 
     def _encode(

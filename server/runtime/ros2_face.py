@@ -23,7 +23,6 @@ the whole latency), or the wall clock at the answer for a target that did not co
 from __future__ import annotations
 
 import logging
-import math
 import time
 from collections import deque
 from typing import cast
@@ -46,7 +45,7 @@ from pdqik.proto.ros2.messages import (
 from pdqik.proto.ros2.names import Topic
 from pdqik.proto.ros2.rmw_zenoh import AttachmentCounter, topic_key
 from pdqik.proto.status import WireStatus
-from pdqik.server.core.robot import RobotModel
+from pdqik.server.core.tendons import Cables
 from pdqik.server.runtime.answer import Answer
 from pdqik.server.runtime.responder import AnswerHook
 from pdqik.server.runtime.ros2_options import Ros2FaceOptions
@@ -83,34 +82,6 @@ class _Publisher:
         self.sent += 1
 
 
-class CableModel:
-    """The robot's cable displacements (server/core/tendons.py's model) in O(sections + cables):
-    cable j of section i is r_i (cos s_ij A_i + sin s_ij B_i), with A_i, B_i the running sums of
-    theta_k cos phi_k and theta_k sin phi_k over k <= i (a test compares it with tendons.py)."""
-
-    __slots__ = ("_rows",)
-
-    def __init__(self, robot: RobotModel) -> None:
-        self._rows = tuple(
-            tuple(
-                (s.tendons.radius_mm * math.cos(a), s.tendons.radius_mm * math.sin(a))
-                for a in s.tendons.cable_angles_rad()
-            )
-            for s in robot.sections
-        )
-
-    def displacements_mm(self, config: tuple[float, ...]) -> tuple[tuple[float, ...], ...]:
-        """Per section, per cable, mm (positive = pulled) of (theta_1, phi_1, ...)."""
-        a = b = 0.0
-        out = []
-        for i, row in enumerate(self._rows):
-            theta, phi = config[2 * i], config[2 * i + 1]
-            a += theta * math.cos(phi)
-            b += theta * math.sin(phi)
-            out.append(tuple(rc * a + rs * b for rc, rs in row))
-        return tuple(out)
-
-
 class Ros2Face:
     """One robot's rmw_zenoh face; the loop polls and ticks it in place of its service.
 
@@ -126,7 +97,7 @@ class Ros2Face:
         robot = service.robot
         self.naming = naming = options.naming(robot.robot_id)
         n = robot.n_sections
-        self._cable_model = CableModel(robot)
+        self._cable_model = Cables(robot)
         self._lengths = robot.lengths_mm()
         self._responder = service.responder
         self._joints = cdr.joint_state_layout(naming.base_frame, naming.joint_names(n))

@@ -7,11 +7,13 @@ are read in microseconds of CPU at the 10 Hz status rate.
 
 The window is a ring of ``slots`` sub-windows; ``rotate`` (called from the loop's
 tick) retires the oldest one into the whole-run totals, which are what a benchmark
-reads at exit.
+reads at exit. Compiled code records into a window through its ``compiled`` view (the
+stream's answer step, csrc/pdq_answer.c), which always points at the current sub-window.
 """
 
 from __future__ import annotations
 
+import ctypes
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,6 +21,17 @@ import numpy as np
 from pdqik.common.statistics import BUCKETS, Percentiles, bucket_index, count_over, sparse, summarize
 from pdqik.proto.status import WireStatus
 from pdqik.server.runtime.errors import TelemetryError
+
+
+class CompiledLatency(ctypes.Structure):
+    """pdqw_latency of csrc/pdq_answer.c: where compiled code records a sample of a window (the
+    current sub-window's bucket counts, the window's, the sub-window's largest sample)."""
+
+    _fields_ = [
+        ("slot", ctypes.c_void_p),
+        ("window", ctypes.c_void_p),
+        ("slot_max", ctypes.c_void_p),
+    ]
 
 
 class LatencyWindow:
@@ -29,6 +42,10 @@ class LatencyWindow:
         slots: Sub-windows the window is made of (the window moves in steps of
             window_s / slots), 2..1000.
         start_ns: time.monotonic_ns() at the start; None = the first rotate.
+
+    Attributes:
+        compiled: Where compiled code records samples (CompiledLatency), kept pointing at the
+            current sub-window.
     """
 
     __slots__ = (
@@ -42,6 +59,7 @@ class LatencyWindow:
         "_slot_ns",
         "_slots",
         "_window",
+        "compiled",
     )
 
     def __init__(self, window_s: float = 10.0, slots: int = 10, start_ns: int | None = None) -> None:
@@ -61,18 +79,25 @@ class LatencyWindow:
         self._rows = np.zeros((slots, BUCKETS), dtype=np.int64)
         self._window = np.zeros(BUCKETS, dtype=np.int64)
         self._retired = np.zeros(BUCKETS, dtype=np.int64)
-        self._slot_max = [0] * slots
+        self._slot_max = np.zeros(slots, dtype=np.int64)
         self._retired_max = 0
         self._cur = 0
         self._cur_row = self._rows[0]
         self._next_rotate_ns = None if start_ns is None else start_ns + self._slot_ns
+        self.compiled = CompiledLatency(self._cur_row.ctypes.data, self._window.ctypes.data, 0)
+        self._point_compiled()
+
+    def _point_compiled(self) -> None:
+        self.compiled.slot = self._cur_row.ctypes.data
+        self.compiled.slot_max = self._slot_max.ctypes.data + 8 * self._cur
 
     def record_ns(self, value_ns: int) -> None:
-        """Adds one sample, ns (the hot path: a bucket index and two increments)."""
+        """Adds one sample, ns (a bucket index and two increments; compiled code records through
+        ``compiled`` instead)."""
         i = bucket_index(value_ns)
         self._cur_row[i] += 1
         self._window[i] += 1
-        if value_ns > self._slot_max[self._cur]:  # noqa: PLR1730 - hot path: a compare, not a call
+        if value_ns > self._slot_max[self._cur]:  # noqa: PLR1730 - a compare, not a call
             self._slot_max[self._cur] = value_ns
 
     def rotate(self, now_ns: int) -> None:
@@ -93,18 +118,24 @@ class LatencyWindow:
         row = self._rows[nxt]
         self._window -= row
         self._retired += row
-        self._retired_max = max(self._retired_max, self._slot_max[nxt])
+        self._retired_max = max(self._retired_max, int(self._slot_max[nxt]))
         row[:] = 0
         self._slot_max[nxt] = 0
         self._cur, self._cur_row = nxt, row
+        self._point_compiled()
+
+    @property
+    def count(self) -> int:
+        """Samples in the sliding window."""
+        return int(self._window.sum())
 
     def window(self) -> Percentiles:
         """Percentiles over the sliding window, us."""
-        return summarize(self._window, max(self._slot_max))
+        return summarize(self._window, int(self._slot_max.max()))
 
     def _totals(self) -> tuple[np.ndarray, int]:
         """Bucket counts and the largest sample (ns) since start."""
-        return self._retired + self._window, int(max(self._retired_max, *self._slot_max))
+        return self._retired + self._window, max(self._retired_max, int(self._slot_max.max()))
 
     def total(self) -> Percentiles:
         """Percentiles over every sample since start, us."""
@@ -167,6 +198,11 @@ class Counters:
     last_sequence: int = 0
     last_target_ns: int = 0
 
+    def clear(self) -> None:
+        """Every count back to 0 (in place: holders of this object see the new start)."""
+        for name in self.__slots__:
+            setattr(self, name, 0)
+
     def count_miss(self, cause: int) -> None:
         """Counts one answer that missed its deadline by ``cause`` (answer.MissCause; 0 = none)."""
         if cause == 0:
@@ -188,6 +224,53 @@ class Counters:
             self.busy += 1
         elif status == WireStatus.SUPERSEDED:
             self.out_of_order += 1
+
+
+class StreamStats:
+    """One robot's stream figures: its counters and the windows of its answers' receive-to-publish
+    time, age at publish and solve time (the compiled answer step records the last three).
+
+    Args:
+        window_s: Length of the percentile windows, s.
+    """
+
+    def __init__(self, window_s: float = 10.0) -> None:
+        self._window_s = window_s
+        self.counters = Counters()
+        self.reset()
+
+    def reset(self, now_ns: int | None = None) -> None:
+        """Starts afresh: counters cleared in place, new windows (rebind compiled recorders)."""
+        self.counters.clear()
+        self.receive_to_publish = LatencyWindow(self._window_s, start_ns=now_ns)
+        self.age = LatencyWindow(self._window_s, start_ns=now_ns)
+        self.solve_time = LatencyWindow(self._window_s, start_ns=now_ns)
+
+    def rotate(self, now_ns: int) -> None:
+        """Moves the windows on (called from the loop's tick)."""
+        self.receive_to_publish.rotate(now_ns)
+        self.age.rotate(now_ns)
+        self.solve_time.rotate(now_ns)
+
+    def window(self) -> tuple[Percentiles, Percentiles]:
+        """(receive-to-publish, solve time) percentiles of the current window, us."""
+        return self.receive_to_publish.window(), self.solve_time.window()
+
+    def stats(self) -> dict:
+        """Whole-run figures: counters, percentiles (us) and histograms of the latencies."""
+        c = self.counters
+        r2p, age, solve = self.receive_to_publish, self.age, self.solve_time
+        return {
+            "counters": {name: getattr(c, name) for name in c.__slots__ if name != "last_target_ns"},
+            "receive_to_publish_us": r2p.total().as_dict(),
+            "age_at_publish_us": age.total().as_dict(),
+            "solve_time_us": solve.total().as_dict(),
+            "histograms": {
+                "receive_to_publish": r2p.total_histogram(),
+                "age_at_publish": age.total_histogram(),
+                "solve_time": solve.total_histogram(),
+            },
+        }
 
 
 @dataclass(frozen=True, slots=True)

@@ -144,6 +144,13 @@ static void restore_and_polish(const double* params, const double* qdes_in, cons
   }
 }
 
+/* A solve's row is its own goal: the status of its configuration, the same for the goal, no motion. */
+static void set_status(double* out, int st) {
+  out[O_STATUS] = (double)st;
+  out[O_SOLVE_STATUS] = (double)st;
+  out[O_MOTION] = MOTION_ARRIVED;
+}
+
 /* The final status: OK exactly when the point meets the tolerance; otherwise a certificate makes it
  * UNREACHABLE, a bending limit at the best effort AT_BOUND, else NOT_CONVERGED. */
 static int final_status(const attempt* best, const double* target, const double* qdes, double tol) {
@@ -159,7 +166,7 @@ int pdq_solve_from(const double* params, const double* target, const double* sta
   int st = target_dq(solvable_target(target, proxy), params[P_QUAT_TOL], qdes);
   out[O_ITER] = 0.0;
   out[O_EVALS] = 0.0;
-  out[O_STATUS] = (double)st;
+  set_status(out, st);
   if (st != ST_CONVERGED) return st;
   int budget = params[P_MAX_EVALS] > 0.0 ? (int)params[P_MAX_EVALS] : 0x7fffffff;
   attempt best = {.status = -1, .residual = INFINITY, .source = SRC_DIRECT};
@@ -177,7 +184,7 @@ int pdq_solve_from(const double* params, const double* target, const double* sta
     int sd = sqp_iterate(params, mode, qdes, ref, x, budget, &res);
     best.iterations += res.iterations;
     best.evaluations += res.evaluations;
-    if (sd == ST_BAD_NUMBER) { out[O_STATUS] = sd; return sd; } /* broken warm start: caller resets */
+    if (sd == ST_BAD_NUMBER) { set_status(out, sd); return sd; } /* broken warm start: caller resets */
     keep_if_better(&best, x, res.q, qdes, sd, SRC_DIRECT);
   }
   if (best.residual > params[P_TOL_CON] && restore && !restored && best.evaluations < budget)
@@ -194,13 +201,13 @@ int pdq_solve_from(const double* params, const double* target, const double* sta
      * continuation is comparable with the other attempts */
     if (stc == ST_CONVERGED) keep_if_better(&best, xc, rc.q, qdes, stc, SRC_CONTINUATION);
   }
-  if (best.status < 0) { out[O_STATUS] = ST_BAD_NUMBER; return ST_BAD_NUMBER; }
+  if (best.status < 0) { set_status(out, ST_BAD_NUMBER); return ST_BAD_NUMBER; }
   st = final_status(&best, target, qdes, params[P_TOL_CON]);
   align(best.q, qdes);
   write_outputs(best.x, best.q, qdes, target, best.residual, state, out);
   out[O_ITER] = (double)best.iterations;
   out[O_EVALS] = (double)best.evaluations;
-  out[O_STATUS] = (double)st;
+  set_status(out, st);
   out[O_SOURCE] = (double)best.source;
   return st;
 }
@@ -210,6 +217,7 @@ int pdq_solve_from(const double* params, const double* target, const double* sta
 int pdq_solve(const double* params, const double* target, double* state, double* out) {
   double x[NX];
   memcpy(x, state + S_X, sizeof x);
+  memcpy(state + S_START, x, sizeof x);
   int flags = PDQ_DIRECT | PDQ_CONTINUATION | (params[P_RESTORE] != 0.0 ? PDQ_RESTORE : 0);
   return pdq_solve_from(params, target, x, x, state, out, flags);
 }
@@ -222,16 +230,29 @@ int pdq_evaluate(const double* params, const double* target, const double* x, do
   int st = target_dq(solvable_target(target, proxy), params[P_QUAT_TOL], qdes);
   out[O_ITER] = 0.0;
   out[O_EVALS] = 0.0;
-  out[O_STATUS] = (double)st;
+  set_status(out, st);
   if (st != ST_CONVERGED) return st;
   pdq_forward(x, q);
   align(q, qdes);
   double r = pose_residual(q, qdes);
   write_outputs(x, q, qdes, target, r, scratch, out);
   st = r <= params[P_TOL_CON] ? ST_CONVERGED : ST_MAX_ITER;
-  out[O_STATUS] = (double)st;
+  set_status(out, st);
   out[O_SOURCE] = (double)SRC_DIRECT;
   return st;
+}
+
+void pdq_held(const double* x, double* out) {
+  double q[8], rc[4], d2[4], t[4];
+  pdq_forward(x, q);
+  for (int i = 0; i < 4; i++) { rc[i] = i ? -q[i] : q[i]; d2[i] = 2.0 * q[4 + i]; }
+  quat_mul(d2, rc, t); /* the tip position: t = 2 d r* */
+  for (int j = 0; j < NX; j++) out[O_X + j] = x[j];
+  for (int i = 0; i < 8; i++) out[O_Q + i] = q[i];
+  for (int i = 0; i < 3; i++) out[O_TIP + i] = t[1 + i];
+  out[O_RESIDUAL] = out[O_POS_ERR] = out[O_ORI_ERR] = NAN;
+  out[O_ITER] = out[O_EVALS] = out[O_BOUND_MASK] = out[O_SOURCE] = 0.0;
+  set_status(out, ST_CONVERGED);
 }
 
 /* Forward kinematics of a configuration through the generated model: q[8]. */

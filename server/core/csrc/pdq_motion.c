@@ -3,7 +3,7 @@
  *
  * Each section's bending vector b_i = theta_i (cos phi_i, sin phi_i) is what its cables see: cable j
  * of section i, at radius r_i and angle sigma_ij, is displaced r_i sum_{k<=i} b_k . (cos sigma_ij,
- * sin sigma_ij) (server/core/tendons.py). The step from the previous configuration to the goal is
+ * sin sigma_ij) (pdq_tendons.h, server/core/tendons.py). The step from the previous configuration to the goal is
  * taken along the straight line in bending-vector space, scaled by the largest share s in [0, 1]
  * that keeps every |delta b_i| within max_bending_speed * dt and every cable's change within
  * max_cable_speed * dt. Cables are linear in the bending vectors, so along that line every cable
@@ -11,22 +11,19 @@
  * limits, which bound |b_i| by a convex disc. b_i is continuous where phi is not (theta = 0), so a
  * section turning through straight costs nothing it does not move. */
 #include "pdq_solver.h"
+#include "pdq_tendons.h"
 
-static const int cable_count[NSEC] = TENDON_COUNT_INIT;
+static const int64_t cable_count[NSEC] = TENDON_COUNT_INIT;
 static const double cable_radius[NSEC] = TENDON_RADIUS_INIT;
-static const double cable_cos[CABLES] = CABLE_COS_INIT;
-static const double cable_sin[CABLES] = CABLE_SIN_INIT;
+static const double cable_cos[CABLES > 0 ? CABLES : 1] = CABLE_COS_INIT;
+static const double cable_sin[CABLES > 0 ? CABLES : 1] = CABLE_SIN_INIT;
+static const pdq_tendons tendons = {NSEC, cable_count, cable_radius, cable_cos, cable_sin};
 
 /* Largest |cable change| (mm) for bending-vector changes (dbx, dby) per section. */
 static double largest_cable_change(const double* dbx, const double* dby) {
-  double a = 0.0, b = 0.0, m = 0.0;
-  int c = 0;
-  for (int i = 0; i < NSEC; i++) {
-    a += dbx[i];
-    b += dby[i];
-    for (int j = 0; j < cable_count[i]; j++, c++)
-      m = fmax(m, fabs(cable_radius[i] * (a * cable_cos[c] + b * cable_sin[c])));
-  }
+  double change[CABLES > 0 ? CABLES : 1], m = 0.0;
+  pdq_cables_of_bending(&tendons, dbx, dby, change);
+  for (int c = 0; c < CABLES; c++) m = fmax(m, fabs(change[c]));
   return m;
 }
 

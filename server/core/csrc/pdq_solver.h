@@ -9,9 +9,11 @@
  *   pdq_sqp.c     the SQP iteration for one target: charts, merit, line search;
  *   pdq_restore.c Levenberg-Marquardt on the pose residual: far starts, best effort;
  *   pdq_continuation.c  a far target approached through sub-targets;
- *   pdq_motion.c  the motion limiter of the published configuration (cable and bending speeds);
- *   pdq_api.c     the exported functions: pdq_solve, pdq_solve_from, pdq_evaluate, pdq_forward,
- *                 pdq_layout.
+ *   pdq_motion.c  the motion limiter of the published configuration (cable and bending speeds;
+ *                 the cables of pdq_tendons.h, the tendon model shared with the wire codec);
+ *   pdq_track.c   the Tracker's answer in one call when it needs no search (core/tracker.py);
+ *   pdq_api.c     the exported functions: pdq_solve, pdq_solve_from, pdq_evaluate, pdq_held,
+ *                 pdq_forward, pdq_layout.
  *
  * pdq_config.h is generated per robot: NSEC (number of sections; NX = 2 NSEC unknowns theta_i,
  * phi_i, rad), THETA_MAX_INIT ({theta_max_1, ...}, rad), TOTAL_LENGTH_MM, the tendon layout
@@ -51,16 +53,20 @@ enum { P_TOL_CON = PDQ_P_TOL_CONSTRAINT, P_TOL_STEP = PDQ_P_TOL_STEP_RAD, P_TOL_
        P_MU_MIN = PDQ_P_REGULARISATION, P_MAX_BACKTRACKS = PDQ_P_MAX_BACKTRACKS,
        P_CONTINUATION = PDQ_P_CONTINUATION_STEPS, P_MAX_EVALS = PDQ_P_MAX_EVALUATIONS,
        P_RESTORE = PDQ_P_RESTORE, P_COUNT = PDQ_P_COUNT };
-enum { S_X = 0, S_Q = NX, S_COUNT = NX + PDQ_STATE_EXTRA };
+/* The warm-start state: the configuration, its tip, and the warm start the last pdq_solve began from. */
+enum { S_X = 0, S_Q = NX, S_START = NX + PDQ_STATE_EXTRA, S_COUNT = 2 * NX + PDQ_STATE_EXTRA };
 enum { O_X = 0, O_Q = NX + PDQ_OUT_TIP_DQ, O_TIP = NX + PDQ_OUT_TIP_POSITION_MM,
        O_RESIDUAL = NX + PDQ_OUT_RESIDUAL, O_POS_ERR = NX + PDQ_OUT_POSITION_ERROR_MM,
        O_ORI_ERR = NX + PDQ_OUT_ORIENTATION_ERROR_RAD, O_ITER = NX + PDQ_OUT_ITERATIONS,
        O_EVALS = NX + PDQ_OUT_EVALUATIONS, O_BOUND_MASK = NX + PDQ_OUT_AT_BOUND_MASK,
-       O_STATUS = NX + PDQ_OUT_STATUS, O_SOURCE = NX + PDQ_OUT_SOURCE, O_COUNT = NX + PDQ_OUT_EXTRA };
+       O_STATUS = NX + PDQ_OUT_STATUS, O_SOURCE = NX + PDQ_OUT_SOURCE,
+       O_SOLVE_STATUS = NX + PDQ_OUT_SOLVE_STATUS, O_MOTION = NX + PDQ_OUT_MOTION, O_COUNT = NX + PDQ_OUT_EXTRA };
 enum { SRC_DIRECT = 0, SRC_RESTORE = 1, SRC_CONTINUATION = 2 };
 enum { ST_CONVERGED = 0, ST_AT_BOUND = 1, ST_UNREACHABLE = 2, ST_MAX_ITER = 3,
        ST_BAD_NUMBER = 4, ST_BAD_QUATERNION = 5 };
 enum { MODE_SUB = 0, MODE_DIV = 1, MODE_IJ = 2 };
+/* What a Tracker's answer sends (the row's motion field; core/tracker.py Motion). */
+enum { MOTION_ARRIVED = 0, MOTION_LIMITED = 1, MOTION_SEARCHING = 2 };
 
 static const double theta_max[NSEC] = THETA_MAX_INIT;
 
@@ -168,6 +174,9 @@ int pdq_solve_from(const double* params, const double* target, const double* sta
 int pdq_solve(const double* params, const double* target, double* state, double* out);
 /* The output row of configuration x against target, as if a solve had ended at x. */
 int pdq_evaluate(const double* params, const double* target, const double* x, double* out);
+/* The output row of configuration x held without a target: its tip, NaN errors and residual, zero
+ * iterations, evaluations, mask, status and source (an EXPIRED answer's row). */
+void pdq_held(const double* x, double* out);
 /* The configuration to publish (pdq_motion.c): prev moved towards goal no faster than limits
  * (PDQ_LIMIT_*: cable mm/s, bending rad/s, dt s) allow; info gets the share taken and the largest
  * cable (mm) and bending (rad) changes of the step. Returns the share, 1 when goal was reached. */
@@ -181,6 +190,19 @@ double pdq_limit(const double* limits, const double* prev, const double* goal, d
 double pdq_track_grant(double* state);
 void pdq_track_hold(double* state);
 double pdq_track_step(double* state, double* sent, const double* goal, double* info);
+/* The Tracker's answer (pdq_track.c; track laid out as PDQ_TRACK_*, its dt_s set by the caller):
+ * solves target from the warm start and, unless the answer needs the search (PDQ_TRACK_SEARCH:
+ * the solve's result is left in out for the Python Tracker), moves sent towards it and writes
+ * the answer's row. pdq_track_send is its last stage on its own (after a search ended with status
+ * code), pdq_track_hold_row the answer while a search goes on. Each returns the status code of
+ * the configuration sent (also in row, with the goal's status and the motion). */
+#define PDQ_TRACK_SEARCH (-1)
+int pdq_track_answer(const double* params, const double* target, double* state, double* out, double* track,
+                     double* sent, double* row, double* info);
+int pdq_track_send(const double* params, const double* target, const double* out, double* track, double* sent,
+                   double* row, double* info, int code);
+int pdq_track_hold_row(const double* params, const double* target, const double* out, double* track,
+                       const double* sent, double* row);
 void pdq_forward(const double* x, double* q);
 void pdq_layout(long* o);
 

@@ -11,67 +11,21 @@
  * the bytes to the Python decoder, which is the authority: it accepts what protobuf accepts and names
  * what is wrong. So this file never has to reproduce an error message.
  *
- * pdqw_encode_solution writes a Solution from the solver's output buffer (its layout comes from
- * pdqik.server.core.layout through the generated pdq_layout.h), computing the cable displacements of
- * server/core/tendons.py (r * sum_k theta_k cos(phi_k - sigma), expanded into running sums of
- * theta_k cos phi_k and theta_k sin phi_k), and the margins of the configuration sent (the least
+ * pdqw_encode_solution writes a Solution from an output row (its layout comes from
+ * pdqik.server.core.layout through the generated pdq_layout.h), with the cable displacements of the
+ * solver's tendon model (pdq_tendons.h) and the margins of the configuration sent (the least
  * distance of a section's theta from its bending limit, the robot's length minus the tip's distance
  * from the base). Every scalar field is written, zeros included (valid
  * proto3: a parser reads an explicit default like an absent one); superseded_sequences and message
  * are written when non-empty.
  *
- * No state: the caller owns every buffer (see server/runtime/compiled_wire.py for the Python side).
+ * No state: the caller owns every buffer (see server/runtime/compiled_wire.py for the Python side;
+ * pdq_answer.c is the stream's answer step around these two).
  */
-#include <math.h>
-#include <stdint.h>
-#include <string.h>
-
-#include "pdq_layout.h"
+#include "pdq_wire.h"
 
 enum { O_EXTRA_Q = PDQ_OUT_TIP_DQ, O_EXTRA_TIP = PDQ_OUT_TIP_POSITION_MM, O_EXTRA_POS_ERR = PDQ_OUT_POSITION_ERROR_MM,
        O_EXTRA_ORI_ERR = PDQ_OUT_ORIENTATION_ERROR_RAD, O_EXTRA_ITER = PDQ_OUT_ITERATIONS };
-
-/* One robot's constants, filled once by the caller. */
-typedef struct {
-  const char* robot_id;      /* UTF-8, not terminated */
-  int64_t robot_id_len;
-  int64_t n_sections;
-  const int64_t* cable_count;  /* per section */
-  const double* radius_mm;     /* per section */
-  const double* cable_cos;     /* cos(sigma) of every cable, section by section */
-  const double* cable_sin;     /* sin(sigma) */
-  double quat_tol;             /* allowed |norm - 1| of a target quaternion */
-  uint32_t protocol_version;
-  const double* max_bending_rad; /* per section */
-  double total_length_mm;
-} pdqw_robot;
-
-/* A decoded Target (what the caller needs of it). */
-typedef struct {
-  uint64_t sequence;
-  int64_t client_send_time_ns;
-  double pose[7]; /* x_mm, y_mm, z_mm, qw, qx, qy, qz (unit norm) */
-  int64_t client_id_offset; /* where the client_id's bytes start in the payload */
-  int64_t client_id_len;    /* 1..64 */
-  double max_age_ms;        /* 0..MAX_AGE_MS (0: not set) */
-} pdqw_target;
-
-enum { MAX_CLIENT_ID = 64 };
-#define MAX_AGE_MS 10000.0 /* proto/limits.py MAX_TARGET_AGE_MS */
-
-/* The Solution fields that do not come from the solver's output buffer. */
-typedef struct {
-  uint64_t sequence;
-  int64_t client_send_time_ns;
-  int64_t server_receive_time_ns;
-  int64_t server_send_time_ns;
-  int64_t status;
-  int64_t solve_status;
-  double solve_time_us;
-  double deadline_us;
-  double target_age_us;
-  double max_age_ms;
-} pdqw_header;
 
 /* ---- reading ---------------------------------------------------------------------------------- */
 
@@ -120,7 +74,7 @@ static double read_double(const uint8_t* p) {
   return d;
 }
 
-int pdqw_decode_target(const pdqw_robot* robot, const uint8_t* data, int64_t n, pdqw_target* t) {
+int pdqw_decode_target(const pdqw_robot* robot, const uint8_t* data, int n, pdqw_target* t) {
   const uint8_t* p = data;
   const uint8_t* end = data + n;
   uint32_t version = 0;
@@ -192,6 +146,7 @@ int pdqw_decode_target(const pdqw_robot* robot, const uint8_t* data, int64_t n, 
   memcpy(t->pose, v, sizeof v);
   t->client_id_offset = id_offset;
   t->client_id_len = id_len;
+  memcpy(t->client_id, data + id_offset, (size_t)id_len);
   t->max_age_ms = max_age;
   return 0;
 }
@@ -237,37 +192,43 @@ static uint8_t* put_bytes(uint8_t* p, int field, const char* s, int64_t n) {
 }
 
 /* Upper bound of the encoded size, bytes. */
-int64_t pdqw_solution_capacity(const pdqw_robot* robot, int64_t n_superseded, int64_t message_len) {
+static int64_t total_cables(const pdq_tendons* t) {
   int64_t cables = 0;
-  for (int64_t i = 0; i < robot->n_sections; i++) cables += robot->cable_count[i];
-  return 288 + robot->robot_id_len + MAX_CLIENT_ID + 40 * robot->n_sections + 8 * cables +
-         11 * n_superseded + message_len;
+  for (int64_t i = 0; i < t->n_sections; i++) cables += t->count[i];
+  return cables;
 }
 
+/* Upper bound of the encoded size, bytes. */
+int64_t pdqw_solution_capacity(const pdqw_robot* robot, int64_t n_superseded, int64_t message_len) {
+  return 288 + robot->robot_id_len + MAX_CLIENT_ID + 40 * robot->tendons.n_sections +
+         8 * total_cables(&robot->tendons) + 11 * n_superseded + message_len;
+}
+
+/* Sections this codec writes at most (the solver's own cap is 32, core/robot.py MAX_SECTIONS). */
+enum { MAX_WIRE_SECTIONS = 64, MAX_WIRE_CABLES = MAX_WIRE_SECTIONS * 16 };
+
 static uint8_t* put_sections(const pdqw_robot* robot, const double* x, uint8_t* p) {
-  const double* cs = robot->cable_cos;
-  const double* sn = robot->cable_sin;
-  double a = 0.0, b = 0.0; /* running sums of theta (cos phi, sin phi) over sections 1..i */
-  for (int64_t i = 0; i < robot->n_sections; i++) {
-    double theta = x[2 * i], phi = x[2 * i + 1], r = robot->radius_mm[i];
-    int64_t k = robot->cable_count[i];
-    a += theta * cos(phi);
-    b += theta * sin(phi);
+  const pdq_tendons* t = &robot->tendons;
+  double bx[MAX_WIRE_SECTIONS], by[MAX_WIRE_SECTIONS], cables[MAX_WIRE_CABLES];
+  for (int64_t i = 0; i < t->n_sections; i++) {
+    bx[i] = x[2 * i] * cos(x[2 * i + 1]);
+    by[i] = x[2 * i] * sin(x[2 * i + 1]);
+  }
+  pdq_cables_of_bending(t, bx, by, cables);
+  const double* c = cables;
+  for (int64_t i = 0; i < t->n_sections; i++) {
+    int64_t k = t->count[i];
     uint64_t cable_bytes = 8 * (uint64_t)k;
     uint64_t size = 18 + (k ? 1 + varint_size(cable_bytes) + cable_bytes : 0);
     p = put_varint(put_key(p, 9, 2), size);
-    p = put_double(p, 1, theta);
-    p = put_double(p, 2, phi);
+    p = put_double(p, 1, x[2 * i]);
+    p = put_double(p, 2, x[2 * i + 1]);
     if (k) {
       p = put_varint(put_key(p, 3, 2), cable_bytes);
-      for (int64_t j = 0; j < k; j++) {
-        double d = r * (cs[j] * a + sn[j] * b);
-        memcpy(p, &d, 8);
-        p += 8;
-      }
+      memcpy(p, c, (size_t)cable_bytes);
+      p += cable_bytes;
     }
-    cs += k;
-    sn += k;
+    c += k;
   }
   return p;
 }
@@ -279,9 +240,11 @@ int64_t pdqw_encode_solution(const pdqw_robot* robot, const pdqw_header* h, cons
                              const uint64_t* superseded, int64_t n_superseded, const char* message,
                              int64_t message_len, const char* client_id, int64_t client_id_len,
                              uint8_t* buf, int64_t cap) {
+  int64_t nsec = robot->tendons.n_sections;
   if (cap < pdqw_solution_capacity(robot, n_superseded, message_len)) return -1;
   if (client_id_len < 0 || client_id_len > MAX_CLIENT_ID) return -1;
-  const double* e = out + 2 * robot->n_sections; /* what follows the configuration */
+  if (nsec > MAX_WIRE_SECTIONS || total_cables(&robot->tendons) > MAX_WIRE_CABLES) return -1;
+  const double* e = out + 2 * nsec; /* what follows the configuration */
   uint8_t* p = buf;
   p = put_uint(p, 1, robot->protocol_version);
   p = put_bytes(p, 2, robot->robot_id, robot->robot_id_len);
@@ -311,11 +274,11 @@ int64_t pdqw_encode_solution(const pdqw_robot* robot, const pdqw_header* h, cons
   p = put_double(p, 25, h->target_age_us);
   p = put_double(p, 26, h->max_age_ms);
   double margin = INFINITY;
-  for (int64_t i = 0; i < robot->n_sections; i++) {
+  for (int64_t i = 0; i < nsec; i++) {
     double m = robot->max_bending_rad[i] - fabs(out[2 * i]);
     if (m < margin) margin = m;
   }
-  p = put_double(p, 27, robot->n_sections ? fmax(0.0, margin) : 0.0);
+  p = put_double(p, 27, nsec ? fmax(0.0, margin) : 0.0);
   const double* tip = e + O_EXTRA_TIP;
   p = put_double(p, 28, robot->total_length_mm - sqrt(tip[0] * tip[0] + tip[1] * tip[1] + tip[2] * tip[2]));
   return p - buf;

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import ctypes
-
 import pytest
 
 from pdqik.server.core import layout
@@ -35,9 +33,7 @@ def test_the_compiled_wire_codec_is_built_from_the_same_defines():
 @pytest.mark.parametrize("sections", [1, 3, 5])
 def test_a_compiled_solver_reports_the_layout_python_expects(sections):
     solver = IkSolver(uniform_robot(sections))
-    got = (ctypes.c_long * 10)()
-    solver._lib.pdq_layout(got)
-    assert list(got) == layout.expected_layout(sections)
+    assert solver.compiled_layout() == layout.expected_layout(sections)
 
 
 def test_the_result_reads_each_field_where_the_solver_wrote_it():

@@ -60,3 +60,27 @@ def test_negative_theta_is_the_same_bend_as_positive_theta_half_a_turn_away():
     a = cable_displacements_mm(robot, [0.7, 0.3])
     b = cable_displacements_mm(robot, [-0.7, 0.3 + math.pi])
     assert a[0] == pytest.approx(b[0], abs=1e-12)
+
+
+def test_the_matrix_form_is_the_sum_over_the_sections_below_on_seeded_random_configurations(robots_dir):
+    import random
+
+    from pdqik.server.core.robot import load_robot
+    from pdqik.server.core.tendons import Cables
+
+    rng = random.Random(11)
+    for name in ("paper3", "unequal4"):
+        robot = load_robot(robots_dir / f"{name}.toml")
+        model = Cables(robot)
+        for _ in range(100):
+            x = [
+                rng.uniform(-1.7, 1.7) if i % 2 == 0 else rng.uniform(-math.pi, math.pi)
+                for i in range(2 * robot.n_sections)
+            ]
+            for i, (section, row) in enumerate(zip(robot.sections, model.displacements_mm(x), strict=True)):
+                r = section.tendons.radius_mm
+                want = [
+                    r * sum(x[2 * k] * math.cos(x[2 * k + 1] - sigma) for k in range(i + 1))
+                    for sigma in section.tendons.cable_angles_rad()
+                ]
+                assert row == pytest.approx(want, abs=1e-12)

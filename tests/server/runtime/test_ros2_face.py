@@ -220,18 +220,3 @@ def test_diagnostics_report_ok_and_the_face_cost_while_ros_targets_flow(rig):
     assert fresh and int(fresh[-1]["answered"]) >= 1
     assert float(fresh[-1]["ros2_publish_cost_p50_us"]) > 0.0
     assert rig.face.stats()["ros2_zenoh"]["publish_cost_us"]["count"] == rig.face.counts["answers_published"]
-
-
-def test_the_face_cable_model_is_the_tendon_model_on_seeded_random_configurations(paper_robot):
-    import random
-
-    from pdqik.server.runtime.ros2_face import CableModel
-
-    rng, model = random.Random(11), CableModel(paper_robot)
-    for _ in range(200):
-        config = tuple(
-            rng.uniform(-1.7, 1.7) if i % 2 == 0 else rng.uniform(-math.pi, math.pi) for i in range(6)
-        )
-        expected = cable_displacements_mm(paper_robot, config)
-        for got, want in zip(model.displacements_mm(config), expected, strict=True):
-            assert got == pytest.approx(want, abs=1e-12)

@@ -1,21 +1,25 @@
-"""The motion limiter: never faster than the robot's cable and bending limits, continuous, and the
-goal itself once within reach of one step. Cables are checked with the Python tendon model, not
-the compiled limiter's own arithmetic."""
+"""The compiled motion limits (csrc/pdq_motion.c, through IkSolver.limit and track_step): never
+faster than the robot's cable and bending limits, continuous, the goal itself once within reach of
+one step, and no more time granted than the cap. Cables are checked with the Python tendon model
+(core/tendons.py), not the compiled limiter's own arithmetic."""
 
 from __future__ import annotations
 
+import ctypes
 import itertools
 import math
+from typing import NamedTuple
 
 import numpy as np
 import pytest
 
-from pdqik.server.core.errors import InvalidConfigurationError
-from pdqik.server.core.motion import DEFAULT_MAX_DT_S, MotionLimiter
+from pdqik.server.core.layout import LIMIT_INFO, LIMITS, TRACK_OFFSET, TRACK_SIZE
 from pdqik.server.core.robot import MotionLimits, load_robot, uniform_robot
 from pdqik.server.core.search import random_configuration
 from pdqik.server.core.solver import IkSolver
-from pdqik.server.core.tendons import cable_displacements_mm
+from pdqik.server.core.tendons import bending_vectors, cable_displacements_mm
+
+ONE_PERIOD_S = 0.001
 
 
 def _cables(robot, x):
@@ -23,8 +27,34 @@ def _cables(robot, x):
 
 
 def _bending(x):
-    x = np.asarray(x)
-    return np.stack([x[0::2] * np.cos(x[1::2]), x[0::2] * np.sin(x[1::2])], axis=1)
+    return bending_vectors(x).reshape(-1, 2)
+
+
+def _doubles(values):
+    values = [float(v) for v in values]
+    return (ctypes.c_double * len(values))(*values)
+
+
+class Step(NamedTuple):
+    configuration: tuple[float, ...]
+    limited: bool
+    share: float
+    cable_change_mm: float
+    bending_change_rad: float
+
+
+class Limiter:
+    """One step of pdq_limit at a time, from Python values."""
+
+    def __init__(self, solver, limits=None):
+        self.solver, self.limits = solver, limits or solver.robot.motion
+
+    def step(self, previous, goal, dt_s):
+        lim = _doubles([self.limits.max_cable_speed_mm_s, self.limits.max_bending_speed_rad_s, dt_s])
+        assert len(lim) == len(LIMITS)
+        out, info = _doubles([0.0] * len(previous)), _doubles([0.0] * len(LIMIT_INFO))
+        share = self.solver.limit(lim, _doubles(previous), _doubles(goal), out, info)
+        return Step(tuple(out), share < 1.0, share, info[1], info[2])
 
 
 @pytest.fixture(scope="module", params=["paper3", "unequal4"])
@@ -34,7 +64,7 @@ def robot(request, robots_dir):
 
 @pytest.fixture(scope="module")
 def limiter(robot):
-    return MotionLimiter(IkSolver(robot))
+    return Limiter(IkSolver(robot))
 
 
 def test_a_step_towards_any_goal_stays_within_both_limits(robot, limiter):
@@ -93,18 +123,38 @@ def test_a_goal_within_one_step_is_published_as_it_is(limiter, robot):
     assert not step.limited and step.share == 1.0 and step.configuration == tuple(goal)
 
 
+def _granted_step(solver, previous, goal, dt_s, max_dt_s=ONE_PERIOD_S):
+    """What pdq_track_step sends from ``previous`` after ``dt_s``, the goal in the output buffer."""
+    state = _doubles([0.0] * TRACK_SIZE)
+    motion = solver.robot.motion
+    for name, value in (
+        ("cable_mm_s", motion.max_cable_speed_mm_s),
+        ("bending_rad_s", motion.max_bending_speed_rad_s),
+        ("max_dt_s", max_dt_s),
+        ("max_period_s", 0.1),
+        ("dt_s", dt_s),
+    ):
+        state[TRACK_OFFSET[name]] = value
+    solver.adopt([*goal, *solver.raw_output()[len(goal) :]])
+    sent, info = _doubles(previous), _doubles([0.0] * len(LIMIT_INFO))
+    solver.track_step(state, sent, info)
+    return tuple(sent)
+
+
 def test_time_steps_are_capped_so_a_stall_never_buys_a_jump(robot, limiter):
     rng = np.random.default_rng(6)
+    solver = limiter.solver
     prev, goal = random_configuration(robot, rng), random_configuration(robot, rng)
-    after_a_stall = limiter.step(prev, goal, dt_s=2.0)
-    one_period = limiter.step(prev, goal, dt_s=DEFAULT_MAX_DT_S)
-    assert after_a_stall.configuration == one_period.configuration
-    assert limiter.step(prev, goal, dt_s=-1.0).configuration == tuple(prev)  # no time, no motion
+    after_a_stall = _granted_step(solver, prev, goal, dt_s=2.0)
+    one_period = _granted_step(solver, prev, goal, dt_s=ONE_PERIOD_S)
+    assert after_a_stall == one_period == limiter.step(prev, goal, ONE_PERIOD_S).configuration
+    assert _granted_step(solver, prev, goal, dt_s=-1.0) == one_period  # unknown: one cap's worth
+    assert _granted_step(solver, prev, goal, dt_s=0.0) == tuple(prev)  # no time, no motion
 
 
 def test_a_section_through_straight_keeps_its_sign_and_moves_continuously():
     robot = uniform_robot(1)
-    limiter = MotionLimiter(IkSolver(robot), MotionLimits(1e6, 1.0))
+    limiter = Limiter(IkSolver(robot), MotionLimits(1e6, 1.0))
     x = np.array([0.3, 0.5])
     goal = np.array([0.3, 0.5 + math.pi])  # the same plane, bent the other way: through straight
     thetas = []
@@ -116,13 +166,3 @@ def test_a_section_through_straight_keeps_its_sign_and_moves_continuously():
             break
     assert np.allclose(x, goal)
     assert all(abs(b - a) <= 0.001 + 1e-12 for a, b in itertools.pairwise(thetas))
-
-
-def test_bad_configurations_and_time_steps_are_named_errors(limiter, robot):
-    x = [0.0] * (2 * robot.n_sections)
-    with pytest.raises(InvalidConfigurationError, match=r"goal configuration must be \d+ finite values"):
-        limiter.step(x, [math.nan] * len(x))
-    with pytest.raises(InvalidConfigurationError, match=r"previous configuration must be \d+ finite values"):
-        limiter.step(x[:-1], x)
-    with pytest.raises(InvalidConfigurationError, match=r"max_dt_s = 0, allowed \(0, 1\] s"):
-        MotionLimiter(IkSolver(robot), max_dt_s=0)

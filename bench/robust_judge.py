@@ -12,6 +12,7 @@ import numpy as np
 from pdqik.server.core import kinematics as kin
 from pdqik.server.core.dual_quaternion import dq_from_pose, matrix_to_quat
 from pdqik.server.core.robot import RobotModel
+from pdqik.server.core.tendons import bending_vectors, cable_matrix
 
 #: Relative slack of the judge at the tolerance (rounding between two kinematics codes).
 SLACK = 1e-6
@@ -55,19 +56,11 @@ class Mover:
 
     def __init__(self, robot: RobotModel) -> None:
         self.robot = robot
-        rows = []
-        for i, section in enumerate(robot.sections):
-            for sigma in section.tendons.cable_angles_rad():
-                row = np.zeros(2 * robot.n_sections)
-                for k in range(i + 1):
-                    row[2 * k] = section.tendons.radius_mm * math.cos(sigma)
-                    row[2 * k + 1] = section.tendons.radius_mm * math.sin(sigma)
-                rows.append(row)
-        self._cables = np.array(rows)
+        self._cables = cable_matrix(robot)
 
     def cables_mm(self, x: np.ndarray) -> np.ndarray:
-        """Every cable's displacement, mm (tendons.py, as a matrix on the bending vectors)."""
-        return self._cables @ bending(x)
+        """Every cable's displacement, mm (tendons.py, its matrix on the bending vectors)."""
+        return self._cables @ bending_vectors(x)
 
     def backbone_mm(self, x: np.ndarray) -> np.ndarray:
         """Backbone points, (n * (BACKBONE_SAMPLES + 1), 3), mm."""
@@ -78,17 +71,8 @@ class Mover:
         a section's bending vector rad) from a to b."""
         backbone = float(np.max(np.linalg.norm(self.backbone_mm(b) - self.backbone_mm(a), axis=1)))
         cable = float(np.max(np.abs(self.cables_mm(b) - self.cables_mm(a)))) if self._cables.size else 0.0
-        db = (bending(b) - bending(a)).reshape(-1, 2)
+        db = (bending_vectors(b) - bending_vectors(a)).reshape(-1, 2)
         return backbone, cable, float(np.max(np.linalg.norm(db, axis=1)))
-
-
-def bending(x: np.ndarray) -> np.ndarray:
-    """Bending vectors (theta cos phi, theta sin phi) per section, flat (2n,), rad."""
-    x = np.asarray(x, dtype=float)
-    out = np.empty_like(x)
-    out[0::2] = x[0::2] * np.cos(x[1::2])
-    out[1::2] = x[0::2] * np.sin(x[1::2])
-    return out
 
 
 def backbone_bound_mm(robot: RobotModel, dt_s: float) -> float:

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pdqik.server.core.robot import RobotModel
+from pdqik.server.core.tendons import bending_vectors, cable_matrix
 
 
 def _sinc(x: np.ndarray) -> np.ndarray:
@@ -90,28 +91,16 @@ def batch_geometry(lengths_mm: np.ndarray, config: np.ndarray, samples_per_secti
 
 
 class CableModel:
-    """The tendon model of tendons.py over batches: every cable's displacement, mm.
+    """The tendon model of tendons.py (its matrix) over batches: every cable's displacement, mm.
 
     Args:
         robot: The robot and its tendon layout.
     """
 
     def __init__(self, robot: RobotModel) -> None:
-        sections, radii, angles = [], [], []
-        for i, s in enumerate(robot.sections):
-            for sigma in s.tendons.cable_angles_rad():
-                sections.append(i)
-                radii.append(s.tendons.radius_mm)
-                angles.append(sigma)
-        self.n_cables = len(sections)
-        self._section = np.array(sections, dtype=np.intp)
-        self._radius = np.array(radii)
-        self._cos, self._sin = np.cos(angles), np.sin(angles)
+        self._matrix_t = cable_matrix(robot).T  # (2n, cables)
+        self.n_cables = self._matrix_t.shape[1]
 
     def displacements_mm(self, config: np.ndarray) -> np.ndarray:
         """(F, n_cables) displacements, mm, section by section, of (F, n, 2) configurations."""
-        n = int(self._section.max()) + 1 if self.n_cables else 0
-        theta, phi = config[:, :n, 0], config[:, :n, 1]
-        a = np.cumsum(theta * np.cos(phi), axis=1)[:, self._section]
-        b = np.cumsum(theta * np.sin(phi), axis=1)[:, self._section]
-        return self._radius * (self._cos * a + self._sin * b)
+        return bending_vectors(config.reshape(config.shape[0], -1)) @ self._matrix_t

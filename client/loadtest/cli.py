@@ -8,9 +8,16 @@ robot (ids lt0, lt1, ...) and stops it at the end, or with --connect targets a s
 already (robot ids from --robot-ids). Each client runs in its own process with its own Zenoh
 session and steers robot i mod N along the paper's circle at --rate. Per client and in total it
 prints sent = answered + superseded + lost, the round trip p50/p99/p99.9/max, and the server's
-own deadline figures. --ramp raises the rate step by step until a step is not sustainable (see
+own deadline figures. A client's "miss" column counts the DEADLINE_MISSED answers it received
+(the server answered later than its deadline from receipt) and "exp" its EXPIRED ones (too old
+when taken up, not solved): the same statuses as the server's "missed" and "expired"; the
+server's figures are larger by the answers that did not reach these clients (lost, or those of
+another client of the robot), which the "late answers" line counts.
+--ramp raises the rate step by step until a step is not sustainable (see
 the thresholds below) and reports the highest sustainable rate. Exits 1 when a step's
-accounting does not close.
+accounting does not close. --link-delay-ms D [--link-jitter-ms J] puts a delaying TCP forwarder
+(pdqik.common.delay_link) between the clients and the server: every chunk delayed by D ms ± J ms
+in each direction, order kept; the server's status is still read directly.
 """
 
 from __future__ import annotations
@@ -23,6 +30,8 @@ from pathlib import Path
 
 from pdqik.client.loadtest.runner import OwnServer, StatusWatch, miss_fraction, run_step
 from pdqik.common.cli import EXIT_FAILURE, EXIT_OK, add_standard_arguments, configure_logging
+from pdqik.common.delay_link import DelayLink
+from pdqik.common.link_shape import LinkError, add_link_arguments, link_shape_from_args
 from pdqik.proto.zenoh_logging import init_zenoh_logging
 
 MAX_SECONDS = 600.0
@@ -73,7 +82,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--miss-threshold",
         type=float,
         default=0.001,
-        help="sustainable while (deadline misses + lost) / sent <= this (default 0.001 = 0.1%%)",
+        help="sustainable while (DEADLINE_MISSED + EXPIRED answers + lost) / sent <= this "
+        "(default 0.001 = 0.1%%)",
     )
     p.add_argument(
         "--superseded-threshold",
@@ -110,6 +120,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="extra argument for the started server, repeatable (e.g. --server-arg=--busy-hold-s=0)",
     )
     p.add_argument("--json", type=Path, metavar="PATH", help="write every step's figures as JSON to PATH")
+    add_link_arguments(p)
     return p
 
 
@@ -132,7 +143,7 @@ def print_step(step: dict) -> None:
         f"{'closes' if step['accounting_closes'] else 'DOES NOT CLOSE'})"
     )
     print(
-        f"  {'client':<8}{'robot':<8}{'sent':>8}{'answ':>8}{'supd':>7}{'lost':>6}{'miss':>6}"
+        f"  {'client':<8}{'robot':<8}{'sent':>8}{'answ':>8}{'supd':>7}{'lost':>6}{'miss':>6}{'exp':>5}"
         f"{'rt p50':>9}{'p99':>8}{'p99.9':>8}{'max':>9}"
     )
     rows = [(str(c["index"]), c["robot_id"], c["targets"], c["round_trip_us"]) for c in step["clients"]]
@@ -140,15 +151,45 @@ def print_step(step: dict) -> None:
     for name, robot, t, rt in rows:
         print(
             f"  {name:<8}{robot:<8}{t['sent']:>8}{t['answered']:>8}{t['superseded']:>7}{t['lost']:>6}"
-            f"{t['missed']:>6}{rt['p50']:>9.0f}{rt['p99']:>8.0f}{rt['p999']:>8.0f}{rt['max']:>9.0f}"
+            f"{t['missed']:>6}{t['expired']:>5}{rt['p50']:>9.0f}{rt['p99']:>8.0f}{rt['p999']:>8.0f}"
+            f"{rt['max']:>9.0f}"
         )
     for rid, s in step["servers"].items():
         r2p = s["receive_to_publish_us"]
         print(
             f"  server {rid}: received {s['received']}, answered {s['answered']}, missed {s['missed']} "
-            f"(gc {s['missed_gc']}, solver {s['missed_solver']}, scheduling {s['missed_scheduling']}), "
-            f"receive-to-publish p50 {r2p['p50']:.0f} us p99 {r2p['p99']:.0f} us"
+            f"(expired {s['expired']}; gc {s['missed_gc']}, solver {s['missed_solver']}, scheduling "
+            f"{s['missed_scheduling']}), receive-to-publish p50 {r2p['p50']:.0f} us p99 {r2p['p99']:.0f} us"
         )
+    print(late_answers_line(step))
+
+
+def late_answers_line(step: dict) -> str:
+    """How the clients' "miss" and "exp" totals and the servers' "missed" and "expired" relate."""
+    parts = []
+    for name, key in (("DEADLINE_MISSED", "missed"), ("EXPIRED", "expired")):
+        received = step["targets"].get(key, 0)
+        counted = sum(s.get(key, 0) for s in step["servers"].values())
+        rest = counted - received
+        how = (
+            f"{rest} did not reach these clients (lost, or another client's)"
+            if rest >= 0
+            else f"{-rest} more received than counted: the status reports bracket the step late"
+        )
+        parts.append(f"{name}: the clients received {received}, the server counted {counted}; {how}")
+    return "  late answers: " + "; ".join(parts)
+
+
+def print_link(link: dict) -> None:
+    """The link asked for and the one-way delays it measured, each direction."""
+    print(f"link: {link['delay_ms']:g} ms ± {link['jitter_ms']:g} ms one way, {link['cuts']} cuts")
+    for name in ("up", "down"):
+        d = link[name]["delay_ms"]
+        if d["mean"] is not None:
+            print(
+                f"  {name}: one-way delay mean {d['mean']:.2f} ms, std {d['std']:.2f} ms, "
+                f"p99 {d['p99']:.2f} ms"
+            )
 
 
 def judge_step(step: dict, args: argparse.Namespace) -> None:
@@ -164,7 +205,7 @@ def judge_step(step: dict, args: argparse.Namespace) -> None:
         and step["achieved_hz"] >= args.min_achieved * step["rate_hz"]
     )
     print(
-        f"  achieved {step['achieved_hz']:.0f} Hz per client of {step['rate_hz']:g}; misses+lost "
+        f"  achieved {step['achieved_hz']:.0f} Hz per client of {step['rate_hz']:g}; late answers + lost "
         f"{100 * step['miss_fraction']:.3f} %, superseded {100 * step['superseded_fraction']:.2f} %: "
         f"{'sustainable' if step['sustainable'] else 'not sustainable'}"
     )
@@ -200,6 +241,10 @@ def main(argv: list[str] | None = None) -> int:
     configure_logging(args.log_level, PROGRAM)
     init_zenoh_logging()
     problem = _check(args)
+    try:
+        shape = link_shape_from_args(args)
+    except LinkError as exc:
+        problem = str(exc)
     if problem:
         parser.error(problem)  # exits with the usage and EXIT_USAGE
     server: OwnServer | None = None
@@ -208,17 +253,24 @@ def main(argv: list[str] | None = None) -> int:
     else:
         server = OwnServer(args.robots, max(1000.0, args.rate), args.server_arg)
         endpoint, robot_ids = server.endpoint, args.robot_ids or server.robot_ids
+    link = DelayLink(endpoint, shape) if shape is not None else None
     watch = StatusWatch(endpoint, robot_ids, args.zenoh_config)
     try:
-        steps = _steps(args, endpoint, robot_ids, watch)
+        steps = _steps(args, link.endpoint if link else endpoint, robot_ids, watch)
     finally:
         watch.close()
+        link_stats = link.stats() if link else None
+        if link is not None:
+            link.close()
         server_stats = server.stop() if server else {}
+    if link_stats is not None:
+        print_link(link_stats)
     ok = [s["rate_hz"] for s in steps if s["sustainable"]]
     report = {
         "steps": steps,
         "sustainable_rate_hz": max(ok) if ok else None,
         "server_stats": server_stats,
+        "link": link_stats,
         **{k: steps[-1][k] for k in ("targets", "round_trip_us", "clients", "servers")},
     }
     if args.ramp:

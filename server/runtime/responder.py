@@ -28,7 +28,7 @@ does not finish comes back here, each case once:
 
 An OK answer on time builds no Python object beyond its Solution's bytes. ``on_answer`` (the
 live viewer's relay, the ROS 2 face) gets an ``answer.Answer`` for every streamed target
-answered when it is set.
+answered with a Solution (EXPIRED ones included) when it is set.
 
 Not thread-safe: one responder per robot, called from the loop's thread only.
 """
@@ -93,8 +93,8 @@ class Responder:
     Attributes:
         take: Takes one received payload (``take(data, receive_ns)``, intake.TargetIntake.take).
         take_too_large: Counts and rejects a payload over the cap (``take_too_large(size)``).
-        on_answer: Called with the Answer of every streamed target answered (None = nobody
-            listens); not during warm-up, not for an expired target.
+        on_answer: Called with the Answer of every streamed target answered with a Solution,
+            EXPIRED ones included (None = nobody listens); not during warm-up.
 
     Its statistics (counters, receive-to-publish, age and solve-time windows) are its own: read
     them through ``counters()``, ``window()``, ``stats()``; the loop's tick calls ``rotate``.
@@ -204,7 +204,7 @@ class Responder:
             client.skipped.clear()  # reused: the step has copied it into the message
             self._current = None
             hook = self.on_answer
-            if payload is not None and hook is not None and self._step.record.status != _EXPIRED:
+            if payload is not None and hook is not None:
                 hook(self._answer_of(client, payload))
         return True
 

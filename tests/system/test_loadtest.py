@@ -29,6 +29,39 @@ def test_a_small_load_test_closes_its_accounting_per_client_and_in_total(tmp_pat
     assert "closes" in capsys.readouterr().out
 
 
+def test_the_clients_late_answers_and_the_servers_missed_count_the_same_statuses(tmp_path, capsys):
+    out = tmp_path / "late.json"
+    # a 20 us budget: most answers are late (DEADLINE_MISSED); the clients' "miss" and "exp"
+    # count the statuses of the server's "missed" and "expired"
+    argv = ["--rate", "200", "--seconds", "1", "--server-arg=--deadline-us=20", "--json", str(out)]
+    assert loadtest_main(argv) == 0
+    report = json.loads(out.read_text())
+    t, server = report["targets"], report["servers"]["lt0"]
+    assert t["missed"] > 0.5 * t["answered"]
+    # every late answer a client received was counted by the server; the server's count is
+    # larger only by late answers that never reached the client (lost)
+    assert t["missed"] <= server["missed"] <= t["missed"] + t["lost"], (t, server)
+    assert t["expired"] <= server["expired"] <= t["expired"] + t["lost"], (t, server)
+    text = capsys.readouterr().out
+    assert (
+        f"DEADLINE_MISSED: the clients received {t['missed']}, the server counted {server['missed']}" in text
+    )
+
+
+def test_the_late_answers_line_says_what_the_server_counted_beyond_the_clients():
+    from pdqik.client.loadtest.cli import late_answers_line
+
+    step = {
+        "targets": {"missed": 53, "expired": 2},
+        "servers": {"lt0": {"missed": 100, "expired": 2}, "lt1": {"missed": 27, "expired": 0}},
+    }
+    assert late_answers_line(step) == (
+        "  late answers: DEADLINE_MISSED: the clients received 53, the server counted 127; 74 did not "
+        "reach these clients (lost, or another client's); EXPIRED: the clients received 2, the server "
+        "counted 2; 0 did not reach these clients (lost, or another client's)"
+    )
+
+
 def _usage_error(argv: list[str], capsys) -> str:
     with pytest.raises(SystemExit) as info:
         loadtest_main(argv)
@@ -111,3 +144,21 @@ def test_a_ramp_reports_every_steps_verdict_and_the_highest_sustainable_rate(tmp
         assert len(steps) == 2 and steps[1]["rate_hz"] == 400
     ok = [s["rate_hz"] for s in steps if s["sustainable"]]
     assert report["sustainable_rate_hz"] == (max(ok) if ok else None)
+
+
+def test_a_load_test_over_a_delaying_link_reports_the_link_and_its_round_trips_take_both_delays(tmp_path):
+    out = tmp_path / "load-link.json"
+    argv = ["--rate", "200", "--seconds", "1", "--link-delay-ms", "5", "--link-jitter-ms", "1"]
+    assert loadtest_main([*argv, "--json", str(out)]) == 0
+    report = json.loads(out.read_text())
+    link = report["link"]
+    assert link["delay_ms"] == 5.0 and link["accepted"] >= 1 and link["up"]["chunks"] > 0
+    assert report["round_trip_us"]["p50"] >= 2 * 4000.0  # never early: 2 x (D - J)
+    t = report["targets"]
+    assert t["sent"] == t["answered"] + t["superseded"] + t["lost"] > 0
+
+
+def test_link_flags_out_of_range_are_a_usage_error(capsys):
+    assert "need finite values with 0 <= jitter <= delay" in _usage_error(
+        ["--link-delay-ms", "1", "--link-jitter-ms", "3"], capsys
+    )

@@ -109,6 +109,8 @@ class AnswerStep:
             message_len)``.
         published: ``published[0]`` is when the last publish returned (time.monotonic_ns(),
             0: none yet): the caller writes it after every publish.
+        view: The Solution buffer as a memoryview: ``view[:size].tobytes()`` is the Solution a
+            call wrote (``payload``; replaced when the buffer grows).
     """
 
     def __init__(self, codec: WireCodec, tracker: Tracker, deadline_ns: int) -> None:
@@ -148,7 +150,7 @@ class AnswerStep:
 
     def payload(self, size: int) -> bytes:
         """The Solution the last call wrote (``size`` bytes)."""
-        return self._view[:size].tobytes()
+        return self.view[:size].tobytes()
 
     def load_superseded(self, sequences: Sequence[int]) -> int:
         """Copies a client's superseded sequences for its Solution; returns how many."""
@@ -173,5 +175,5 @@ class AnswerStep:
 
     def _grow(self, size: int) -> None:
         self._buffer = ctypes.create_string_buffer(size)
-        self._view = memoryview(self._buffer).cast("B")
+        self.view = memoryview(self._buffer).cast("B")
         self._s.buf, self._s.cap = ctypes.addressof(self._buffer), size

@@ -238,8 +238,9 @@ class ServerLoop:
                 self._unknown_errors += 1
                 if self._unknown_errors <= 10:
                     _log.exception("pdq-server: answering a target for an unknown robot failed")
-        self.tick_lateness.rotate(now_ns)
-        self.tick_lateness_serving.rotate(now_ns)
+        if now_ns >= self.tick_lateness.next_rotate_ns:  # once per sub-window (its tick: a compare)
+            self.tick_lateness.rotate(now_ns)
+            self.tick_lateness_serving.rotate(now_ns)
         if not fresh:
             self._gc.collect_if_idle(now_ns)
         if self._next_log_ns and now_ns >= self._next_log_ns:

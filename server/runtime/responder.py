@@ -95,6 +95,8 @@ class Responder:
         take_too_large: Counts and rejects a payload over the cap (``take_too_large(size)``).
         on_answer: Called with the Answer of every streamed target answered with a Solution,
             EXPIRED ones included (None = nobody listens); not during warm-up.
+        live_counters: The counters themselves, updated as targets are answered (read them;
+            ``counters()`` is a copy).
 
     Its statistics (counters, receive-to-publish, age and solve-time windows) are its own: read
     them through ``counters()``, ``window()``, ``stats()``; the loop's tick calls ``rotate``.
@@ -126,6 +128,7 @@ class Responder:
         self._stats = StreamStats(window_s)
         self._step.bind_stats(self._stats.solve_time, self._stats.receive_to_publish, self._stats.age)
         self._counters: Counters = self._stats.counters
+        self.live_counters = self._counters  # cleared in place by reset_stats: never replaced
         self._reach_mm = robot.total_length_mm
         self._published = self._step.published  # [0]: when the last publish returned, ns
         self._cause = MissCause.NONE
@@ -168,7 +171,10 @@ class Responder:
         self._counters.queries_busy += busy
 
     def rotate(self, now_ns: int) -> None:
-        """Moves the percentile windows on and forgets idle clients (called from the loop's tick)."""
+        """Moves the percentile windows on and forgets idle clients, once per sub-window of the
+        windows (called from the loop's tick: a tick in between costs one compare)."""
+        if now_ns < self._stats.next_rotate_ns:
+            return
         self._step.settle()
         self._stats.rotate(now_ns)
         self.clients.evict_idle(now_ns)
@@ -242,7 +248,7 @@ class Responder:
             size = self._finish(client, size, n_sup)
             if size == 0:
                 return None
-        payload = step.payload(size)
+        payload = step.view[:size].tobytes()  # step.payload(size), without its call
         self.publish_solution(payload)
         self._published[0] = _mono()
         c = self._counters

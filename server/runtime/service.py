@@ -174,6 +174,10 @@ class RobotService:
             keys.target, zenoh.handlers.FifoChannel(options.channel_capacity)
         )
         self._try_target = self._targets.try_recv
+        # read at every poll or tick: the options' properties computed once
+        self._drain_budget_ns = options.drain_budget_ns
+        self._stale_ns, self._status_period_ns = options.stale_ns, options.status_period_ns
+        self._counters = self.responder.live_counters
         self.queries = QueryServer(
             session,
             keys,
@@ -231,20 +235,24 @@ class RobotService:
         sample = self._try_target()
         if sample is None:
             return False
-        try_recv, take = self._try_target, self.responder.take
-        end_ns = _mono() + self.options.drain_budget_ns
-        while sample is not None:
-            now = _mono()
+        responder = self.responder
+        try_recv, take = self._try_target, responder.take
+        now = _mono()
+        end_ns = now + self._drain_budget_ns
+        while True:
             payload = sample.payload
             size = len(payload)  # constant time: a large payload is never copied
             if size <= MAX_TARGET_PAYLOAD_BYTES:
                 take(payload.to_bytes(), now)
             else:
-                self.responder.take_too_large(size)
+                responder.take_too_large(size)
             if now >= end_ns:
                 break
             sample = try_recv()
-        self.responder.flush()
+            if sample is None:
+                break
+            now = _mono()
+        responder.flush()
         return True
 
     def recover(self, exc: BaseException) -> None:
@@ -267,11 +275,15 @@ class RobotService:
         Allocates nothing unless there is something to report (a query, a state
         change, the status due).
         """
-        self.responder.count_queries(*self.queries.serve())
+        served, busy = self.queries.serve()
+        if served or busy:
+            self.responder.count_queries(served, busy)
         self.responder.rotate(now_ns)
-        for other in self.duplicates.later - self._told:
-            self._told.add(other)
-            _log.warning("pdq[%s] also served by %s, which started later: it stops", self.robot_id, other)
+        later = self.duplicates.later
+        if len(later) > len(self._told):  # told is a subset of later
+            for other in later - self._told:
+                self._told.add(other)
+                _log.warning("pdq[%s] also served by %s, which started later: it stops", self.robot_id, other)
         state = WireStatus.OK if self.is_fresh(now_ns) else WireStatus.STALE
         if state != self._last_state:
             self._last_state = state
@@ -279,9 +291,9 @@ class RobotService:
             _log.info("pdq[%s] %s%s", self.robot.robot_id, state.name, f": {message}" if message else "")
         if now_ns >= self._next_status_ns:
             self.duplicates.check()
-            self._next_status_ns += self.options.status_period_ns
+            self._next_status_ns += self._status_period_ns
             if self._next_status_ns <= now_ns:  # fell behind: keep the phase, skip the backlog
-                self._next_status_ns = now_ns + self.options.status_period_ns
+                self._next_status_ns = now_ns + self._status_period_ns
             self._pub_status.put(self.status_bytes(now_ns, tick_lateness.window(), ticks_skipped))
 
     def state(self, now_ns: int) -> tuple[WireStatus, str]:
@@ -291,8 +303,8 @@ class RobotService:
 
     def is_fresh(self, now_ns: int) -> bool:
         """True when the robot had a valid target within the stale time."""
-        last = self.responder.last_target_ns
-        return last != 0 and now_ns - last <= self.options.stale_ns
+        last = self._counters.last_target_ns
+        return last != 0 and now_ns - last <= self._stale_ns
 
     def stats(self) -> dict:
         """Whole-run figures of this robot: the responder's, internal errors and the deadline."""

@@ -100,6 +100,11 @@ class LatencyWindow:
         if value_ns > self._slot_max[self._cur]:  # noqa: PLR1730 - a compare, not a call
             self._slot_max[self._cur] = value_ns
 
+    @property
+    def next_rotate_ns(self) -> int:
+        """When the current sub-window ends, ns (0 before the first rotate: now)."""
+        return self._next_rotate_ns or 0
+
     def rotate(self, now_ns: int) -> None:
         """Retires the sub-windows whose time is over (call at least once per slot)."""
         if self._next_rotate_ns is None:
@@ -245,12 +250,15 @@ class StreamStats:
         self.receive_to_publish = LatencyWindow(self._window_s, start_ns=now_ns)
         self.age = LatencyWindow(self._window_s, start_ns=now_ns)
         self.solve_time = LatencyWindow(self._window_s, start_ns=now_ns)
+        self.next_rotate_ns = self.solve_time.next_rotate_ns  # the three move on together
 
     def rotate(self, now_ns: int) -> None:
-        """Moves the windows on (called from the loop's tick)."""
+        """Moves the windows on (called from the loop's tick, at least once per sub-window; the
+        caller may skip the call before ``next_rotate_ns``)."""
         self.receive_to_publish.rotate(now_ns)
         self.age.rotate(now_ns)
         self.solve_time.rotate(now_ns)
+        self.next_rotate_ns = self.solve_time.next_rotate_ns
 
     def window(self) -> tuple[Percentiles, Percentiles]:
         """(receive-to-publish, solve time) percentiles of the current window, us."""

@@ -225,3 +225,60 @@ def test_the_budgets_are_counts_fixed_by_the_robot_and_the_deadline_not_by_the_m
     tracker = streaming_tracker(robots["paper3"], 1_000_000)
     assert tracker.solver.options.max_evaluations == want[0]
     assert tracker.options.search_evaluations_per_answer == want[1]
+
+
+def _random_stream(robot, rng: np.random.Generator, count: int):
+    """(target, dt_s) pairs of a seeded stream: mostly path steps, with jumps, held targets,
+    unreachable ones (beyond the length, or the tip turned down), a malformed one now and then,
+    and gaps from jitter to a long pause."""
+    from pdqik.bench.robust_judge import tip_pose
+    from pdqik.server.core.search import random_configuration
+
+    def reachable():
+        return tip_pose(robot, random_configuration(robot, rng, 0.7))
+
+    target = reachable()
+    gaps = (None, TICK_S, 0.4e-3, 1.6e-3, 0.01, 2.0)
+    for _ in range(count):
+        kind = rng.random()
+        if kind < 0.08:
+            target = reachable()  # a jump
+        elif kind < 0.12:
+            target = np.concatenate(
+                [1.3 * robot.total_length_mm * target[:3] / np.linalg.norm(target[:3]), [1, 0, 0, 0]]
+            )
+        elif kind < 0.15:
+            target = np.concatenate([target[:3], [0.0, 1.0, 0.0, 0.0]])  # the tip turned down
+        elif kind < 0.17:
+            yield np.array([0.0, 0.0, math.nan, 1.0, 0.0, 0.0, 0.0]), TICK_S
+            continue
+        elif kind < 0.95:
+            target = target.copy()
+            target[:3] += rng.normal(0.0, 0.02, 3)  # a path step
+        yield target, gaps[int(rng.integers(len(gaps)))] if rng.random() < 0.2 else TICK_S
+
+
+@pytest.mark.parametrize("name, seed", [("paper3", 1), ("paper3", 2), ("uniform4", 3)])
+def test_the_compiled_answer_equals_the_python_reference_on_seeded_random_streams(robots, name, seed):
+    from reference_tracker import ReferenceTracker
+
+    from pdqik.server.core.solver import SolverOptions
+    from pdqik.server.core.tracker import streaming_budgets
+
+    robot = robots[name]
+    solve, search = streaming_budgets(robot.n_sections, 1_000_000)
+    tracker = streaming_tracker(robot, 1_000_000)
+    reference = ReferenceTracker(
+        IkSolver(robot, SolverOptions(max_evaluations=solve)),
+        TrackerOptions(search_evaluations_per_answer=search),
+    )
+    nx, motions = 2 * robot.n_sections, set()
+    upto = nx + OUTPUT_OFFSET["source"] + 1  # the row as a solve writes it (not the Tracker's fields)
+    for k, (target, dt) in enumerate(_random_stream(robot, np.random.default_rng(seed), 400)):
+        answer = tracker.answer(target, dt)
+        code, solve_code, motion, row = reference.answer(target, dt)
+        assert (answer.code, answer.solve_code, answer.motion) == (code, solve_code, motion), k
+        assert tuple(answer.row)[:upto] == row[:upto], k  # bit for bit
+        assert tracker.published == reference.published, k
+        motions.add(motion)
+    assert motions == {Motion.ARRIVED, Motion.LIMITED, Motion.SEARCHING}  # every path was taken

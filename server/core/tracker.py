@@ -46,7 +46,7 @@ from pdqik.server.core.codegen import BuildInfo
 from pdqik.server.core.errors import SolverOptionsError
 from pdqik.server.core.layout import LIMIT_INFO, OUTPUT_EXTRA, OUTPUT_OFFSET, TRACK_OFFSET, TRACK_SIZE
 from pdqik.server.core.result import IkResult, result_of_row
-from pdqik.server.core.robot import RobotModel
+from pdqik.server.core.robot import MotionLimits, RobotModel
 from pdqik.server.core.search import Search
 from pdqik.server.core.solver import IkSolver, SolverOptions
 from pdqik.server.core.tendons import bending_vectors, cable_matrix
@@ -153,6 +153,22 @@ class TrackerOptions:
                 raise SolverOptionsError(f"{name} = {v!r}, allowed a finite number > 0")
 
 
+def track_state(limits: MotionLimits, options: TrackerOptions, limited: bool = True) -> ctypes.Array:
+    """A Tracker's state (layout.TRACK_FIELDS) at the start of a stream: the robot's motion
+    limits, the options' time cap and re-search distance, nothing granted yet."""
+    state = (ctypes.c_double * TRACK_SIZE)()
+    for name, value in (
+        ("cable_mm_s", limits.max_cable_speed_mm_s),
+        ("bending_rad_s", limits.max_bending_speed_rad_s),
+        ("max_dt_s", options.max_dt_s),
+        ("max_period_s", MAX_PERIOD_S),
+        ("limited", 1.0 if limited else 0.0),
+        ("research_distance_mm", options.research_distance_mm),
+    ):
+        state[TRACK_OFFSET[name]] = value
+    return state
+
+
 class TrackedAnswer(NamedTuple):
     """One answer: what to send and what it is.
 
@@ -193,17 +209,7 @@ class Tracker:
         self.options = options or TrackerOptions()
         self.limited = limited
         nx = self.nx = solver.nx
-        motion = solver.robot.motion
-        self._state = (ctypes.c_double * TRACK_SIZE)()
-        for name, value in (
-            ("cable_mm_s", motion.max_cable_speed_mm_s),
-            ("bending_rad_s", motion.max_bending_speed_rad_s),
-            ("max_dt_s", self.options.max_dt_s),
-            ("max_period_s", MAX_PERIOD_S),
-            ("limited", 1.0 if limited else 0.0),
-            ("research_distance_mm", self.options.research_distance_mm),
-        ):
-            self._state[TRACK_OFFSET[name]] = value
+        self._state = track_state(solver.robot.motion, self.options, limited)
         self._info = (ctypes.c_double * len(LIMIT_INFO))()
         self._sent = (ctypes.c_double * nx)(*solver.configuration)
         self.row = (ctypes.c_double * (nx + OUTPUT_EXTRA))()

@@ -14,12 +14,12 @@ import math
 
 import numpy as np
 
-from pdqik.server.core.layout import LIMIT_INFO, OUTPUT_EXTRA, OUTPUT_OFFSET, TRACK_OFFSET, TRACK_SIZE
+from pdqik.server.core.layout import LIMIT_INFO, OUTPUT_EXTRA, OUTPUT_OFFSET, TRACK_OFFSET
 from pdqik.server.core.result import SolveStatus
 from pdqik.server.core.search import Search
 from pdqik.server.core.solver import IkSolver
 from pdqik.server.core.tendons import bending_vectors, cable_matrix
-from pdqik.server.core.tracker import MAX_PERIOD_S, Motion, TrackerOptions
+from pdqik.server.core.tracker import Motion, TrackerOptions, track_state
 
 _OK, _INVALID = int(SolveStatus.OK), int(SolveStatus.INVALID_NUMBER)
 _SOURCE, _ITER = OUTPUT_OFFSET["source"], OUTPUT_OFFSET["iterations"]
@@ -31,15 +31,7 @@ class ReferenceTracker:
     def __init__(self, solver: IkSolver, options: TrackerOptions | None = None) -> None:
         self.solver, self.options = solver, options or TrackerOptions()
         nx = self.nx = solver.nx
-        motion = solver.robot.motion
-        self._state = (ctypes.c_double * TRACK_SIZE)()
-        for name, value in (
-            ("cable_mm_s", motion.max_cable_speed_mm_s),
-            ("bending_rad_s", motion.max_bending_speed_rad_s),
-            ("max_dt_s", self.options.max_dt_s),
-            ("max_period_s", MAX_PERIOD_S),
-        ):
-            self._state[TRACK_OFFSET[name]] = value
+        self._state = track_state(solver.robot.motion, self.options)  # only its motion part is used
         self._info = (ctypes.c_double * len(LIMIT_INFO))()
         self._sent = (ctypes.c_double * nx)(*solver.configuration)
         self._row = (ctypes.c_double * (nx + OUTPUT_EXTRA))()

@@ -29,6 +29,17 @@ from pdqik.server.runtime.responder import Responder
 DEADLINE_NS = 5_000_000_000  # nothing misses: the statuses are the answers' own
 
 
+def _responder(robot, tracker, sent: list) -> Responder:
+    return Responder(
+        robot,
+        tracker,
+        deadline_ns=DEADLINE_NS,
+        publish_solution=sent.append,
+        publish_error=sent.append,
+        gc_monitor=GcMonitor(),
+    )
+
+
 def _tracker(robot):
     """Without motion limits, so that the answer does not depend on the time between answers."""
     return Tracker(IkSolver(robot, SolverOptions(max_evaluations=2000)), TrackerOptions(), limited=False)
@@ -58,14 +69,7 @@ def _poses(robot, rng: np.random.Generator, count: int):
 @pytest.mark.parametrize("seed", [5, 6])
 def test_every_solution_is_the_trackers_answer_with_the_contracts_statuses(paper_robot, seed):
     sent = []
-    responder = Responder(
-        paper_robot,
-        _tracker(paper_robot),
-        deadline_ns=DEADLINE_NS,
-        publish_solution=sent.append,
-        publish_error=sent.append,
-        gc_monitor=GcMonitor(),
-    )
+    responder = _responder(paper_robot, _tracker(paper_robot), sent)
     reference = _tracker(paper_robot)
     nx, statuses = 2 * paper_robot.n_sections, set()
     for k, pose in enumerate(_poses(paper_robot, np.random.default_rng(seed), 300), start=1):
@@ -111,14 +115,7 @@ def test_every_solution_is_the_trackers_answer_with_the_contracts_statuses(paper
 
 def test_the_step_records_every_answers_solve_time_age_and_receive_to_publish(paper_robot):
     sent = []
-    responder = Responder(
-        paper_robot,
-        _tracker(paper_robot),
-        deadline_ns=DEADLINE_NS,
-        publish_solution=sent.append,
-        publish_error=sent.append,
-        gc_monitor=GcMonitor(),
-    )
+    responder = _responder(paper_robot, _tracker(paper_robot), sent)
     for k in range(1, 51):
         pose = Pose((19.8, 0.01 * k, 148.5))
         responder.answer([(encode_target("paper3", k, pose, time.monotonic_ns(), "c1"), time.monotonic_ns())])
@@ -130,14 +127,7 @@ def test_the_step_records_every_answers_solve_time_age_and_receive_to_publish(pa
 
 
 def test_the_compiled_bucket_index_is_the_histograms_on_seeded_random_values(paper_robot):
-    responder = Responder(
-        paper_robot,
-        _tracker(paper_robot),
-        deadline_ns=DEADLINE_NS,
-        publish_solution=list().append,
-        publish_error=list().append,
-        gc_monitor=GcMonitor(),
-    )
+    responder = _responder(paper_robot, _tracker(paper_robot), [])
     fn = responder.codec.library.pdqw_bucket_index
     fn.argtypes, fn.restype = [ctypes.c_int64], ctypes.c_int64
     rng = random.Random(9)
@@ -150,14 +140,7 @@ def test_a_far_target_is_searched_then_limited_then_ok_each_status_with_its_own_
     from pdqik.server.core.tracker import streaming_tracker
 
     sent = []
-    responder = Responder(
-        paper_robot,
-        streaming_tracker(paper_robot, 1_000_000),
-        deadline_ns=DEADLINE_NS,
-        publish_solution=sent.append,
-        publish_error=sent.append,
-        gc_monitor=GcMonitor(),
-    )
+    responder = _responder(paper_robot, streaming_tracker(paper_robot, 1_000_000), sent)
     target = Pose((19.8, 0.0, 148.5))  # far from the first guess (0.01 rad everywhere)
     for k in range(1, 3001):
         responder.answer(

@@ -2,7 +2,10 @@
 
 Each pass resets the solver to the paper's first guess (0.01 rad) and tracks the whole circle
 (radius 12% of L at 90% height, tip along Z0) through the public Python API, timing every call.
-Passes of the methods alternate, so both see the same machine state.
+Passes of the methods alternate, so both see the same machine state. Every pass of
+``IkSolver.solve`` (what a library user calls: a typed result) is followed by one of
+``IkSolver.solve_raw`` (the compiled call and its buffers, a status code) on the same targets, so
+the table's two medians say what the Python layer around one solve costs in the same run.
 """
 
 from __future__ import annotations
@@ -40,6 +43,8 @@ class SolverBenchRecord:
     p50_us: float
     p99_us: float
     max_us: float
+    raw_p50_us: float
+    raw_p99_us: float
     hz: float
     iterations_mean: float
     converged_fraction: float
@@ -89,36 +94,51 @@ def _one_pass(solver: IkSolver, poses: np.ndarray, times_ns: np.ndarray, out: np
     return time.perf_counter() - start
 
 
+def _raw_pass(solver: IkSolver, poses: np.ndarray, times_ns: np.ndarray) -> None:
+    """The same pass through solve_raw: the compiled call alone."""
+    solve_raw, clock = solver.solve_raw, time.perf_counter_ns
+    solver.reset()
+    for k in range(len(poses)):
+        t0 = clock()
+        solve_raw(poses[k])
+        times_ns[k] = clock() - t0
+
+
 def _bench(
     configs: list[tuple[str, int, SolverOptions]], step_mm: float, passes: int
 ) -> list[SolverBenchRecord]:
     """Times every (label, sections, options), alternating their passes."""
     solvers: list[IkSolver] = []
     paths: list[np.ndarray] = []
-    data: list[tuple[list[np.ndarray], list[np.ndarray], list[float]]] = []  # times, outputs, walls
+    # times, outputs, walls, solve_raw times
+    data: list[tuple[list[np.ndarray], list[np.ndarray], list[float], list[np.ndarray]]] = []
     for _, n, opts in configs:
         robot = uniform_robot(n)
         solvers.append(IkSolver(robot, opts))
         paths.append(np.ascontiguousarray(circle(robot.total_length_mm, step_mm).poses()))
-        data.append(([], [], []))
+        data.append(([], [], [], []))
     with Progress(passes * len(configs), "pdq-bench solver", unit="pass") as bar:
         for _ in range(passes):
             for i, solver in enumerate(solvers):
                 times = np.empty(len(paths[i]), dtype=np.int64)
                 out = np.empty((len(paths[i]), 4))
                 wall = _one_pass(solver, paths[i], times, out)
+                raw = np.empty(len(paths[i]), dtype=np.int64)
+                _raw_pass(solver, paths[i], raw)
                 data[i][0].append(times)
                 data[i][1].append(out)
                 data[i][2].append(wall)
+                data[i][3].append(raw)
                 bar.advance(1, f"{configs[i][0]}, {configs[i][1]} sections")
-    return [_record(cfg, paths[i], *data[i], passes) for i, cfg in enumerate(configs)]
+    return [_record(cfg, paths[i], *data[i], passes=passes) for i, cfg in enumerate(configs)]
 
 
-def _record(cfg, path, times, outs, walls, passes) -> SolverBenchRecord:
+def _record(cfg, path, times, outs, walls, raws, *, passes) -> SolverBenchRecord:
     label, n, opts = cfg
     t_us = np.concatenate(times) / 1e3
     o = np.concatenate(outs)
     pc = percentiles_us(t_us)
+    raw = percentiles_us(np.concatenate(raws) / 1e3)
     return SolverBenchRecord(
         method=label,
         sections=n,
@@ -128,6 +148,8 @@ def _record(cfg, path, times, outs, walls, passes) -> SolverBenchRecord:
         p50_us=pc["p50"],
         p99_us=pc["p99"],
         max_us=pc["max"],
+        raw_p50_us=raw["p50"],
+        raw_p99_us=raw["p99"],
         hz=float(len(path) / np.median(walls)),
         iterations_mean=float(o[:, 3].mean()),
         converged_fraction=float(np.mean(o[:, 0] == SolveStatus.OK)),
@@ -139,13 +161,16 @@ def _record(cfg, path, times, outs, walls, passes) -> SolverBenchRecord:
 
 def _print_table(records: list[SolverBenchRecord]) -> None:
     head = (
-        f"{'method':<8}{'n':>3}{'tol':>7}{'steps':>8}{'p50 us':>9}{'p99 us':>9}{'max us':>9}{'kHz':>8}"
+        f"{'method':<8}{'n':>3}{'tol':>7}{'steps':>8}{'p50 us':>9}{'p99 us':>9}{'max us':>9}"
+        f"{'raw p50':>9}{'raw p99':>9}{'kHz':>8}"
         f"{'iter':>6}{'conv':>7}{'tip max mm':>12}{'tip mean mm':>12}{'ori max rad':>12}"
     )
+    print("p50/p99/max: IkSolver.solve; raw: IkSolver.solve_raw on the same targets, same run (us)")
     print(head)
     for r in records:
         print(
             f"{r.method:<8}{r.sections:>3}{r.tol_constraint:>7.0e}{r.steps:>8}{r.p50_us:>9.2f}{r.p99_us:>9.2f}{r.max_us:>9.1f}"
+            f"{r.raw_p50_us:>9.2f}{r.raw_p99_us:>9.2f}"
             f"{r.hz / 1e3:>8.1f}{r.iterations_mean:>6.2f}{r.converged_fraction:>7.3f}"
             f"{r.tip_error_mm_max:>12.2e}{r.tip_error_mm_mean:>12.2e}{r.orientation_error_rad_max:>12.2e}"
         )

@@ -46,6 +46,8 @@ _RESTORE = 2  # PDQ_RESTORE of csrc/pdq_solver.h
 _TIP_DQ = OUTPUT_OFFSET["tip_dq"]
 _P_MAX_EVALS = PARAMETERS.index("max_evaluations")
 _INVALID = int(SolveStatus.INVALID_NUMBER)
+_STATUSES = tuple(SolveStatus)
+_new_result = tuple.__new__
 _P, _I, _D = ctypes.c_void_p, ctypes.c_int, ctypes.c_double
 #: Every function of the compiled library: (argument types, result type); csrc/pdq_solver.h says
 #: what each does. Bound once per solver here, the one place that calls into the library.
@@ -193,7 +195,8 @@ class IkSolver:
         Raises:
             InvalidPoseError: wrong shape, NaN/inf, or a quaternion norm outside 1 +/- tolerance.
         """
-        status = self.solve_raw(target)
+        self.load_target(target)
+        status = self._call(*self._args)  # solve_raw, one call fewer: the hot path of a library user
         if status:  # not OK: invalid, or the further starts of a search
             if status >= _INVALID:
                 raise self._invalid(status)
@@ -203,7 +206,7 @@ class IkSolver:
                 search = Search(self, self._state[self._start_at : self._start_at + self._nx])
                 search.run()
                 status = search.finish()
-        return result_of_row(status, self._unpack(self._out))
+        return _new_result(IkResult, (_STATUSES[status], self._unpack(self._out)))  # result_of_row
 
     def solve_from(
         self,

@@ -4,7 +4,7 @@ kinematics.backbone_points evaluates one 4x4 product per sample point in Python:
 here, 0.9 ms per frame for the paper's 3-section robot and 5.6 ms for 12 sections, so a
 logger built on it could not keep up with a 1 kHz loop. These functions compute the same
 PCC model (Eq. 1-3, R = Rz(phi) Ry(theta) Rz(-phi), sinc form at theta = 0) with numpy over
-every frame, section and sample at once; tests/test_viewer_geometry.py checks them against
+every frame, section and sample at once; tests/server/viewer/test_geometry.py checks them against
 kinematics.backbone_points, kinematics.forward_transforms and tendons.cable_displacements_mm.
 """
 

@@ -30,7 +30,7 @@ from pathlib import Path
 
 import zenoh
 
-from pdqik.bench.callgrind_server import READY_LINE, robots_of
+from pdqik.bench.callgrind_server import CIRCLE_STEP_MM, READY_LINE, robots_of
 from pdqik.bench.errors import BenchError, BenchOptionsError
 from pdqik.common.processes import free_loopback_port, stop_child
 from pdqik.common.progress import Progress
@@ -48,6 +48,8 @@ CLIENT_ID = "callgrind"
 #: A round's answers must all come back within this, s (valgrind runs the server slowly).
 ROUND_TIMEOUT_S = 60.0
 STARTUP_TIMEOUT_S = 600.0
+#: Rounds all robots answer OK on the circle before counting starts.
+SETTLED_ROUNDS = 20
 _TRIGGER = re.compile(r"^desc: Trigger: dump (?P<name>\S+)", re.MULTILINE)
 _TOTALS = re.compile(r"^summary: (?P<ir>\d+)", re.MULTILINE)
 _THREAD = re.compile(r"-(?P<thread>\d+)$")
@@ -149,8 +151,8 @@ class _Client:
             self.session.declare_subscriber(k.solution, zenoh.handlers.FifoChannel(64)) for k in keys
         ]
         self._alive = [self.session.liveliness().declare_subscriber(k.alive, history=True) for k in keys]
-        self._poses = circle(length_mm, 0.01).poses()
-        self.sequence = 0
+        self._poses = circle(length_mm, CIRCLE_STEP_MM).poses()
+        self.sequence = self._at = 0  # the last sequence sent; where on the circle
         self.statuses: dict[str, int] = {}
 
     def wait_alive(self, proc: subprocess.Popen, timeout_s: float) -> None:
@@ -161,13 +163,16 @@ class _Client:
                     raise BenchError("the measured server did not declare its robots alive")
                 time.sleep(0.05)
 
-    def round(self, count_status: bool) -> None:
+    def round(self, count_status: bool, settling: bool) -> bool:
+        """Sends one target to every robot and waits for their Solutions; True when all are OK.
+        While ``settling`` the circle's start is sent until they are (the approach)."""
         self.sequence += 1
-        p = self._poses[self.sequence % len(self._poses)]
+        p = self._poses[self._at % len(self._poses)]
         pose = Pose(tuple(p[:3]), tuple(p[3:]))
         for robot_id, pub in zip(self._robot_ids, self._pubs, strict=True):
             pub.put(encode_target(robot_id, self.sequence, pose, time.monotonic_ns(), CLIENT_ID))
         deadline = time.monotonic() + ROUND_TIMEOUT_S
+        ok = True
         for sub in self._subs:
             sample = sub.try_recv()
             while sample is None:
@@ -175,9 +180,13 @@ class _Client:
                     raise BenchError(f"no answer to round {self.sequence} within {ROUND_TIMEOUT_S:g} s")
                 time.sleep(0.0002)
                 sample = sub.try_recv()
+            status = WireStatus(decode_solution(sample.payload.to_bytes()).status)
+            ok = ok and status == WireStatus.OK
             if count_status:
-                name = WireStatus(decode_solution(sample.payload.to_bytes()).status).name
-                self.statuses[name] = self.statuses.get(name, 0) + 1
+                self.statuses[status.name] = self.statuses.get(status.name, 0) + 1
+        if ok or not settling:
+            self._at += 1
+        return ok
 
 
 def _read_phases(folder: Path, answers: int, ticks: int) -> list[Phase]:
@@ -213,10 +222,20 @@ def _measure(args: argparse.Namespace, folder: Path) -> tuple[list[Phase], dict[
             if proc.stdout.readline().decode().strip() != READY_LINE:
                 raise BenchError(f"the measured server did not start; see {folder / 'server.log'}")
             total = args.warmup_rounds + 2 * args.rounds
+            settled_at = None
             with Progress(total, "pdq-bench callgrind", unit="round") as bar:
                 for k in range(total):
-                    client.round(count_status=k >= args.warmup_rounds)
+                    ok = client.round(count_status=k >= args.warmup_rounds, settling=settled_at is None)
+                    if ok and settled_at is None:
+                        settled_at = k
                     bar.advance(1)
+                    if k + 1 == args.warmup_rounds and (
+                        settled_at is None or k - settled_at < SETTLED_ROUNDS
+                    ):
+                        raise BenchError(
+                            f"the robots had not settled on the circle after {args.warmup_rounds} warm-up "
+                            f"rounds (the approach still moving at its motion limits); raise --warmup-rounds"
+                        )
         finally:
             client.session.close()
         out, _ = proc.communicate(timeout=STARTUP_TIMEOUT_S)
@@ -226,6 +245,10 @@ def _measure(args: argparse.Namespace, folder: Path) -> tuple[list[Phase], dict[
     finally:
         stop_child(proc)
         log.close()
+    if set(client.statuses) != {"OK"}:
+        raise BenchError(
+            f"the measured answers were not all OK ({client.statuses}): the figure would mix in slow paths"
+        )
     return _read_phases(folder, args.rounds * args.robots, args.ticks), client.statuses
 
 

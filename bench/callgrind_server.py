@@ -28,14 +28,19 @@ from dataclasses import replace
 from pathlib import Path
 
 from pdqik.bench.callgrind_marks import CallgrindMarks
+from pdqik.common.target_paths import circle
+from pdqik.proto.pose import Pose
 from pdqik.proto.transport import TransportOptions, open_from_options
 from pdqik.server.core.robot import RobotModel, load_robot
+from pdqik.server.core.solver import IkSolver
 from pdqik.server.runtime.gc_monitor import GcMonitor
 from pdqik.server.runtime.loop import ServerLoop
 from pdqik.server.runtime.options import ServerOptions
 from pdqik.server.runtime.service import RobotService
 from pdqik.server.runtime.unknown_robots import UnknownRobotWatcher
 
+#: The step of the benchmark's circle, mm (the paper's).
+CIRCLE_STEP_MM = 0.01
 #: What the child prints once its robots are alive and instrumentation is on.
 READY_LINE = "pdq-callgrind ready"
 #: The measured server's budget: valgrind runs it some 50 times slower, and a miss would add its
@@ -76,6 +81,16 @@ class _BlockingFirst:
         return self._try_recv()
 
 
+def _start_on_the_circle(service: RobotService) -> None:
+    """Puts the robot where the benchmark's circle starts, as a finished approach would (at a
+    1 kHz pace an approach from the first guess takes a second of motion, a thousand rounds
+    under valgrind; the rounds before the marks then only settle the stream)."""
+    robot = service.robot
+    start = circle(robot.total_length_mm, CIRCLE_STEP_MM).poses()[0]
+    result = IkSolver(robot, build=service.solver.build_info).solve(Pose(tuple(start[:3]), tuple(start[3:])))
+    service.tracker.reset(result.configuration())
+
+
 def _block_between_rounds(services: list[RobotService]) -> list[_BlockingFirst]:
     channels = []
     for service in services:
@@ -110,6 +125,7 @@ def main(argv: list[str] | None = None) -> int:
         loop = ServerLoop(services, options, gc_monitor, unknown_robots=unknown)
         for service in services:
             service.warm_up()
+            _start_on_the_circle(service)
         gc_monitor.freeze()
         channels = _block_between_rounds(services)
 

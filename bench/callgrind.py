@@ -189,6 +189,23 @@ class _Client:
         return ok
 
 
+def _stream(client: _Client, args: argparse.Namespace) -> None:
+    """Every round of the run: the warm-up (settled on the circle before it ends), the phases."""
+    total = args.warmup_rounds + 2 * args.rounds
+    settled_at = None
+    with Progress(total, "pdq-bench callgrind", unit="round") as bar:
+        for k in range(total):
+            ok = client.round(count_status=k >= args.warmup_rounds, settling=settled_at is None)
+            if ok and settled_at is None:
+                settled_at = k
+            bar.advance(1)
+            if k + 1 == args.warmup_rounds and (settled_at is None or k - settled_at < SETTLED_ROUNDS):
+                raise BenchError(
+                    f"the robots had not settled on the circle after {args.warmup_rounds} warm-up "
+                    f"rounds (the approach still moving at its motion limits); raise --warmup-rounds"
+                )
+
+
 def _read_phases(folder: Path, answers: int, ticks: int) -> list[Phase]:
     """Sums callgrind's files per dump (one per thread); thread 1 is the loop's."""
     totals: dict[str, list[int]] = {}
@@ -221,21 +238,7 @@ def _measure(args: argparse.Namespace, folder: Path) -> tuple[list[Phase], dict[
             assert proc.stdout is not None  # piped above
             if proc.stdout.readline().decode().strip() != READY_LINE:
                 raise BenchError(f"the measured server did not start; see {folder / 'server.log'}")
-            total = args.warmup_rounds + 2 * args.rounds
-            settled_at = None
-            with Progress(total, "pdq-bench callgrind", unit="round") as bar:
-                for k in range(total):
-                    ok = client.round(count_status=k >= args.warmup_rounds, settling=settled_at is None)
-                    if ok and settled_at is None:
-                        settled_at = k
-                    bar.advance(1)
-                    if k + 1 == args.warmup_rounds and (
-                        settled_at is None or k - settled_at < SETTLED_ROUNDS
-                    ):
-                        raise BenchError(
-                            f"the robots had not settled on the circle after {args.warmup_rounds} warm-up "
-                            f"rounds (the approach still moving at its motion limits); raise --warmup-rounds"
-                        )
+            _stream(client, args)
         finally:
             client.session.close()
         out, _ = proc.communicate(timeout=STARTUP_TIMEOUT_S)

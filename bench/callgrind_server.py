@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 from dataclasses import replace
 from pathlib import Path
 
@@ -138,21 +139,7 @@ def main(argv: list[str] | None = None) -> int:
             service.declare_alive()
         marks.start_instrumentation()
         print(READY_LINE, flush=True)
-        now = _Ticks(options.period_ns)
-        for _ in range(args.warmup_rounds):
-            answer_round()
-            loop._tick(now.next())
-        marks.zero()
-        for _ in range(args.rounds):
-            answer_round()
-            loop._tick(now.next())
-        marks.dump("rounds_with_ticks")
-        for _ in range(args.rounds):
-            answer_round()
-        marks.dump("rounds")
-        for _ in range(args.ticks):
-            loop._tick(now.next())
-        marks.dump("ticks")
+        _phases(args, loop, answer_round, marks, _Ticks(options.period_ns))
         counters = {s.robot_id: s.responder.counters().answered for s in services}
         for service in services:
             service.withdraw()
@@ -161,12 +148,30 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def _phases(
+    args: argparse.Namespace, loop: ServerLoop, answer_round, marks: CallgrindMarks, now: _Ticks
+) -> None:
+    """The warm-up rounds, then the three measured phases, each between marks."""
+    for _ in range(args.warmup_rounds):
+        answer_round()
+        loop._tick(now.next())
+    marks.zero()
+    for _ in range(args.rounds):
+        answer_round()
+        loop._tick(now.next())
+    marks.dump("rounds_with_ticks")
+    for _ in range(args.rounds):
+        answer_round()
+    marks.dump("rounds")
+    for _ in range(args.ticks):
+        loop._tick(now.next())
+    marks.dump("ticks")
+
+
 class _Ticks:
     """The ticks' clock: one period per tick from the start (valgrind's slowness stays out of it)."""
 
     def __init__(self, period_ns: int) -> None:
-        import time
-
         self._now, self._period = time.monotonic_ns(), period_ns
 
     def next(self) -> int:

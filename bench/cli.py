@@ -44,6 +44,9 @@ The project's benchmarks, one sub-command each; `pdq-bench COMMAND --help` expla
                                                         (valgrind's callgrind; load-independent)
     pdq-bench ros2 [--seconds S] [--face dds|zenoh|both] [--json PATH]   PoseStamped in to
                                                         JointState out through the ROS 2 faces
+    pdq-bench teleop --delay-ms D [D ...] [--passivity on|off|both] [--json PATH]   a simulated
+                                                        hand through a delayed link: energy, forces,
+                                                        the wall, clutch, tracking
 
 Timing figures need a quiet machine: any other busy process moves the tails by milliseconds."""
 
@@ -59,6 +62,7 @@ COMMANDS = {
     "callgrind": "instructions per streamed answer (receive, decode, Tracker, encode, put), by callgrind",
     "ros2": "PoseStamped in to JointState out at 1 kHz through the rmw_zenoh and DDS faces: p50/p99, lost",
     "link": "pdq-haptic through a link with delay and jitter: round trip, EXPIRED, stale, tracking error",
+    "teleop": "a simulated hand through a delayed link, passivity on and off: energy, force, wall, clutch",
 }
 
 
@@ -75,6 +79,7 @@ MODULES = {
     "ros2": "pdqik.bench.ros2",
     "callgrind": "pdqik.bench.callgrind",
     "link": "pdqik.bench.link",
+    "teleop": "pdqik.bench.teleop",
 }
 
 

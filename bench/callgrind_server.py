@@ -12,7 +12,10 @@ The phases, each between callgrind marks (``zero`` ... ``dump(name)``):
 
 * ``rounds_with_ticks``: rounds with one loop tick each (what a 1 kHz server does per answer of
   a 1 kHz client), the tick's time advanced by one period per round;
-* ``rounds``: rounds alone (the answers' own cost);
+* ``rounds``: rounds alone, the answers' own cost, with the one part of a tick that grows with
+  the targets rather than with time: the unknown-robot watcher's look at each of them (its
+  wildcard subscription receives every target; left unread, the samples it holds would also
+  keep Zenoh's receive buffers from being reused);
 * ``ticks``: ticks with no target (the loop's cost per tick of idle robots).
 
 Run by `pdq-bench callgrind` as ``valgrind --tool=callgrind ... python -m
@@ -160,8 +163,11 @@ def _phases(
         answer_round()
         loop._tick(now.next())
     marks.dump("rounds_with_ticks")
+    watcher = loop.unknown_robots
     for _ in range(args.rounds):
         answer_round()
+        if watcher is not None:
+            watcher.serve()
     marks.dump("rounds")
     for _ in range(args.ticks):
         loop._tick(now.next())

@@ -87,16 +87,36 @@ class TargetIntake:
         self._counters.received += 1
         scratch = self._scratch
         n = len(data)
-        if n > MAX_TARGET_PAYLOAD_BYTES or self._decode(self._robot, data, n, scratch):
-            self._take_decoded_in_python(data, receive_ns)
-            return
-        seq, stamp, id_at, id_len, max_age = self._head(scratch)
-        client = self._find(data[id_at : id_at + id_len])
+        if n <= MAX_TARGET_PAYLOAD_BYTES and not self._decode(self._robot, data, n, scratch):
+            seq, stamp, id_at, id_len, max_age = self._head(scratch)
+            key = data[id_at : id_at + id_len]
+        else:  # not a canonical valid Target: the Python decoder decides
+            decoded = self._decode_in_python(data)
+            if decoded is None:
+                return
+            seq, stamp, max_age, key = decoded
+        client = self._find(key)
         if client is None or seq <= client.last_sequence:  # new, out of order, or sequence 0
-            client = self._check(client, seq, self._codec.target_of(scratch), receive_ns)
+            client = self._check(client, seq, key.decode("ascii"), receive_ns)
             if client is None:
                 return
-        self._accept(client, seq, stamp, max_age, receive_ns)
+        # the target (in the scratch slot) becomes the client's pending one
+        client.last_sequence = seq
+        client.last_seen_ns = client.receive_ns = receive_ns
+        origin = client.origin_of(stamp, receive_ns)
+        self._intake(
+            scratch,
+            SLOT_INTAKE_OFFSET,
+            receive_ns,
+            origin,
+            round(max_age * 1e6) if max_age else self._max_age_ns,
+        )
+        if client.pending is None:
+            self._pending.append(client)
+        else:
+            client.skipped.append(client.pending)
+        client.pending = seq
+        self._scratch, client.slot = client.slot, scratch  # the client's old slot is free again
 
     def take_too_large(self, size: int) -> None:
         """Counts and rejects a payload of ``size`` bytes over the cap, without reading it."""
@@ -108,51 +128,38 @@ class TargetIntake:
             return
         raise InternalServerError(f"take_too_large({size}) for a payload within the cap; call take()")
 
-    def _accept(self, client: ClientState, seq: int, stamp: int, max_age: float, receive_ns: int) -> None:
-        """Makes the decoded target (in the scratch slot) the client's pending one; the slot
-        becomes the client's, and the client's old one is free again."""
-        client.last_sequence = seq
-        client.last_seen_ns = client.receive_ns = receive_ns
-        origin = client.origin_of(stamp, receive_ns)
-        max_age_ns = round(max_age * 1e6) if max_age else self._max_age_ns
-        self._intake(self._scratch, SLOT_INTAKE_OFFSET, receive_ns, origin, max_age_ns)
-        if client.pending is None:
-            self._pending.append(client)
-        else:
-            client.skipped.append(client.pending)
-        client.pending = seq
-        self._scratch, client.slot = client.slot, self._scratch
-
     def _check(
-        self, client: ClientState | None, seq: int, target: DecodedTarget, receive_ns: int
+        self, client: ClientState | None, seq: int, client_id: str, receive_ns: int
     ) -> ClientState | None:
         """The client of a target that is not plainly the next of a known client: sequence 0 and
         out-of-order targets are rejected, a new client is admitted or answered BUSY (None)."""
         if seq == 0:
-            self._reject(sequence_zero_error(target.client_id))
+            self._reject(sequence_zero_error(client_id))
             return None
         if client is None:
-            client = self.clients.admit(target.client_id, receive_ns)
+            client = self.clients.admit(client_id, receive_ns)
             if client is None:
-                self._reject(busy_error(self.robot_id, self.clients, seq, target.client_id))
+                self._reject(busy_error(self.robot_id, self.clients, seq, client_id))
             return client
-        self._reject(out_of_order_error(seq, target.client_id, client.last_sequence))
+        self._reject(out_of_order_error(seq, client_id, client.last_sequence))
         return None
 
-    def _take_decoded_in_python(self, data: bytes, receive_ns: int) -> None:
-        """A payload the compiled decoder did not accept: the Python decoder decides."""
+    def _decode_in_python(self, data: bytes) -> tuple[int, int, float, bytes] | None:
+        """A payload the compiled decoder did not accept, decoded by the Python decoder into the
+        scratch slot: (sequence, client send time, max age, client id as bytes), or None when it
+        was rejected (an ErrorReply went out)."""
         try:
             target = decode_target(data, expected_robot_id=self.robot_id)
         except ProtocolError as err:
             self._reject(err)
-            return
+            return None
         fill_slot(self._scratch[0], target)
-        client = self._find(target.client_id.encode("ascii"))
-        if client is None or target.sequence <= client.last_sequence:
-            client = self._check(client, target.sequence, target, receive_ns)
-            if client is None:
-                return
-        self._accept(client, target.sequence, target.client_send_time_ns, target.max_age_ms, receive_ns)
+        return (
+            target.sequence,
+            target.client_send_time_ns,
+            target.max_age_ms,
+            target.client_id.encode("ascii"),
+        )
 
 
 def fill_slot(slot: TargetSlot, target: DecodedTarget) -> None:

@@ -205,7 +205,8 @@ class Responder:
             client = self._current = pending.pop(0)
             payload = self._answer_one(client)
             c.superseded += len(client.skipped)
-            c.last_target_ns = max(c.last_target_ns, client.receive_ns)
+            if client.receive_ns > c.last_target_ns:  # noqa: PLR1730 - hot path: a compare, not a call
+                c.last_target_ns = client.receive_ns
             client.pending = None
             client.skipped.clear()  # reused: the step has copied it into the message
             self._current = None

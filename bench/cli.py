@@ -29,7 +29,7 @@ _log = logging.getLogger("pdqik.bench")
 DESCRIPTION = """\
 The project's benchmarks, one sub-command each; `pdq-bench COMMAND --help` explains its flags.
 
-    pdq-bench solver [--sections N ...] [--json PATH]   per-solve timing, PDQ and IJ side by side
+    pdq-bench solver [--sections N ...] [--json PATH]   per-solve timing, PDQ and its baselines
     pdq-bench paper [--quick] [--out DIR]               the paper's evaluation (Tables I-IV, Fig. 3-4)
     pdq-bench loop [--seconds S] [--rate HZ] [--json PATH]   the 1 kHz server loop over Zenoh
     pdq-bench robustness [--json PATH]                  far jumps, phi-free departures, unreachable
@@ -42,6 +42,8 @@ The project's benchmarks, one sub-command each; `pdq-bench COMMAND --help` expla
     pdq-bench soak --minutes N [--json PATH]            1 kHz for minutes: losses, misses, growth
     pdq-bench callgrind [--rounds N] [--robots K] [--json PATH]   instructions per streamed answer
                                                         (valgrind's callgrind; load-independent)
+    pdq-bench capacity [--layout single|workers|both] [--json PATH]   the most robots x 1 kHz
+                                                        one deployment serves
     pdq-bench ros2 [--seconds S] [--face dds|zenoh|both] [--json PATH]   PoseStamped in to
                                                         JointState out through the ROS 2 faces
     pdq-bench teleop --delay-ms D [D ...] [--passivity on|off|both] [--json PATH]   a simulated
@@ -51,7 +53,7 @@ The project's benchmarks, one sub-command each; `pdq-bench COMMAND --help` expla
 Timing figures need a quiet machine: any other busy process moves the tails by milliseconds."""
 
 COMMANDS = {
-    "solver": "per-solve timing along the paper's circle, PDQ and IJ in the same run",
+    "solver": "per-solve timing along the paper's circle: PDQ, the paper's IJ, DLS and SQP on HTM, same run",
     "paper": "the paper's evaluation: paths, metrics, Tables I-IV, Fig. 3 and Fig. 4",
     "loop": "server loop benchmark: tick lateness, receive-to-publish, round trip, accounting",
     "robustness": "far jumps, phi-free departures, unreachable episodes: success, truth, continuity",
@@ -63,6 +65,8 @@ COMMANDS = {
     "ros2": "PoseStamped in to JointState out at 1 kHz through the rmw_zenoh and DDS faces: p50/p99, lost",
     "link": "pdq-haptic through a link with delay and jitter: round trip, EXPIRED, stale, tracking error",
     "teleop": "a simulated hand through a delayed link, passivity on and off: energy, force, wall, clutch",
+    "capacity": "N robots x R Hz from one light generator, N raised until misses or superseded exceed "
+    "their limits: the largest N, the server's CPU per answer, who saturated",
 }
 
 
@@ -80,6 +84,7 @@ MODULES = {
     "callgrind": "pdqik.bench.callgrind",
     "link": "pdqik.bench.link",
     "teleop": "pdqik.bench.teleop",
+    "capacity": "pdqik.bench.capacity",
 }
 
 

@@ -1,5 +1,6 @@
-"""The PDQ inverse-kinematics solver (section II-B/C of Wild et al.) and the IJ baseline, both
-compiled: Python only fills preallocated buffers and makes one ctypes call per target.
+"""The PDQ inverse-kinematics solver (section II-B/C of Wild et al.) and its baselines on the
+homogeneous-transform model (``algorithms.py``), all compiled: Python only fills preallocated
+buffers and makes one ctypes call per target.
 
     robot = load_robot("robots/paper3.toml")
     solver = IkSolver(robot)                 # builds or loads the compiled solver
@@ -33,13 +34,14 @@ from pdqik.server.core.layout import (
 from pdqik.server.core.result import IkResult, SolveStatus, result_of_row
 from pdqik.server.core.robot import RobotModel
 from pdqik.server.core.solver_options import (  # the solver's settings, imported from here too
+    DLS_DAMPING_MM,
     OkTolerances,
     SolverOptions,
     ok_tolerances,
 )
 
-__all__ = ["INITIAL_GUESS_RAD", "IkResult", "IkSolver", "OkTolerances", "SolveStatus", "SolverOptions"]
-__all__ += ["ok_tolerances"]
+__all__ = ["DLS_DAMPING_MM", "INITIAL_GUESS_RAD", "IkResult", "IkSolver", "OkTolerances", "SolveStatus"]
+__all__ += ["SolverOptions", "ok_tolerances"]
 
 INITIAL_GUESS_RAD = 0.01  # the paper's first guess for every angle
 _RESTORE = 2  # PDQ_RESTORE of csrc/pdq_solver.h
@@ -77,7 +79,8 @@ def _bind(lib: ctypes.CDLL) -> dict:
 
 
 class IkSolver:
-    """A compiled PDQ (or IJ) solver for one robot, warm-started from its previous solution.
+    """A compiled solver (PDQ or a baseline: SolverOptions.algorithm) for one robot, warm-started
+    from its previous solution.
 
     Not thread-safe: give each thread its own solver (they may share the compiled library).
 

@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import resource
 import signal
 import sys
 import time
@@ -57,8 +58,10 @@ from pdqik.server.runtime.ros2_face import Ros2Face, start_faces
 from pdqik.server.runtime.ros2_options import Ros2FaceOptions, ros2_options_from_args
 from pdqik.server.runtime.service import RobotService
 from pdqik.server.runtime.single_server import ServerIdentity, check_not_served
+from pdqik.server.runtime.supervisor import run_workers
 from pdqik.server.runtime.unknown_robots import UnknownRobotWatcher
 from pdqik.server.runtime.viewer_relay import attach_viewer
+from pdqik.server.runtime.workers import ANSWER, check_worker_flags
 from pdqik.server.viewer.errors import ViewerError
 from pdqik.server.viewer.options import ViewerOptions, viewer_options_from_args
 from pdqik.server.viewer.viewer import Viewer
@@ -131,6 +134,7 @@ def settings_of(args: argparse.Namespace) -> Settings:
         raise ServerOptionsError(
             'no robot to serve: pass --robot FILE (repeatable), or robot = ["FILE", ...] in --config'
         )
+    check_worker_flags(args)
     return Settings(
         server_options(args),
         viewer_options_from_args(args),
@@ -181,7 +185,11 @@ def _serve(robots: list[RobotModel], settings: Settings, args: argparse.Namespac
                 )
                 for i, robot in enumerate(robots)
             ]
-            unknown = UnknownRobotWatcher(session, options.prefix, tuple(r.robot_id for r in robots))
+            unknown = (
+                UnknownRobotWatcher(session, options.prefix, tuple(r.robot_id for r in robots))
+                if args.unknown_robots == ANSWER
+                else None
+            )
             for service in services:
                 service.warm_up()
             # Before apply_realtime: the logger process must not inherit the loop thread's
@@ -208,7 +216,7 @@ def _serve(robots: list[RobotModel], settings: Settings, args: argparse.Namespac
 
 def _run(
     services: list[RobotService],
-    unknown: UnknownRobotWatcher,
+    unknown: UnknownRobotWatcher | None,
     options: ServerOptions,
     gc_monitor: GcMonitor,
     *,
@@ -250,6 +258,7 @@ def _run(
             viewer.options.every,
             ", ".join(f"{k} {v}" for k, v in viewer.endpoints.items()) or "-",
         )
+    cpu_at_start = _process_cpu()
     try:
         if not stop.requested:
             loop.run()
@@ -259,9 +268,27 @@ def _run(
     if loop.stop_reason is not None:
         raise RobotAlreadyServedError(loop.stop_reason)
     stats = loop.stats()
+    stats["cpu"] = _cpu_figures(cpu_at_start, _process_cpu())
     stats["realtime"] = realtime.as_dict()
     stats["options"] = asdict(options)
     return stats
+
+
+def _process_cpu() -> dict[str, float]:
+    """This process's CPU time (every thread) and context switches so far (getrusage)."""
+    u = resource.getrusage(resource.RUSAGE_SELF)
+    return {
+        "user_s": u.ru_utime,
+        "system_s": u.ru_stime,
+        "voluntary_switches": u.ru_nvcsw,
+        "involuntary_switches": u.ru_nivcsw,
+    }
+
+
+def _cpu_figures(at_start: dict[str, float], at_end: dict[str, float]) -> dict:
+    """The --stats-json ``cpu``: the whole process's, and what it used while the loop ran
+    (``serving``; its CPU per answer is (user_s + system_s) / the robots' answered)."""
+    return {"whole_process": at_end, "serving": {k: at_end[k] - at_start[k] for k in at_end}}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -280,6 +307,12 @@ def main(argv: list[str] | None = None) -> int:
         settings = settings_of(args)
     except (ServerOptionsError, ViewerError, TransportError) as exc:
         parser.error(str(exc))  # exits with the usage and EXIT_USAGE
+    if args.workers:  # one worker process per robot or group, behind a router (workers.py)
+        try:
+            return run_workers(parser, args, _robots(list(settings.robot_files)))
+        except (ServerError, ProtocolError) as exc:
+            _log.error("%s", exc)
+            return EXIT_FAILURE
     stop = _StopSignal()
     stop.install()
     try:

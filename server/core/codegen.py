@@ -80,12 +80,14 @@ def c_compiler() -> str:
 #: The hand-written driver (csrc/pdq_solver.h tells what each file holds).
 DRIVER_FILES = (
     "pdq_solver.h",
+    "pdq_tendons.h",
     "pdq_step.c",
     "pdq_sqp.c",
     "pdq_jacobian.c",
     "pdq_restore.c",
     "pdq_continuation.c",
     "pdq_motion.c",
+    "pdq_track.c",
     "pdq_api.c",
 )
 

@@ -3,17 +3,56 @@ the loopback ports they listen on."""
 
 from __future__ import annotations
 
+import random
 import signal
 import socket
 import subprocess
 import time
+from pathlib import Path
+
+#: Where the kernel takes the local port of a socket that connects (or binds port 0) from.
+EPHEMERAL_RANGE_FILE = Path("/proc/sys/net/ipv4/ip_local_port_range")
+#: Linux's default of that range, when the file cannot be read.
+DEFAULT_EPHEMERAL_RANGE = (32768, 60999)
+#: The lowest port free_loopback_port hands out (above the well-known and most registered services).
+LOWEST_PORT = 10000
+#: Ports tried at random before free_loopback_port falls back to one the kernel picks.
+PORT_ATTEMPTS = 200
+_random = random.SystemRandom()  # forked children must not share one sequence of ports
 
 
 def free_loopback_port() -> int:
-    """A TCP port on 127.0.0.1 that nothing listened on a moment ago."""
+    """A TCP port on 127.0.0.1 that nothing used a moment ago, outside the kernel's ephemeral range.
+
+    The port is free when this returns, not reserved: whoever listens on it binds it a little
+    later. A port the kernel picks (bind to port 0) comes from the ephemeral range, from which
+    every socket that connects anywhere on the machine takes its local port too: on a busy
+    machine one of them could take it in between, and the listen fails "address in use". A
+    port below that range (or above it) is taken only by a program that asks for it by number.
+    """
+    low, high = _port_range()
+    for _ in range(PORT_ATTEMPTS if low <= high else 0):
+        port = _random.randint(low, high)
+        with socket.socket() as sock:
+            try:
+                sock.bind(("127.0.0.1", port))
+            except OSError:  # in use (or in TIME_WAIT): try another
+                continue
+            return port
     with socket.socket() as sock:
         sock.bind(("127.0.0.1", 0))
         return sock.getsockname()[1]
+
+
+def _port_range() -> tuple[int, int]:
+    """The ports free_loopback_port draws from: below the ephemeral range, else above it."""
+    try:
+        first, last = (int(v) for v in EPHEMERAL_RANGE_FILE.read_text().split())
+    except (OSError, ValueError):
+        first, last = DEFAULT_EPHEMERAL_RANGE
+    if first - 1 - LOWEST_PORT >= 1000:
+        return LOWEST_PORT, first - 1
+    return last + 1, 65535
 
 
 def stop_child(proc: subprocess.Popen, timeout_s: float = 10.0, sig: int = signal.SIGTERM) -> int:

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import signal
+import socket
 import subprocess
 import sys
 import time
 
+from pdqik.common import processes
 from pdqik.common.processes import kill_child, stop_child
 
 
@@ -26,3 +28,23 @@ def test_a_stopped_child_gets_sigterm_and_one_that_already_exited_is_only_reaped
     proc = _sleeper()
     assert stop_child(proc, 10.0) == -signal.SIGTERM
     assert stop_child(proc, 10.0) == -signal.SIGTERM
+
+
+def test_a_free_port_lies_outside_the_kernels_ephemeral_range_and_can_be_listened_on():
+    first, last = processes._port_range()
+    ephemeral = processes.EPHEMERAL_RANGE_FILE.read_text().split()
+    low, high = int(ephemeral[0]), int(ephemeral[1])
+    assert last < low or first > high  # no connecting socket takes its local port from there
+    ports = {processes.free_loopback_port() for _ in range(20)}
+    assert all(first <= p <= last for p in ports) and len(ports) > 1  # drawn at random
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", ports.pop()))
+        sock.listen()
+
+
+def test_with_no_room_beside_the_ephemeral_range_the_kernel_picks_the_port(tmp_path, monkeypatch):
+    whole = tmp_path / "ip_local_port_range"
+    whole.write_text("1024\t65535\n")
+    monkeypatch.setattr(processes, "EPHEMERAL_RANGE_FILE", whole)
+    assert processes._port_range()[0] > processes._port_range()[1]
+    assert 1024 <= processes.free_loopback_port() <= 65535

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import time
 from collections import deque
+from collections.abc import Callable
 from typing import Protocol
 
 import zenoh
@@ -72,6 +73,9 @@ class QueryServer:
         budget_ns: Time per tick for them, ns (the first query of a tick always runs).
         busy_per_tick: Queries answered BUSY per tick beyond those.
         queue_depth: Queries waiting for their tick at most; one more is answered BUSY.
+        now_ns: The clock of the budget and of the queries' receipt stamps, ns (the monotonic
+            clock; a test passes its own, so that what a tick takes up does not depend on how
+            fast the machine is).
 
     Attributes:
         served: Queries answered with a reply or an error of their own.
@@ -89,7 +93,9 @@ class QueryServer:
         budget_ns: int = round(DEFAULT_QUERY_BUDGET_US * 1000),
         busy_per_tick: int = DEFAULT_BUSY_PER_TICK,
         queue_depth: int = QUEUE_DEPTH,
+        now_ns: Callable[[], int] = _mono,
     ) -> None:
+        self._now = now_ns
         self.keys = keys
         self._info = info
         self._solve = solve
@@ -116,13 +122,13 @@ class QueryServer:
         """Takes in the queued queries and answers those whose turn it is, within the tick's time
         budget (the BUSY replies included; the first waiting query always runs); returns
         (served, busy)."""
-        end_ns = _mono() + self.budget_ns
+        end_ns = self._now() + self.budget_ns
         busy = self._take_in(end_ns)
         served = self._continue(end_ns)
         waiting = self._waiting
         taken = served
         while waiting and self._active is None and taken < self.per_tick:
-            if taken and _mono() >= end_ns:
+            if taken and self._now() >= end_ns:
                 break
             taken += 1
             query, info, receive_ns = waiting.popleft()
@@ -154,14 +160,15 @@ class QueryServer:
         busy = 0
         rings = (self._rings[self._turn], self._rings[1 - self._turn])
         self._turn ^= 1
+        now = self._now
         for ring in rings:
             info = ring is self._rings[0]
-            while len(self._waiting) < self.queue_depth or (busy < self.busy_per_tick and _mono() < end_ns):
+            while len(self._waiting) < self.queue_depth or (busy < self.busy_per_tick and now() < end_ns):
                 query = ring.try_recv()
                 if query is None:
                     break
                 if len(self._waiting) < self.queue_depth:
-                    self._waiting.append((query, info, _mono()))
+                    self._waiting.append((query, info, now()))
                     continue
                 try:
                     query.reply_err(self._busy_reply, encoding=encoding.ERROR_REPLY)

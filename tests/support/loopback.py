@@ -62,3 +62,31 @@ def drain(handler, timeout_s: float = 0.0, limit: int = 100_000) -> list:
             break
         out.append(item)
     return out
+
+
+def delivered_barrier(sender: zenoh.Session, receiver: zenoh.Session, timeout_s: float = 60.0) -> None:
+    """Returns once everything ``sender`` put or queried before this call has reached
+    ``receiver``: a marker put on the same link (same priority, so in order) has arrived.
+
+    Use it instead of a sleep "until the messages are there", which holds only on a fast machine.
+
+    Raises:
+        AssertionError: the marker did not arrive within timeout_s.
+    """
+    key = f"pdqik-test/barrier/{time.monotonic_ns()}"
+    sub = receiver.declare_subscriber(key, zenoh.handlers.FifoChannel(16))
+    pub = sender.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK)
+    try:
+        matched = wait_for(lambda: pub.matching_status.matching, timeout_s)
+        assert matched, "the barrier's subscriber never matched"
+        deadline = time.monotonic() + timeout_s
+        for _ in range(100_000):
+            pub.put(b"barrier")
+            if wait_for(sub.try_recv, min(0.5, max(0.0, deadline - time.monotonic()))) is not None:
+                return
+            if time.monotonic() >= deadline:
+                break
+        raise AssertionError(f"the barrier did not arrive within {timeout_s:g} s")
+    finally:
+        pub.undeclare()
+        sub.undeclare()

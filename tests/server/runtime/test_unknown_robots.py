@@ -13,7 +13,7 @@ from pdqik.proto.pose import Pose
 from pdqik.proto.status import WireStatus
 from pdqik.server.runtime.unknown_robots import MAX_REPLIES_PER_TICK, UnknownRobotWatcher
 
-from loopback import drain, wait_for
+from loopback import delivered_barrier, drain, wait_for
 
 FIFO = zenoh.handlers.FifoChannel
 
@@ -50,15 +50,18 @@ def test_served_robots_and_robots_with_a_liveliness_token_are_left_alone(session
     watcher = UnknownRobotWatcher(server, "pdq", ("paper3",))
     token = client.liveliness().declare_token(RobotKeys.for_robot("other").alive)
     errors = client.declare_subscriber("pdq/*/error", FIFO(16))
+    # the token has reached the watcher (it serves nothing yet: no target was sent)
+    assert wait_for(lambda: watcher.serve() == 0 and watcher.stats()["served_elsewhere"], 30.0)
     for robot_id in ("paper3", "other"):
         pub = client.declare_publisher(RobotKeys.for_robot(robot_id).target)
         assert wait_for(lambda pub=pub: pub.matching_status.matching, 5.0)
-        time.sleep(0.2)  # the token reaches the watcher's liveliness subscriber
         pub.put(_target(robot_id, 1))
+    delivered_barrier(client, server)  # both targets are in the watcher's channel
     for _ in range(50):
         watcher.serve()
-        time.sleep(0.005)
-    assert drain(errors, 0.2) == [] and watcher.answered == 0
+    # an UNKNOWN_ROBOT reply would be on its way now: one put after it on the same link is here
+    delivered_barrier(server, client)
+    assert drain(errors) == [] and watcher.answered == 0
     assert watcher.stats()["served_elsewhere"] == ["other"]
     token.undeclare()
 
@@ -74,12 +77,13 @@ def test_a_flood_is_answered_within_the_per_tick_budget_and_the_rest_counted(ses
     flood = 3 * MAX_REPLIES_PER_TICK
     for seq in range(flood):
         pub.put(_target("ghost", seq))
-    time.sleep(1.0)  # most or all of them in the watcher's ring before its first tick
+    delivered_barrier(client, server)  # all of them in the watcher's channel before its first tick
     per_tick = []
     deadline = time.monotonic() + 5.0
     while watcher.answered + watcher.unanswered < flood and time.monotonic() < deadline:
         per_tick.append(watcher.serve())
         time.sleep(0.01)
     assert watcher.answered + watcher.unanswered == flood
-    assert max(per_tick) == MAX_REPLIES_PER_TICK and watcher.unanswered > 0
-    assert len(drain(errors, 1.0)) == watcher.answered
+    assert per_tick[0] == MAX_REPLIES_PER_TICK and watcher.unanswered > 0
+    delivered_barrier(server, client)  # every reply put before it has arrived
+    assert len(drain(errors)) == watcher.answered

@@ -26,7 +26,13 @@ import logging
 import sys
 from pathlib import Path
 
-from pdqik.client.loadtest.runner import OwnServer, StatusWatch, miss_fraction, run_step
+from pdqik.client.loadtest.runner import (
+    OWN_SERVER_START_S,
+    OwnServer,
+    StatusWatch,
+    miss_fraction,
+    run_step,
+)
 from pdqik.common.cli import EXIT_FAILURE, EXIT_OK, add_standard_arguments, configure_logging
 from pdqik.proto.zenoh_logging import init_zenoh_logging
 
@@ -232,8 +238,11 @@ def main(argv: list[str] | None = None) -> int:
     else:
         server = OwnServer(args.robots, max(1000.0, args.rate), args.server_arg)
         endpoint, robot_ids = server.endpoint, args.robot_ids or server.robot_ids
-    watch = StatusWatch(endpoint, robot_ids, args.zenoh_config)
+    # the server it starts itself may take a while to listen and serve on a loaded machine
+    watch = StatusWatch(endpoint, robot_ids, args.zenoh_config, OWN_SERVER_START_S if server else None)
     try:
+        if server:
+            watch.wait_alive(OWN_SERVER_START_S)
         steps = _steps(args, endpoint, robot_ids, watch)
     finally:
         watch.close()

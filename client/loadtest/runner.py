@@ -40,6 +40,9 @@ REPO_ROBOT = Path(__file__).resolve().parents[2] / "robots" / "paper3.toml"
 # Load clients pace by sleeping only: K spinning clients would take the CPU the server needs
 # (5 clients spinning 200 us per 1 ms tick are a whole core of this 2-core machine).
 LOAD_SPIN_NS = 0
+#: How long the load test waits for the server it started itself to listen and declare every
+#: robot's token, s (imports and warm-up; many times the quiet machine's second under load).
+OWN_SERVER_START_S = 90.0
 
 
 @dataclass(frozen=True)
@@ -166,18 +169,49 @@ class StatusWatch:
     """The newest ServerStatus of every robot, from a session of the load test's own (configured
     by ``config_file`` when given: TLS, user/password)."""
 
-    def __init__(self, endpoint: str, robot_ids: list[str], config_file: Path | None = None) -> None:
+    def __init__(
+        self,
+        endpoint: str,
+        robot_ids: list[str],
+        config_file: Path | None = None,
+        open_timeout_s: float | None = None,
+    ) -> None:
         from pdqik.proto.keys import RobotKeys
-        from pdqik.proto.transport import TransportOptions, open_from_options
+        from pdqik.proto.transport import DEFAULT_OPEN_TIMEOUT_S, TransportOptions, open_from_options
 
         self.latest: dict[str, pb.ServerStatus] = {}
         transport = TransportOptions(
             role="client", mode="client", config_file=config_file, connect=(endpoint,)
         )
-        self._session = open_from_options(transport)
-        self._subs = [
-            self._session.declare_subscriber(RobotKeys.for_robot(r).status, self._cb) for r in robot_ids
-        ]
+        self._session = open_from_options(transport, timeout_s=open_timeout_s or DEFAULT_OPEN_TIMEOUT_S)
+        self._keys = [RobotKeys.for_robot(r) for r in robot_ids]
+        self._subs = [self._session.declare_subscriber(k.status, self._cb) for k in self._keys]
+
+    def wait_alive(self, timeout_s: float) -> None:
+        """Waits until every robot's liveliness token is declared (bounded).
+
+        Raises:
+            pdqik.client.errors.ServerAbsentError: some robot had none after timeout_s.
+        """
+        import zenoh
+
+        from pdqik.client.errors import ServerAbsentError
+
+        deadline = time.monotonic() + timeout_s
+        for keys in self._keys:
+            alive = self._session.liveliness().declare_subscriber(
+                keys.alive, zenoh.handlers.FifoChannel(16), history=True
+            )
+            try:
+                while alive.try_recv() is None:
+                    if time.monotonic() >= deadline:
+                        raise ServerAbsentError(
+                            f"no server declared {keys.alive} within {timeout_s:g} s of the load "
+                            "test's own server starting; see its log line above"
+                        )
+                    time.sleep(0.01)
+            finally:
+                alive.undeclare()
 
     def _cb(self, sample) -> None:
         from pdqik.proto.errors import ProtocolError

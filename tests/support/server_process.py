@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 from pdqik.common.processes import stop_child
@@ -12,13 +13,18 @@ from pdqik.proto.transport import TransportOptions
 from loopback import endpoint, free_port
 
 REPO = Path(__file__).resolve().parents[2]
+#: How long a server may take to start, s: imports and warm-up on a loaded machine (the solver
+#: libraries are compiled before the system tests start: tests/system/conftest.py).
+STARTUP_S = 90.0
 
 
 class ServerProcess:
     """Starts `python -m pdqik.server.runtime.app` serving the given robot files; always killed on close.
 
     With ``router`` (an endpoint) it runs in client mode connected to that router instead of
-    listening on a port of its own; ``endpoint`` is then the router's.
+    listening on a port of its own; ``endpoint`` is then the router's. Otherwise the constructor
+    returns once the server listens (wait_listening): a client-mode session opened before that
+    fails after its own open timeout, however slowly the machine starts the server.
     """
 
     def __init__(
@@ -41,6 +47,27 @@ class ServerProcess:
             args += ["--robot", str(REPO / "robots" / name)]
         self._log = open(self.log_path, "wb")  # noqa: SIM115 - closed in close()
         self.proc = subprocess.Popen(args, stdout=self._log, stderr=subprocess.STDOUT)
+        if router is None:
+            self.wait_listening()
+
+    def wait_listening(self, timeout_s: float = STARTUP_S) -> None:
+        """Waits until the server's log says its session listens on ``endpoint`` (bounded).
+
+        Raises:
+            AssertionError: the server exited first, or timeout_s passed (with its log).
+        """
+        line = f"Zenoh session listening on {self.endpoint}"
+        deadline = time.monotonic() + timeout_s
+        for _ in range(1_000_000):
+            if line in self.log():
+                return
+            if self.proc.poll() is not None or time.monotonic() >= deadline:
+                break
+            time.sleep(0.02)
+        raise AssertionError(
+            f"pdq-server (exit code {self.proc.poll()}) did not listen on {self.endpoint} within "
+            f"{timeout_s:g} s:\n{self.log()}"
+        )
 
     def transport(self) -> TransportOptions:
         """Client-side Zenoh options that reach this server."""

@@ -20,10 +20,12 @@ def test_a_small_load_test_closes_its_accounting_per_client_and_in_total(tmp_pat
     report = json.loads(out.read_text())
     t = report["targets"]
     assert t["sent"] == t["answered"] + t["superseded"] + t["lost"]
-    assert 300 <= t["sent"] <= 402  # 2 clients x 200 Hz x 1 s, paced
     for c in report["clients"]:
         ct = c["targets"]
         assert ct["sent"] == ct["answered"] + ct["superseded"] + ct["lost"]
+        # 200 Hz x 1 s, paced: one target per deadline taken, the deadlines a late client passed
+        # over counted as skipped (a loaded machine skips more, never sends more)
+        assert 0 < ct["sent"] <= 200 and ct["sent"] + c["skipped_ticks"] >= 200, c
     assert set(report["round_trip_us"]) == {"p50", "p99", "p999", "max"}
     assert set(report["servers"]) == {"lt0", "lt1"}
     assert "closes" in capsys.readouterr().out

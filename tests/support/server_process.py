@@ -16,6 +16,10 @@ REPO = Path(__file__).resolve().parents[2]
 #: How long a server may take to start, s: imports and warm-up on a loaded machine (the solver
 #: libraries are compiled before the system tests start: tests/system/conftest.py).
 STARTUP_S = 90.0
+#: Server flags for tests that check answers, not their timing: a deadline (10 s) and a maximum
+#: target age (10 s) far beyond any stall of a working machine, so that no answer is
+#: DEADLINE_MISSED or EXPIRED because the machine was loaded.
+ANSWERS_NOT_TIMING = ("--deadline-us", "10000000", "--max-age-ms", "10000")
 
 
 class ServerProcess:

@@ -27,16 +27,19 @@ from pdqik.proto.version import PROTOCOL_VERSION
 from pdqik.server.core import kinematics as kin
 
 from loopback import free_port, wait_for
-from server_process import ServerProcess
+from server_process import ANSWERS_NOT_TIMING, STARTUP_S, ServerProcess
+from streaming import stream_windowed
 
 pytestmark = pytest.mark.system
 
-STARTUP_S = 90.0  # a cold solver cache compiles first
+#: A one-shot solve is searched a few starts per tick: a bound far beyond its ticks, s.
+SOLVE_TIMEOUT_S = 30.0
 
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
-    with ServerProcess(tmp_path_factory.mktemp("client"), ["paper3.toml"]) as proc:
+    # the answers are checked here, not their timing: none is late or expired on a loaded machine
+    with ServerProcess(tmp_path_factory.mktemp("client"), ["paper3.toml"], *ANSWERS_NOT_TIMING) as proc:
         yield proc
 
 
@@ -82,20 +85,22 @@ def test_approach_settles_on_unreachable_where_the_robot_holds_the_nearest_tip(c
 
 def test_an_approach_that_does_not_settle_in_time_names_the_last_status(client):
     client.approach(Pose((19.8, 0.0, 148.5)), timeout_s=10.0)
+    # 60 mm across takes the motion limits about half a second of real time on any machine, so
+    # it cannot settle within 0.1 s; the error names the last answer's status, or that none came
+    # (a loaded machine may answer nothing that soon)
     with pytest.raises(
-        ApproachTimeoutError, match=r"did not settle within 0.05 s: last status (LIMITED|SEARCHING)"
+        ApproachTimeoutError,
+        match=r"did not settle within 0.1 s: last status (LIMITED|SEARCHING)|no answer .* within 0.1 s",
     ):
-        client.approach(Pose((-40.0, 0.0, 140.0)), timeout_s=0.05)
+        client.approach(Pose((-40.0, 0.0, 140.0)), timeout_s=0.1)
     with pytest.raises(ClientOptionsError, match=r"allowed timeout_s >= 0 s and rate_hz > 0 Hz"):
         client.approach(Pose((-40.0, 0.0, 140.0)), rate_hz=0.0)
     client.approach(Pose((19.8, 0.0, 148.5)), timeout_s=10.0)
 
 
 def test_accounting_closes_after_a_short_stream(client):
-    for k in range(200):
-        client.send_target(Pose((10.0 + 0.01 * k, 0.0, 150.0)))
-        time.sleep(0.001)
-    wait_for(lambda: client.accounting()["lost"] == 0, 3.0)
+    # a few targets in flight at a time: no queue can overflow, so none may be lost on any machine
+    stream_windowed([client], ([Pose((10.0 + 0.01 * k, 0.0, 150.0))] for k in range(200)))
     acc = client.accounting()
     assert acc["sent"] == 200
     assert acc["sent"] == acc["answered"] + acc["superseded"] + acc["lost"]
@@ -106,8 +111,9 @@ def test_solve_and_info_queries(client):
     info = client.info()
     assert info.robot_id == "paper3" and info.total_length_mm == pytest.approx(165.0)
     assert [s.length_mm for s in info.sections] == [55.0, 55.0, 55.0]
-    assert (info.contract_revision, info.max_target_age_ms, info.client_idle_s) == (3, 100.0, 10.0)
-    sol = client.solve(Pose((5.0, 5.0, 160.0)), timeout_s=5.0)
+    # the maximum age is this server's --max-age-ms (ANSWERS_NOT_TIMING)
+    assert (info.contract_revision, info.max_target_age_ms, info.client_idle_s) == (3, 10_000.0, 10.0)
+    sol = client.solve(Pose((5.0, 5.0, 160.0)), timeout_s=SOLVE_TIMEOUT_S)
     assert sol.status == WireStatus.OK and sol.position_error_mm <= info.ok_position_tolerance_mm
     assert sol.orientation_error_rad <= info.ok_orientation_tolerance_rad
 
@@ -121,7 +127,7 @@ def test_a_far_solve_query_is_searched_and_answered_ok_without_moving_the_robot(
         for p, q in (kin.tip_pose(paper_robot, x) for x in far)
     ]
     for pose in poses:
-        sol = client.solve(pose, timeout_s=5.0)
+        sol = client.solve(pose, timeout_s=SOLVE_TIMEOUT_S)
         assert sol.status == WireStatus.OK, sol.message
     client.send_target(Pose((19.8, 0.0, 148.5)))
     after = wait_for(lambda: (s := client.latest_solution()).sequence > before.sequence and s, 5.0)
@@ -129,7 +135,7 @@ def test_a_far_solve_query_is_searched_and_answered_ok_without_moving_the_robot(
 
 
 def test_a_solve_query_far_beyond_reach_is_unreachable_not_an_error(client):
-    sol = client.solve(Pose((1e300, 0.0, -1e300)), timeout_s=5.0)
+    sol = client.solve(Pose((1e300, 0.0, -1e300)), timeout_s=SOLVE_TIMEOUT_S)
     assert sol.status == WireStatus.UNREACHABLE and sol.position_error_mm > 1e299
 
 
@@ -139,12 +145,26 @@ def test_a_client_refused_for_capacity_is_told_busy_by_name(server):
     try:
         for c in clients:
             c.wait_for_server(STARTUP_S)
-        for c in clients[:8]:  # eight operators steer: each has a target accepted
-            c.approach(Pose((19.8, 0.0, 148.5)), timeout_s=10.0)
-        for c in clients[:8]:  # all within the last second
-            c.send_target(Pose((19.8, 0.0, 148.5)))
+        operators, ninth = clients[:8], clients[8]
+        pose = Pose((19.8, 0.0, 148.5))
+        for c in operators:  # eight operators steer: each has a target accepted
+            c.approach(pose, timeout_s=10.0)
+
+        def operators_then_ninth() -> bool:
+            # the eight put just before each of the ninth's targets, from this one thread: when
+            # it arrives, none of them has been silent (a slot yields after 1 s of silence), on
+            # a fast machine or on one that stalled this process for seconds
+            for c in operators:
+                c.send_target(pose)
+            ninth.send_target(pose)
+            return isinstance(ninth.inbox.last_error, ServerBusyError)
+
+        assert wait_for(operators_then_ninth, STARTUP_S), ninth.inbox.counts
+        for c in operators:
+            c.send_target(pose)
         with pytest.raises(ServerBusyError, match=r"status BUSY.*is steered by 8 clients, the cap"):
-            clients[8].approach(Pose((19.8, 0.0, 148.5)), timeout_s=0.3)
+            ninth.approach(pose, timeout_s=0.0)  # what approach() reports: BUSY, not absence
+        assert ninth.latest_solution() is None  # never served
     finally:
         for c in clients:
             c.close()

@@ -7,9 +7,9 @@ Two phases against one server (its default cap, 8 clients):
    valid target with a rising sequence (accepted: a client that moves the robot once in a while,
    whose slot a newcomer takes once it has been silent for 1 s). A new pdq-haptic, the real
    program, then streams the paper's circle beside them: it must be served (exit 0, answers).
-2. **Eight operators**: eight RobotClients steer (a target every 2 ms each), and a ninth
-   approaches: it must be told BUSY by name (ServerBusyError naming the cap), never "server
-   absent".
+2. **Eight operators**: eight RobotClients steer (each puts a target just before each of the
+   ninth's, about every 2 ms), and a ninth approaches: it must be told BUSY by name
+   (ServerBusyError naming the cap), never "server absent".
 """
 
 from __future__ import annotations
@@ -37,6 +37,9 @@ from pdqik.proto.transport import TransportOptions
 SQUATTERS = 7
 #: The operators of phase 2: as many as the server's default cap.
 OPERATORS = 8
+#: How long the ninth client of phase 2 is given to be answered or refused, s (a BUSY reply
+#: comes within milliseconds on a quiet machine).
+NINTH_TIMEOUT_S = 30.0
 #: pdq-haptic's run beside the squatters, s.
 VICTIM_S = 3.0
 #: A pose every robot of the repo reaches (the straight tip, a little lower), as a fraction of L.
@@ -92,13 +95,7 @@ def _operators(served: ServedRobot, length_mm: float) -> dict:
             c.wait_for_server(30.0)
         for c in clients[:OPERATORS]:
             c.approach(pose, timeout_s=10.0)
-        for c in clients[:OPERATORS]:
-            c.send_target(pose)
-        try:
-            clients[OPERATORS].approach(pose, timeout_s=0.3)
-            refused: dict = {"kind": "served", "message": ""}
-        except ClientError as exc:
-            refused = {"kind": type(exc).__name__, "message": str(exc)}
+        refused = _ninth(clients[:OPERATORS], clients[OPERATORS], pose)
         return {
             "operators": OPERATORS,
             "ninth": refused,
@@ -107,6 +104,28 @@ def _operators(served: ServedRobot, length_mm: float) -> dict:
     finally:
         for c in clients:
             c.close()
+
+
+def _ninth(operators: list[RobotClient], ninth: RobotClient, pose: Pose) -> dict:
+    """How the ninth client fares while the eight steer: each round the eight put a target and
+    then the ninth (from this one thread, so that when the ninth's target arrives none of the
+    eight has been silent for the second after which a slot yields, however long the machine
+    stalls this process), until the ninth is answered or refused (at most NINTH_TIMEOUT_S);
+    then its approach() reports it: BUSY by name, or served."""
+    deadline = time.monotonic() + NINTH_TIMEOUT_S
+    while time.monotonic() < deadline and ninth.inbox.last_error is None and ninth.latest_solution() is None:
+        for c in operators:
+            c.send_target(pose)
+        ninth.send_target(pose)
+        time.sleep(0.002)
+    for c in operators:
+        c.send_target(pose)
+    refused_only = isinstance(ninth.inbox.last_error, ServerBusyError) and ninth.latest_solution() is None
+    try:
+        ninth.approach(pose, timeout_s=0.0 if refused_only else 10.0)
+    except ClientError as exc:
+        return {"kind": type(exc).__name__, "message": str(exc)}
+    return {"kind": "served", "message": ""}
 
 
 def run_squat(served: ServedRobot, length_mm: float, period_s: float = 5.0) -> dict:

@@ -9,6 +9,13 @@ an arc, streams the arc at about 1 kHz, and checks every answer that is its own 
 kinematics and cable model written here from the contract's text. Then it tries the error path (a
 NaN target, a repeated sequence) and two one-shot solves (reachable, unreachable). It prints a
 JSON summary and exits 0 when every check held, 1 otherwise.
+
+The arc is paced like a haptic loop: a target late by more than a period is sent late, never
+followed by a burst that catches up (the robot would be asked to move faster than the arc).
+With ``--window N`` at most N targets are unanswered at a time (the stream waits for room): its
+Target publisher drops a target when the transmit queue is full (congestion control DROP, as the
+contract asks), which a loaded machine causes; with a few in flight no queue can fill, so every
+target gets its fate and "lost" is the server's doing only.
 """
 
 from __future__ import annotations
@@ -91,6 +98,7 @@ class Client:
         self.key = f"{prefix}/{robot_id}"
         self.client_id, self.sequence = secrets.token_hex(8), 0
         self.sent = {}  # sequence -> commanded tip position, mm
+        self.unresolved = set()  # sequences sent and not yet answered, superseded or rejected
         fifo = zenoh.handlers.FifoChannel
         self.solutions = session.declare_subscriber(f"{self.key}/solution", fifo(1 << 16))
         self.errors = session.declare_subscriber(f"{self.key}/error", fifo(1 << 12))
@@ -104,6 +112,7 @@ class Client:
     def target(self, xyz, quat=(1.0, 0.0, 0.0, 0.0), sequence=None) -> bytes:
         if sequence is None:
             self.sequence += 1
+            self.unresolved.add(self.sequence)
         x, y, z = xyz
         self.sent[self.sequence if sequence is None else sequence] = xyz
         return self.pb.Target(
@@ -123,7 +132,13 @@ class Client:
             msg = message.FromString(sample.payload.to_bytes())
             if msg.client_id == self.client_id:
                 out.append(msg)
+                self.unresolved.discard(msg.sequence)
+                self.unresolved.difference_update(getattr(msg, "superseded_sequences", ()))
         return out
+
+    def in_flight(self, since: int) -> int:
+        """Targets from sequence ``since`` on sent and not yet answered, superseded or rejected."""
+        return sum(1 for q in self.unresolved if q >= since)
 
     def query(self, leaf, payload=None):
         """(ok, message) of the one reply to a query on ``leaf``."""
@@ -148,14 +163,21 @@ def wait_alive(session, key, timeout_s=60.0):
     raise RuntimeError(f"no server holds {key}/alive within {timeout_s:g} s")
 
 
-def stream(client, poses, rate_hz, answers, errors):
-    """Puts every pose at rate_hz; collects this client's answers on the way."""
-    period, start = 1.0 / rate_hz, time.perf_counter()
-    for k, xyz in enumerate(poses):
+def stream(client, poses, rate_hz, answers, errors, *, window=0, room_timeout_s=60.0):
+    """Puts every pose at rate_hz (at most ``window`` of them unanswered, when > 0); collects
+    this client's answers on the way."""
+    period, deadline, first = 1.0 / rate_hz, time.perf_counter(), client.sequence + 1
+    for xyz in poses:
+        room_by = time.monotonic() + room_timeout_s
+        while window and client.in_flight(first) >= window and time.monotonic() < room_by:
+            answers += client.mine(client.solutions, client.pb.Solution)
+            errors += client.mine(client.errors, client.pb.ErrorReply)
+            time.sleep(0.0005)
         client.pub.put(client.target(xyz))
         answers += client.mine(client.solutions, client.pb.Solution)
         errors += client.mine(client.errors, client.pb.ErrorReply)
-        time.sleep(max(0.0, start + (k + 1) * period - time.perf_counter()))
+        deadline = max(deadline + period, time.perf_counter())  # late: on from now, no burst
+        time.sleep(max(0.0, deadline - time.perf_counter()))
 
 
 def run(args, pb) -> dict:
@@ -184,6 +206,7 @@ def run(args, pb) -> dict:
             1000.0,
             answers,
             errors,
+            window=args.window,
         )
         time.sleep(0.5)
         answers += client.mine(client.solutions, pb.Solution)
@@ -286,6 +309,9 @@ def main() -> int:
     p.add_argument("--prefix", default="pdq", help="the server's key prefix")
     p.add_argument("--robot", default="paper3", help="the robot id")
     p.add_argument("--targets", type=int, default=2000, help="targets along the arc, 0.01 mm apart")
+    p.add_argument(
+        "--window", type=int, default=0, help="targets unanswered at a time at most (default 0: no limit)"
+    )
     args = p.parse_args()
     sys.path.insert(0, str(args.generated))
     import pdqik_pb2  # the generated code: the only message code this client has

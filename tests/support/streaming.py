@@ -26,20 +26,24 @@ WINDOW = 4
 ROOM_TIMEOUT_S = 60.0
 
 
-def in_flight(client: RobotClient) -> int:
-    """Targets of ``client`` sent and not yet answered, superseded or rejected."""
-    return client.accounting()["lost"]
+def unresolved_since(client: RobotClient, first: int) -> list[int]:
+    """The sequences from ``first`` on that ``client`` sent and that have no fate yet."""
+    return [q for q in client.ledger.unresolved() if q >= first]
 
 
-def wait_in_flight_below(clients: list[RobotClient], window: int, timeout_s: float = ROOM_TIMEOUT_S) -> None:
-    """Waits until each client has fewer than ``window`` targets in flight (bounded).
+def wait_in_flight_below(
+    clients: list[RobotClient], firsts: list[int], window: int, timeout_s: float = ROOM_TIMEOUT_S
+) -> None:
+    """Waits until each client has fewer than ``window`` of its targets from ``firsts`` on in
+    flight (bounded).
 
     Raises:
         AssertionError: still ``window`` or more after timeout_s (named per client).
     """
     deadline = time.monotonic() + timeout_s
+    pairs = list(zip(clients, firsts, strict=True))
     for _ in range(10_000_000):
-        busy = [c for c in clients if in_flight(c) >= window]
+        busy = [(c, f) for c, f in pairs if len(unresolved_since(c, f)) >= window]
         if not busy:
             return
         if time.monotonic() >= deadline:
@@ -47,7 +51,7 @@ def wait_in_flight_below(clients: list[RobotClient], window: int, timeout_s: flo
         time.sleep(0.0005)
     raise AssertionError(
         f"targets without a fate after {timeout_s:g} s: "
-        + ", ".join(f"{c.client_id}: {c.accounting()}" for c in busy)
+        + ", ".join(f"{c.client_id}: {unresolved_since(c, f)[:20]} of {c.accounting()}" for c, f in busy)
     )
 
 
@@ -56,12 +60,19 @@ def stream_windowed(
     poses: Iterable[list[Pose]],
     window: int = WINDOW,
     period_s: float = 0.001,
-) -> None:
-    """Sends ``poses`` (one pose per client per step) about every ``period_s``, each client
-    with at most ``window`` targets in flight, then waits until every target has its fate."""
+) -> list[int]:
+    """Sends ``poses`` (one pose per client per step) about every ``period_s``, each client with
+    at most ``window`` of these targets in flight, then waits until every one has its fate.
+
+    Returns:
+        Each client's first sequence of this stream (what it sent before, an approach's open-loop
+        targets for instance, is not waited for).
+    """
+    firsts = [c.last_sequence + 1 for c in clients]
     for step in poses:
-        wait_in_flight_below(clients, window)
+        wait_in_flight_below(clients, firsts, window)
         for client, pose in zip(clients, step, strict=True):
             client.send_target(pose)
         time.sleep(period_s)
-    wait_in_flight_below(clients, 1)
+    wait_in_flight_below(clients, firsts, 1)
+    return firsts

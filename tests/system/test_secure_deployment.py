@@ -28,12 +28,15 @@ from pdqik.proto.transport import (
 
 from certs import make_certs
 from loopback import free_port, wait_for
-from server_process import REPO, ServerProcess
+from server_process import ANSWERS_NOT_TIMING, REPO, ServerProcess
+from streaming import stream_windowed
 
 pytestmark = pytest.mark.system
 
 SECURE = REPO / "docs" / "secure"
 STARTUP_S = 90.0
+#: A one-shot solve is searched a few starts per tick: a bound far beyond its ticks, s.
+SOLVE_TIMEOUT_S = 30.0
 START = Pose((19.8, 0.0, 148.5))
 
 
@@ -85,7 +88,7 @@ def deployment(tmp_path_factory):
     router = RouterProcess(d.endpoint(), d.root / "router.log", d.root / "router.json5")
     try:
         router.wait_ready()
-        extra = ("--zenoh-config", str(d.root / "server.json5"))
+        extra = ("--zenoh-config", str(d.root / "server.json5"), *ANSWERS_NOT_TIMING)
         with ServerProcess(d.root, ["paper3.toml"], *extra, router=d.endpoint()) as server:
             d.server = server
             yield d
@@ -102,12 +105,10 @@ def operator(deployment):
 
 def test_an_operator_streams_and_queries_over_mutual_tls_with_its_password(operator, deployment):
     assert operator.info().robot_id == "paper3"
-    assert operator.solve(Pose((5.0, 5.0, 160.0)), timeout_s=5.0).position_error_mm < 1e-3
+    assert operator.solve(Pose((5.0, 5.0, 160.0)), timeout_s=SOLVE_TIMEOUT_S).position_error_mm < 1e-3
     operator.approach(START, timeout_s=10.0)
-    for k in range(200):
-        operator.send_target(Pose((19.8, 0.001 * k, 148.5)))
-        time.sleep(0.001)
-    assert wait_for(lambda: operator.accounting()["lost"] == 0, 3.0), operator.accounting()
+    # a few in flight at a time: every target gets its fate through the TLS router on any machine
+    stream_windowed([operator], ([Pose((19.8, 0.001 * k, 148.5))] for k in range(200)))
     assert wait_for(operator.latest_status, 2.0)
     by_name = ClientOptions("paper3", transport=deployment.transport("operator", "localhost"))
     with RobotClient(by_name) as by_name:
@@ -162,7 +163,9 @@ def test_an_intruder_can_neither_pose_as_a_server_nor_listen_to_the_stream(opera
                 ghost.wait_for_server(1.0)  # the intruder's token never reaches the operator
             with pytest.raises(RequestTimeoutError):
                 ghost.info(timeout_s=0.5)  # nor its queryable
-        assert operator.solve(START, timeout_s=5.0).client_id == operator.client_id  # the server's
+        assert (
+            operator.solve(START, timeout_s=SOLVE_TIMEOUT_S).client_id == operator.client_id
+        )  # the server's
         operator.approach(START, timeout_s=10.0)
         for _ in range(100):
             operator.send_target(START)

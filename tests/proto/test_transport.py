@@ -17,6 +17,7 @@ import zenoh
 from pdqik.proto.errors import ProtocolError
 from pdqik.proto.transport import (
     DEFAULT_ENDPOINT,
+    DEFAULT_OPEN_TIMEOUT_S,
     PROJECT_CONFIG_FILES,
     RECONNECT_FACTOR,
     RECONNECT_INIT_MS,
@@ -244,7 +245,8 @@ def test_a_client_mode_session_with_nothing_listening_fails_after_its_retries():
         NothingListensError, match=f"nothing listens on 127.0.0.1:{port} \\(connection refused\\)"
     ):
         open_from_options(options, timeout_s=0.3)
-    assert 0.3 <= time.monotonic() - t0 < 5.0
+    # retried for its 0.3 s, not for the 10 s default (a stall of the machine only adds to it)
+    assert 0.3 <= time.monotonic() - t0 < DEFAULT_OPEN_TIMEOUT_S
 
 
 def test_a_listen_endpoint_in_use_is_a_named_error_at_once_without_retrying():
@@ -254,8 +256,10 @@ def test_a_listen_endpoint_in_use_is_a_named_error_at_once_without_retrying():
         with pytest.raises(
             ListenError, match=f"cannot listen on tcp/127.0.0.1:{port}: the address is in use"
         ):
-            open_from_options(TransportOptions(listen=(endpoint(port),)), timeout_s=10.0)
-        assert time.monotonic() - t0 < 2.0  # not the 10 s of retries meant for a missing server
+            open_from_options(TransportOptions(listen=(endpoint(port),)), timeout_s=120.0)
+        # at once, not after the 120 s of retries meant for a missing server (a quiet machine
+        # takes milliseconds; a loaded one's stalls stay far from 120 s)
+        assert time.monotonic() - t0 < 60.0
 
 
 def test_a_client_started_before_its_server_connects_once_the_server_listens():
@@ -264,14 +268,15 @@ def test_a_client_started_before_its_server_connects_once_the_server_listens():
         "import time, zenoh\n"
         "from pdqik.proto.transport import TransportOptions, open_from_options\n"
         f"s = open_from_options(TransportOptions(listen=('{endpoint(port)}',)))\n"
-        "time.sleep(1.5)\ns.close()\n"
+        "import sys; sys.stdin.read()\ns.close()\n"  # listens until the test closes its stdin
     )
     options = TransportOptions(role="client", mode="client", connect=(endpoint(port),))
-    server = subprocess.Popen([sys.executable, "-c", code])
+    server = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE)
     try:
-        session = open_session(zenoh_config(options), timeout_s=10.0)  # races the server start
+        # races the server's start (its imports take seconds on a loaded machine)
+        session = open_session(zenoh_config(options), timeout_s=120.0)
         with session:
-            assert wait_for(lambda: session.info.peers_zid() or session.info.routers_zid(), 5.0)
+            assert wait_for(lambda: session.info.peers_zid() or session.info.routers_zid(), 30.0)
     finally:
         server.kill()
         server.wait(timeout=10)

@@ -19,12 +19,14 @@ from pdqik.server.core.robot import load_robot
 
 from docs_scripts import load_docs_script
 from loopback import connecting_session, drain, wait_for
-from server_process import ServerProcess
+from server_process import ANSWERS_NOT_TIMING, STARTUP_S, ServerProcess
 
 pytestmark = pytest.mark.system
 
 REPO = Path(__file__).resolve().parents[2]
 FIFO = zenoh.handlers.FifoChannel
+#: A bound on what takes a few ticks or one status report, far beyond a working machine's stalls, s.
+PATIENCE_S = 30.0
 ENCODING_OF_LEAF = {
     "target": encoding.TARGET,
     "solution": encoding.SOLUTION,
@@ -42,9 +44,7 @@ def _layout(data: bytes, script) -> list[str]:
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
-    with ServerProcess(
-        tmp_path_factory.mktemp("exchange"), ["paper3.toml"], "--deadline-us", "100000"
-    ) as proc:
+    with ServerProcess(tmp_path_factory.mktemp("exchange"), ["paper3.toml"], *ANSWERS_NOT_TIMING) as proc:
         yield proc
 
 
@@ -54,12 +54,12 @@ def test_the_pages_target_gets_a_solution_with_the_pages_fields_in_the_pages_ord
     session = connecting_session(server.port)
     try:
         alive = session.liveliness().declare_subscriber("pdq/paper3/alive", FIFO(4), history=True)
-        assert wait_for(alive.try_recv, 90.0) is not None, server.log()
+        assert wait_for(alive.try_recv, STARTUP_S) is not None, server.log()
         solutions = session.declare_subscriber("pdq/paper3/solution", FIFO(1 << 14))
         pub = session.declare_publisher("pdq/paper3/target", encoding=encoding.TARGET)
         assert wait_for(lambda: pub.matching_status.matching, 10.0)
         pub.put(script.example_target(robot))  # the page's bytes, sequence 1
-        data = wait_for(solutions.try_recv, 5.0).payload.to_bytes()  # as the server wrote it
+        data = wait_for(solutions.try_recv, PATIENCE_S).payload.to_bytes()  # as the server wrote it
         answer = pb.Solution.FromString(data)
         assert answer.sequence == 1 and answer.client_id == script.CLIENT_ID
         pose = script.example_pose(robot)
@@ -67,7 +67,7 @@ def test_the_pages_target_gets_a_solution_with_the_pages_fields_in_the_pages_ord
             if answer.status == pb.STATUS_OK:
                 break
             pub.put(encode_target("paper3", sequence, pose, time.monotonic_ns(), script.CLIENT_ID))
-            data = wait_for(solutions.try_recv, 5.0).payload.to_bytes()
+            data = wait_for(solutions.try_recv, PATIENCE_S).payload.to_bytes()
             answer = pb.Solution.FromString(data)
             time.sleep(0.001)
         assert answer.status == pb.STATUS_OK, answer.message
@@ -87,15 +87,19 @@ def test_every_put_and_reply_on_the_wire_carries_its_messages_encoding(server):
     try:
         everything = watcher.declare_subscriber("pdq/**", FIFO(1 << 16))
         with RobotClient(ClientOptions("paper3", transport=server.transport())) as client:
-            client.wait_for_server(90.0)
+            client.wait_for_server(STARTUP_S)
             for _ in range(50):
                 client.send_target(Pose((19.8, 0.0, 148.5)))
                 time.sleep(0.002)
             client._publisher.put(b"\x00not a target")  # answered by an ErrorReply on the error key
-            client.info()  # the client checks the replies' encodings itself
-            client.solve(Pose((19.8, 0.0, 148.5)))
-            time.sleep(0.3)  # at least one status report (10 Hz)
-        samples = drain(everything, 2.0)
+            client.info(timeout_s=PATIENCE_S)  # the client checks the replies' encodings itself
+            client.solve(Pose((19.8, 0.0, 148.5)), timeout_s=PATIENCE_S)
+        samples, deadline = [], time.monotonic() + PATIENCE_S
+        for _ in range(10_000):  # until every kind was seen (status reports: 10 Hz), bounded
+            samples += drain(everything, 0.1)
+            leaves = {str(sample.key_expr).rsplit("/", 1)[-1] for sample in samples}
+            if leaves >= set(ENCODING_OF_LEAF) or time.monotonic() >= deadline:
+                break
     finally:
         watcher.close()
     seen = {}

@@ -3,10 +3,14 @@ RobotInfo and the stream shown as JSON, a solve sent as JSON."""
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
+import queue
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -19,6 +23,9 @@ from server_process import ServerProcess
 pytestmark = pytest.mark.system
 
 ZENOH = str(Path(sys.executable).with_name("zenoh"))
+#: A bound on a subscription reaching the server or an answer coming back, s (zenoh-cli's start
+#: included; about a second on a quiet machine).
+PATIENCE_S = 60.0
 SOLVE = '{"x_mm": 19.8, "z_mm": 148.5}'
 
 
@@ -65,6 +72,19 @@ def test_the_robots_description_reads_as_json(server):
     assert info["robot_id"] == "paper3" and [s["length_mm"] for s in info["sections"]] == [55.0] * 3
 
 
+def _lines_until(lines: queue.Queue, found, timeout_s: float) -> list[str]:
+    """Lines from ``lines`` until ``found(line)`` holds for one (bounded); all of them."""
+    got: list[str] = []
+    deadline = time.monotonic() + timeout_s
+    while not (got and found(got[-1])):
+        left = deadline - time.monotonic()
+        if left <= 0:
+            break
+        with contextlib.suppress(queue.Empty):
+            got.append(lines.get(timeout=min(left, 0.5)))
+    return got
+
+
 def test_subscribing_to_pdq_shows_the_servers_messages_as_json_and_a_put_target_is_answered(server):
     line = "{key} {value}"
     sub = subprocess.Popen(
@@ -72,18 +92,28 @@ def test_subscribing_to_pdq_shows_the_servers_messages_as_json_and_a_put_target_
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},  # each line as it is printed
     )
+    lines: queue.Queue = queue.Queue()
+    reader = threading.Thread(target=lambda: [lines.put(row) for row in sub.stdout], daemon=True)
+    reader.start()
     try:
-        time.sleep(1.5)  # the subscriber's declaration reaches the server
+        # a status report shown: the subscription is live and reaches the server (10 Hz)
+        rows = _lines_until(lines, lambda row: row.startswith("pdq/paper3/status "), PATIENCE_S)
         put = _run(server, "put", "-k", "pdq/paper3/target", "--encoder", "pdqik", "-v", SOLVE)
         assert put.returncode == 0, put.stderr
-        time.sleep(1.0)
+        rows += _lines_until(
+            lines, lambda row: row.startswith("pdq/paper3/solution ") and '"zenoh-cli"' in row, PATIENCE_S
+        )
     finally:
         sub.send_signal(signal.SIGINT)  # zenoh-cli's way out
-        out, err = sub.communicate(timeout=20)
+        _, err = sub.communicate(timeout=PATIENCE_S)
+        reader.join(timeout=PATIENCE_S)
+    while not lines.empty():
+        rows.append(lines.get())
     messages = {}
-    for row in out.splitlines():
-        key, _, value = row.partition(" ")
+    for row in rows:
+        key, _, value = row.rstrip("\n").partition(" ")
         messages.setdefault(key, []).append(json.loads(value))
     assert messages.get("pdq/paper3/status"), err  # 10 Hz reports, as JSON
     answers = [m for m in messages.get("pdq/paper3/solution", []) if m["client_id"] == "zenoh-cli"]

@@ -20,9 +20,10 @@ def test_a_short_loop_benchmark_writes_every_figure_and_accounts_for_every_targe
         assert result[key]["count"] > 0 and result[key]["p50"] <= result[key]["max"]
     t = result["targets"]
     assert set(t) >= {"sent", "answered", "superseded", "lost", "missed"}
-    assert t["sent"] == 200
+    assert t["sent"] == 200  # the client puts with congestion control BLOCK: every one goes out
     assert t["answered"] + t["superseded"] + t["rejected"] + t["lost"] == t["sent"]
-    assert t["lost"] == 0 and t["rejected"] == 0
+    # the server's answers go out under DROP: how many a loaded machine loses is a figure
+    assert t["answered"] > 0 and t["rejected"] == 0
     assert result["server"]["exit_code"] == 0
     assert result["idle_latency"]["requested_us"] == 0  # the server's default PM QoS request
     assert result["idle_latency"]["granted"] == device_writable()
@@ -69,7 +70,7 @@ def test_compare_echo_measures_the_same_client_against_the_echo_then_the_server(
     }
     for run in ("echo", "server"):
         t = result[run]["targets"]
-        assert t["sent"] == 200 and t["lost"] == 0 and t["answered"] + t["superseded"] == 200
+        assert t["sent"] == 200 and t["answered"] + t["superseded"] + t["lost"] == 200 and t["answered"] > 0
         assert result[run]["server"]["exit_code"] == 0
     assert result["echo"]["solve_time_us"]["count"] == 0  # the echo solves nothing
     assert result["echo"]["receive_to_publish_us"]["count"] >= 200

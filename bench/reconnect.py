@@ -11,24 +11,36 @@ is killed, restarted after --outage-s, and the run settles for --settle-s; then 
 then client B. Each side reconnects by itself. Per restart: the outage (kill to the first
 fresh answer, a Solution to a target sent after the kill), the restarted process's start to
 ready (the router's ready line, the server's liveliness token, the client's open session),
-and ready to the first fresh answer (the target: <= READY_TARGET_MS). Counts reconcile:
-client A's sent = answered + superseded + rejected + lost, every lost target sent during an
-outage; client B's new process loses none.
+and ready to the first fresh answer (the target: <= READY_TARGET_MS). Client A's answers are
+watched by a session of the bench's own (AnswerWatch, through the router): a fresh answer is one
+whose target's client stamp is later than the kill (one clock, time.monotonic_ns, in every
+process of the machine), and after the router's and the server's restart the run waits for it
+(at most FRESH_TIMEOUT_S) before it settles, however long a loaded machine takes. Counts
+reconcile: client A's sent = answered + superseded + rejected + lost; a lost target sent after
+the newest one answered before a kill and before the first fresh answer is the outage's; the
+others are lost outside the outages (the target: none); client B's new process loses none.
 """
 
 from __future__ import annotations
 
 import argparse
 import tempfile
+import threading
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
+
+import zenoh
 
 from pdqik.bench.figures import write_figures
 from pdqik.bench.served import ServedRobot
 from pdqik.bench.stream_process import StreamProcess
 from pdqik.common.processes import free_loopback_port
+from pdqik.proto.codec import decode_solution
+from pdqik.proto.errors import ProtocolError
+from pdqik.proto.keys import RobotKeys
 from pdqik.proto.router_process import RouterProcess
+from pdqik.proto.transport import TransportOptions, open_from_options
 from pdqik.server.core.robot import load_robot  # the robot file only: no solver is built here
 
 ROBOTS = Path(__file__).resolve().parents[1] / "robots"
@@ -38,8 +50,11 @@ DEFAULT_ROBOT = ROBOTS / "paper3.toml"
 SECOND_ROBOT = ROBOTS / "uniform4.toml"
 #: The issue's target: the first fresh answer within this long of the restarted process being ready, ms.
 READY_TARGET_MS = 1000.0
-#: A target sent this long before a kill may still have been in flight when it died, ns.
-IN_FLIGHT_NS = 20_000_000
+#: How long the run waits for client A's first fresh answer after a restart, s (tens of ms on a
+#: quiet machine; a restart that never brings one is the failure).
+FRESH_TIMEOUT_S = 60.0
+#: Answers AnswerWatch keeps at most (about 17 minutes at 1 kHz).
+MAX_ARRIVALS = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -48,7 +63,8 @@ class Restart:
 
     Attributes:
         kind: "router", "server" or "client".
-        kill_ns: The kill.
+        kill_ns: The killed process reaped (the stamp after SIGKILL returned: nothing sent
+            later can reach it, however late a loaded machine delivered the signal).
         restart_ns: The new process's start.
         ready_ns: The new process ready (router: its ready line; server: its token;
             client: its session open).
@@ -82,18 +98,64 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", type=Path, default=None, metavar="PATH", help="write the figures here")
 
 
-def fresh_after(gaps_ns: list[list[int]], kill_ns: int) -> int:
-    """The first arrival after the gap in arrivals that the kill opened (0: none): the gap that
-    holds ``kill_ns``, or begins within IN_FLIGHT_NS after it (answers in flight at the kill)."""
-    for before, after in gaps_ns:
-        if before - IN_FLIGHT_NS <= kill_ns <= after:
-            return after
-    return 0
+def first_fresh(arrivals: list[tuple[int, int]], kill_ns: int) -> int:
+    """The arrival of the first answer to a target sent after ``kill_ns`` (0: none), from
+    (arrival ns, target's send ns) pairs in arrival order."""
+    return next((arrived for arrived, sent in arrivals if sent > kill_ns), 0)
+
+
+def outage_start(arrivals: list[tuple[int, int]], kill_ns: int) -> int:
+    """The send time of the newest target answered before ``kill_ns`` (0: none): a target sent
+    later may have been in flight when the kill came."""
+    return max((sent for arrived, sent in arrivals if arrived < kill_ns), default=0)
 
 
 def lost_outside(lost_send_ns: list[int], outages: list[tuple[int, int]]) -> int:
-    """Lost targets sent outside every outage [kill - IN_FLIGHT_NS, first fresh answer]."""
-    return sum(1 for t in lost_send_ns if not any(k - IN_FLIGHT_NS <= t <= f for k, f in outages))
+    """Lost targets sent outside every outage (start, first fresh answer]."""
+    return sum(1 for t in lost_send_ns if not any(start < t <= fresh for start, fresh in outages))
+
+
+class AnswerWatch:
+    """The answers to one robot's targets as a session of the bench's own sees them: when each
+    arrived and when its target was sent (time.monotonic_ns; Zenoh's thread appends, one lock).
+
+    Args:
+        endpoint: The router's endpoint.
+        robot_id: The robot whose solutions are watched (client A's: the only one steering it).
+    """
+
+    def __init__(self, endpoint: str, robot_id: str) -> None:
+        self._lock = threading.Lock()
+        self._arrivals: list[tuple[int, int]] = []
+        self._session = open_from_options(TransportOptions(role="client", mode="client", connect=(endpoint,)))
+        self._sub = self._session.declare_subscriber(RobotKeys.for_robot(robot_id).solution, self._arrived)
+
+    def _arrived(self, sample: zenoh.Sample) -> None:
+        now = time.monotonic_ns()
+        try:
+            sent = decode_solution(sample.payload.to_bytes()).client_send_time_ns
+        except ProtocolError:
+            return
+        with self._lock:
+            if len(self._arrivals) < MAX_ARRIVALS:
+                self._arrivals.append((now, sent))
+
+    def arrivals(self) -> list[tuple[int, int]]:
+        """(arrival ns, target's send ns) of every answer so far, in arrival order."""
+        with self._lock:
+            return list(self._arrivals)
+
+    def wait_fresh(self, kill_ns: int, timeout_s: float = FRESH_TIMEOUT_S) -> int:
+        """Waits (bounded) for the first answer to a target sent after ``kill_ns``; its arrival
+        (0: none came within timeout_s)."""
+        deadline = time.monotonic() + timeout_s
+        while not (fresh := first_fresh(self.arrivals(), kill_ns)) and time.monotonic() < deadline:
+            time.sleep(0.005)
+        return fresh
+
+    def close(self) -> None:
+        """Closes the session."""
+        self._session.close()
 
 
 def _settled(router: RouterProcess, server: ServedRobot, folder: Path) -> tuple[StreamProcess, StreamProcess]:
@@ -110,14 +172,16 @@ def _client_b(endpoint: str, folder: Path, name: str) -> StreamProcess:
 
 
 def _restart_router(router: RouterProcess, args: argparse.Namespace) -> tuple[int, int, int]:
-    kill = router.kill()
+    router.kill()
+    kill = time.monotonic_ns()  # reaped: no target sent from now on can pass through it
     time.sleep(args.outage_s)
     router.restart()
     return kill, router.started_ns, router.wait_ready()
 
 
 def _restart_server(server: ServedRobot, args: argparse.Namespace) -> tuple[int, int, int]:
-    kill = server.kill()
+    server.kill()
+    kill = time.monotonic_ns()  # reaped: no target sent from now on can be answered by it
     time.sleep(args.outage_s)
     start = time.monotonic_ns()
     server.restart()
@@ -135,10 +199,13 @@ def run_reconnect(args: argparse.Namespace) -> dict:
             ServedRobot(args.robot, robot_id, ["--robot", str(SECOND_ROBOT)], router=endpoint) as server,
         ):
             a, b = _settled(router, server, folder)
+            watch = AnswerWatch(endpoint, robot_id)
             time.sleep(args.settle_s)
             timings = {"router": _restart_router(router, args)}
+            watch.wait_fresh(timings["router"][0])
             time.sleep(args.settle_s)
             timings["server"] = _restart_server(server, args)
+            watch.wait_fresh(timings["server"][0])
             time.sleep(args.settle_s)
             kill_b = b.kill()
             time.sleep(args.outage_s)
@@ -147,14 +214,17 @@ def run_reconnect(args: argparse.Namespace) -> dict:
             b2.wait_streaming()
             time.sleep(args.settle_s)
             got_a, got_b2 = a.stop(), b2.stop()
-        return _figures(timings, got_a, got_b2)
+            arrivals = watch.arrivals()
+            watch.close()
+        return _figures(timings, got_a, got_b2, arrivals)
 
 
-def _figures(timings: dict[str, tuple[int, int, int]], got_a: dict, got_b2: dict) -> dict:
-    gaps = got_a["gaps_ns"]
-    restarts = [Restart(k, *timings[k], fresh_after(gaps, timings[k][0])) for k in ("router", "server")]
+def _figures(
+    timings: dict[str, tuple[int, int, int]], got_a: dict, got_b2: dict, arrivals: list[tuple[int, int]]
+) -> dict:
+    restarts = [Restart(k, *timings[k], first_fresh(arrivals, timings[k][0])) for k in ("router", "server")]
     restarts.append(Restart("client", *timings["client"], got_b2["first_answer_ns"]))
-    outages = [(r.kill_ns, r.fresh_ns) for r in restarts[:2] if r.fresh_ns]
+    outages = [(outage_start(arrivals, r.kill_ns), r.fresh_ns) for r in restarts[:2] if r.fresh_ns]
     kill_b = timings["client"][0]
     a_gaps_after = [(after - before) / 1e6 for before, after in got_a["gaps_ns"] if after >= kill_b]
     return {

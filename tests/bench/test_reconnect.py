@@ -2,16 +2,18 @@
 
 from __future__ import annotations
 
-from pdqik.bench.reconnect import IN_FLIGHT_NS, READY_TARGET_MS, Restart, fresh_after, lost_outside, passed
+from pdqik.bench.reconnect import READY_TARGET_MS, Restart, first_fresh, lost_outside, outage_start, passed
 
 MS = 1_000_000
 
 
-def test_the_fresh_answer_after_a_kill_ends_the_gap_that_holds_the_kill():
-    gaps = [[100 * MS, 150 * MS], [1000 * MS, 2300 * MS]]
-    assert fresh_after(gaps, 1001 * MS) == 2300 * MS
-    assert fresh_after(gaps, 500 * MS) == 0  # no gap holds it: no fresh answer seen
-    assert fresh_after(gaps, 999 * MS) == 2300 * MS  # an answer in flight arrived just after the kill
+def test_the_fresh_answer_after_a_kill_is_the_first_to_a_target_sent_after_it():
+    # (arrival, send): answers in flight at the kill arrive after it, and are not fresh
+    arrivals = [(100 * MS, 99 * MS), (1002 * MS, 999 * MS), (2300 * MS, 2299 * MS), (2301 * MS, 1001 * MS)]
+    assert first_fresh(arrivals, 1000 * MS) == 2300 * MS
+    assert first_fresh(arrivals, 3000 * MS) == 0  # none came
+    assert outage_start(arrivals, 1000 * MS) == 99 * MS  # the newest target answered before the kill
+    assert outage_start(arrivals, 50 * MS) == 0
 
 
 def test_a_restart_reports_its_outage_start_and_ready_to_fresh_answer():
@@ -30,9 +32,9 @@ def test_a_restart_reports_its_outage_start_and_ready_to_fresh_answer():
 
 
 def test_losses_count_against_the_run_only_outside_the_outages():
-    outages = [(1000 * MS, 2000 * MS)]
-    sent = [1000 * MS - IN_FLIGHT_NS // 2, 1500 * MS, 2000 * MS, 2500 * MS]
-    assert lost_outside(sent, outages) == 1  # the last one only
+    outages = [(1000 * MS, 2000 * MS)]  # (newest target answered before the kill, first fresh answer]
+    sent = [999 * MS, 1000 * MS, 1001 * MS, 1500 * MS, 2000 * MS, 2500 * MS]
+    assert lost_outside(sent, outages) == 3  # sent before the outage began, and after it ended
 
 
 def test_a_run_passes_only_with_a_fresh_answer_everywhere_and_no_loss_outside_outages():

@@ -11,11 +11,12 @@ from pdqik.client.connection import ClientOptions, RobotClient
 from pdqik.proto.pose import Pose
 from pdqik.proto.status import WireStatus
 
-from server_process import REPO, ServerProcess
+from server_process import REPO, STARTUP_S, ServerProcess
 
 pytestmark = pytest.mark.system
 
-STARTUP_S = 90.0
+#: A one-shot solve is searched a few starts per tick: a bound far beyond its ticks, s.
+SOLVE_TIMEOUT_S = 30.0
 
 
 def _second_server(first: ServerProcess) -> subprocess.CompletedProcess:
@@ -32,13 +33,13 @@ def test_a_second_server_for_a_served_robot_refuses_naming_the_robot_and_the_fir
         RobotClient(ClientOptions("paper3", transport=first.transport())) as client,
     ):
         client.wait_for_server(STARTUP_S)
-        info = client.info(timeout_s=5.0)
+        info = client.info(timeout_s=SOLVE_TIMEOUT_S)
         second = _second_server(first)
         assert second.returncode == 1, second.stderr
         assert "robot 'paper3' is already served under pdq/paper3/*" in second.stderr
         assert f"server {info.server_id}" in second.stderr and f"pid {first.proc.pid}" in second.stderr
         # the first server serves on, untouched
-        assert client.solve(Pose((5.0, 5.0, 160.0)), timeout_s=5.0).status == WireStatus.OK
+        assert client.solve(Pose((5.0, 5.0, 160.0)), timeout_s=SOLVE_TIMEOUT_S).status == WireStatus.OK
         assert first.proc.poll() is None
 
 

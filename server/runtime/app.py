@@ -52,6 +52,7 @@ from pdqik.server.runtime.idle_latency import IdleLatencyRequest
 from pdqik.server.runtime.loop import ServerLoop
 from pdqik.server.runtime.options import ServerOptions
 from pdqik.server.runtime.realtime import apply_realtime
+from pdqik.server.runtime.replier import Replier
 from pdqik.server.runtime.ros2_face import Ros2Face, start_faces
 from pdqik.server.runtime.ros2_options import Ros2FaceOptions, ros2_options_from_args
 from pdqik.server.runtime.service import RobotService
@@ -158,6 +159,7 @@ def _serve(robots: list[RobotModel], settings: Settings, args: argparse.Namespac
     """serve() once the settings are parsed: session, robots, viewer, loop."""
     options = settings.options
     gc_monitor = GcMonitor().install()
+    replier = Replier()  # every robot's query replies, off the loop thread
     try:
         with open_from_options(settings.transport) as session:
             for line in endpoint_lines(zenoh_config(settings.transport)):
@@ -168,7 +170,14 @@ def _serve(robots: list[RobotModel], settings: Settings, args: argparse.Namespac
             identity = ServerIdentity.of_this_process()
             services = [
                 RobotService(
-                    session, robot, options, gc_monitor, index=i, start_ns=start_ns, identity=identity
+                    session,
+                    robot,
+                    options,
+                    gc_monitor,
+                    index=i,
+                    start_ns=start_ns,
+                    identity=identity,
+                    replier=replier,
                 )
                 for i, robot in enumerate(robots)
             ]
@@ -185,7 +194,13 @@ def _serve(robots: list[RobotModel], settings: Settings, args: argparse.Namespac
                 )
             finally:
                 viewer_stats = viewer.close(VIEWER_CLOSE_TIMEOUT_S)
+                replier.close()  # before the session: what is queued goes out, within a bound
             stats["viewer"] = viewer_stats
+            stats["nonblocking"] = {
+                **replier.stats(),
+                "queries_held_back": sum(s.queries.held_back for s in services),
+                "viewer_frames_dropped": viewer_stats.get("frames_dropped", 0),
+            }
             return stats
     finally:
         gc_monitor.uninstall()
@@ -253,7 +268,8 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of `pdq-server`; returns the process exit code (pdqik.common.cli)."""
     parser = build_parser()
     args = parse_with_config(parser, sys.argv[1:] if argv is None else argv)
-    configure_logging(args.log_level, PROGRAM)
+    # the loop thread logs: its lines must never wait on a stderr that nobody reads
+    log_handler = configure_logging(args.log_level, PROGRAM, nonblocking=True)
     init_zenoh_logging()
     try:
         require_extra(PROGRAM, "server", "casadi")  # a client-only install has this entry point too
@@ -271,6 +287,8 @@ def main(argv: list[str] | None = None) -> int:
     except (ServerError, ProtocolError) as exc:
         _log.error("%s", exc)
         return EXIT_FAILURE
+    if log_handler is not None:
+        stats.setdefault("nonblocking", {}).update(log_handler.stats())
     if args.stats_json is not None:
         args.stats_json.write_text(json.dumps(stats, indent=2) + "\n", encoding="utf-8")
     _log.info("stopped after %.1f s", stats["run_s"])

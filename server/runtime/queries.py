@@ -13,6 +13,11 @@ robot holds, without moving the stream's warm start: its search runs start by st
 the ticks' budgets until it is done, then it is answered (one query under way at a time; the
 queue waits behind it). So a query flood costs the loop a bounded time per tick, the stream's
 deadline does not pay for it, and a query's answer does not depend on the machine's speed.
+
+The loop thread never makes a Zenoh call on a query: its replies and its end are handed to the
+Replier (replier.py), whose thread sends them, so that a querier that stopped reading its socket
+holds up that thread, never the loop. While the Replier's queue is full, a tick takes no queries
+in (they wait in their rings; ``held_back`` counts those ticks).
 """
 
 from __future__ import annotations
@@ -29,6 +34,7 @@ from pdqik.proto.codec import DecodedTarget, decode_target, encode_error_reply, 
 from pdqik.proto.errors import DecodeError, InvalidTargetError, ProtocolError
 from pdqik.proto.limits import check_payload_size
 from pdqik.proto.status import WireStatus
+from pdqik.server.runtime.replier import Replier
 
 _mono = time.monotonic_ns
 #: Queries the ring of each queryable holds.
@@ -76,10 +82,12 @@ class QueryServer:
         now_ns: The clock of the budget and of the queries' receipt stamps, ns (the monotonic
             clock; a test passes its own, so that what a tick takes up does not depend on how
             fast the machine is).
+        replier: Sends the replies and ends the queries (None: one of its own).
 
     Attributes:
         served: Queries answered with a reply or an error of their own.
         busy: Queries answered BUSY.
+        held_back: Ticks that took no queries in because the Replier was full.
     """
 
     def __init__(
@@ -94,9 +102,11 @@ class QueryServer:
         busy_per_tick: int = DEFAULT_BUSY_PER_TICK,
         queue_depth: int = QUEUE_DEPTH,
         now_ns: Callable[[], int] = _mono,
+        replier: Replier | None = None,
     ) -> None:
         self._now = now_ns
         self.keys = keys
+        self.replier = replier if replier is not None else Replier()
         self._info = info
         self._solve = solve
         self.per_tick, self.budget_ns, self.busy_per_tick = per_tick, budget_ns, busy_per_tick
@@ -115,13 +125,16 @@ class QueryServer:
             f"tick within {budget_ns / 1000:g} us): not answered; retry later, or stream targets on "
             f"{keys.target}",
         )
-        self.served = self.busy = 0
+        self.served = self.busy = self.held_back = 0
         self._turn = 0
 
     def serve(self) -> tuple[int, int]:
         """Takes in the queued queries and answers those whose turn it is, within the tick's time
         budget (the BUSY replies included; the first waiting query always runs); returns
         (served, busy)."""
+        if not self.replier.room():  # its thread is held up by a querier's link: leave them waiting
+            self.held_back += 1
+            return 0, 0
         end_ns = self._now() + self.budget_ns
         busy = self._take_in(end_ns)
         served = self._continue(end_ns)
@@ -148,9 +161,9 @@ class QueryServer:
             return 0
         self._active = None
         try:
-            query.reply(self.keys.solve, data, encoding=encoding.SOLUTION)
+            self.replier.reply(query, self.keys.solve, data, encoding.SOLUTION)
         finally:
-            query.drop()
+            self.replier.finish(query)
         return 1
 
     def _take_in(self, end_ns: int) -> int:
@@ -170,10 +183,8 @@ class QueryServer:
                 if len(self._waiting) < self.queue_depth:
                     self._waiting.append((query, info, now()))
                     continue
-                try:
-                    query.reply_err(self._busy_reply, encoding=encoding.ERROR_REPLY)
-                finally:
-                    query.drop()
+                self.replier.reply_err(query, self._busy_reply, encoding.ERROR_REPLY)
+                self.replier.finish(query)
                 busy += 1
         return busy
 
@@ -182,14 +193,14 @@ class QueryServer:
         way: then the query is kept and answered by ``_continue``); returns 1 when answered."""
         try:
             if info:
-                query.reply(self.keys.info, self._info, encoding=encoding.ROBOT_INFO)
+                self.replier.reply(query, self.keys.info, self._info, encoding.ROBOT_INFO)
             elif self._begin_solve(query, receive_ns):
                 self._active = query
                 return self._continue(end_ns)
         except BaseException:
-            query.drop()
+            self.replier.finish(query)
             raise
-        query.drop()
+        self.replier.finish(query)
         return 1
 
     def _begin_solve(self, query: zenoh.Query, receive_ns: int) -> bool:
@@ -205,11 +216,11 @@ class QueryServer:
             check_payload_size(len(payload), "solve query")
             target = decode_target(payload.to_bytes(), expected_robot_id=robot_id)
         except ProtocolError as err:
-            query.reply_err(error_reply_for(robot_id, err), encoding=encoding.ERROR_REPLY)
+            self.replier.reply_err(query, error_reply_for(robot_id, err), encoding.ERROR_REPLY)
             return False
         data = self._solve.begin(target, receive_ns)
         if data is not None:
-            query.reply(self.keys.solve, data, encoding=encoding.SOLUTION)
+            self.replier.reply(query, self.keys.solve, data, encoding.SOLUTION)
             return False
         if self._solve.busy:
             return True
@@ -219,5 +230,5 @@ class QueryServer:
             sequence=target.sequence,
             client_id=target.client_id,
         )
-        query.reply_err(error_reply_for(robot_id, refused), encoding=encoding.ERROR_REPLY)
+        self.replier.reply_err(query, error_reply_for(robot_id, refused), encoding.ERROR_REPLY)
         return False

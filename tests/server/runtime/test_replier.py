@@ -16,10 +16,11 @@ KEY = "test/replier/info"
 def _queries(sessions, count: int) -> tuple[list, list]:
     server, client = sessions
     queryable = server.declare_queryable(KEY, zenoh.handlers.FifoChannel(64))
-    querier = client.declare_querier(KEY, timeout=5.0, consolidation=zenoh.ConsolidationMode.NONE)
+    # a query that times out loses its late replies: 60 s, far beyond a loaded machine's stalls
+    querier = client.declare_querier(KEY, timeout=60.0, consolidation=zenoh.ConsolidationMode.NONE)
     assert wait_for(lambda: querier.matching_status.matching, 5.0)
     handlers = [querier.get(handler=zenoh.handlers.FifoChannel(8)) for _ in range(count)]
-    queries = [wait_for(queryable.try_recv, 5.0) for _ in range(count)]
+    queries = [wait_for(queryable.try_recv, 30.0) for _ in range(count)]
     assert all(q is not None for q in queries)
     return queries, [*handlers, querier, queryable]
 

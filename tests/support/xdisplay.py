@@ -19,7 +19,7 @@ from pdqik.common.processes import stop_child
 
 PACKAGES = ("xvfb", "mesa-vulkan-drivers")
 INSTALL_TIMEOUT_S = 900.0
-START_TIMEOUT_S = 15.0
+START_TIMEOUT_S = 60.0  # its start on a loaded machine
 
 
 class XvfbUnavailable(RuntimeError):
@@ -52,31 +52,49 @@ def ensure_xvfb() -> str:
     return path
 
 
-def _free_display() -> int:
-    for n in range(90, 190):
-        if not Path(f"/tmp/.X11-unix/X{n}").exists() and not Path(f"/tmp/.X{n}-lock").exists():
-            return n
-    raise XvfbUnavailable("no free X display number in :90..:189")
-
-
 @contextlib.contextmanager
 def virtual_display() -> Iterator[str]:
-    """Runs Xvfb (no TCP listener) for the block; yields its DISPLAY value, e.g. ":90"."""
-    n = _free_display()
+    """Runs Xvfb (no TCP listener) for the block; yields its DISPLAY value, e.g. ":90".
+
+    Xvfb picks a free display number itself and writes it to a pipe (-displayfd): two test runs
+    starting a display at the same moment on one machine never take the same number.
+    """
+    read_fd, write_fd = os.pipe()
     proc = subprocess.Popen(
-        [ensure_xvfb(), f":{n}", "-screen", "0", "1280x800x24", "-nolisten", "tcp"],
+        [ensure_xvfb(), "-displayfd", str(write_fd), "-screen", "0", "1280x800x24", "-nolisten", "tcp"],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
+        pass_fds=(write_fd,),
     )
+    os.close(write_fd)
     try:
-        socket_path = Path(f"/tmp/.X11-unix/X{n}")
+        number = _read_display(read_fd, proc)
+        socket_path = Path(f"/tmp/.X11-unix/X{number}")
         deadline = time.monotonic() + START_TIMEOUT_S
         while not socket_path.exists():
             if proc.poll() is not None or time.monotonic() > deadline:
                 raise XvfbUnavailable(
-                    f"Xvfb :{n} did not start within {START_TIMEOUT_S:g} s (exit code {proc.poll()})"
+                    f"Xvfb :{number} did not start within {START_TIMEOUT_S:g} s (exit code {proc.poll()})"
                 )
             time.sleep(0.05)
-        yield f":{n}"
+        yield f":{number}"
     finally:
+        os.close(read_fd)
         stop_child(proc, timeout_s=5.0)
+
+
+def _read_display(read_fd: int, proc: subprocess.Popen) -> int:
+    """The display number Xvfb writes to its -displayfd pipe (a line), within START_TIMEOUT_S."""
+    import select
+
+    text, deadline = b"", time.monotonic() + START_TIMEOUT_S
+    while not text.endswith(b"\n"):
+        left = deadline - time.monotonic()
+        ready, _, _ = select.select([read_fd], [], [], max(0.0, min(left, 0.5)))
+        chunk = os.read(read_fd, 64) if ready else b""
+        if (ready and not chunk) or (not ready and (left <= 0 or proc.poll() is not None)):
+            raise XvfbUnavailable(
+                f"Xvfb named no display within {START_TIMEOUT_S:g} s (exit code {proc.poll()})"
+            )
+        text += chunk
+    return int(text.strip())

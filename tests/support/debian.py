@@ -8,6 +8,9 @@ import shutil
 import subprocess
 
 INSTALL_TIMEOUT_S = 900.0
+#: apt-get waits this long for the package manager's lock that another install (another test run
+#: on the machine) holds, instead of failing at once, s.
+LOCK_WAIT = ("-o", f"DPkg::Lock::Timeout={int(INSTALL_TIMEOUT_S) // 2}")
 
 
 class PackageUnavailable(RuntimeError):
@@ -29,7 +32,8 @@ def ensure_program(names: tuple[str, ...], package: str) -> str:
             f"Debian's {package} package (apt-get install {package})"
         )
     env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
-    for cmd in (["apt-get", "update", "-qq"], ["apt-get", "install", "-y", "-qq", package]):
+    apt = ["apt-get", *LOCK_WAIT]
+    for cmd in ([*apt, "update", "-qq"], [*apt, "install", "-y", "-qq", package]):
         try:
             done = subprocess.run(
                 cmd, env=env, capture_output=True, text=True, timeout=INSTALL_TIMEOUT_S, check=False

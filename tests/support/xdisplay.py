@@ -15,6 +15,8 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 
+from debian import LOCK_WAIT
+
 from pdqik.common.processes import stop_child
 
 PACKAGES = ("xvfb", "mesa-vulkan-drivers")
@@ -38,7 +40,8 @@ def ensure_xvfb() -> str:
     if shutil.which("apt-get") is None:
         raise XvfbUnavailable(f"Xvfb is not installed and apt-get is missing: install {' '.join(PACKAGES)}")
     env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
-    for cmd in (["apt-get", "update", "-qq"], ["apt-get", "install", "-y", "-qq", *PACKAGES]):
+    apt = ["apt-get", *LOCK_WAIT]
+    for cmd in ([*apt, "update", "-qq"], [*apt, "install", "-y", "-qq", *PACKAGES]):
         done = subprocess.run(
             cmd, env=env, capture_output=True, text=True, timeout=INSTALL_TIMEOUT_S, check=False
         )

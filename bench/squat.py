@@ -25,6 +25,7 @@ from pathlib import Path
 import zenoh
 
 from pdqik.bench.served import ServedRobot
+from pdqik.bench.stream_client import APPROACH_TIMEOUT_S
 from pdqik.client.connection import ClientOptions, RobotClient
 from pdqik.client.errors import ClientError, ServerBusyError
 from pdqik.proto import encoding
@@ -94,7 +95,7 @@ def _operators(served: ServedRobot, length_mm: float) -> dict:
         for c in clients:
             c.wait_for_server(30.0)
         for c in clients[:OPERATORS]:
-            c.approach(pose, timeout_s=10.0)
+            c.approach(pose, timeout_s=APPROACH_TIMEOUT_S)
         refused = _ninth(clients[:OPERATORS], clients[OPERATORS], pose)
         return {
             "operators": OPERATORS,

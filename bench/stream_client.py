@@ -40,6 +40,9 @@ GAP_NS = 20_000_000
 MAX_GAPS = 1000
 #: After the stream stops, how long answers in flight are waited for, s.
 DRAIN_S = 0.5
+#: How long the approach to the circle may take, s (under a second on a quiet machine; the motion
+#: limits move the robot less per answer when a loaded machine answers less often).
+APPROACH_TIMEOUT_S = 60.0
 #: The client paces by sleeping only (a spinning client takes the CPU the server needs).
 SPIN_NS = 0
 
@@ -95,7 +98,7 @@ def stream(
     client.wait_for_server(60.0)
     length_mm = client.info(timeout_s=5.0).total_length_mm
     poses = [Pose.from_sequence(p) for p in circle(length_mm, step_mm=0.01).poses().tolist()]
-    client.approach(poses[0], timeout_s=10.0)
+    client.approach(poses[0], timeout_s=APPROACH_TIMEOUT_S)
     print(f"{STREAMING_LINE} {time.monotonic_ns()}", flush=True)
     sched = PeriodicSchedule(rate_hz)
     end = sched.next_deadline_ns + int(seconds * 1e9)

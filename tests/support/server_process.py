@@ -16,6 +16,9 @@ REPO = Path(__file__).resolve().parents[2]
 #: How long a server may take to start, s: imports and warm-up on a loaded machine (the solver
 #: libraries are compiled before the system tests start: tests/system/conftest.py).
 STARTUP_S = 90.0
+#: A bound on an approach at the motion limits, s: under a second of real time on a quiet machine;
+#: on a loaded one the answers come further apart and each moves the robot less, so it takes longer.
+APPROACH_S = 60.0
 #: Server flags for tests that check answers, not their timing: a deadline (10 s) and a maximum
 #: target age (10 s) far beyond any stall of a working machine, so that no answer is
 #: DEADLINE_MISSED or EXPIRED because the machine was loaded.

@@ -27,7 +27,7 @@ from pdqik.proto.version import PROTOCOL_VERSION
 from pdqik.server.core import kinematics as kin
 
 from loopback import free_port, wait_for
-from server_process import ANSWERS_NOT_TIMING, STARTUP_S, ServerProcess
+from server_process import ANSWERS_NOT_TIMING, APPROACH_S, STARTUP_S, ServerProcess
 from streaming import stream_windowed
 
 pytestmark = pytest.mark.system
@@ -51,7 +51,7 @@ def client(server):
 
 
 def test_streamed_targets_come_back_as_solutions_that_reach_them(client, paper_robot):
-    client.approach(Pose((19.8, 0.0, 148.5)))
+    client.approach(Pose((19.8, 0.0, 148.5)), timeout_s=APPROACH_S)
     sent = []
     for a in (0.0, 0.001, 0.002):  # 0.02 mm steps, paced (5 ms): within the motion limits
         sent.append(client.send_target(Pose((19.8 * math.cos(a), 19.8 * math.sin(a), 148.5))))
@@ -69,22 +69,22 @@ def test_streamed_targets_come_back_as_solutions_that_reach_them(client, paper_r
 
 
 def test_approach_streams_until_the_robot_has_moved_there_within_its_limits(client):
-    client.approach(Pose((19.8, 0.0, 148.5)))
+    client.approach(Pose((19.8, 0.0, 148.5)), timeout_s=APPROACH_S)
     first = client.last_sequence
-    sol = client.approach(Pose((-40.0, 0.0, 140.0)), timeout_s=10.0)
+    sol = client.approach(Pose((-40.0, 0.0, 140.0)), timeout_s=APPROACH_S)
     assert sol.status == WireStatus.OK and sol.position_error_mm < 1e-4
     # 60 mm across at 20 mm/s of cable and 2 rad/s of bending takes many ticks, not one
     assert client.last_sequence - first > 50
 
 
 def test_approach_settles_on_unreachable_where_the_robot_holds_the_nearest_tip(client):
-    sol = client.approach(Pose((0.0, 0.0, 200.0)), timeout_s=10.0)  # 35 mm above the straight tip
+    sol = client.approach(Pose((0.0, 0.0, 200.0)), timeout_s=APPROACH_S)  # 35 mm above the straight tip
     assert sol.status == WireStatus.UNREACHABLE
     assert sol.position_error_mm == pytest.approx(35.0, abs=0.1)
 
 
 def test_an_approach_that_does_not_settle_in_time_names_the_last_status(client):
-    client.approach(Pose((19.8, 0.0, 148.5)), timeout_s=10.0)
+    client.approach(Pose((19.8, 0.0, 148.5)), timeout_s=APPROACH_S)
     # 60 mm across takes the motion limits about half a second of real time on any machine, so
     # it cannot settle within 0.1 s; the error names the last answer's status, or that none came
     # (a loaded machine may answer nothing that soon)
@@ -95,7 +95,7 @@ def test_an_approach_that_does_not_settle_in_time_names_the_last_status(client):
         client.approach(Pose((-40.0, 0.0, 140.0)), timeout_s=0.1)
     with pytest.raises(ClientOptionsError, match=r"allowed timeout_s >= 0 s and rate_hz > 0 Hz"):
         client.approach(Pose((-40.0, 0.0, 140.0)), rate_hz=0.0)
-    client.approach(Pose((19.8, 0.0, 148.5)), timeout_s=10.0)
+    client.approach(Pose((19.8, 0.0, 148.5)), timeout_s=APPROACH_S)
 
 
 def test_accounting_closes_after_a_short_stream(client):
@@ -119,7 +119,7 @@ def test_solve_and_info_queries(client):
 
 
 def test_a_far_solve_query_is_searched_and_answered_ok_without_moving_the_robot(client, paper_robot):
-    client.approach(Pose((19.8, 0.0, 148.5)), timeout_s=10.0)
+    client.approach(Pose((19.8, 0.0, 148.5)), timeout_s=APPROACH_S)
     before = client.latest_solution()
     far = [(0.9, 2.5, -0.8, 0.3, 0.7, -1.0), (-1.2, 0.2, 1.1, 2.0, 0.4, 3.0)]  # reachable by construction
     poses = [Pose((5.0, 5.0, 160.0))] + [
@@ -148,7 +148,7 @@ def test_a_client_refused_for_capacity_is_told_busy_by_name(server):
         operators, ninth = clients[:8], clients[8]
         pose = Pose((19.8, 0.0, 148.5))
         for c in operators:  # eight operators steer: each has a target accepted
-            c.approach(pose, timeout_s=10.0)
+            c.approach(pose, timeout_s=APPROACH_S)
 
         def operators_then_ninth() -> bool:
             # the eight put just before each of the ninth's targets, from this one thread: when

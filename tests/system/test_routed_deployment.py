@@ -13,7 +13,7 @@ from pdqik.proto.router_process import RouterProcess
 from pdqik.proto.transport import TransportOptions, open_from_options
 
 from loopback import endpoint, free_port
-from server_process import ANSWERS_NOT_TIMING, STARTUP_S, ServerProcess
+from server_process import ANSWERS_NOT_TIMING, APPROACH_S, STARTUP_S, ServerProcess
 from streaming import stream_windowed, unresolved_since
 
 pytestmark = pytest.mark.system
@@ -43,7 +43,7 @@ def test_one_client_session_steers_two_robots_served_by_two_servers_behind_one_r
             assert infos[0].server_id != infos[1].server_id  # two server processes
             starts = [(0.12 * i.total_length_mm, 0.0, 0.9 * i.total_length_mm) for i in infos]
             for c, start in zip(clients, starts, strict=True):
-                c.approach(Pose(start), timeout_s=10.0)
+                c.approach(Pose(start), timeout_s=APPROACH_S)
             # 0.01 mm per tick round each robot's circle, a few targets in flight per robot: no
             # queue of the client, the router or a server can overflow, so none may be lost
             firsts = stream_windowed(

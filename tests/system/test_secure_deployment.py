@@ -28,7 +28,7 @@ from pdqik.proto.transport import (
 
 from certs import make_certs
 from loopback import free_port, wait_for
-from server_process import ANSWERS_NOT_TIMING, REPO, ServerProcess
+from server_process import ANSWERS_NOT_TIMING, APPROACH_S, REPO, ServerProcess
 from streaming import stream_windowed
 
 pytestmark = pytest.mark.system
@@ -106,7 +106,7 @@ def operator(deployment):
 def test_an_operator_streams_and_queries_over_mutual_tls_with_its_password(operator, deployment):
     assert operator.info().robot_id == "paper3"
     assert operator.solve(Pose((5.0, 5.0, 160.0)), timeout_s=SOLVE_TIMEOUT_S).position_error_mm < 1e-3
-    operator.approach(START, timeout_s=10.0)
+    operator.approach(START, timeout_s=APPROACH_S)
     # a few in flight at a time: every target gets its fate through the TLS router on any machine
     stream_windowed([operator], ([Pose((19.8, 0.001 * k, 148.5))] for k in range(200)))
     assert wait_for(operator.latest_status, 2.0)
@@ -166,7 +166,7 @@ def test_an_intruder_can_neither_pose_as_a_server_nor_listen_to_the_stream(opera
         assert (
             operator.solve(START, timeout_s=SOLVE_TIMEOUT_S).client_id == operator.client_id
         )  # the server's
-        operator.approach(START, timeout_s=10.0)
+        operator.approach(START, timeout_s=APPROACH_S)
         for _ in range(100):
             operator.send_target(START)
             time.sleep(0.001)
@@ -195,7 +195,7 @@ def test_sessions_without_a_client_certificate_with_another_ca_or_a_wrong_passwo
 def test_pdq_haptic_and_pdq_loadtest_take_the_tls_endpoint_and_the_operators_file(deployment, tmp_path):
     config = str(deployment.root / "operator.json5")
     haptic = ["--zenoh-config", config, "--connect", deployment.endpoint("localhost"), "--seconds", "0.5"]
-    assert haptic_main([*haptic, "--quiet", "--approach-timeout-s", "10"]) == 0
+    assert haptic_main([*haptic, "--quiet", "--approach-timeout-s", f"{APPROACH_S:g}"]) == 0
     out = tmp_path / "load.json"
     load = ["--connect", deployment.endpoint(), "--zenoh-config", config, "--robot-ids", "paper3"]
     assert loadtest_main([*load, "--seconds", "1", "--rate", "200", "--json", str(out)]) == 0

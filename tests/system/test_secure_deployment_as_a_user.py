@@ -176,7 +176,7 @@ def _operator(deployment, user: str | None) -> subprocess.CompletedProcess:
         "--seconds",
         "0.5",
         "--approach-timeout-s",
-        "10",
+        "60",  # at the motion limits: longer on a loaded machine
         "--quiet",
     ]
     return subprocess.run(

@@ -15,6 +15,7 @@ void choose_chart(evaluator* e, const double* qdes) {
 }
 
 int evaluate(evaluator* e, const double* x, const double* qdes, double* q, double* c, double* J) {
+  if (e->fn == pdq_eval_htm) return evaluate_htm(e, x, q, c, J);
   const double* arg[2] = {x, qdes};
   if (!e->subtraction) {
     double* res[3] = {q, c, J};
@@ -52,7 +53,7 @@ static double gradient(const double* x, const double* xref, const double* w, int
   for (int j = 0; j < NX; j++) {
     double d = x[j] - xref[j];
     if (j & 1) d = wrap_pi(d);
-    g[j] = (mode == MODE_IJ) ? 0.0 : w[j] * d;
+    g[j] = (mode == MODE_SQP_HTM) ? 0.0 : w[j] * d;
     f += 0.5 * g[j] * d;
   }
   return f;
@@ -137,7 +138,10 @@ static int try_step(problem* pb, const point* cur, const double* p, const int* f
 #define LM_GROWTH 100.0
 #define LM_ABOVE_TOL 100.0
 
-/* One SQP iteration from cur: 1 = moved (cur updated), else the final status. */
+/* What sqp_step returns when it moved: apart from every status (ST_AT_BOUND is 1). */
+#define SQP_MOVED (-1)
+
+/* One SQP iteration from cur: SQP_MOVED (cur updated), else the final status. */
 static int sqp_step(problem* pb, point* pts, int* cur, double* rho, int first_check) {
   const double* prm = pb->params;
   point* c = &pts[*cur];
@@ -166,7 +170,7 @@ static int sqp_step(problem* pb, point* pts, int* cur, double* rho, int first_ch
     double slope = (lm && b > 0) ? -INFINITY : merit_slope(c, p, *rho);
     if (try_step(pb, c, p, free, *rho, alpha, slope, &pts[1 - *cur])) {
       *cur = 1 - *cur;
-      return 1;
+      return SQP_MOVED;
     }
     if (!lm) alpha *= 0.5;
   }
@@ -179,10 +183,12 @@ static int sqp_step(problem* pb, point* pts, int* cur, double* rho, int first_ch
 int sqp_iterate(const double* params, int mode, const double* qdes, const double* xref, double* x,
                        int eval_budget, sqp_result* res) {
   problem pb = {.params = params, .qdes = qdes, .xref = xref, .mode = mode, .evals = 0};
-  pb.ev.fn = mode == MODE_DIV ? pdq_eval_div : (mode == MODE_IJ ? pdq_eval_ij : pdq_eval_sub);
+  pb.ev.fn = mode == MODE_DIV ? pdq_eval_div : (mode == MODE_SQP_HTM ? pdq_eval_htm : pdq_eval_sub);
   pb.ev.subtraction = mode == MODE_SUB;
   choose_chart(&pb.ev, qdes);
-  for (int j = 0; j < NX; j++) pb.w[j] = (mode == MODE_IJ) ? 1.0 : ((j & 1) ? params[P_W_PHI] : params[P_W_THETA]);
+  if (mode == MODE_SQP_HTM) htm_target(qdes, pb.ev.target);
+  for (int j = 0; j < NX; j++)
+    pb.w[j] = (mode == MODE_SQP_HTM) ? 1.0 : ((j & 1) ? params[P_W_PHI] : params[P_W_THETA]);
   point pts[2];
   int cur = 0, iter = 0, st = ST_BAD_NUMBER, max_iter = (int)params[P_MAX_ITER];
   double rho = RHO_MIN;
@@ -192,7 +198,7 @@ int sqp_iterate(const double* params, int mode, const double* qdes, const double
       /* the evaluation budget bounds the time of one solve (a line search may overrun it by its
        * backtracks); when spent, the iteration stops as at the iteration cap */
       st = sqp_step(&pb, pts, &cur, &rho, iter < max_iter && pb.evals < eval_budget);
-      if (st != 1) break;
+      if (st != SQP_MOVED) break;
       iter++;
     }
   }

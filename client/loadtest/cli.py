@@ -28,7 +28,13 @@ import logging
 import sys
 from pathlib import Path
 
-from pdqik.client.loadtest.runner import OwnServer, StatusWatch, miss_fraction, run_step
+from pdqik.client.loadtest.runner import (
+    OWN_SERVER_START_S,
+    OwnServer,
+    StatusWatch,
+    miss_fraction,
+    run_step,
+)
 from pdqik.common.cli import EXIT_FAILURE, EXIT_OK, add_standard_arguments, configure_logging
 from pdqik.common.delay_link import DelayLink
 from pdqik.common.link_shape import LinkError, add_link_arguments, link_shape_from_args
@@ -254,8 +260,11 @@ def main(argv: list[str] | None = None) -> int:
         server = OwnServer(args.robots, max(1000.0, args.rate), args.server_arg)
         endpoint, robot_ids = server.endpoint, args.robot_ids or server.robot_ids
     link = DelayLink(endpoint, shape) if shape is not None else None
-    watch = StatusWatch(endpoint, robot_ids, args.zenoh_config)
+    # the server it starts itself may take a while to listen and serve on a loaded machine
+    watch = StatusWatch(endpoint, robot_ids, args.zenoh_config, OWN_SERVER_START_S if server else None)
     try:
+        if server:
+            watch.wait_alive(OWN_SERVER_START_S)
         steps = _steps(args, link.endpoint if link else endpoint, robot_ids, watch)
     finally:
         watch.close()

@@ -8,7 +8,8 @@ setting, a simulated hand on a simulated device (client/haptic/devices/simulated
 scenario of client/haptic/scenario.py over the real server: homing, engage, free motion, out to
 the reach boundary and 16 mm beyond it, held against the wall, clutch, back while detached,
 re-engage, back inside. The loop runs on simulated time (each tick one period; the delays are
-exact in ticks), paced in real time.
+exact in ticks: each tick first waits for the server's answer to the last target sent, so a
+slow or loaded machine changes how long a run takes, not its figures), paced in real time.
 
 Figures per run: the passivity observer's energy (min and final, J: below 0 means the
 teleoperator gave the hand energy it never put in), the force on the hand (max and rms, N),
@@ -104,7 +105,7 @@ def run_loop(
             line_every_s=0.0,
             approach_timeout_s=10.0,
         )
-        link = DelayLine(client, delay_ms)
+        link = DelayLine(client, delay_ms, lockstep=True)  # ticks independent of the machine's speed
         if stall_s is not None:
             link.stall(*stall_s)
         loop = HapticLoop(client, device, settings, link=link)

@@ -5,11 +5,14 @@ target was produced (on the loop's clock), so that its age is measured on one cl
 * DelayLine holds every target ``delay/2`` before it is sent and every answer ``delay/2``
   after it arrived (order kept), on the loop's clock: an injected round-trip delay inside the
   client process, for tests and ``pdq-bench teleop``. It can also hold all answers back for a
-  while (``stall``), as a stalled link or server would.
+  while (``stall``), as a stalled link or server would. With ``lockstep`` (simulated time) it
+  first waits, in real time, for the server's answer to the last target it sent, so that the
+  round trip in the loop's ticks is exactly the injected delay on any machine.
 """
 
 from __future__ import annotations
 
+import time
 from collections import deque
 
 from pdqik.client.connection import RobotClient
@@ -19,6 +22,11 @@ from pdqik.proto.pose import Pose
 
 #: Targets whose production time is kept (an answer to an older one is treated as stale).
 PRODUCED_RING = 4096
+#: How long a lockstep DelayLine waits for the answer to its last target, s (then it goes on: that
+#: tick sees no newer answer, as on a stalled link).
+LOCKSTEP_WAIT_S = 5.0
+#: How often a lockstep DelayLine looks for that answer, s.
+LOCKSTEP_POLL_S = 50e-6
 
 
 class DirectLink:
@@ -63,10 +71,15 @@ class DelayLine(DirectLink):
     Args:
         client: The robot's client.
         delay_ms: The injected round trip, ms (half each way).
+        lockstep: Before each answer is taken in, wait (at most LOCKSTEP_WAIT_S of real time) for
+            the server's answer to the last target sent: for a loop on simulated time, whose
+            ticks must not depend on how fast the machine answers.
     """
 
-    def __init__(self, client: RobotClient, delay_ms: float) -> None:
+    def __init__(self, client: RobotClient, delay_ms: float, lockstep: bool = False) -> None:
         super().__init__(client)
+        self.lockstep = lockstep
+        self._awaited = 0
         self.half_ns = round(check_range("delay_ms", delay_ms, 0.0, 10_000.0, "ms") * 5e5)
         self._out: deque[tuple[int, Pose, int]] = deque()
         self._in: deque[tuple[int, Solution]] = deque()
@@ -86,6 +99,7 @@ class DelayLine(DirectLink):
         while self._out and self._out[0][0] <= now_ns:
             _, held, produced = self._out.popleft()
             self._put(held, produced)
+            self._awaited = self.client.last_sequence
 
     def stall(self, begin_s: float, length_s: float) -> None:
         """Holds every answer back for ``length_s`` from ``begin_s`` after the first send: a
@@ -96,6 +110,8 @@ class DelayLine(DirectLink):
         )
 
     def newest(self, now_ns: int) -> Solution | None:
+        if self.lockstep:
+            self._await_answer()
         latest = self.client.latest_solution()
         if latest is not None and latest is not self._seen:
             self._seen = latest
@@ -105,3 +121,15 @@ class DelayLine(DirectLink):
             while self._in and self._in[0][0] <= now_ns:
                 self._delivered = self._in.popleft()[1]
         return self._delivered
+
+    def _await_answer(self) -> None:
+        """Waits (bounded) until the client holds an answer to the last target sent."""
+        if self._awaited == 0:
+            return
+        deadline = time.monotonic() + LOCKSTEP_WAIT_S
+        for _ in range(round(LOCKSTEP_WAIT_S / LOCKSTEP_POLL_S) + 1):
+            latest = self.client.latest_solution()
+            if (latest is not None and latest.sequence >= self._awaited) or time.monotonic() >= deadline:
+                break
+            time.sleep(LOCKSTEP_POLL_S)
+        self._awaited = 0

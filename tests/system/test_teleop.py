@@ -12,7 +12,10 @@ import numpy as np
 import pytest
 
 from pdqik.bench.teleop import figures, problems, run_loop
+from pdqik.client.connection import ClientOptions, RobotClient
 from pdqik.client.haptic.clutch import Phase
+from pdqik.client.haptic.link import DelayLine
+from pdqik.proto.pose import Pose
 
 from server_process import ServerProcess
 
@@ -30,6 +33,22 @@ def server(tmp_path_factory):
 def _run(server, delay_ms: float, passivity: bool = True, stall_s=None):
     run = run_loop(server.endpoint, "paper3", LENGTH_MM, delay_ms, passivity, stall_s)
     return run, figures(run)
+
+
+def test_a_lockstep_delay_line_delivers_each_answer_exactly_the_delay_later_in_ticks(server):
+    period_ns, half_ticks = 1_000_000, 10  # 20 ms round trip at 1 kHz
+    with RobotClient(ClientOptions("paper3", transport=server.transport())) as client:
+        client.wait_for_server(60.0)
+        link = DelayLine(client, 2 * half_ticks * period_ns / 1e6, lockstep=True)
+        delivered = []
+        for tick in range(60):  # bounded: each tick waits at most LOCKSTEP_WAIT_S
+            link.send(Pose((19.8, 0.0, 148.5)), tick * period_ns)
+            answer = link.newest(tick * period_ns)
+            delivered.append(0 if answer is None else answer.sequence)
+    # the target produced at tick j is sent at j + 10 (sequence j + 1), answered in that tick and
+    # delivered at j + 20: however slowly the machine answered
+    assert delivered[: 2 * half_ticks] == [0] * (2 * half_ticks)
+    assert delivered[2 * half_ticks :] == [t - 2 * half_ticks + 1 for t in range(2 * half_ticks, 60)]
 
 
 def test_through_a_50_ms_link_the_wall_holds_the_hand_and_no_energy_is_generated(server):
@@ -88,8 +107,10 @@ def test_after_the_answers_stall_the_force_is_cut_and_comes_back_without_a_step(
     stalled = (t > 3.4 + 0.3) & (t < 3.8)
     assert not fresh[stalled].any() and np.all(force[stalled] == 0.0)  # cut: no answers came
     after = (t > 3.9) & (t < 4.2)
-    # felt again (a loaded machine's server may stall on its own too: not every tick is fresh)
-    assert fresh[after].any() and force[after].max() > 0.5
+    # felt again, every tick fresh (the lockstep link's ticks do not depend on the machine); the
+    # passivity controller keeps it low while the hand backs out of the wall with little energy
+    # in the observer's store
+    assert fresh[after].all() and force[after].max() > 0.25
     assert fig["steps"]["ticks"] == 0 and fig["energy_min_j"] >= 0.0, fig
 
 

@@ -101,5 +101,5 @@ def test_two_haptic_clients_on_one_robot_each_account_only_their_own_answers(tmp
         acc = v["accounting"]
         # most of its own targets answered (a loaded machine's Zenoh drops some answers: lost,
         # counted, never made up from the other client's)
-        assert 0 <= acc["lost"] and acc["answered"] > 0.5 * acc["sent"], acc
+        assert acc["lost"] >= 0 and acc["answered"] > 0.5 * acc["sent"], acc
         assert v["others_answers_ignored"] > 500  # it saw the other's answers and took none

@@ -43,12 +43,32 @@ ATTACKS = ("stop", "payload", "strings", "queries", "two-clients", "stuck-peer")
 _NO_REPLIES = ("two-clients", "stop", "stuck-peer")
 #: How long the attacker listens for its replies after the attack, s.
 REPLY_WAIT_S = 1.5
+#: The error replies an attack provokes (the over-long or oversized Targets the server takes in and
+#: answers TOO_LARGE): the attacker listens until they are all in, up to REPLY_TIMEOUT_S.
+_EXPECTED_REPLIES = {"payload": 1, "strings": 2}
+#: The longest the attacker waits for those replies (or for its publisher to reach the server), s:
+#: a machine pinned to one core answers in seconds what a quiet one answers in milliseconds.
+REPLY_TIMEOUT_S = 30.0
+#: How often it looks, s.
+_POLL_S = 0.01
 
 
 def crafted_payload(size: int) -> bytes:
     """``size`` bytes of one valid Target field (x_mm, a double) repeated, the last byte cut off."""
     field = b"\x29" + struct.pack("<d", 1.0)
     return (field * (size // len(field) + 1))[: size - 1]
+
+
+def _until(done, timeout_s: float) -> bool:
+    """Polls done() every _POLL_S until it is true or timeout_s passed; returns its last value."""
+    deadline = time.monotonic() + timeout_s
+    for _ in range(int(timeout_s / _POLL_S) + 1):
+        if done():
+            return True
+        if time.monotonic() >= deadline:
+            break
+        time.sleep(_POLL_S)
+    return bool(done())
 
 
 def _status_name(value: int) -> str:
@@ -77,6 +97,7 @@ class Attacker:
         keys = served.keys
         self._errors = self.session.declare_subscriber(keys.error, zenoh.handlers.FifoChannel(1 << 16))
         self._target = self.session.declare_publisher(keys.target)
+        _until(lambda: self._target.matching_status.matching, REPLY_TIMEOUT_S)  # the server hears it
         self.replies: collections.Counter[str] = collections.Counter()
         self.window: tuple[int, int] | None = None
         self.details: dict = {}
@@ -92,7 +113,10 @@ class Attacker:
         start = time.monotonic_ns()
         description = getattr(self, "_" + kind.replace("-", "_"))()
         start, end = self.window or (start, time.monotonic_ns())
-        if kind not in _NO_REPLIES:
+        expected = _EXPECTED_REPLIES.get(kind)
+        if expected is not None:
+            _until(lambda: self._count_errors() >= expected, REPLY_TIMEOUT_S)
+        elif kind not in _NO_REPLIES:
             time.sleep(REPLY_WAIT_S)
             self._count_errors()
         return {
@@ -103,13 +127,15 @@ class Attacker:
             "details": self.details,
         }
 
-    def _count_errors(self) -> None:
+    def _count_errors(self) -> int:
+        """Counts the error replies received so far; returns how many the attacker has counted."""
         sample = self._errors.try_recv()
         while sample is not None:
             err = decode_error_reply(sample.payload.to_bytes())
             if err.client_id in ("", "attacker"):  # not the victims' own
                 self.replies[f"error {_status_name(err.status)} ({len(err.message)}-char message)"] += 1
             sample = self._errors.try_recv()
+        return sum(n for key, n in self.replies.items() if key.startswith("error "))
 
     def _stop(self) -> str:
         pid = self.served.proc.pid

@@ -42,6 +42,10 @@ STUCK_BATCH_BYTES = 2048
 #: buffer from it, as on a real network; see delay_link.LinkShape.segment_bytes).
 ETHERNET_SEGMENT_BYTES = 1448
 START_TIMEOUT_S = 60.0
+#: How often the peer writes its counts so far, s.
+WRITE_EVERY_S = 0.25
+#: How long the peer may take to end after SIGTERM before it is killed, s (its counts are on disk).
+STOP_TIMEOUT_S = 10.0
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -98,24 +102,33 @@ def main(argv: list[str] | None = None) -> int:
             counts.reply(reply)
     print(f"{READY_LINE} {time.monotonic_ns()}", flush=True)
     sent, period = 0, 1.0 / args.rate
-    start = next_t = time.monotonic()
+    start = next_t = written = time.monotonic()
     while not stop.is_set() and next_t - start < args.seconds:
         session.get(keys.info, zenoh.handlers.Callback(counts.reply, counts.end))
         sent += 1
         next_t += period
+        if next_t - written >= WRITE_EVERY_S:  # a peer killed before its end leaves its counts
+            written = next_t
+            _write(args.out, counts, sent, next_t - start)
         stop.wait(max(0.0, next_t - time.monotonic()))
-    elapsed = time.monotonic() - start
+    _write(args.out, counts, sent, time.monotonic() - start)
+    session.close()
+    return 0
+
+
+def _write(out: Path, counts: _Counts, sent: int, elapsed_s: float) -> None:
+    """Writes the counts so far to ``out`` (replaced at once: a reader never sees half a file)."""
     with counts.lock:
         figures: dict[str, float] = {
             "sent": sent,
             "replies": counts.replies,
             "errors": counts.errors,
             "ended": counts.ended,
-            "rate_hz": sent / elapsed if elapsed > 0 else 0.0,
+            "rate_hz": sent / elapsed_s if elapsed_s > 0 else 0.0,
         }
-    args.out.write_text(json.dumps(figures) + "\n", encoding="utf-8")
-    session.close()
-    return 0
+    part = out.with_name(out.name + ".part")
+    part.write_text(json.dumps(figures) + "\n", encoding="utf-8")
+    part.replace(out)
 
 
 class StuckPeer:
@@ -167,7 +180,7 @@ class StuckPeer:
     def stop(self) -> dict:
         """Stops the peer (SIGTERM, killed after 5 s) and the link; returns the peer's counts and
         the link's figures ({} counts if it wrote none)."""
-        stop_child(self.proc, 5.0)
+        stop_child(self.proc, STOP_TIMEOUT_S)
         link = self.link.stats()
         self.link.close()
         counts = json.loads(self.out_path.read_text()) if self.out_path.exists() else {}

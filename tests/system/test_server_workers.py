@@ -153,7 +153,8 @@ def test_workers_reach_a_router_of_yours_and_die_with_their_parent(tmp_path):
     ep = endpoint(free_port())
     with RouterProcess(ep, tmp_path / "router.log") as router:
         router.wait_ready()
-        parent, log, _ = _start(tmp_path, "--workers", "auto", "--mode", "client", "--connect", ep)
+        # two workers whatever the CPUs (--workers auto starts one per CPU: one when pinned)
+        parent, log, _ = _start(tmp_path, "--workers", "2", "--mode", "client", "--connect", ep)
         try:
             accounts = _steer_both(ep)
             children = _workers_of(parent)

@@ -17,7 +17,7 @@ import pytest
 
 pytestmark = pytest.mark.system
 
-TIMEOUT_S = 240.0
+TIMEOUT_S = 480.0  # a machine pinned to one core: the approach alone may take a minute
 #: How long the peer stays stuck, s: its link's transmit queue fills within ~1 s of it on a quiet
 #: machine (a few seconds on a loaded one), and a blocked reply then waits 5 s.
 STUCK_S = "10"

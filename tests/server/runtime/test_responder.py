@@ -57,12 +57,17 @@ def tracker(paper_robot, near_config):
     return t
 
 
+#: A deadline no working machine misses (10 s): for tests of anything but the deadline, whose
+#: answers must be OK however slowly a loaded or pinned machine runs them.
+GENEROUS_DEADLINE_NS = 10_000_000_000
+
+
 @pytest.fixture
 def responder(paper_robot, tracker, wire):
     return Responder(
         paper_robot,
         tracker,
-        deadline_ns=10_000_000,
+        deadline_ns=GENEROUS_DEADLINE_NS,
         publish_solution=wire.solutions.append,
         publish_error=wire.errors.append,
         gc_monitor=GcMonitor(),
@@ -93,7 +98,7 @@ def test_a_target_is_answered_with_a_configuration_that_reaches_it(paper_robot, 
     config = [v for s in sol.sections for v in (s.theta_rad, s.phi_rad)]
     position, _ = kin.tip_pose(paper_robot, config)
     assert np.linalg.norm(position - np.array(NEAR.position_mm)) < 1e-5
-    assert sol.server_send_time_ns >= now and sol.deadline_us == 10_000.0
+    assert sol.server_send_time_ns >= now and sol.deadline_us == GENEROUS_DEADLINE_NS / 1e3
     c = responder.counters()
     assert (c.received, c.answered, c.superseded, c.rejected, c.missed) == (1, 1, 0, 0, 0)
     assert c.last_sequence == 5 and c.last_target_ns == now
@@ -175,7 +180,7 @@ def _responder(paper_robot, tracker, wire, deadline_ns, monitor=None, **kw):
 def test_a_target_older_than_its_maximum_age_expires_unsolved_holding_the_configuration(
     paper_robot, tracker, wire
 ):
-    r = _responder(paper_robot, tracker, wire, deadline_ns=1_000_000)
+    r = _responder(paper_robot, tracker, wire, deadline_ns=GENEROUS_DEADLINE_NS)
     first = time.monotonic_ns()
     r.answer([(_target(1, stamp=first), first)])  # the floor: no delay at all
     held = [v for s in wire.sol().sections for v in (s.theta_rad, s.phi_rad)]
@@ -195,7 +200,7 @@ def test_a_target_older_than_its_maximum_age_expires_unsolved_holding_the_config
 
 
 def test_a_target_that_allows_more_age_is_solved(paper_robot, tracker, wire):
-    r = _responder(paper_robot, tracker, wire, deadline_ns=1_000_000)
+    r = _responder(paper_robot, tracker, wire, deadline_ns=GENEROUS_DEADLINE_NS)
     first = time.monotonic_ns()
     r.answer([(_target(1, stamp=first), first)])  # the floor: no delay at all
     now = time.monotonic_ns()
@@ -208,16 +213,18 @@ def test_a_target_that_allows_more_age_is_solved(paper_robot, tracker, wire):
 def test_the_deadline_runs_from_receipt_so_a_slow_link_is_no_miss_and_a_held_target_is(
     paper_robot, tracker, wire
 ):
-    r = _responder(paper_robot, tracker, wire, deadline_ns=1_000_000)
+    # a deadline of 1 s and a receipt 5 s back: neither side depends on how fast the machine is
+    r = _responder(paper_robot, tracker, wire, deadline_ns=1_000_000_000)
     now = time.monotonic_ns()
     r.answer([(_target(1, stamp=now - 30_000_000), now)])  # 30 ms on the way: no miss
     assert wire.sol().status == WireStatus.OK and r.counters().missed == 0
     now = time.monotonic_ns()
-    r.answer([(_target(2), now - 5_000_000)])  # taken in 5 ms before it was answered
+    held = encode_target("paper3", 2, NEAR, now, "c1", max_age_ms=10_000.0)  # may wait 10 s
+    r.answer([(held, now - 5_000_000_000)])  # taken in 5 s before it was answered
     sol = wire.sol()
     assert (sol.status, sol.solve_status) == (WireStatus.DEADLINE_MISSED, WireStatus.OK)
     assert re.search(
-        r"sent \d+\.\d us after its 1000 us deadline from receipt \(cause: scheduling\)", sol.message
+        r"sent \d+\.\d us after its 1000000 us deadline from receipt \(cause: scheduling\)", sol.message
     )
     c = r.counters()
     assert (c.missed, c.missed_scheduling, c.expired) == (1, 1, 0)
@@ -233,7 +240,7 @@ def test_a_late_answer_while_the_collector_ran_is_put_down_to_gc(paper_robot, tr
 
 
 def test_one_stamp_from_the_future_expires_that_client_for_at_most_half_a_second(paper_robot, tracker, wire):
-    r = _responder(paper_robot, tracker, wire, deadline_ns=10_000_000)
+    r = _responder(paper_robot, tracker, wire, deadline_ns=GENEROUS_DEADLINE_NS)
     now = time.monotonic_ns()
     r.answer([(_target(1, stamp=now - 50_000), now)])
     r.answer([(_target(2, stamp=now + 1_000_000_000), time.monotonic_ns())])  # one stamp 1 s ahead
@@ -249,7 +256,9 @@ def test_one_stamp_from_the_future_expires_that_client_for_at_most_half_a_second
 
 
 def test_sequence_zero_is_refused_by_name_and_takes_no_slot(paper_robot, tracker, wire):
-    r = _responder(paper_robot, tracker, wire, deadline_ns=10_000_000, clients=ClientTable(max_clients=1))
+    r = _responder(
+        paper_robot, tracker, wire, deadline_ns=GENEROUS_DEADLINE_NS, clients=ClientTable(max_clients=1)
+    )
     now = time.monotonic_ns()
     r.answer([(_target(0, client=f"squat{k}"), now) for k in range(5)])
     assert [wire.err(i).status for i in range(5)] == [WireStatus.INVALID_TARGET] * 5
@@ -260,7 +269,7 @@ def test_sequence_zero_is_refused_by_name_and_takes_no_slot(paper_robot, tracker
 
 
 def test_ages_come_from_the_clients_clock_not_from_when_the_loop_took_the_target(paper_robot, tracker, wire):
-    r = _responder(paper_robot, tracker, wire, deadline_ns=1_000_000)
+    r = _responder(paper_robot, tracker, wire, deadline_ns=GENEROUS_DEADLINE_NS)
     now = time.monotonic_ns()
     r.answer([(_target(1, stamp=now), now)])  # the best case seen: its delay is the floor
     later = time.monotonic_ns()
@@ -295,7 +304,9 @@ def test_a_sequence_that_does_not_increase_is_not_solved_and_answered_superseded
 
 
 def test_one_client_more_than_the_cap_is_answered_busy_naming_the_cap(paper_robot, tracker, wire):
-    r = _responder(paper_robot, tracker, wire, deadline_ns=10_000_000, clients=ClientTable(max_clients=2))
+    r = _responder(
+        paper_robot, tracker, wire, deadline_ns=GENEROUS_DEADLINE_NS, clients=ClientTable(max_clients=2)
+    )
     now = time.monotonic_ns()
     r.answer([(_target(1, client=c), now) for c in ("a", "b", "c")])
     assert len(wire.solutions) == 2
@@ -340,7 +351,7 @@ def test_abandon_answers_the_target_whose_answer_failed_with_internal_error(pape
     r = Responder(
         paper_robot,
         tracker,
-        deadline_ns=10_000_000,
+        deadline_ns=GENEROUS_DEADLINE_NS,
         publish_solution=broken,
         publish_error=wire.errors.append,
         gc_monitor=GcMonitor(),

@@ -46,6 +46,17 @@ class Tmux:
             time.sleep(0.1)
         return False
 
+    def wait_for_phase(self, phase: str, timeout_s: float) -> bool:
+        """Waits until the live line (the screen's last line with text, in the progress bar's
+        brackets on a terminal) ends in ``phase``."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            lines = [line for line in self.screen().splitlines() if line.strip()]
+            if lines and lines[-1].rstrip(" ]").endswith(f"  {phase}"):
+                return True
+            time.sleep(0.05)
+        return False
+
     def close(self) -> None:
         subprocess.run([*self.base, "kill-server"], capture_output=True, check=False)
 
@@ -69,20 +80,18 @@ def test_arrow_keys_steer_the_robot_and_the_space_bar_clutches_under_tmux(tmp_pa
         session = Tmux(tmux, tmp_path / "tmux.sock", command)
         try:
             assert session.wait_for(" Hz  rt p50", START_S), session.screen()  # the live line
+            # keys are taken in order; each clutch press is waited for on the live line before
+            # the keys meant for its phase (a loaded or pinned machine takes a while to get there)
             session.keys("Space")  # the first press engages
-            time.sleep(0.3)
+            assert session.wait_for_phase("engaged", START_S), session.screen()
             session.keys(*["Right"] * 10)  # +10 mm
-            time.sleep(0.3)
             session.keys("Space")  # detach: the robot holds
-            time.sleep(0.3)
+            assert session.wait_for_phase("detached", START_S), session.screen()
             session.keys(*["Left"] * 5)  # the handle moves back, the target stays
-            time.sleep(0.3)
             session.keys("Space")  # re-engage from here
-            time.sleep(0.3)
+            assert session.wait_for_phase("engaged", START_S), session.screen()
             session.keys("Up", "Up", "Up")  # +3 mm in y
-            time.sleep(0.5)
-            assert session.wait_for("engaged", 5.0), session.screen()
-            session.keys("q")
+            session.keys("q")  # after the three: they are taken first
             assert _wait_file(out, 30.0), session.screen()
             summary = json.loads(out.read_text())
             screen = session.screen()

@@ -71,13 +71,21 @@ class KeyboardDevice(HapticDevice):
 
     def read(self, t_s: float) -> DeviceState | None:
         clutch = False
-        for key in self._keys():
+        keys = self._keys()
+        for i, key in enumerate(keys):
+            if key in (CLUTCH, QUIT) and i > 0:
+                # a press of the clutch (or quit) gets a tick of its own: the moves typed before
+                # it are steered (or held) in the phase they were typed in, those after it in the next
+                self._pending = b"".join(keys[i:]) + self._pending
+                break
             self.presses += 1
             if key == QUIT:
                 return None
             if key == CLUTCH:
                 clutch = True
-            elif key == HOME:
+                self._pending = b"".join(keys[i + 1 :]) + self._pending
+                break
+            if key == HOME:
                 self.recentre()
             elif key in MOVES:
                 move = MOVES[key]

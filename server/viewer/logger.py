@@ -22,7 +22,7 @@ import rerun as rr
 from pdqik.server.viewer.frame_ring import FrameRing
 from pdqik.server.viewer.scene import VIEWER_EVENTS, blueprint, log_static
 from pdqik.server.viewer.sinks import OpenSinks, open_sinks
-from pdqik.server.viewer.spec import LoggerSpec
+from pdqik.server.viewer.spec import LoggerSpec, lower_priority
 from pdqik.server.viewer.stream import RobotStream, time_columns
 
 FLUSH_TIMEOUT_S = 10.0  # a viewer that stopped reading must not keep the logger from exiting
@@ -118,6 +118,7 @@ def run_logger(spec: LoggerSpec, conn: Connection, stop) -> None:
         conn.send(("error", f"{type(exc).__name__}: {exc}"))
         ring.close()
         return
+    lower_priority(spec.options.logger_priority)  # every thread, Rerun's included (spec.logger_main)
     conn.send(("ready", dict(logger.sinks.endpoints)))
     error = None
     try:

@@ -50,11 +50,10 @@ def _threads() -> list[int]:
 def lower_priority(priority: str) -> None:
     """Lowers this process's CPU priority as ``priority`` asks (ViewerOptions.logger_priority).
 
-    Applied to every thread the process already has (the spawn start-up imports the
-    server's main module, which may start threads of its own) and called before Rerun is
-    imported: its native threads, and the processes the logger starts, inherit the
-    policy. Whatever is refused leaves the priority as it was; the server reports what
-    the logger runs with (Viewer.stats, ``logger_priority``).
+    Applied to every thread the process already has (Rerun's native threads, and whatever
+    the spawn start-up started); the threads started later inherit the policy. Whatever is
+    refused leaves the priority as it was; the server reports what the logger runs with
+    (Viewer.stats, ``logger_priority``).
     """
     if priority == "idle":
         try:
@@ -88,8 +87,12 @@ def logger_main(spec: LoggerSpec, conn: Connection, stop) -> None:
     stopping the whole process group) signals the logger together with the server, and a
     logger that died on it would leave the recording without its last batches. The
     server stops it through ``stop`` after the loop has ended, and the logger also ends
-    on its own once the server's process is gone. Its CPU priority is lowered first
-    (``lower_priority``): the loop and its clients come before the recording.
+    on its own once the server's process is gone. Its CPU priority is lowered
+    (``lower_priority``) once its sinks are open, before it reports ready and takes frames: the
+    loop and its clients come before the recording. Not before: at SCHED_IDLE, beside any busy
+    process of normal priority (a CPU hog, another server), the import of Rerun never got the CPU
+    and the viewer never started; the server is not serving yet while it waits for ready. In
+    "spawn" mode it is lowered first, so that the native viewer it starts inherits the priority.
 
     Args:
         spec: What to record and where.
@@ -98,7 +101,8 @@ def logger_main(spec: LoggerSpec, conn: Connection, stop) -> None:
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
-    lower_priority(spec.options.logger_priority)
+    if spec.options.mode == "spawn":
+        lower_priority(spec.options.logger_priority)
     from pdqik.server.viewer.logger import run_logger  # imports rerun: only ever in this process
 
     run_logger(spec, conn, stop)

@@ -31,7 +31,10 @@ from loopback import connecting_session, drain, free_port, listening_session, wa
 from rrd_reading import Recording
 
 TARGETS = 20
-GAP_S = 0.015  # between two targets: each is answered on its own, ticks apart
+#: The longest the sender waits for an answer, s (a loaded or pinned machine's stall, not a pace).
+ANSWER_WAIT_S = 30.0
+#: A bound on the loop's ticks (its ticks do not pace the sender: the answers do).
+MAX_TICKS = 600_000
 
 
 @pytest.fixture
@@ -54,23 +57,29 @@ def served(paper_robot):
 STALE_S = 5.0  # a target stamped this long ago is past the fixture's 2 s deadline: EXPIRED
 
 
-def _send_paced(publisher) -> None:
-    """TARGETS targets GAP_S apart, one stamped STALE_S ago, one bad payload, then a pair of
-    client c1 and one of client c2 sent back to back."""
+def _send_paced(publisher, service, loop) -> None:
+    """TARGETS targets, each sent once the one before it is answered (so each is answered on its
+    own, ticks apart, however slowly the machine runs), one stamped STALE_S ago, one bad payload,
+    then a pair of client c1 and one of client c2 sent back to back; then stops the loop once every
+    target is accounted for (bounded: ANSWER_WAIT_S per wait)."""
+    counters = service.responder.counters
     for seq in range(1, TARGETS + 1):
         publisher.put(
             encode_target("paper3", seq, Pose((19.8, 0.1 * seq, 148.5)), time.monotonic_ns(), client_id="c1")
         )
-        time.sleep(GAP_S)
+        wait_for(lambda seq=seq: counters().answered >= seq, ANSWER_WAIT_S, 0.001)
     stale_ns = time.monotonic_ns() - int(STALE_S * 1e9)
     publisher.put(encode_target("paper3", TARGETS + 1, Pose((19.8, 0.0, 148.5)), stale_ns, client_id="c1"))
-    time.sleep(GAP_S)
+    wait_for(lambda: counters().answered >= TARGETS + 1, ANSWER_WAIT_S, 0.001)
     publisher.put(b"\xff")  # rejected: an ErrorReply, no frame
     for seq in (TARGETS + 2, TARGETS + 3):  # the first is likely superseded: no frame for it
         publisher.put(
             encode_target("paper3", seq, Pose((19.8, 0.0, 148.5)), time.monotonic_ns(), client_id="c1")
         )
     publisher.put(encode_target("paper3", 1, Pose((19.8, 0.0, 148.5)), time.monotonic_ns(), client_id="c2"))
+    # 20 paced + the stale one + the pair + c2's, each answered or superseded
+    wait_for(lambda: counters().answered + counters().superseded >= TARGETS + 4, ANSWER_WAIT_S, 0.001)
+    loop.request_stop()
 
 
 def test_every_answered_target_is_one_frame_with_its_own_answer_number_at_the_loops_tick(served, tmp_path):
@@ -79,10 +88,10 @@ def test_every_answered_target_is_one_frame_with_its_own_answer_number_at_the_lo
     viewer = Viewer.start([service.robot], ViewerOptions(mode="save", path=rrd))
     try:
         assert attach_viewer(viewer, [service], loop) == 1
-        sender = threading.Thread(target=_send_paced, args=(publisher,), daemon=True)
+        sender = threading.Thread(target=_send_paced, args=(publisher, service, loop), daemon=True)
         sender.start()
-        loop.run(max_ticks=round(1000 * (TARGETS * GAP_S + 0.3)))
-        sender.join(timeout=5.0)
+        loop.run(max_ticks=MAX_TICKS)
+        sender.join(timeout=ANSWER_WAIT_S)
     finally:
         stats = viewer.close()
     answers = [decode_solution(s.payload.to_bytes()) for s in drain(solutions, 1.0)]
@@ -100,10 +109,10 @@ def test_every_answered_target_is_one_frame_with_its_own_answer_number_at_the_lo
     status = Recording(rrd).column("/robots/paper3/health/status", "Scalars:scalars")
     assert [int(v[0]) for v in status.values] == [int(a.status) for a in answers]  # EXPIRED among them
     ticks = col.ticks
-    # Paced targets are answered ticks apart (the first may come before the first tick, 0).
+    # Each paced target is answered ticks after the one before (the first may come before the first tick, 0).
     assert ticks[0] >= 0 and ticks[-1] <= loop.tick and np.all(np.diff(ticks[:TARGETS]) > 0)
     target = Recording(rrd).column("/robots/paper3/target", "Transform3D:translation")
-    fifth = answers[4].sequence  # of the paced ones (one may have been superseded under load)
+    fifth = answers[4].sequence  # of the paced ones
     np.testing.assert_allclose(target.values[4][0], (19.8, 0.1 * fifth, 148.5), rtol=1e-6)
 
 

@@ -248,3 +248,20 @@ def test_a_sink_that_cannot_open_fails_start_with_the_reason(tmp_path):
 def test_start_needs_a_robot():
     with pytest.raises(ViewerError, match="no robot"):
         Viewer.start([], ViewerOptions(mode="save", path="x.rrd"))
+
+
+def test_beside_busy_processes_of_normal_priority_the_logger_starts_and_then_runs_idle(tmp_path):
+    import subprocess
+    import sys
+
+    # one busy process per CPU this test may use, at normal priority: a CPU hog (at SCHED_IDLE from
+    # its first instruction the logger never got the CPU to import Rerun, and never started)
+    hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in os.sched_getaffinity(0)]
+    try:
+        options = ViewerOptions(mode="save", path=tmp_path / "hog.rrd")
+        with Viewer.start([uniform_robot(2)], options) as viewer:
+            assert viewer.logger_priority in ("SCHED_IDLE", "nice 19")  # lowered once ready
+    finally:
+        for hog in hogs:
+            hog.kill()
+            hog.wait(timeout=10.0)

@@ -38,24 +38,27 @@ class Tmux:
         )
         return done.stdout
 
-    def wait_for(self, text: str, timeout_s: float) -> bool:
+    def _wait(self, seen, timeout_s: float) -> bool:
+        """Polls the screen until ``seen(screen)`` is true or timeout_s passed."""
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
-            if text in self.screen():
+            if seen(self.screen()):
                 return True
-            time.sleep(0.1)
+            time.sleep(0.05)
         return False
+
+    def wait_for(self, text: str, timeout_s: float) -> bool:
+        return self._wait(lambda screen: text in screen, timeout_s)
 
     def wait_for_phase(self, phase: str, timeout_s: float) -> bool:
         """Waits until the live line (the screen's last line with text, in the progress bar's
         brackets on a terminal) ends in ``phase``."""
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            lines = [line for line in self.screen().splitlines() if line.strip()]
-            if lines and lines[-1].rstrip(" ]").endswith(f"  {phase}"):
-                return True
-            time.sleep(0.05)
-        return False
+
+        def ends_in_phase(screen: str) -> bool:
+            lines = [line for line in screen.splitlines() if line.strip()]
+            return bool(lines) and lines[-1].rstrip(" ]").endswith(f"  {phase}")
+
+        return self._wait(ends_in_phase, timeout_s)
 
     def close(self) -> None:
         subprocess.run([*self.base, "kill-server"], capture_output=True, check=False)

@@ -67,8 +67,8 @@ class ViewerOptions:
         trail_frames: Achieved tip positions kept in the tip trail.
         startup_timeout_s: How long ``Viewer.start`` waits for the logger to be ready, s.
         application_id: Rerun application id (the viewer keeps one blueprint per id).
-        logger_priority: CPU priority of the logger process once ready (and of the native
-            viewer of "spawn"; docs/viewer.md): "idle"
+        logger_priority: CPU priority of the logger process once ready (the viewers it
+            starts keep normal priority; docs/viewer.md): "idle"
             (SCHED_IDLE, only CPU time nothing else wants; "low" where refused), "low"
             (nice 19) or "normal". Measured on the 2-vCPU machine with pdq-bench loop
             --compare-rerun at 1 kHz: a normal-priority logger doubled the loop's tick

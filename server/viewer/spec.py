@@ -39,12 +39,13 @@ class LoggerSpec:
 LOW_NICE = 19
 
 
-def _threads() -> list[int]:
-    """Thread ids of this process (Linux applies a priority per thread), or [0] = the caller."""
+def _threads(pid: int | str = "self") -> list[int]:
+    """Thread ids of process ``pid`` (Linux applies a priority per thread); for this process
+    [0] (the caller) when /proc cannot tell, else [] (the process is gone)."""
     try:
-        return [int(tid) for tid in os.listdir("/proc/self/task")]
+        return [int(tid) for tid in os.listdir(f"/proc/{pid}/task")]
     except OSError:
-        return [0]
+        return [0] if pid == "self" else []
 
 
 def lower_priority(priority: str) -> None:
@@ -70,6 +71,29 @@ def lower_priority(priority: str) -> None:
             pass
 
 
+def restore_priority(pid: int) -> bool:
+    """Gives every thread of process ``pid`` normal priority back (SCHED_OTHER, nice 0).
+
+    Called by the server on the logger once the loop has ended: the recording then comes first,
+    and a logger left at SCHED_IDLE beside a CPU hog would not finish it within the close
+    timeout. Raising a priority needs CAP_SYS_NICE (or RLIMIT_NICE); without it the priority
+    stays lowered and the close is bounded by its timeout. Returns True when every thread runs
+    at normal priority afterwards.
+    """
+    restored = True
+    for tid in _threads(pid):
+        try:
+            if os.sched_getscheduler(tid) == os.SCHED_IDLE:
+                os.sched_setscheduler(tid, os.SCHED_OTHER, os.sched_param(0))
+            if os.getpriority(os.PRIO_PROCESS, tid) > 0:
+                os.setpriority(os.PRIO_PROCESS, tid, 0)
+        except ProcessLookupError:
+            continue  # the thread has ended
+        except (AttributeError, OSError):
+            restored = False
+    return restored
+
+
 def describe_priority(pid: int) -> str:
     """The CPU priority process ``pid`` runs with: "SCHED_IDLE", "nice 19", ... or "unknown"."""
     try:
@@ -91,8 +115,9 @@ def logger_main(spec: LoggerSpec, conn: Connection, stop) -> None:
     (``lower_priority``) once its sinks are open, before it reports ready and takes frames: the
     loop and its clients come before the recording. Not before: at SCHED_IDLE, beside any busy
     process of normal priority (a CPU hog, another server), the import of Rerun never got the CPU
-    and the viewer never started; the server is not serving yet while it waits for ready. In
-    "spawn" mode it is lowered first, so that the native viewer it starts inherits the priority.
+    and the viewer never started; the server is not serving yet while it waits for ready. So the
+    viewers started with the sinks (the web viewer of "serve", the native viewer of "spawn")
+    keep normal priority.
 
     Args:
         spec: What to record and where.
@@ -101,8 +126,6 @@ def logger_main(spec: LoggerSpec, conn: Connection, stop) -> None:
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
-    if spec.options.mode == "spawn":
-        lower_priority(spec.options.logger_priority)
     from pdqik.server.viewer.logger import run_logger  # imports rerun: only ever in this process
 
     run_logger(spec, conn, stop)

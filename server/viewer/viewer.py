@@ -28,7 +28,7 @@ from pdqik.server.core.robot import RobotModel
 from pdqik.server.viewer.errors import ViewerError
 from pdqik.server.viewer.frame_ring import Frame, FrameLayout, FrameRing, FrameWriter
 from pdqik.server.viewer.options import ViewerOptions
-from pdqik.server.viewer.spec import LoggerSpec, describe_priority, logger_main
+from pdqik.server.viewer.spec import LoggerSpec, describe_priority, logger_main, restore_priority
 
 if TYPE_CHECKING:
     from multiprocessing.connection import Connection
@@ -185,7 +185,9 @@ class Viewer:
 
     @property
     def frames_dropped(self) -> int:
-        """Frames lost because the ring was full (the logger fell behind)."""
+        """Frames that never reached the recording: the ring was full (the logger fell behind),
+        or, once closed, the logger was killed before it sent them (``frames_unsent_at_close``
+        in ``stats()``, included here)."""
         if self._final is not None:
             return self._final["frames_dropped"]
         return self._ring.frames_dropped if self._ring else 0
@@ -201,6 +203,7 @@ class Viewer:
             "frames_skipped": self._skipped,
             "frames_dropped": self.frames_dropped,
             "frames_recorded": self.frames_recorded,
+            "frames_unsent_at_close": 0,
             "endpoints": dict(self.endpoints),
             "logger_priority": self.logger_priority,
             "error": None,
@@ -224,7 +227,8 @@ class Viewer:
         closed = None
         if self._process is not None:
             deadline = time.monotonic() + timeout_s
-            assert self._stop is not None  # set by _launch with the process
+            assert self._stop is not None and self._process.pid is not None  # set by _launch
+            stats["logger_priority_restored"] = restore_priority(self._process.pid)  # loop ended
             self._stop.set()
             closed = self._await_closed(deadline)
             self._join(deadline)
@@ -234,8 +238,15 @@ class Viewer:
             if closed is None:
                 self._kill_web_viewer()
         if self._ring is not None:
-            stats.update(frames_dropped=self._ring.frames_dropped, frames_recorded=self._ring.frames_done)
-            self._ring.close()
+            ring = self._ring
+            # written but never sent: the logger was killed (or starved) before it got to them
+            unsent = max(0, ring.frames_written - ring.frames_done)
+            stats.update(
+                frames_dropped=ring.frames_dropped + unsent,
+                frames_recorded=ring.frames_done,
+                frames_unsent_at_close=unsent,
+            )
+            ring.close()
         if closed is not None:
             stats["error"] = closed.get("error")
         elif self._process is not None:

@@ -13,6 +13,7 @@ from pdqik.client.connection import ClientOptions, RobotClient
 from pdqik.client.errors import ApproachTimeoutError, ClientOptionsError
 from pdqik.client.haptic.cli import main as haptic_main
 from pdqik.client.haptic.devices import NullDevice, PathDevice
+from pdqik.client.haptic.link import DelayLine
 from pdqik.client.haptic.loop import HapticLoop, HapticSettings
 from pdqik.proto.pose import Pose
 
@@ -30,13 +31,19 @@ def server(tmp_path_factory):
         yield proc
 
 
+def lockstep_loop(client: RobotClient, device: PathDevice, seconds: float) -> HapticLoop:
+    """A loop on simulated time whose every tick sees the answer to its own target: on a loaded
+    machine a real-time loop skips ticks, the targets jump and the motion-limited robot lags
+    them, which the spring renders as a (true) force; the slack spring is a property of reach."""
+    settings = HapticSettings(seconds=seconds, line_every_s=0.0, sim_time=True)
+    return HapticLoop(client, device, settings, link=DelayLine(client, 0.0, lockstep=True))
+
+
 def test_two_seconds_on_the_path_back_end_account_for_every_target_and_keep_the_spring_slack(server):
     with RobotClient(ClientOptions("paper3", transport=server.transport())) as client:
         client.wait_for_server(STARTUP_S)
         device = PathDevice.paper_path("circle", 165.0, rate_hz=1000.0, speed_mm_s=10.0)
-        summary = HapticLoop(client, device, HapticSettings(seconds=2.0, line_every_s=0.0)).run()
-    # at most one tick per period (a loaded machine's loop skips the ticks it is late for: how
-    # many it keeps and answers is pdq-bench's figure, not a property)
+        summary = lockstep_loop(client, device, seconds=2.0).run()
     assert 0 < summary.ticks <= 2001
     assert summary.sent == summary.answered + summary.superseded + summary.lost
     assert summary.answered > 0, summary
@@ -48,7 +55,7 @@ def test_the_loop_first_brings_the_robot_to_the_devices_pose_with_zero_force(ser
         client.wait_for_server(STARTUP_S)
         client.approach(Pose((-40.0, 0.0, 140.0)), timeout_s=10.0)  # far from the circle's start
         device = PathDevice.paper_path("circle", 165.0, rate_hz=1000.0, speed_mm_s=10.0)
-        summary = HapticLoop(client, device, HapticSettings(seconds=0.5, line_every_s=0.0)).run()
+        summary = lockstep_loop(client, device, seconds=0.5).run()
     assert summary.approach_s > 0.1  # ~60 mm at the motion limits
     # the ticks start where the robot is: the spring stays slack on the reachable circle
     assert summary.force_max_n < 0.1, summary

@@ -250,18 +250,38 @@ def test_start_needs_a_robot():
         Viewer.start([], ViewerOptions(mode="save", path="x.rrd"))
 
 
-def test_beside_busy_processes_of_normal_priority_the_logger_starts_and_then_runs_idle(tmp_path):
+def test_beside_busy_processes_of_normal_priority_the_logger_starts_runs_idle_and_closes(tmp_path):
     import subprocess
     import sys
 
     # one busy process per CPU this test may use, at normal priority: a CPU hog (at SCHED_IDLE from
-    # its first instruction the logger never got the CPU to import Rerun, and never started)
+    # its first instruction the logger never got the CPU to import Rerun, and never started; left
+    # at SCHED_IDLE at close, it never finished the recording within the close timeout)
     hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in os.sched_getaffinity(0)]
     try:
         options = ViewerOptions(mode="save", path=tmp_path / "hog.rrd")
         with Viewer.start([uniform_robot(2)], options) as viewer:
             assert viewer.logger_priority in ("SCHED_IDLE", "nice 19")  # lowered once ready
+            accepted = [viewer.record(0, Frame(*_frame(0, i, 2, None))) for i in range(100)]
+            stats = viewer.close(timeout_s=30.0)
     finally:
         for hog in hogs:
             hog.kill()
             hog.wait(timeout=10.0)
+    assert all(accepted)
+    assert stats["frames_recorded"] + stats["frames_dropped"] == 100  # every frame accounted for
+    if stats["logger_priority_restored"]:  # allowed to raise it (CAP_SYS_NICE): it finished
+        assert stats["frames_recorded"] == 100 and stats["error"] is None
+
+
+def test_frames_a_killed_logger_never_sent_count_as_dropped(tmp_path):
+    # read every 2 s, closed with no time to finish: the logger is killed before it sends them
+    options = ViewerOptions(mode="save", path=tmp_path / "killed.rrd", batch_hz=0.5)
+    with Viewer.start([uniform_robot(2)], options) as viewer:
+        time.sleep(0.5)  # the logger's first (empty) read is done; its next is 2 s after it
+        accepted = [viewer.record(0, Frame(*_frame(0, i, 2, None))) for i in range(20)]
+        stats = viewer.close(timeout_s=0.0)
+    assert all(accepted)
+    assert stats["error"] == "the logger did not report its end within 0 s"
+    assert stats["frames_unsent_at_close"] == 20 - stats["frames_recorded"]
+    assert stats["frames_recorded"] + stats["frames_dropped"] == 20

@@ -64,7 +64,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--after-s", type=float, default=3.0, help="running after the attack, s")
     p.add_argument("--stop-s", type=float, default=2.0, help="how long --kind stop stops the server, s")
     p.add_argument("--queries", type=int, default=2000, help="concurrent solve queries of --kind queries")
-    p.add_argument("--stuck-s", type=float, default=6.0, help="how long --kind stuck-peer stays stuck, s")
+    p.add_argument(
+        "--stuck-s",
+        type=float,
+        default=6.0,
+        help="how long --kind stuck-peer stays stuck (and --kind none lasts), s",
+    )
     p.add_argument(
         "--stuck-rate", type=float, default=500.0, help="info queries per second of the stuck peer, Hz"
     )
@@ -274,8 +279,19 @@ def _print(fig: dict) -> None:
         peer, down = stuck["peer"], stuck["link"]["down"]
         print(
             f"  stuck peer: sent {peer.get('sent')} info queries ({peer.get('rate_hz', 0):.0f}/s), got "
-            f"{peer.get('replies')} replies and {peer.get('errors')} errors, {peer.get('ended')} ended; "
+            f"{peer.get('replies')} replies and {peer.get('errors')} errors ({peer.get('timeouts')} more "
+            f"timed out), {peer.get('ended')} ended; "
             f"its link delivered {down['bytes']} bytes towards it in {down['chunks']} chunks"
+        )
+    cpu = a.get("details", {}).get("cpu")
+    if cpu:
+        print(
+            f"  CPU during the attack (CPUs used of {cpu['cpus']}): server {cpu['server_cpus']:.2f}, "
+            + "".join(
+                f"{k[:-5].replace('_', ' ')} {v:.2f}, " for k, v in cpu.items() if k.startswith("stuck")
+            )
+            + f"bench and its links {cpu['bench_cpus']:.2f}; machine busy {cpu['machine_busy_share']:.0%}, "
+            f"stolen {cpu['machine_steal_share']:.0%}"
         )
 
 

@@ -8,6 +8,8 @@
   900-character client_id (answered TOO_LARGE, echoed cut to 64 characters);
 * ``queries``: --queries (2000) concurrent solve queries, each with a valid Target;
 * ``two-clients``: no attacker: a second victim with pdq-haptic's defaults on the same robot;
+* ``none``: no attack: the victim alone for --stuck-s, the baseline of the stuck peer's figures
+  (the same machine, the same duration; the CPU each process used is a detail, as there);
 * ``stuck-peer``: a peer (a process of its own, stuck_peer.py) sends --stuck-rate (500) info
   queries per second through a link that stops reading towards it once its first reply came, for
   --stuck-s (6 s); its counts and the link's are the attack's details.
@@ -32,15 +34,16 @@ from pathlib import Path
 
 import zenoh
 
+from pdqik.bench.proc_stats import MachineCpu, cpu_seconds, machine_cpu
 from pdqik.bench.stuck_peer import StuckPeer
 from pdqik.proto import pdqik_pb2 as pb
 from pdqik.proto.codec import decode_error_reply, encode_target
 from pdqik.proto.pose import Pose
 from pdqik.proto.status import WireStatus
 
-ATTACKS = ("stop", "payload", "strings", "queries", "two-clients", "stuck-peer")
+ATTACKS = ("none", "stop", "payload", "strings", "queries", "two-clients", "stuck-peer")
 #: The kinds that provoke no replies of their own to count.
-_NO_REPLIES = ("two-clients", "stop", "stuck-peer")
+_NO_REPLIES = ("none", "two-clients", "stop", "stuck-peer")
 #: How long the attacker listens for its replies after the attack, s.
 REPLY_WAIT_S = 1.5
 #: The error replies an attack provokes (the over-long or oversized Targets the server takes in and
@@ -199,6 +202,20 @@ class Attacker:
                 self.replies[f"reply_err {_status_name(err.status)}"] += 1
         return f"{count} concurrent solve queries"
 
+    def _none(self) -> str:
+        self._hold(self.args.stuck_s)
+        return f"no attack: the victim alone for {self.args.stuck_s:g} s"
+
+    def _hold(self, seconds: float, **others: int) -> None:
+        """Waits ``seconds`` as the attack's window, measuring the CPU that the server, this
+        process (and its links) and ``others`` (name: pid) used meanwhile (details["cpu"])."""
+        pids = {"server": self.served.proc.pid, "bench": os.getpid(), **others}
+        before = ({k: cpu_seconds(pid) for k, pid in pids.items()}, machine_cpu())
+        start = time.monotonic_ns()
+        time.sleep(seconds)
+        self.window = (start, time.monotonic_ns())
+        self.details["cpu"] = _cpu_shares(pids, before, self.window)
+
     def _two_clients(self) -> str:
         return "two pdq-haptic clients with the defaults on one robot (no attacker)"
 
@@ -209,12 +226,28 @@ class Attacker:
             tempfile.TemporaryDirectory(prefix="pdq-stuck-") as tmp,
             StuckPeer(self.served.endpoint, Path(tmp), mode, self.served.keys.robot_id, rate) as peer,
         ):
-            start = peer.get_stuck()
-            time.sleep(self.args.stuck_s)
-            self.window = (start, time.monotonic_ns())
-            self.details = {"stuck_peer": peer.stop()}
+            peer.get_stuck()
+            self._hold(self.args.stuck_s, stuck_peer=peer.proc.pid)
+            self.details["stuck_peer"] = peer.stop()
         where = "through pdq-router, in client mode" if self.args.via_router else "in peer mode"
         return (
             f"a peer {where} sending {rate:g} info queries/s that stopped reading its socket for "
             f"{self.args.stuck_s:g} s"
         )
+
+
+def _cpu_shares(
+    pids: dict[str, int], before: tuple[dict[str, float], MachineCpu], window: tuple[int, int]
+) -> dict:
+    """The CPU each process used over the window, in CPUs (1.0 = one CPU all along), and the
+    machine's busy and stolen share of all its CPUs: whether the machine itself was saturated
+    (the stuck peer, the bench's link and the victim share it with the server here)."""
+    used, machine = before
+    elapsed_s = (window[1] - window[0]) / 1e9
+    shares = {f"{k}_cpus": (cpu_seconds(pid) - used[k]) / elapsed_s for k, pid in pids.items()}
+    spent = machine_cpu().minus(machine)
+    total = spent.busy_s + spent.idle_s + spent.steal_s
+    shares["machine_busy_share"] = spent.busy_s / total if total > 0 else 0.0
+    shares["machine_steal_share"] = spent.steal_s / total if total > 0 else 0.0
+    shares["cpus"] = len(os.sched_getaffinity(0))
+    return shares

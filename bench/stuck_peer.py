@@ -7,8 +7,9 @@ one info reply (so that the route to the robot's queryable exists), says READY_L
 ``--rate`` info queries per second (Zenoh's default query settings, as any client would) until
 SIGTERM or ``--seconds``. What makes it stuck is the link it talks through: `StuckPeer` starts it
 behind a DelayLink whose direction towards it stops reading once it is ready, so that every
-reply piles up towards it. At the end it writes its counts (queries sent, replies received,
-queries ended) to ``--out``, before it closes its session.
+reply piles up towards it. At the end it writes its counts (queries sent, replies and error
+replies received, queries its own session timed out, queries ended) to ``--out``, before it
+closes its session.
 
 Used by `pdq-bench attack --kind stuck-peer` and the tests of a stuck peer's isolation.
 """
@@ -30,6 +31,8 @@ from pdqik.common.link_shape import Direction, LinkShape
 from pdqik.common.processes import stop_child
 
 READY_LINE = "stuck-peer: ready"
+#: The error reply a Zenoh 1.10 session gives its own query whose timeout passed unanswered.
+TIMEOUT_ERROR = b"Timeout"
 #: Info queries per second by default (issue 20: a stuck peer at ~500/s froze the loop).
 DEFAULT_RATE_HZ = 500.0
 #: SO_RCVBUF of the link's sockets, bytes: small, so that the replies back up within a second.
@@ -67,12 +70,14 @@ class _Counts:
 
     def __init__(self) -> None:
         self.lock = threading.Lock()
-        self.replies = self.errors = self.ended = 0
+        self.replies = self.errors = self.timeouts = self.ended = 0
 
     def reply(self, reply) -> None:
         with self.lock:
             if reply.ok is not None:
                 self.replies += 1
+            elif reply.err.payload.to_bytes() == TIMEOUT_ERROR:
+                self.timeouts += 1  # made by its own session when a query's timeout passed
             else:
                 self.errors += 1
 
@@ -123,6 +128,7 @@ def _write(out: Path, counts: _Counts, sent: int, elapsed_s: float) -> None:
             "sent": sent,
             "replies": counts.replies,
             "errors": counts.errors,
+            "timeouts": counts.timeouts,
             "ended": counts.ended,
             "rate_hz": sent / elapsed_s if elapsed_s > 0 else 0.0,
         }

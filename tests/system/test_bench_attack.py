@@ -4,6 +4,7 @@ client runs in a process of its own (the SIGSTOP is a real stop of the server pr
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 
@@ -103,3 +104,16 @@ def test_two_haptic_clients_on_one_robot_each_account_only_their_own_answers(tmp
         # benchmark's figure), never made up from the other client's
         assert acc["lost"] >= 0 and acc["answered"] > 0, acc
         assert v["others_answers_ignored"] > 500  # it saw the other's answers and took none
+
+
+def test_no_attack_is_the_baseline_with_the_cpu_each_process_used(tmp_path):
+    fig = _attack(tmp_path, "none", "--stuck-s", "1.0")
+    assert fig["attack"]["description"] == "no attack: the victim alone for 1 s"
+    assert fig["attack"]["replies"] == {}
+    cpu = fig["attack"]["details"]["cpu"]
+    assert cpu["cpus"] >= 1 and set(cpu) >= {"server_cpus", "bench_cpus", "machine_busy_share"}
+    # the server streams at 1 kHz meanwhile; a CPU share is at most every CPU of the machine
+    assert 0.0 < cpu["server_cpus"] <= os.cpu_count()
+    assert 0.0 < cpu["machine_busy_share"] <= 1.0
+    (victim,) = fig["victims"]
+    assert victim["accounting"]["answered"] > 0

@@ -44,6 +44,8 @@ def _isolated(fig: dict) -> None:
     (victim,) = fig["victims"]
     assert victim["longest_answer_gap_ms"] < LOOSE_GAP_MS, victim
     assert victim["accounting"]["answered"] > 1000
+    cpu = fig["attack"]["details"]["cpu"]  # who used the machine meanwhile
+    assert cpu["server_cpus"] > 0.0 and cpu["stuck_peer_cpus"] > 0.0
 
 
 def test_a_stuck_querier_in_peer_mode_leaves_the_server_loop_serving_the_stream(tmp_path):

@@ -1,7 +1,7 @@
 """`pdq-bench attack`: one fault or hostile input against a real server while a 1 kHz client runs.
 
-    pdq-bench attack --kind stop|payload|strings|queries|two-clients|stuck-peer|clock-step|squat
-                     [--via-router] [--json PATH]
+    pdq-bench attack --kind none|stop|payload|strings|queries|two-clients|stuck-peer|reading-peer
+                     |clock-step|squat [--via-router] [--json PATH]
 
 A pdq-server serves the paper's robot on a free loopback port (--via-router: in client mode through
 a pdq-router on a free port, and the victims and the attacker too); one victim (two for
@@ -12,7 +12,9 @@ solutions during the attack, its force before and after, the ticks at which its 
 up (rose by more than its own motion explains: the stiffness times the command's step that
 tick, plus the ramp's rate; none may), its whole-run accounting, the attacker's replies by
 status, the attack's details (the stuck peer's counts), the server's counters and its loop's
-tick lateness. ``clock-step`` (clock_step.py: a client whose own clock steps) and ``squat``
+tick lateness; for ``none``, ``stuck-peer`` and ``reading-peer``, the CPU each process used
+during it (on a shared machine a saturated CPU and a stuck peer look alike: compare the three
+in one session). ``clock-step`` (clock_step.py: a client whose own clock steps) and ``squat``
 (squat.py: ids that never steer, then eight operators and a ninth) are scenarios of their own
 against the same server.
 """
@@ -68,10 +70,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--stuck-s",
         type=float,
         default=6.0,
-        help="how long --kind stuck-peer stays stuck (and --kind none lasts), s",
+        help="how long --kind stuck-peer stays stuck (and --kind none or reading-peer lasts), s",
     )
     p.add_argument(
-        "--stuck-rate", type=float, default=500.0, help="info queries per second of the stuck peer, Hz"
+        "--stuck-rate",
+        type=float,
+        default=500.0,
+        help="info queries per second of the stuck (or reading) peer, Hz",
     )
     p.add_argument(
         "--via-router",
@@ -87,6 +92,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=0.0,
         help="lift the victim's circle until it runs this far beyond the robot's reach, so that its "
         "spring pulls (a force to watch through the attack); 0 = the paper's reachable circle",
+    )
+    p.add_argument(
+        "--server-arg",
+        action="append",
+        default=[],
+        metavar="ARG",
+        help="extra pdq-server argument, repeatable (e.g. --server-arg=--fifo-priority=10)",
     )
     p.add_argument("--json", type=Path, default=None, metavar="PATH", help="write the figures here")
 
@@ -204,7 +216,9 @@ def run_attack(args: argparse.Namespace) -> dict:
             router = stack.enter_context(RouterProcess(endpoint, folder / "router.log"))
             router.wait_ready()
         served = stack.enter_context(
-            ServedRobot(args.robot, robot.robot_id, router=router.endpoint if router else None)
+            ServedRobot(
+                args.robot, robot.robot_id, list(args.server_arg), router=router.endpoint if router else None
+            )
         )
         attacker = Attacker(served, args)
         try:

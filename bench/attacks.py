@@ -12,7 +12,9 @@
   (the same machine, the same duration; the CPU each process used is a detail, as there);
 * ``stuck-peer``: a peer (a process of its own, stuck_peer.py) sends --stuck-rate (500) info
   queries per second through a link that stops reading towards it once its first reply came, for
-  --stuck-s (6 s); its counts and the link's are the attack's details.
+  --stuck-s (6 s); its counts and the link's are the attack's details;
+* ``reading-peer``: the same peer and queries through a link that keeps reading: the control of
+  ``stuck-peer`` (what the queries cost the machine, without anybody being stuck);
 
 A kind is a method ``_<kind>`` of Attacker that returns its description; it may set
 ``self.window`` (the attack's own start and end, monotonic ns) and ``self.details``.
@@ -41,9 +43,9 @@ from pdqik.proto.codec import decode_error_reply, encode_target
 from pdqik.proto.pose import Pose
 from pdqik.proto.status import WireStatus
 
-ATTACKS = ("none", "stop", "payload", "strings", "queries", "two-clients", "stuck-peer")
+ATTACKS = ("none", "stop", "payload", "strings", "queries", "two-clients", "stuck-peer", "reading-peer")
 #: The kinds that provoke no replies of their own to count.
-_NO_REPLIES = ("none", "two-clients", "stop", "stuck-peer")
+_NO_REPLIES = ("none", "two-clients", "stop", "stuck-peer", "reading-peer")
 #: How long the attacker listens for its replies after the attack, s.
 REPLY_WAIT_S = 1.5
 #: The error replies an attack provokes (the over-long or oversized Targets the server takes in and
@@ -220,20 +222,26 @@ class Attacker:
         return "two pdq-haptic clients with the defaults on one robot (no attacker)"
 
     def _stuck_peer(self) -> str:
+        return self._querying_peer(stuck=True)
+
+    def _reading_peer(self) -> str:
+        return self._querying_peer(stuck=False)
+
+    def _querying_peer(self, stuck: bool) -> str:
+        """The stuck peer, or (stuck=False) the same peer whose link keeps reading: the control
+        that tells what its queries cost the machine from what its being stuck costs."""
         mode = "client" if self.args.via_router else "peer"
         rate = self.args.stuck_rate
         with (
             tempfile.TemporaryDirectory(prefix="pdq-stuck-") as tmp,
             StuckPeer(self.served.endpoint, Path(tmp), mode, self.served.keys.robot_id, rate) as peer,
         ):
-            peer.get_stuck()
+            peer.get_stuck(stall=stuck)
             self._hold(self.args.stuck_s, stuck_peer=peer.proc.pid)
             self.details["stuck_peer"] = peer.stop()
         where = "through pdq-router, in client mode" if self.args.via_router else "in peer mode"
-        return (
-            f"a peer {where} sending {rate:g} info queries/s that stopped reading its socket for "
-            f"{self.args.stuck_s:g} s"
-        )
+        what = "that stopped reading its socket" if stuck else "that reads its replies (the control)"
+        return f"a peer {where} sending {rate:g} info queries/s {what} for {self.args.stuck_s:g} s"
 
 
 def _cpu_shares(

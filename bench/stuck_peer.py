@@ -167,9 +167,9 @@ class StuckPeer:
         """What the process printed."""
         return self.log_path.read_text(errors="replace")
 
-    def get_stuck(self, timeout_s: float = START_TIMEOUT_S) -> int:
-        """Waits until the peer is ready, then stops reading towards it; returns that moment
-        (time.monotonic_ns()).
+    def get_stuck(self, timeout_s: float = START_TIMEOUT_S, stall: bool = True) -> int:
+        """Waits until the peer is ready, then stops reading towards it (unless ``stall`` is
+        False: the control, a peer that keeps reading); returns that moment (time.monotonic_ns()).
 
         Raises:
             BenchError: the peer did not get its first reply within ``timeout_s``.
@@ -179,7 +179,8 @@ class StuckPeer:
             if self.proc.poll() is not None or time.monotonic() > deadline:
                 raise BenchError(f"the stuck peer did not start: {self.log()[-2000:]}")
             time.sleep(0.01)
-        self.link.stall(Direction.DOWN)
+        if stall:
+            self.link.stall(Direction.DOWN)
         self.stuck_ns = time.monotonic_ns()
         return self.stuck_ns
 

@@ -28,9 +28,9 @@ STUCK_S = "10"
 LOOSE_GAP_MS = 2500.0
 
 
-def _stuck_peer(tmp_path, *flags: str) -> dict:
-    out = tmp_path / "stuck-peer.json"
-    cmd = [sys.executable, "-m", "pdqik.bench.cli", "attack", "--kind", "stuck-peer", "--stuck-s", STUCK_S]
+def _stuck_peer(tmp_path, *flags: str, kind: str = "stuck-peer", stuck_s: str = STUCK_S) -> dict:
+    out = tmp_path / f"{kind}.json"
+    cmd = [sys.executable, "-m", "pdqik.bench.cli", "attack", "--kind", kind, "--stuck-s", stuck_s]
     cmd += ["--before-s", "1.0", "--after-s", "1.0", *flags, "--json", str(out)]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=TIMEOUT_S, check=False)
     assert done.returncode == 0, done.stdout + done.stderr
@@ -62,3 +62,12 @@ def test_a_stuck_client_of_pdq_router_leaves_the_router_forwarding_the_stream(tm
     fig = _stuck_peer(tmp_path, "--via-router")
     assert fig["via_router"]
     _isolated(fig)
+
+
+def test_the_reading_peer_control_gets_its_replies_and_counts_its_cpu(tmp_path):
+    # the same peer and queries through a link that keeps reading: what the queries cost, unstuck
+    fig = _stuck_peer(tmp_path, kind="reading-peer", stuck_s="2")
+    assert "that reads its replies (the control)" in fig["attack"]["description"]
+    peer = fig["attack"]["details"]["stuck_peer"]["peer"]
+    assert peer["sent"] >= 100 and peer["replies"] >= 0.5 * peer["sent"], peer  # (late ones: load)
+    assert fig["attack"]["details"]["cpu"]["stuck_peer_cpus"] > 0.0

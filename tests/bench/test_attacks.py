@@ -16,5 +16,7 @@ def test_the_crafted_payload_is_one_valid_field_repeated_and_cut_by_one_byte():
         decode_target(data)
 
 
-def test_every_attack_of_the_issue_is_offered():
-    assert set(ATTACKS) == {"stop", "payload", "strings", "queries", "two-clients", "stuck-peer"}
+def test_every_attack_of_the_issue_is_offered_with_the_stuck_peers_controls():
+    attacks = {"stop", "payload", "strings", "queries", "two-clients", "stuck-peer"}
+    controls = {"none", "reading-peer"}  # the baselines a stuck peer's figures are judged against
+    assert set(ATTACKS) == attacks | controls

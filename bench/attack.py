@@ -301,9 +301,7 @@ def _print(fig: dict) -> None:
     if cpu:
         print(
             f"  CPU during the attack (CPUs used of {cpu['cpus']}): server {cpu['server_cpus']:.2f}, "
-            + "".join(
-                f"{k[:-5].replace('_', ' ')} {v:.2f}, " for k, v in cpu.items() if k.startswith("stuck")
-            )
+            + (f"stuck peer {cpu['stuck_peer_cpus']:.2f}, " if "stuck_peer_cpus" in cpu else "")
             + f"bench and its links {cpu['bench_cpus']:.2f}; machine busy {cpu['machine_busy_share']:.0%}, "
             f"stolen {cpu['machine_steal_share']:.0%}"
         )

@@ -236,7 +236,10 @@ class Attacker:
             tempfile.TemporaryDirectory(prefix="pdq-stuck-") as tmp,
             StuckPeer(self.served.endpoint, Path(tmp), mode, self.served.keys.robot_id, rate) as peer,
         ):
-            peer.get_stuck(stall=stuck)
+            if stuck:
+                peer.get_stuck()
+            else:
+                peer.wait_ready()
             self._hold(self.args.stuck_s, stuck_peer=peer.proc.pid)
             self.details["stuck_peer"] = peer.stop()
         where = "through pdq-router, in client mode" if self.args.via_router else "in peer mode"

@@ -161,15 +161,13 @@ class StuckPeer:
         cmd += ["--mode", mode, "--robot-id", robot_id, "--rate", f"{rate_hz:g}", "--out", str(self.out_path)]
         with open(self.log_path, "wb") as log:
             self.proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT)
-        self.stuck_ns = 0
 
     def log(self) -> str:
         """What the process printed."""
         return self.log_path.read_text(errors="replace")
 
-    def get_stuck(self, timeout_s: float = START_TIMEOUT_S, stall: bool = True) -> int:
-        """Waits until the peer is ready, then stops reading towards it (unless ``stall`` is
-        False: the control, a peer that keeps reading); returns that moment (time.monotonic_ns()).
+    def wait_ready(self, timeout_s: float = START_TIMEOUT_S) -> None:
+        """Waits until the peer got its first reply and sends its queries.
 
         Raises:
             BenchError: the peer did not get its first reply within ``timeout_s``.
@@ -179,14 +177,15 @@ class StuckPeer:
             if self.proc.poll() is not None or time.monotonic() > deadline:
                 raise BenchError(f"the stuck peer did not start: {self.log()[-2000:]}")
             time.sleep(0.01)
-        if stall:
-            self.link.stall(Direction.DOWN)
-        self.stuck_ns = time.monotonic_ns()
-        return self.stuck_ns
+
+    def get_stuck(self, timeout_s: float = START_TIMEOUT_S) -> None:
+        """Waits until the peer is ready (``wait_ready``), then stops reading towards it."""
+        self.wait_ready(timeout_s)
+        self.link.stall(Direction.DOWN)
 
     def stop(self) -> dict:
-        """Stops the peer (SIGTERM, killed after 5 s) and the link; returns the peer's counts and
-        the link's figures ({} counts if it wrote none)."""
+        """Stops the peer (SIGTERM, killed after STOP_TIMEOUT_S) and the link; returns the peer's
+        counts and the link's figures ({} counts if it wrote none)."""
         stop_child(self.proc, STOP_TIMEOUT_S)
         link = self.link.stats()
         self.link.close()

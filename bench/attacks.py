@@ -38,6 +38,7 @@ import zenoh
 
 from pdqik.bench.proc_stats import MachineCpu, cpu_seconds, machine_cpu
 from pdqik.bench.stuck_peer import StuckPeer
+from pdqik.common.polling import wait_for
 from pdqik.proto import pdqik_pb2 as pb
 from pdqik.proto.codec import decode_error_reply, encode_target
 from pdqik.proto.pose import Pose
@@ -62,18 +63,6 @@ def crafted_payload(size: int) -> bytes:
     """``size`` bytes of one valid Target field (x_mm, a double) repeated, the last byte cut off."""
     field = b"\x29" + struct.pack("<d", 1.0)
     return (field * (size // len(field) + 1))[: size - 1]
-
-
-def _until(done, timeout_s: float) -> bool:
-    """Polls done() every _POLL_S until it is true or timeout_s passed; returns its last value."""
-    deadline = time.monotonic() + timeout_s
-    for _ in range(int(timeout_s / _POLL_S) + 1):
-        if done():
-            return True
-        if time.monotonic() >= deadline:
-            break
-        time.sleep(_POLL_S)
-    return bool(done())
 
 
 def _status_name(value: int) -> str:
@@ -102,7 +91,9 @@ class Attacker:
         keys = served.keys
         self._errors = self.session.declare_subscriber(keys.error, zenoh.handlers.FifoChannel(1 << 16))
         self._target = self.session.declare_publisher(keys.target)
-        _until(lambda: self._target.matching_status.matching, REPLY_TIMEOUT_S)  # the server hears it
+        wait_for(
+            lambda: self._target.matching_status.matching, REPLY_TIMEOUT_S, _POLL_S
+        )  # the server hears it
         self.replies: collections.Counter[str] = collections.Counter()
         self.window: tuple[int, int] | None = None
         self.details: dict = {}
@@ -120,7 +111,7 @@ class Attacker:
         start, end = self.window or (start, time.monotonic_ns())
         expected = _EXPECTED_REPLIES.get(kind)
         if expected is not None:
-            _until(lambda: self._count_errors() >= expected, REPLY_TIMEOUT_S)
+            wait_for(lambda: self._count_errors() >= expected, REPLY_TIMEOUT_S, _POLL_S)
         elif kind not in _NO_REPLIES:
             time.sleep(REPLY_WAIT_S)
             self._count_errors()

@@ -52,8 +52,9 @@ import numpy as np
 
 from pdqik.bench import rerun as bench_rerun
 from pdqik.bench.errors import BenchError, BenchOptionsError
-from pdqik.bench.figures import percentiles, side_by_side
+from pdqik.bench.figures import percentiles
 from pdqik.bench.loop_client import BenchClient, Received
+from pdqik.bench.loop_report import echo_report, report
 from pdqik.common.clock import PeriodicSchedule, sleep_until, spin_ns_from_us
 from pdqik.common.delay_link import DelayLink
 from pdqik.common.link_shape import LinkError, add_link_arguments, link_shape_from_args
@@ -322,88 +323,6 @@ def measure_raw(
     }, round_trip_us
 
 
-def _row(name: str, p: dict) -> str:
-    if not p.get("count"):
-        return f"  {name:<22} no samples"
-    return (
-        f"  {name:<22} p50 {p['p50']:8.1f}  p99 {p['p99']:8.1f}  p99.9 {p['p999']:8.1f}  "
-        f"max {p['max']:9.1f}  (n={p['count']})"
-    )
-
-
-def _idle_text(idle: dict) -> str:
-    if not idle or idle.get("requested_us") is None:
-        return "idle latency not requested"
-    if idle.get("granted"):
-        return f"idle CPUs held to {idle['requested_us']} us"
-    return f"idle latency {idle['requested_us']} us refused"
-
-
-def _report(r: dict) -> str:
-    t, c, srv = r["targets"], r["server"]["counters"], r["server"]
-    miss_pct = 100.0 * t["missed"] / t["sent"] if t["sent"] else 0.0
-    return "\n".join(
-        [
-            f"pdq-bench loop: {r['robot']} at {r['rate_hz']:g} Hz for {r['seconds']:g} s "
-            f"(load avg before {r['machine']['loadavg_before'][0]:.2f}, after "
-            f"{r['machine']['loadavg_after'][0]:.2f}, {r['machine']['cpus']} CPUs; "
-            f"{_idle_text(r['idle_latency'])})",
-            "  latency, us",
-            _row("tick lateness", r["tick_lateness_us"]),
-            _row("receive-to-publish", r["receive_to_publish_us"]),
-            _row("round trip (client)", r["round_trip_us"]),
-            _row("solve time", r["solve_time_us"]),
-            *_link_lines(r.get("link")),
-            f"  targets: sent {t['sent']}, answered {t['answered']}, superseded {t['superseded']}, "
-            f"rejected {t['rejected']}, lost {t['lost']}, missed {t['missed']} ({miss_pct:.3f} %)",
-            f"  server: received {c['received']}, answered {c['answered']}, superseded "
-            f"{c['superseded']}, rejected {c['rejected']} (priming targets included)",
-            f"  server misses by cause: gc {c['missed_gc']}, solver {c['missed_solver']}, "
-            f"scheduling {c['missed_scheduling']}; ticks {srv['ticks']}, skipped "
-            f"{srv['ticks_skipped']}, phase shifts {srv['phase_shifts']}; "
-            f"gc runs in the loop {srv['gc']['collections_in_loop']} "
-            f"({srv['gc']['in_loop_ms']:.2f} ms); server stopped in {srv['stop_s']:.2f} s "
-            f"(exit {srv['exit_code']})",
-            *_late_lines(r),
-        ]
-    )
-
-
-def _link_lines(link: dict | None) -> list[str]:
-    """The link asked for and what it measured (none without a link)."""
-    if not link:
-        return []
-    lines = [f"  link: {link['delay_ms']:g} ms ± {link['jitter_ms']:g} ms one way, {link['cuts']} cuts"]
-    for name in ("up", "down"):
-        d = link[name]["delay_ms"]
-        if d["mean"] is not None:
-            lines.append(
-                f"    {name}: one-way delay mean {d['mean']:.2f} ms, std {d['std']:.2f} ms, "
-                f"p99 {d['p99']:.2f} ms, max {d['max']:.2f} ms"
-            )
-    return lines
-
-
-def _late_lines(r: dict) -> list[str]:
-    """Late ticks by threshold and by what the loop did before them (none for the echo)."""
-    over, late = r.get("ticks_later_than_us") or {}, r.get("late_ticks") or {}
-    if not over or not late:
-        return []
-    serving = r.get("tick_lateness_serving_us") or {}
-    return [
-        "  ticks later than: "
-        + ", ".join(f"{t} us {n}" for t, n in over.items())
-        + (
-            f"; while serving p99 {serving['p99']:.1f} us (n={serving['count']})"
-            if serving.get("count")
-            else ""
-        ),
-        f"  ticks later than {late['threshold_us']:g} us, after: an answer "
-        f"{late['after_answer']}, an empty poll (thread held off the CPU or the GIL) "
-        f"{late['after_empty_poll']}, a wait {late['after_wait']}, a tick {late['after_tick']}",
-    ]
-
-
 def _compare_echo(args: argparse.Namespace, tmp: Path) -> dict:
     """Two runs with the same client: the echo process, then pdq-server."""
     (tmp / "echo").mkdir()
@@ -422,21 +341,6 @@ def _compare_echo(args: argparse.Namespace, tmp: Path) -> dict:
             "loadavg_after": list(os.getloadavg()),
         },
     }
-
-
-def _echo_report(c: dict) -> str:
-    echo, server, m, added = c["echo"], c["server"], c["machine"], c["round_trip_added_by_server_us"]
-    return "\n".join(
-        [
-            f"pdq-bench loop --compare-echo: {echo['robot']} at {echo['rate_hz']:g} Hz, "
-            f"{echo['seconds']:g} s each, the echo process (no solver, no loop) then pdq-server "
-            f"(load avg before {m['loadavg_before'][0]:.2f}, after {m['loadavg_after'][0]:.2f}, "
-            f"{m['cpus']} CPUs)",
-            *side_by_side(echo, server, ("echo", "server")),
-            f"  the server adds {added['p50']:.1f} us to the round trip at p50 and "
-            f"{added['p99']:.1f} us at p99; the echo's round trip is the floor of this machine",
-        ]
-    )
 
 
 def _check_options(args: argparse.Namespace) -> None:
@@ -473,13 +377,13 @@ def run(args: argparse.Namespace) -> int:
             _log.error("%s", exc)
             return 1
     if args.compare_rerun:
-        print(_report(result["off"]) + "\n" + _report(result["on"]))
+        print(report(result["off"]) + "\n" + report(result["on"]))
         print(bench_rerun.report(result))
     elif args.compare_echo:
-        print(_report(result["echo"]) + "\n" + _report(result["server"]))
-        print(_echo_report(result))
+        print(report(result["echo"]) + "\n" + report(result["server"]))
+        print(echo_report(result))
     else:
-        print(_report(result))
+        print(report(result))
     if args.json is not None:  # before the plot: a plot that fails must not lose the figures
         args.json.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
     if args.compare_rerun and args.plot is not None:

@@ -19,7 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pdqik.common.target_paths import circle, resample_uniform
+from pdqik.common.polyline import resample_uniform
+from pdqik.common.target_paths import circle
 from pdqik.server.core.robot import RobotModel
 
 IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])

@@ -28,6 +28,7 @@ from pathlib import Path
 from pdqik.bench.errors import BenchError
 from pdqik.common.delay_link import DelayLink
 from pdqik.common.link_shape import Direction, LinkShape
+from pdqik.common.polling import wait_for
 from pdqik.common.processes import stop_child
 
 READY_LINE = "stuck-peer: ready"
@@ -172,11 +173,9 @@ class StuckPeer:
         Raises:
             BenchError: the peer did not get its first reply within ``timeout_s``.
         """
-        deadline = time.monotonic() + timeout_s
-        while READY_LINE not in self.log():
-            if self.proc.poll() is not None or time.monotonic() > deadline:
-                raise BenchError(f"the stuck peer did not start: {self.log()[-2000:]}")
-            time.sleep(0.01)
+        wait_for(lambda: READY_LINE in self.log() or self.proc.poll() is not None, timeout_s, 0.01)
+        if READY_LINE not in self.log():
+            raise BenchError(f"the stuck peer did not start: {self.log()[-2000:]}")
 
     def get_stuck(self, timeout_s: float = START_TIMEOUT_S) -> None:
         """Waits until the peer is ready (``wait_ready``), then stops reading towards it."""

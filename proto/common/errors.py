@@ -21,3 +21,7 @@ class StatisticsError(CommonError, ValueError):
 
 class ConfigFileError(CommonError):
     """A program's config file is unreadable, or holds an unknown key or a value not allowed."""
+
+
+class PollError(CommonError, ValueError):
+    """A bounded wait's timeout or interval is outside its allowed range (also a ValueError)."""

@@ -13,11 +13,11 @@ relative, and the path ends exactly on its analytic end point (closed
 paths repeat their first point as their last). Chords are slightly shorter
 than the arc step where the curvature radius nears the step (e.g. the spiral
 centre at a 1 mm step); at 0.01 mm all paths are uniform to < 0.01 %.
+The sampling itself is ``pdqik.common.polyline``.
 """
 
 from __future__ import annotations
 
-import itertools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -25,6 +25,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from pdqik.common.errors import PathError
+from pdqik.common.polyline import (
+    check_step,
+    positive_finite,
+    sample_curve,
+    segment_count,
+    straight_polyline,
+)
 
 PRIMITIVE_PATH_NAMES = ("circle", "square", "spiral", "dual_loop")
 ALL_PATH_NAMES = (*PRIMITIVE_PATH_NAMES, "complex")
@@ -38,9 +45,6 @@ SPIRAL_PITCH_FRACTION = 0.05  # distance between spiral loops, fraction of L
 # the tip along Z0); a side of 0.473 L puts the square's corners at 81 % of the
 # orientation-free radius, the paper's "81 % of the workspace boundary".
 COMPLEX_SIDE_FRACTION = 0.473
-MAX_POINTS = 5_000_000  # refuse paths that would exhaust memory
-_OVERSAMPLE = 4  # dense samples per output step for resampling
-_MAX_DENSE = 4_000_000
 
 
 @dataclass(frozen=True)
@@ -83,108 +87,11 @@ class TargetPath:
 
 
 # --------------------------------------------------------------------------- checks
-def _positive_finite(name: str, value: object, hint: str) -> float:
-    """Return ``value`` as a float, or raise PathError unless finite and > 0."""
-    try:
-        number = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        number = math.nan
-    if isinstance(value, bool) or not math.isfinite(number) or number <= 0.0:
-        raise PathError(f"{name} must be a finite number > 0; got {value!r}. {hint}")
-    return number
-
-
 def _check_length(length_mm: object) -> float:
-    return _positive_finite("total_length_mm", length_mm, "Pass the robot length in mm, e.g. 165.")
+    return positive_finite("total_length_mm", length_mm, "Pass the robot length in mm, e.g. 165.")
 
 
-def _check_step(step_mm: object) -> float:
-    return _positive_finite("step_mm", step_mm, "Pass the spacing in mm, e.g. 0.01 (the paper's).")
-
-
-def _segment_count(length_mm: float, step_mm: float) -> int:
-    """Number of equal pieces of about ``step_mm`` in ``length_mm``; refuses huge paths."""
-    count = max(1, round(length_mm / step_mm))
-    if count > MAX_POINTS:
-        raise PathError(
-            f"step_mm={step_mm!r} would give {count} points for {length_mm:.6g} mm of path; "
-            f"the limit is {MAX_POINTS}. Use a step of at least {length_mm / MAX_POINTS:.3g} mm."
-        )
-    return count
-
-
-# --------------------------------------------------------------------------- sampling
-def _polyline_length(points: np.ndarray) -> np.ndarray:
-    """Cumulative chord length (M,) of a polyline (M, D), starting at 0."""
-    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
-    return np.concatenate(([0.0], np.cumsum(seg)))
-
-
-def resample_uniform(points_mm: np.ndarray, step_mm: float) -> np.ndarray:
-    """Resample a dense polyline at uniform arc-length spacing.
-
-    The polyline's chord length ``S`` is cut into ``N = round(S / step_mm)``
-    equal pieces and the ``N + 1`` points are placed by linear interpolation,
-    so both end points are kept exactly (a closed polyline stays closed).
-
-    Args:
-        points_mm: (M, D) vertices, M >= 2, mm.
-        step_mm: Target spacing along the polyline, mm.
-
-    Returns:
-        (N + 1, D) float64 points, C-contiguous.
-
-    Raises:
-        PathError: Bad shape, non-finite vertices, zero length or bad step.
-    """
-    step = _check_step(step_mm)
-    pts = np.asarray(points_mm, dtype=np.float64)
-    if pts.ndim != 2 or pts.shape[0] < 2 or not np.all(np.isfinite(pts)):
-        raise PathError(
-            f"points_mm must be a finite (M, D) array with M >= 2; got shape "
-            f"{pts.shape}. Pass the dense polyline vertices row by row."
-        )
-    keep = np.concatenate(([True], np.any(np.diff(pts, axis=0) != 0.0, axis=1)))
-    pts = pts[keep]  # np.interp needs strictly increasing arc length
-    if pts.shape[0] < 2:
-        raise PathError("points_mm has zero length (all vertices equal); pass a real polyline.")
-    s = _polyline_length(pts)
-    s_new = np.linspace(0.0, s[-1], _segment_count(s[-1], step) + 1)
-    out = np.column_stack([np.interp(s_new, s, pts[:, d]) for d in range(pts.shape[1])])
-    return np.ascontiguousarray(out)
-
-
-def _sample_curve(curve: Callable[[np.ndarray], np.ndarray], step: float) -> np.ndarray:
-    """Sample ``curve(u)``, u in [0, 1], at uniform arc length.
-
-    Instead of interpolating positions (which would cut corners onto chords),
-    the curve parameter is interpolated against cumulative arc length and the
-    curve is evaluated again, so every output point lies exactly on the curve.
-    """
-    coarse_len = _polyline_length(curve(np.linspace(0.0, 1.0, 4097)))[-1]
-    n_dense = int(min(max(_OVERSAMPLE * _segment_count(coarse_len, step), 4096), _MAX_DENSE))
-    u = np.linspace(0.0, 1.0, n_dense + 1)
-    s = _polyline_length(curve(u))
-    u_new = np.interp(np.linspace(0.0, s[-1], _segment_count(s[-1], step) + 1), s, u)
-    u_new[0], u_new[-1] = 0.0, 1.0  # hit the analytic end points exactly
-    return curve(u_new)
-
-
-def _straight_polyline(vertices: np.ndarray, step: float) -> np.ndarray:
-    """Sample straight segments between ``vertices`` so every vertex is a sample.
-
-    Keeping corners as samples matters: a resampled point straddling a 90 deg
-    corner would sit up to 29 % closer than ``step`` to its neighbour.
-    """
-    pieces = []
-    for start, end in itertools.pairwise(vertices):
-        count = _segment_count(float(np.linalg.norm(end - start)), step)
-        frac = np.arange(count)[:, None] / count
-        pieces.append(start + frac * (end - start))
-    pieces.append(vertices[-1:])
-    return np.concatenate(pieces)
-
-
+# --------------------------------------------------------------------------- shapes
 def _square_vertices(half_mm: float, z_mm: float) -> np.ndarray:
     """Square centred on Z, starting at the +X edge midpoint, counter-clockwise."""
     h = half_mm
@@ -210,9 +117,9 @@ def circle(total_length_mm: float, step_mm: float = 0.01) -> TargetPath:
         total_length_mm: Robot length L, mm.
         step_mm: Arc-length spacing, mm.
     """
-    length, step = _check_length(total_length_mm), _check_step(step_mm)
+    length, step = _check_length(total_length_mm), check_step(step_mm)
     radius = CIRCLE_RADIUS_FRACTION * length
-    count = _segment_count(2.0 * math.pi * radius, step)
+    count = segment_count(2.0 * math.pi * radius, step)
     # Equal angles are equal arc lengths on a circle: sample analytically.
     angle = 2.0 * math.pi * np.arange(count + 1) / count
     xyz = np.column_stack(
@@ -239,9 +146,9 @@ def square(total_length_mm: float, step_mm: float = 0.01, side_mm: float = 60.0)
         step_mm: Arc-length spacing, mm.
         side_mm: Side length, mm (the paper uses 60 mm for every L).
     """
-    length, step = _check_length(total_length_mm), _check_step(step_mm)
-    side = _positive_finite("side_mm", side_mm, "Pass the square's side in mm, e.g. 60.0.")
-    xyz = _straight_polyline(_square_vertices(side / 2.0, HEIGHT_FRACTION * length), step)
+    length, step = _check_length(total_length_mm), check_step(step_mm)
+    side = positive_finite("side_mm", side_mm, "Pass the square's side in mm, e.g. 60.0.")
+    xyz = straight_polyline(_square_vertices(side / 2.0, HEIGHT_FRACTION * length), step)
     return _planar(
         "square",
         xyz,
@@ -262,7 +169,7 @@ def spiral(total_length_mm: float, step_mm: float = 0.01, coils: int = 5) -> Tar
         step_mm: Arc-length spacing, mm.
         coils: Number of full turns, integer >= 1.
     """
-    length, step = _check_length(total_length_mm), _check_step(step_mm)
+    length, step = _check_length(total_length_mm), check_step(step_mm)
     coils = _check_count("coils", coils, 5)
     pitch, z = SPIRAL_PITCH_FRACTION * length, HEIGHT_FRACTION * length
 
@@ -273,7 +180,7 @@ def spiral(total_length_mm: float, step_mm: float = 0.01, coils: int = 5) -> Tar
 
     return _planar(
         "spiral",
-        _sample_curve(curve, step),
+        sample_curve(curve, step),
         step,
         f"Archimedean spiral r = b*angle, b = 0.05 L/(2 pi), pitch {pitch:.6g} mm, "
         f"{coils} counter-clockwise coils from (0, 0) at z = 0.9 L; open.",
@@ -296,16 +203,16 @@ def dual_loop(
         width_mm: Total x extent, mm.
         height_mm: Total y extent, mm.
     """
-    length, step = _check_length(total_length_mm), _check_step(step_mm)
-    width = _positive_finite("width_mm", width_mm, "Pass the x extent in mm, e.g. 60.0.")
-    height = _positive_finite("height_mm", height_mm, "Pass the y extent in mm, e.g. 30.0.")
+    length, step = _check_length(total_length_mm), check_step(step_mm)
+    width = positive_finite("width_mm", width_mm, "Pass the x extent in mm, e.g. 60.0.")
+    height = positive_finite("height_mm", height_mm, "Pass the y extent in mm, e.g. 30.0.")
     z = HEIGHT_FRACTION * length
 
     def curve(u: np.ndarray) -> np.ndarray:
         t = 2.0 * math.pi * u
         return np.column_stack([0.5 * width * np.sin(t), 0.5 * height * np.sin(2.0 * t), np.full_like(u, z)])
 
-    xyz = _sample_curve(curve, step)
+    xyz = sample_curve(curve, step)
     xyz[-1] = xyz[0]
     return _planar(
         "dual_loop",
@@ -414,19 +321,19 @@ def complex_path(
             the paper's (0, 0, 165) for its 3 x 55 mm robot.
         point_away_from_aim: Aim the tip z axis away from the point instead.
     """
-    length, step = _check_length(total_length_mm), _check_step(step_mm)
+    length, step = _check_length(total_length_mm), check_step(step_mm)
     side = (
         COMPLEX_SIDE_FRACTION * length
         if square_side_mm is None
-        else _positive_finite(
+        else positive_finite(
             "square_side_mm", square_side_mm, "Pass the square side in mm, or None for 0.473 L."
         )
     )
     coils = _check_count("descent_coils", descent_coils, 3)
     aim = _check_aim(aim_point_mm, length)
     half, z_end = side / 2.0, HEIGHT_FRACTION * length
-    upper = _sample_curve(_descent_curve(half, length, z_end, 2.0 * math.pi * coils), step)
-    lower = _straight_polyline(_square_vertices(half, z_end), step)
+    upper = sample_curve(_descent_curve(half, length, z_end, 2.0 * math.pi * coils), step)
+    lower = straight_polyline(_square_vertices(half, z_end), step)
     xyz = np.concatenate([upper[:-1], lower])  # upper[-1] == lower[0]
     quat = aim_quaternions(xyz, aim, away=point_away_from_aim)
     sense = "away from" if point_away_from_aim else "at"

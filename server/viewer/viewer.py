@@ -26,7 +26,8 @@ from typing import TYPE_CHECKING, Any
 
 from pdqik.server.core.robot import RobotModel
 from pdqik.server.viewer.errors import ViewerError
-from pdqik.server.viewer.frame_ring import Frame, FrameLayout, FrameRing, FrameWriter
+from pdqik.server.viewer.frame_ring import Frame, FrameLayout, FrameRing
+from pdqik.server.viewer.frame_writer import FrameWriter
 from pdqik.server.viewer.options import ViewerOptions
 from pdqik.server.viewer.spec import LoggerSpec, describe_priority, logger_main, restore_priority
 

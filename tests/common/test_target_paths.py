@@ -167,20 +167,6 @@ def test_the_fine_circle_has_one_pose_per_step_of_its_circumference():
     assert 12_000 < len(path) < 13_000
 
 
-def test_resample_uniform_keeps_ends_and_spaces_points_evenly():
-    rng = np.random.default_rng(7)
-    dense = np.cumsum(rng.uniform(0.0, 1.0, size=(200, 3)), axis=0)
-    out = paths.resample_uniform(dense, 0.5)
-    np.testing.assert_array_equal(out[0], dense[0])
-    np.testing.assert_allclose(out[-1], dense[-1])
-    length = np.linalg.norm(np.diff(dense, axis=0), axis=1).sum()
-    assert len(out) == round(length / 0.5) + 1
-    # A repeated vertex (zero-length segment) is tolerated.
-    polyline = np.array([[0.0, 0, 0], [1.0, 0, 0], [1.0, 0, 0], [3.0, 0, 0]])
-    line = paths.resample_uniform(polyline, 0.25)
-    np.testing.assert_allclose(line[:, 0], np.linspace(0.0, 3.0, 13))
-
-
 def test_path_arrays_are_read_only(every_path):
     with pytest.raises(ValueError):
         every_path["circle"].positions_mm[0, 0] = 1.0
@@ -218,5 +204,3 @@ def test_bad_shape_parameters_are_named_in_error():
         paths.spiral(L, coils=2.5)  # type: ignore[arg-type]
     with pytest.raises(PathError, match="aim_point_mm"):
         paths.complex_path(L, aim_point_mm=(0.0, 1.0))  # type: ignore[arg-type]
-    with pytest.raises(PathError, match="points_mm"):
-        paths.resample_uniform(np.zeros((1, 3)), 0.1)

@@ -3,15 +3,14 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
-from typing import TypeVar
 
 import zenoh
 
+from pdqik.common.polling import wait_for
 from pdqik.common.processes import free_loopback_port
 from pdqik.proto.transport import TransportOptions, open_from_options
 
-T = TypeVar("T")
+__all__ = ["connecting_session", "drain", "endpoint", "free_port", "listening_session", "wait_for"]
 
 
 def free_port() -> int:
@@ -32,21 +31,6 @@ def listening_session(port: int) -> zenoh.Session:
 def connecting_session(port: int) -> zenoh.Session:
     """A peer session connected to 127.0.0.1:port, multicast scouting off."""
     return open_from_options(TransportOptions(role="client", connect=(endpoint(port),)))
-
-
-def wait_for(
-    probe: Callable[[], T | None], timeout_s: float = 5.0, interval_s: float = 0.002, attempts: int = 100_000
-) -> T | None:
-    """Calls ``probe`` until it returns something truthy; bounded in time and count."""
-    deadline = time.monotonic() + timeout_s
-    for _ in range(attempts):
-        value = probe()
-        if value:
-            return value
-        if time.monotonic() >= deadline:
-            return None
-        time.sleep(interval_s)
-    return None
 
 
 def drain(handler, timeout_s: float = 0.0, limit: int = 100_000) -> list:

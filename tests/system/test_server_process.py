@@ -1,171 +1,34 @@
 """pdq-server as a real process on loopback: tracking, bad input, bursts, queries, several robots,
-deadline misses, liveliness and shutdown on SIGTERM/SIGINT."""
+a recording of every answer, and a clean exit on SIGINT (test_server_lifecycle: deadline misses,
+SIGTERM, starts and usage errors)."""
 
 from __future__ import annotations
 
-import contextlib
 import json
 import math
 import os
-import re
 import signal
-import socket
-import subprocess
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
-import zenoh
 
 from pdqik.common.target_paths import circle
 from pdqik.proto import pdqik_pb2 as pb
-from pdqik.proto.codec import (
-    decode_error_reply,
-    decode_robot_info,
-    decode_server_status,
-    decode_solution,
-    encode_target,
-)
-from pdqik.proto.keys import RobotKeys, alive_wildcard
+from pdqik.proto.codec import decode_error_reply, decode_robot_info, decode_solution, encode_target
+from pdqik.proto.keys import RobotKeys
 from pdqik.proto.pose import Pose
 from pdqik.proto.status import WireStatus
 from pdqik.server.core import kinematics as kin
 from pdqik.server.core.dual_quaternion import rotation_angle_rad
 from pdqik.server.core.tendons import cable_displacements_mm
 
-from loopback import connecting_session, drain, endpoint, free_port, wait_for
+from loopback import drain, endpoint, wait_for
 from rrd_reading import Recording
-from server_process import ANSWERS_NOT_TIMING, STARTUP_S
+from server_process import ANSWERS_NOT_TIMING
+from server_session import PATIENCE_S, Robot, Server
 
 pytestmark = pytest.mark.system
-
-REPO = Path(__file__).resolve().parents[2]
-FIFO = zenoh.handlers.FifoChannel
-#: A bound on what needs a few ticks and status reports, far beyond any stall of a working machine, s.
-PATIENCE_S = 30.0
-#: How long the error of a server that refuses to start may take, s (imports on a loaded machine).
-FAILING_START_S = 180.0
-#: Statuses at which the robot holds the server's answer for the target (not moving there).
-SETTLED = (WireStatus.OK, WireStatus.AT_BOUND, WireStatus.UNREACHABLE)
-
-
-class Server:
-    """A pdq-server child process and a client session connected to it."""
-
-    def __init__(self, tmp: Path, robots: list[str], *extra: str, group: bool = False) -> None:
-        """``group``: the server leads a process group of its own, so that a test can signal
-        it together with its children, as Ctrl-C in a terminal does."""
-        self.port = free_port()
-        self.log_path = tmp / f"server-{self.port}.log"
-        self.stats_path = tmp / f"stats-{self.port}.json"
-        args = [
-            sys.executable,
-            "-m",
-            "pdqik.server.runtime.app",
-            "--listen",
-            endpoint(self.port),
-            "--stats-json",
-            str(self.stats_path),
-            "--log-every-s",
-            "1",
-            *extra,
-        ]
-        for name in robots:
-            args += ["--robot", str(REPO / "robots" / name)]
-        self._log = open(self.log_path, "wb")  # noqa: SIM115 - closed in close()
-        self.proc = subprocess.Popen(
-            args, stdout=self._log, stderr=subprocess.STDOUT, start_new_session=group
-        )
-        self.group = group
-        self.client = connecting_session(self.port)
-        self.alive = self.client.liveliness().declare_subscriber(alive_wildcard(), FIFO(64), history=True)
-
-    def log(self) -> str:
-        return self.log_path.read_text(errors="replace")
-
-    def wait_alive(self, count: int) -> set[str]:
-        seen: set[str] = set()
-        deadline = time.monotonic() + STARTUP_S
-        while len(seen) < count and time.monotonic() < deadline and self.proc.poll() is None:
-            sample = self.alive.try_recv()
-            if sample is None:
-                time.sleep(0.01)
-            elif sample.kind == zenoh.SampleKind.PUT:
-                seen.add(str(sample.key_expr))
-        assert len(seen) == count, f"server not alive:\n{self.log()}"
-        return seen
-
-    def close(self) -> None:
-        with contextlib.suppress(zenoh.ZError):  # cannot flush to a dead peer; the process is killed anyway
-            self.client.close()
-        if self.proc.poll() is None:
-            self.proc.kill()
-        self.proc.wait(timeout=10)
-        if self.group:  # a viewer logger left behind by a failed test
-            with contextlib.suppress(ProcessLookupError):
-                os.killpg(self.proc.pid, signal.SIGKILL)
-        self._log.close()
-
-
-class Robot:
-    """Client-side handles for one robot's keys."""
-
-    def __init__(self, server: Server, robot_id: str) -> None:
-        self.id = robot_id
-        self.keys = RobotKeys.for_robot(robot_id)
-        s = server.client
-        self.pub = s.declare_publisher(self.keys.target, congestion_control=zenoh.CongestionControl.BLOCK)
-        self.solutions = s.declare_subscriber(self.keys.solution, FIFO(1 << 16))
-        self.errors = s.declare_subscriber(self.keys.error, FIFO(1 << 16))
-        self.status = s.declare_subscriber(self.keys.status, FIFO(1 << 10))
-        self.session = s
-        self.settles = 0  # targets sent by settle(), under its own client id
-        assert wait_for(lambda: self.pub.matching_status.matching, 10.0)
-        time.sleep(0.05)  # let the server learn of our subscribers too
-
-    def send(self, seq: int, pose: Pose) -> None:
-        self.pub.put(
-            encode_target(self.id, seq, pose, client_send_time_ns=time.monotonic_ns(), client_id="c1")
-        )
-
-    def settle(self, pose: Pose, max_ticks: int = 3000):
-        """Sends ``pose`` about every millisecond (client "settle", its own sequences) until the
-        robot holds the answer (SETTLED): the server moves it there within its motion limits,
-        LIMITED or SEARCHING on the way. Returns (that solution, the statuses on the way)."""
-        on_the_way = []
-        for _ in range(max_ticks):
-            self.settles += 1
-            self.pub.put(encode_target(self.id, self.settles, pose, time.monotonic_ns(), "settle"))
-            sol = self.solution()
-            assert sol.client_id == "settle", sol
-            if sol.status in SETTLED:
-                return sol, on_the_way
-            on_the_way.append(WireStatus(sol.status))
-            time.sleep(0.001)
-        raise AssertionError(f"not settled at {pose} after {max_ticks} ticks: {sol.status} {sol.message}")
-
-    def solution(self, timeout_s: float = 5.0):
-        sample = wait_for(self.solutions.try_recv, timeout_s, interval_s=0.0002)
-        assert sample is not None, "no solution"
-        return decode_solution(sample.payload.to_bytes())
-
-    def error(self, timeout_s: float = 5.0):
-        sample = wait_for(self.errors.try_recv, timeout_s)
-        assert sample is not None, "no error reply"
-        return decode_error_reply(sample.payload.to_bytes())
-
-    def latest_status(self, timeout_s: float = 5.0):
-        samples = drain(self.status, timeout_s)
-        assert samples, "no status"
-        return decode_server_status(samples[-1].payload.to_bytes())
-
-    def query(self, key: str, payload: bytes | None = None):
-        replies = self.session.get(key, payload=payload, timeout=10.0)
-        reply = wait_for(replies.try_recv, 10.0)
-        assert reply is not None, f"no reply on {key}"
-        return reply
 
 
 @pytest.fixture(scope="module")
@@ -196,8 +59,10 @@ def paper(server):
 
 def test_both_robots_announce_liveliness_under_their_own_prefix(server):
     assert server.alive_keys == {"pdq/paper3/alive", "pdq/uniform4/alive"}
+    lines = ("serving paper3 under pdq/paper3/*", "serving uniform4 under pdq/uniform4/*")
+    # each line is written just after its token is declared: a client may see the token first
+    assert wait_for(lambda: all(line in server.log() for line in lines), PATIENCE_S), server.log()
     log = server.log()
-    assert "serving paper3 under pdq/paper3/*" in log and "serving uniform4 under pdq/uniform4/*" in log
     assert f"INFO Zenoh session listening on {endpoint(server.port)}" in log  # where clients connect
 
 
@@ -356,127 +221,6 @@ def test_each_robot_has_its_own_counters(server, paper):
     mine = paper.latest_status()
     assert theirs and theirs.robot_id == "uniform4" and (theirs.received, theirs.answered) == (n, n)
     assert mine.robot_id == "paper3" and mine.received > 10_000
-
-
-def test_a_tiny_budget_flags_every_answer_missed_and_sigterm_stops_the_server_cleanly(tmp_path):
-    # 1 us: no machine answers in time; a 10 s maximum age: no machine's stall expires a target
-    srv = Server(
-        tmp_path, ["paper3.toml"], "--deadline-us", "1", "--max-age-ms", "10000", "--status-hz", "50"
-    )
-    try:
-        srv.wait_alive(1)
-        robot = Robot(srv, "paper3")
-        for seq in range(1, 6):
-            robot.send(seq, Pose((19.8, 0.0, 148.5)))
-            sol = robot.solution()
-            assert sol.status == WireStatus.DEADLINE_MISSED and "deadline from receipt" in sol.message
-        status = wait_for(lambda: (s := robot.latest_status()).missed >= 5 and s, PATIENCE_S)
-        assert status and status.missed_gc + status.missed_solver + status.missed_scheduling == 5
-        assert status.expired == 0
-        drain(srv.alive)
-        t0 = time.monotonic()
-        srv.proc.send_signal(signal.SIGTERM)
-        srv.proc.wait(timeout=PATIENCE_S)  # by itself (a quiet machine: well under a second)
-        print(f"SIGTERM to exit: {time.monotonic() - t0:.3f} s")
-        assert srv.proc.returncode == 0, srv.log()
-        gone = wait_for(srv.alive.try_recv, PATIENCE_S)
-        assert gone is not None and gone.kind == zenoh.SampleKind.DELETE
-        stats = json.loads(srv.stats_path.read_text())
-        assert stats["robots"]["paper3"]["counters"]["missed"] == 5
-    finally:
-        srv.close()
-
-
-def _run_server(*args: str, timeout_s: float = FAILING_START_S) -> subprocess.CompletedProcess:
-    return subprocess.run(  # noqa: PLW1510 - the exit code is what the tests read
-        [sys.executable, "-m", "pdqik.server.runtime.app", *args],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=timeout_s,
-    )
-
-
-@pytest.mark.parametrize(
-    "args, message",
-    [
-        (["--robot", "robots/paper3.toml", "--robot", "robots/paper3.toml"], "robot id 'paper3' is in both"),
-        (["--robot", "robots/missing.toml"], "cannot read robot file"),
-        (
-            ["--robot", "robots/paper3.toml", "--rerun", "save", "pyproject.toml/run.rrd"],
-            "viewer logger (mode 'save') did not start",
-        ),
-    ],
-)
-def test_a_start_that_fails_exits_with_code_1_and_says_why_in_a_timestamped_log_line(args, message):
-    done = _run_server("--listen", endpoint(free_port()), *args)
-    assert done.returncode == 1 and message in done.stderr, done.stderr
-    line = next(line for line in done.stderr.splitlines() if message in line)
-    assert re.match(r"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d\.\d{3} pdq-server ERROR ", line), line
-
-
-@pytest.mark.parametrize(
-    "args, message",
-    [
-        (["--robot", "robots/paper3.toml", "--rate", "0"], "rate_hz = 0.0; allowed"),
-        (["--robot", "robots/paper3.toml", "--rerun", "save", "run.txt"], "needs a file ending in .rrd"),
-        (["--robot", "robots/paper3.toml", "--listen", "127.0.0.1:7447"], "is not a Zenoh locator"),
-        (["--robot", "robots/paper3.toml", "--bogus"], "unrecognized arguments: --bogus"),
-        ([], "no robot to serve"),
-    ],
-    ids=["range", "viewer", "endpoint", "flag", "no-robot"],
-)
-def test_a_usage_error_exits_with_code_2_and_the_usage(args, message):
-    done = _run_server(*args)
-    assert done.returncode == 2 and message in done.stderr, done.stderr
-    assert done.stderr.startswith("usage: pdq-server")
-
-
-def _log_time_s(line: str) -> float:
-    """The time of day of a log line's stamp (2026-01-31T12:00:00.123 ...), s."""
-    stamp = line.split(" ", 1)[0].split("T")[1]
-    h, m, sec = stamp.split(":")
-    return 3600 * int(h) + 60 * int(m) + float(sec)
-
-
-def test_a_listen_endpoint_in_use_is_a_named_error_at_once(tmp_path):
-    port = free_port()
-    with socket.socket() as taken:
-        taken.bind(("127.0.0.1", port))
-        taken.listen()
-        done = _run_server("--listen", endpoint(port), "--robot", "robots/paper3.toml")
-    assert done.returncode == 1, done.stderr
-    assert f"cannot listen on tcp/127.0.0.1:{port}: the address is in use" in done.stderr
-    assert "start the server first" not in done.stderr
-    # From the server's first log line (its imports done) to the error, by the log's own stamps:
-    # the session fails at once, not after the 10 s of retries meant for a missing server (a
-    # quiet machine takes ~20 ms; 5 s leaves room for a loaded one's stalls, far from 10 s).
-    lines = done.stderr.splitlines()
-    error = next(line for line in lines if "cannot listen on" in line)
-    assert _log_time_s(error) - _log_time_s(lines[0]) < 5.0, done.stderr
-
-
-def test_a_config_file_sets_the_flags_and_the_command_line_overrides_it(tmp_path):
-    config = tmp_path / "server.toml"
-    config.write_text(
-        'robot = ["robots/paper3.toml"]\nprefix = "from-file"\nstatus_hz = 20\nlog_every_s = 0\n',
-        encoding="utf-8",
-    )
-    srv = Server(tmp_path, [], "--config", str(config), "--prefix", "lab")
-    try:
-        sub = srv.client.liveliness().declare_subscriber("lab/*/alive", FIFO(8), history=True)
-        sample = wait_for(sub.try_recv, STARTUP_S)
-        assert sample is not None and str(sample.key_expr) == "lab/paper3/alive", srv.log()
-    finally:
-        srv.close()
-
-
-def test_an_unknown_key_in_the_config_file_is_a_usage_error_naming_it(tmp_path):
-    config = tmp_path / "server.toml"
-    config.write_text('robot = ["robots/paper3.toml"]\ndeadline = 1000\n', encoding="utf-8")
-    done = _run_server("--config", str(config))
-    assert done.returncode == 2, done.stderr
-    assert "unknown key 'deadline'" in done.stderr and "did you mean 'deadline_us'?" in done.stderr
 
 
 def test_rerun_save_records_one_frame_per_answered_target_with_the_reported_values(tmp_path, paper_robot):

@@ -110,8 +110,20 @@ def test_after_the_answers_stall_the_force_is_cut_and_comes_back_without_a_step(
     # felt again, every tick fresh (the lockstep link's ticks do not depend on the machine); the
     # passivity controller keeps it low while the hand backs out of the wall with little energy
     # in the observer's store
-    assert fresh[after].all() and force[after].max() > 0.25
+    assert fresh[after].all(), _not_fresh(run, after)
+    assert force[after].max() > 0.25
     assert fig["steps"]["ticks"] == 0 and fig["energy_min_j"] >= 0.0, fig
+
+
+def _not_fresh(run, window) -> str:
+    """Why ticks in ``window`` rendered nothing: each one's status, answer age and the loop's counts."""
+    tr, loop = run.loop.trace, run.loop
+    bad = np.flatnonzero(window & ~np.array(tr.fresh))
+    rows = [f"t {tr.t_s[i]:.3f} s status {tr.status[i]} age {tr.answer_age_ms[i]:.1f} ms" for i in bad[:20]]
+    return (
+        f"{bad.size} ticks without force; stale {loop.stale}, server absent {loop.absent}, "
+        f"limit {loop.freshness.describe()}, summary {run.summary}:\n" + "\n".join(rows)
+    )
 
 
 def test_pdq_bench_teleop_at_50_ms_reports_both_runs_and_passes_its_checks(tmp_path):

@@ -1,4 +1,4 @@
-"""The shared-memory frame ring: layout, wrap-around, drop-and-count, batches, two processes."""
+"""The shared-memory frame ring: layout, wrap-around, batches, attaching, two processes."""
 
 from __future__ import annotations
 
@@ -9,37 +9,9 @@ import numpy as np
 import pytest
 
 from pdqik.server.viewer.errors import ViewerError
-from pdqik.server.viewer.frame_ring import Frame, FrameLayout, FrameRing, frame_dtype
+from pdqik.server.viewer.frame_ring import FrameLayout, FrameRing, frame_dtype
 
-POSE = (1.0, 2.0, 3.0, 1.0, 0.0, 0.0, 0.0)
-
-
-def _write(writer, i: int, n_sections: int = 2, cables=None) -> bool:
-    config = [0.01 * i + k for k in range(2 * n_sections)]
-    return writer.write(
-        Frame(
-            i + 1,
-            i,
-            1000 * i,
-            i % 3,
-            i % 2 == 0,
-            1.5 * i,
-            2.5 * i,
-            0.1 * i,
-            0.01 * i,
-            config,
-            POSE,
-            (i, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0),
-            cables,
-        )
-    )
-
-
-@pytest.fixture
-def ring():
-    r = FrameRing.create(FrameLayout(capacity=8, max_sections=3, max_cables=6))
-    yield r
-    r.close()
+from frame_samples import write_frame
 
 
 def test_layout_rejects_values_out_of_range():
@@ -70,62 +42,21 @@ def test_record_dtype_is_packed_and_holds_every_field():
         assert name in dt.names
 
 
-def test_frames_read_back_field_by_field(ring):
-    w = ring.writer(1, 2, 4)
-    assert _write(w, 5, cables=[1.0, 2.0, 3.0, 4.0])
-    (f,) = ring.read()
-    assert (f["answer"], f["tick"], f["clock_ns"], f["robot"], f["status"], f["deadline_missed"]) == (
-        6,
-        5,
-        5000,
-        1,
-        2,
-        0,
-    )
-    assert (f["solve_us"], f["receive_to_publish_us"]) == (7.5, 12.5)
-    assert f["config"][:2].tolist() == [[0.05, 1.05], [2.05, 3.05]]
-    assert f["target_pose"].tolist() == list(POSE)
-    assert f["achieved_pose"][0] == 5.0
-    assert f["cables_mm"][:4].tolist() == [1.0, 2.0, 3.0, 4.0]
-
-
-def test_missing_cables_are_nan(ring):
-    _write(ring.writer(0, 2, 4), 1)
-    assert np.isnan(ring.read()[0]["cables_mm"][:4]).all()
-
-
-def test_wrong_lengths_raise_a_clear_error(ring):
-    w = ring.writer(0, 2, 4)
-    with pytest.raises(ViewerError, match=r"expected \(4, 7, 7, 4\)"):
-        w.write(Frame(1, 0, 0, 0, False, 0.0, 0.0, 0.0, 0.0, [0.0] * 3, POSE, POSE, None))
-    with pytest.raises(ViewerError, match="sections"):
-        ring.writer(0, 4, 0)
-
-
 def test_wraps_around_many_times_in_order(ring):
     w = ring.writer(0, 2, 0)
     seen = []
     for i in range(100):
-        assert _write(w, i)
+        assert write_frame(w, i)
         if i % 5 == 4:
             seen += ring.read()["tick"].tolist()
     assert seen == list(range(100))
     assert ring.frames_written == ring.frames_read == 100 and ring.frames_dropped == 0
 
 
-def test_full_ring_drops_and_counts_without_blocking(ring):
-    w = ring.writer(0, 2, 0)
-    results = [_write(w, i) for i in range(20)]
-    assert results == [True] * 8 + [False] * 12
-    assert ring.frames_dropped == 12 and ring.frames_written == 8
-    assert ring.read()["tick"].tolist() == list(range(8))
-    assert _write(w, 99) and ring.read()["tick"].tolist() == [99]
-
-
 def test_reader_takes_everything_available_as_one_batch(ring):
     w = ring.writer(0, 2, 0)
     for i in range(6):
-        _write(w, i)
+        write_frame(w, i)
     assert ring.read(max_frames=2)["tick"].tolist() == [0, 1]
     batch = ring.read()
     assert isinstance(batch, np.ndarray) and batch["tick"].tolist() == [2, 3, 4, 5]
@@ -135,17 +66,17 @@ def test_reader_takes_everything_available_as_one_batch(ring):
 def test_a_batch_is_a_copy(ring):
     w = ring.writer(0, 2, 0)
     for i in range(8):
-        _write(w, i)
+        write_frame(w, i)
     batch = ring.read()
     for i in range(8, 16):
-        _write(w, i)
+        write_frame(w, i)
     assert batch["tick"].tolist() == list(range(8))
 
 
 def test_attach_sees_the_same_counters(ring):
     w = ring.writer(0, 2, 0)
     for i in range(10):
-        _write(w, i)
+        write_frame(w, i)
     other = FrameRing.attach(ring.name)
     try:
         assert other.layout == ring.layout
@@ -189,7 +120,7 @@ def test_cross_process_round_trip():
         for _ in range(100_000):  # retry dropped frames so that all 500 cross
             if len(written) == 500 or time.monotonic() > deadline:
                 break
-            if _write(w, len(written)):
+            if write_frame(w, len(written)):
                 written.append(len(written))
             else:
                 time.sleep(0.0005)

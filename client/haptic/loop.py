@@ -103,6 +103,7 @@ class HapticLoop:
         self._state: DeviceState | None = None
         self._render: tuple[Solution, int, Pose] | None = None  # answer, produced ns, its target
         self._seen: Solution | None = None  # the newest answer taken
+        self._received = 0  # its status when taken this tick (0: none new)
         self._now_ns = 0
         self._step_mm = 0.0
 
@@ -220,8 +221,9 @@ class HapticLoop:
     def _take_answer(self, now_ns: int) -> bool:
         """Takes the newest answer; returns whether the one rendered is fresh."""
         answer = self.link.newest(now_ns)
+        self._received = 0
         if answer is not None and answer is not self._seen:
-            self._seen = answer
+            self._seen, self._received = answer, int(answer.status)
             produced = self.link.target_of(answer)
             if produced is not None:
                 self.freshness.add((now_ns - produced[0]) / _NS)
@@ -310,6 +312,7 @@ class HapticLoop:
         tr.fresh.append(fresh)
         render = self._render
         tr.status.append(int(render[0].status) if render else 0)
+        tr.received_status.append(self._received)
         tr.answer_age_ms.append((self._now_ns - render[1]) / 1e6 if render else float("nan"))
 
     def live_line(self, t_s: float) -> str:

@@ -27,6 +27,7 @@ class Trace:
         phase: The clutch phase (clutch.Phase).
         fresh: A fresh answer rendered.
         status: The status of the answer rendered (0: none yet).
+        received_status: The status of the newest answer taken this tick (0: no new one).
         answer_age_ms: The age of its target on the loop's clock, ms.
     """
 
@@ -42,6 +43,7 @@ class Trace:
     phase: list[int] = field(default_factory=list)
     fresh: list[bool] = field(default_factory=list)
     status: list[int] = field(default_factory=list)
+    received_status: list[int] = field(default_factory=list)
     answer_age_ms: list[float] = field(default_factory=list)
 
     def __len__(self) -> int:

@@ -20,6 +20,9 @@ DEFAULT_EPHEMERAL_RANGE = (32768, 60999)
 LOWEST_PORT = 10000
 #: Ports tried at random before free_loopback_port falls back to one the kernel picks.
 PORT_ATTEMPTS = 200
+#: How long a SIGKILLed child may take to be reaped, s: at once on a quiet machine, but a process
+#: with many threads on a loaded core took over 5 s (once, in a suite run pinned to one core).
+REAP_TIMEOUT_S = 30.0
 _random = random.SystemRandom()  # forked children must not share one sequence of ports
 
 #: prctl(2)'s option that signals a child when the thread that started it ends (Linux).
@@ -74,14 +77,14 @@ def stop_child(proc: subprocess.Popen, timeout_s: float = 10.0, sig: int = signa
             proc.wait(timeout=timeout_s)
         except subprocess.TimeoutExpired:
             proc.kill()
-            proc.wait(timeout=5.0)
+            proc.wait(timeout=REAP_TIMEOUT_S)
     return proc.returncode
 
 
 def kill_child(proc: subprocess.Popen) -> int:
     """SIGKILL (the child says no goodbye), reaped; returns time.monotonic_ns() of the kill."""
     killed = time.monotonic_ns()
-    stop_child(proc, 5.0, signal.SIGKILL)
+    stop_child(proc, REAP_TIMEOUT_S, signal.SIGKILL)
     return killed
 
 

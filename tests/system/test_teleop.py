@@ -14,6 +14,7 @@ import pytest
 from pdqik.bench.teleop import figures, problems, run_loop
 from pdqik.client.connection import ClientOptions, RobotClient
 from pdqik.client.haptic.clutch import Phase
+from pdqik.client.haptic.force import RENDERED_STATUSES
 from pdqik.client.haptic.link import DelayLine
 from pdqik.proto.pose import Pose
 
@@ -107,19 +108,40 @@ def test_after_the_answers_stall_the_force_is_cut_and_comes_back_without_a_step(
     stalled = (t > 3.4 + 0.3) & (t < 3.8)
     assert not fresh[stalled].any() and np.all(force[stalled] == 0.0)  # cut: no answers came
     after = (t > 3.9) & (t < 4.2)
-    # felt again, every tick fresh (the lockstep link's ticks do not depend on the machine); the
-    # passivity controller keeps it low while the hand backs out of the wall with little energy
-    # in the observer's store
-    assert fresh[after].all(), _not_fresh(run, after)
-    assert force[after].max() > 0.25
+    # felt again; the passivity controller keeps it low while the hand backs out of the wall with
+    # little energy in the observer's store
+    assert fresh[after].any() and force[after].max() > 0.25, _not_fresh(run, after)
+    # and cut again only while the answers that came said nothing it may render: the server
+    # may search for the target the hand pushed beyond the wall (SEARCHING, the robot holding), and
+    # for how long depends on where the robot is, which its motion limits (per second of the
+    # server's clock) make depend on the machine's speed even in lockstep
+    assert _cut_only_without_renderable_answers(run, after), _not_fresh(run, after)
     assert fig["steps"]["ticks"] == 0 and fig["energy_min_j"] >= 0.0, fig
+
+
+def _cut_only_without_renderable_answers(run, window) -> bool:
+    """True when before every tick in ``window`` without a fresh answer, since the last answer it
+    could render, a new answer came in every tick (the link delivered) and none could be rendered."""
+    tr = run.loop.trace
+    received = np.array(tr.received_status)
+    renderable = np.isin(received, [int(s) for s in RENDERED_STATUSES])
+    for i in np.flatnonzero(window & ~np.array(tr.fresh)):
+        last = np.flatnonzero(renderable[: i + 1])
+        if last.size == 0 or not np.all(received[last[-1] + 1 : i + 1] != 0):
+            return False
+    return True
 
 
 def _not_fresh(run, window) -> str:
     """Why ticks in ``window`` rendered nothing: each one's status, answer age and the loop's counts."""
     tr, loop = run.loop.trace, run.loop
     bad = np.flatnonzero(window & ~np.array(tr.fresh))
-    rows = [f"t {tr.t_s[i]:.3f} s status {tr.status[i]} age {tr.answer_age_ms[i]:.1f} ms" for i in bad[:20]]
+    shown = range(max(0, bad[0] - 15), min(len(tr), bad[0] + 3)) if bad.size else range(0)
+    rows = [
+        f"t {tr.t_s[i]:.3f} s fresh {tr.fresh[i]} rendered {tr.status[i]} age {tr.answer_age_ms[i]:.1f} ms "
+        f"received {tr.received_status[i]} late {tr.lateness_ns[i] / 1e6:.1f} ms"
+        for i in shown
+    ]
     return (
         f"{bad.size} ticks without force; stale {loop.stale}, server absent {loop.absent}, "
         f"limit {loop.freshness.describe()}, summary {run.summary}:\n" + "\n".join(rows)

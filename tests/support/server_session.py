@@ -66,7 +66,9 @@ class Server:
     def wait_alive(self, count: int) -> set[str]:
         seen: set[str] = set()
         deadline = time.monotonic() + STARTUP_S
-        while len(seen) < count and time.monotonic() < deadline and self.proc.poll() is None:
+        for _ in range(round(STARTUP_S / 0.01) + 1000):  # polls and samples, bounded as the time is
+            if len(seen) >= count or time.monotonic() >= deadline or self.proc.poll() is not None:
+                break
             sample = self.alive.try_recv()
             if sample is None:
                 time.sleep(0.01)

@@ -23,6 +23,9 @@ from server_process import REPO, ServerProcess
 pytestmark = pytest.mark.system
 
 STARTUP_S = 90.0
+#: The approach to the first pose, s: at the motion limits it takes about 1 s, but the server moves
+#: the robot by its own clock only as far as the answers it gets allow (a loaded machine answers fewer).
+APPROACH_S = 60.0
 
 
 @pytest.fixture(scope="module")
@@ -107,9 +110,18 @@ def test_the_force_goes_to_zero_when_the_server_disappears(tmp_path):
 
 def test_the_command_line_runs_and_writes_its_summary(server, tmp_path, capsys):
     out = tmp_path / "haptic.json"
-    code = haptic_main(
-        ["--connect", server.endpoint, "--mode", "client", "--seconds", "0.5", "--quiet", "--json", str(out)]
-    )
+    argv = [
+        "--connect",
+        server.endpoint,
+        "--mode",
+        "client",
+        "--seconds",
+        "0.5",
+        "--quiet",
+        "--json",
+        str(out),
+    ]
+    code = haptic_main([*argv, "--approach-timeout-s", f"{APPROACH_S:g}"])
     assert code == 0
     data = json.loads(out.read_text())
     assert data["sent"] == data["answered"] + data["superseded"] + data["lost"]
@@ -120,7 +132,7 @@ def test_the_documented_replay_file_plays_through_the_command_line(server, tmp_p
     out = tmp_path / "replay.json"
     replay = REPO / "docs" / "examples" / "replay.csv"
     argv = ["--connect", server.endpoint, "--mode", "client", "--device", "replay", "--replay", str(replay)]
-    assert haptic_main([*argv, "--quiet", "--json", str(out)]) == 0
+    assert haptic_main([*argv, "--quiet", "--approach-timeout-s", f"{APPROACH_S:g}", "--json", str(out)]) == 0
     data = json.loads(out.read_text())
     # it ends by itself after the file's last stamp (1 s: at most 1001 ticks at 1 kHz; fewer when
     # the machine is loaded and the loop skips ticks)

@@ -6,12 +6,12 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 from debian import ensure_program
 
+from loopback import wait_for
 from server_process import ServerProcess
 
 pytestmark = pytest.mark.system
@@ -25,6 +25,7 @@ class Tmux:
 
     def __init__(self, tmux: str, socket: Path, command: str) -> None:
         self.base = [tmux, "-S", str(socket)]
+        self.last_screen = ""
         subprocess.run(
             [*self.base, "new-session", "-d", "-s", "kb", "-x", "220", "-y", "40", command], check=True
         )
@@ -36,16 +37,21 @@ class Tmux:
         done = subprocess.run(
             [*self.base, "capture-pane", "-p", "-t", "kb"], capture_output=True, text=True, check=False
         )
+        if done.stdout.strip():
+            self.last_screen = done.stdout
         return done.stdout
 
     def _wait(self, seen, timeout_s: float) -> bool:
         """Polls the screen until ``seen(screen)`` is true or timeout_s passed."""
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            if seen(self.screen()):
-                return True
-            time.sleep(0.05)
-        return False
+        return wait_for(lambda: seen(self.screen()), timeout_s, 0.05) is not None
+
+    def state(self) -> str:
+        """For a failure's message: whether the session still exists, and its screen."""
+        alive = subprocess.run([*self.base, "has-session", "-t", "kb"], capture_output=True, check=False)
+        screen = self.screen()
+        if alive.returncode == 0:
+            return f"tmux session alive; screen:\n{screen}"
+        return f"tmux session gone; the last screen seen:\n{self.last_screen}"
 
     def wait_for(self, text: str, timeout_s: float) -> bool:
         return self._wait(lambda screen: text in screen, timeout_s)
@@ -64,38 +70,32 @@ class Tmux:
         subprocess.run([*self.base, "kill-server"], capture_output=True, check=False)
 
 
-def _wait_file(path: Path, timeout_s: float) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline and not path.exists():
-        time.sleep(0.1)
-    return path.exists()
-
-
 def test_arrow_keys_steer_the_robot_and_the_space_bar_clutches_under_tmux(tmp_path):
     tmux = ensure_program(("tmux",), "tmux")
     out = tmp_path / "keyboard.json"
     with ServerProcess(tmp_path, ["paper3.toml"]) as server:
         command = (
             f"cd {REPO} && {sys.executable} -m pdqik.client.haptic.cli --device keyboard --mode client "
-            f"--connect {server.endpoint} --seconds 60 --server-timeout {START_S:g} --json {out}; "
+            f"--connect {server.endpoint} --seconds 60 --server-timeout {START_S:g} "
+            f"--approach-timeout-s {START_S:g} --json {out}; "  # a loaded machine approaches slowly
             "sleep 30"  # keep the pane (and what it printed) for capture-pane
         )
         session = Tmux(tmux, tmp_path / "tmux.sock", command)
         try:
-            assert session.wait_for(" Hz  rt p50", START_S), session.screen()  # the live line
+            assert session.wait_for(" Hz  rt p50", START_S), session.state()  # the live line
             # keys are taken in order; each clutch press is waited for on the live line before
             # the keys meant for its phase (a loaded or pinned machine takes a while to get there)
             session.keys("Space")  # the first press engages
-            assert session.wait_for_phase("engaged", START_S), session.screen()
+            assert session.wait_for_phase("engaged", START_S), session.state()
             session.keys(*["Right"] * 10)  # +10 mm
             session.keys("Space")  # detach: the robot holds
-            assert session.wait_for_phase("detached", START_S), session.screen()
+            assert session.wait_for_phase("detached", START_S), session.state()
             session.keys(*["Left"] * 5)  # the handle moves back, the target stays
             session.keys("Space")  # re-engage from here
-            assert session.wait_for_phase("engaged", START_S), session.screen()
+            assert session.wait_for_phase("engaged", START_S), session.state()
             session.keys("Up", "Up", "Up")  # +3 mm in y
             session.keys("q")  # after the three: they are taken first
-            assert _wait_file(out, 30.0), session.screen()
+            assert wait_for(out.exists, 30.0, 0.1), session.state()
             summary = json.loads(out.read_text())
             screen = session.screen()
         finally:

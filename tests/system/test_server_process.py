@@ -180,7 +180,9 @@ def test_a_burst_of_10000_targets_is_accounted_for_and_the_server_keeps_its_rate
     sent_s = time.monotonic() - t0
     answered, superseded = set(), set()
     deadline = time.monotonic() + 60.0
-    while len(answered | superseded) < 10_000 and time.monotonic() < deadline:
+    for _ in range(1_000_000):  # polls, bounded as the time is
+        if len(answered | superseded) >= 10_000 or time.monotonic() >= deadline:
+            break
         sample = paper.solutions.try_recv()
         if sample is None:
             time.sleep(0.001)

@@ -8,13 +8,13 @@ from __future__ import annotations
 
 import sys
 import threading
-import time
 import types
 
 import pytest
 
 from pdqik.client.haptic.devices.model import DeviceError
 from pdqik.client.haptic.devices.openhaptics import BAD_HANDLE, OpenHapticsDevice
+from pdqik.common.polling import wait_for
 
 
 class Touch:
@@ -66,12 +66,7 @@ def _install(monkeypatch, touch: Touch, handle: int = 1) -> None:
 
 
 def _wait(predicate, timeout_s: float = 2.0) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        time.sleep(0.002)
-    return False
+    return wait_for(predicate, timeout_s, 0.002) is not None
 
 
 def test_without_the_package_the_back_end_says_how_to_install_it(monkeypatch):

@@ -170,7 +170,7 @@ def test_pose_stamped_in_joint_state_out_in_ros_units_and_the_session_recorded(
             sent = {}
             deadline = time.monotonic() + 30.0
             k = 0
-            while time.monotonic() < deadline and (len(joints.samples) < 300 or k < 600):
+            while time.monotonic() < deadline and k < 6000 and (len(joints.samples) < 300 or k < 600):
                 k += 1
                 stamp = Stamp(1_800_000_000, k)
                 sent[(stamp.sec, stamp.nanosec)] = time.time_ns()

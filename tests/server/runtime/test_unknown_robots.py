@@ -80,7 +80,9 @@ def test_a_flood_is_answered_within_the_per_tick_budget_and_the_rest_counted(ses
     delivered_barrier(client, server)  # all of them in the watcher's channel before its first tick
     per_tick = []
     deadline = time.monotonic() + 5.0
-    while watcher.answered + watcher.unanswered < flood and time.monotonic() < deadline:
+    for _ in range(500):  # ticks, each 10 ms: 5 s
+        if watcher.answered + watcher.unanswered >= flood or time.monotonic() >= deadline:
+            break
         per_tick.append(watcher.serve())
         time.sleep(0.01)
     assert watcher.answered + watcher.unanswered == flood

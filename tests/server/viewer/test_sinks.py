@@ -16,7 +16,7 @@ from pdqik.server.viewer.frame_ring import Frame
 from pdqik.server.viewer.options import ViewerOptions
 from pdqik.server.viewer.viewer import Viewer
 
-from loopback import free_port
+from loopback import free_port, wait_for
 from xdisplay import XvfbUnavailable, ensure_xvfb, virtual_display
 
 
@@ -42,17 +42,17 @@ def _viewer_pids(port: int) -> list[int]:
     return pids
 
 
+def _exited(pid: int) -> bool:
+    """True when the process is gone or a zombie."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().split(")")[-1].split()[0] == "Z"
+    except OSError:
+        return True
+
+
 def _gone(pid: int, timeout_s: float) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        try:
-            with open(f"/proc/{pid}/stat") as f:
-                if f.read().split(")")[-1].split()[0] == "Z":
-                    return True
-        except OSError:
-            return True
-        time.sleep(0.05)
-    return False
+    return wait_for(lambda: _exited(pid), timeout_s, 0.05) is not None
 
 
 def test_a_spawned_viewer_gets_every_frame_closes_at_once_and_stops_on_sigterm(monkeypatch):

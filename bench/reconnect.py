@@ -24,6 +24,7 @@ others are lost outside the outages (the target: none); client B's new process l
 from __future__ import annotations
 
 import argparse
+import contextlib
 import tempfile
 import threading
 import time
@@ -158,13 +159,25 @@ class AnswerWatch:
         self._session.close()
 
 
-def _settled(router: RouterProcess, server: ServedRobot, folder: Path) -> tuple[StreamProcess, StreamProcess]:
+def _settled(
+    router: RouterProcess, server: ServedRobot, folder: Path, stack: contextlib.ExitStack
+) -> tuple[StreamProcess, StreamProcess]:
     router.wait_ready()
     server.wait_serving()
-    clients = StreamProcess(router.endpoint, folder, "a"), _client_b(router.endpoint, folder, "b")
+    clients = (
+        _owned(stack, StreamProcess(router.endpoint, folder, "a")),
+        _owned(stack, _client_b(router.endpoint, folder, "b")),
+    )
     for c in clients:
         c.wait_streaming()
     return clients
+
+
+def _owned(stack: contextlib.ExitStack, client: StreamProcess) -> StreamProcess:
+    """``client``, killed when ``stack`` closes unless it has ended by then (a failed run leaves
+    no process behind)."""
+    stack.callback(client.kill)
+    return client
 
 
 def _client_b(endpoint: str, folder: Path, name: str) -> StreamProcess:
@@ -194,12 +207,13 @@ def run_reconnect(args: argparse.Namespace) -> dict:
     with tempfile.TemporaryDirectory(prefix="pdq-reconnect-") as tmp:
         folder = Path(tmp)
         endpoint = f"tcp/127.0.0.1:{free_loopback_port()}"
-        with (
-            RouterProcess(endpoint, folder / "router.log") as router,
-            ServedRobot(args.robot, robot_id, ["--robot", str(SECOND_ROBOT)], router=endpoint) as server,
-        ):
-            a, b = _settled(router, server, folder)
+        with contextlib.ExitStack() as stack:
+            router = stack.enter_context(RouterProcess(endpoint, folder / "router.log"))
+            second = ["--robot", str(SECOND_ROBOT)]
+            server = stack.enter_context(ServedRobot(args.robot, robot_id, second, router=endpoint))
+            a, b = _settled(router, server, folder, stack)
             watch = AnswerWatch(endpoint, robot_id)
+            stack.callback(watch.close)  # its session's callback thread would keep Python alive
             time.sleep(args.settle_s)
             timings = {"router": _restart_router(router, args)}
             watch.wait_fresh(timings["router"][0])
@@ -209,13 +223,12 @@ def run_reconnect(args: argparse.Namespace) -> dict:
             time.sleep(args.settle_s)
             kill_b = b.kill()
             time.sleep(args.outage_s)
-            b2 = _client_b(endpoint, folder, "b2")
+            b2 = _owned(stack, _client_b(endpoint, folder, "b2"))
             timings["client"] = (kill_b, b2.started_ns, b2.wait_ready())
             b2.wait_streaming()
             time.sleep(args.settle_s)
             got_a, got_b2 = a.stop(), b2.stop()
             arrivals = watch.arrivals()
-            watch.close()
         return _figures(timings, got_a, got_b2, arrivals)
 
 

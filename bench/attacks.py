@@ -91,9 +91,8 @@ class Attacker:
         keys = served.keys
         self._errors = self.session.declare_subscriber(keys.error, zenoh.handlers.FifoChannel(1 << 16))
         self._target = self.session.declare_publisher(keys.target)
-        wait_for(
-            lambda: self._target.matching_status.matching, REPLY_TIMEOUT_S, _POLL_S
-        )  # the server hears it
+        # the server hears it
+        wait_for(lambda: self._target.matching_status.matching, REPLY_TIMEOUT_S, _POLL_S)
         self.replies: collections.Counter[str] = collections.Counter()
         self.window: tuple[int, int] | None = None
         self.details: dict = {}

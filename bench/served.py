@@ -13,8 +13,7 @@ from pathlib import Path
 import zenoh
 
 from pdqik.bench.errors import BenchError
-from pdqik.common.polling import wait_for
-from pdqik.common.processes import free_loopback_port, kill_child, stop_child
+from pdqik.common.processes import free_loopback_port, kill_child, stop_child, wait_while_running
 from pdqik.proto.keys import RobotKeys
 from pdqik.proto.transport import TransportOptions, open_from_options
 
@@ -76,14 +75,11 @@ class ServedRobot:
         Raises:
             BenchError: it exited, or did not serve within ``timeout_s``.
         """
-        wait_for(lambda: self._serves() or self.proc.poll() is not None, timeout_s, 0.005)
-        if not self._serves():
+        if not wait_while_running(
+            self.proc, lambda: self._serving in self.log()[self._offset :], timeout_s, 0.005
+        ):
             raise BenchError(f"the server did not start serving: {self.log()[-2000:]}")
         return time.monotonic_ns()
-
-    def _serves(self) -> bool:
-        """True once the current process logged its serving line."""
-        return self._serving in self.log()[self._offset :]
 
     def session(self) -> zenoh.Session:
         """A new client-mode session connected to the server (close it)."""

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from pdqik.bench.errors import BenchError
 from pdqik.bench.stream_client import READY_LINE, STREAMING_LINE
-from pdqik.common.processes import kill_child, stop_child
+from pdqik.common.processes import kill_child, stop_child, wait_while_running
 
 #: How long a stream client may take to open its session, and then to be streaming, s.
 CLIENT_START_TIMEOUT_S = 60.0
@@ -47,14 +47,11 @@ class StreamProcess:
         return self.log_path.read_text(errors="replace")
 
     def _stamp(self, line: str, timeout_s: float) -> int:
-        deadline = time.monotonic() + timeout_s
-        while True:
-            found = re.search(re.escape(line) + r" (\d+)", self.log())
-            if found:
-                return int(found.group(1))
-            if self.proc.poll() is not None or time.monotonic() > deadline:
-                raise BenchError(f"stream client {self.name} did not say {line!r}: {self.log()[-2000:]}")
-            time.sleep(0.005)
+        pattern = re.compile(re.escape(line) + r" (\d+)")
+        found = wait_while_running(self.proc, lambda: pattern.search(self.log()), timeout_s, 0.005)
+        if found is None:
+            raise BenchError(f"stream client {self.name} did not say {line!r}: {self.log()[-2000:]}")
+        return int(found.group(1))
 
     def wait_ready(self, timeout_s: float = CLIENT_START_TIMEOUT_S) -> int:
         """When its session was open (time.monotonic_ns(), its own stamp)."""

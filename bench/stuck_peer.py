@@ -28,8 +28,7 @@ from pathlib import Path
 from pdqik.bench.errors import BenchError
 from pdqik.common.delay_link import DelayLink
 from pdqik.common.link_shape import Direction, LinkShape
-from pdqik.common.polling import wait_for
-from pdqik.common.processes import stop_child
+from pdqik.common.processes import stop_child, wait_while_running
 
 READY_LINE = "stuck-peer: ready"
 #: The error reply a Zenoh 1.10 session gives its own query whose timeout passed unanswered.
@@ -173,8 +172,7 @@ class StuckPeer:
         Raises:
             BenchError: the peer did not get its first reply within ``timeout_s``.
         """
-        wait_for(lambda: READY_LINE in self.log() or self.proc.poll() is not None, timeout_s, 0.01)
-        if READY_LINE not in self.log():
+        if not wait_while_running(self.proc, lambda: READY_LINE in self.log(), timeout_s, 0.01):
             raise BenchError(f"the stuck peer did not start: {self.log()[-2000:]}")
 
     def get_stuck(self, timeout_s: float = START_TIMEOUT_S) -> None:

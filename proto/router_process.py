@@ -9,7 +9,7 @@ import sys
 import time
 from pathlib import Path
 
-from pdqik.common.processes import die_with_parent, kill_child, stop_child
+from pdqik.common.processes import die_with_parent, kill_child, stop_child, wait_while_running
 from pdqik.proto.errors import ProtocolError
 from pdqik.proto.router import READY_LINE
 
@@ -64,17 +64,16 @@ class RouterProcess:
         Raises:
             RouterStartError: it exited or did not say it routes within ``timeout_s``.
         """
-        deadline = time.monotonic() + timeout_s
-        while not self.ready_ns:
-            if READY_LINE in self.log()[self._offset :]:
-                self.ready_ns = time.monotonic_ns()
-            elif self.proc.poll() is not None or time.monotonic() > deadline:
+        if not self.ready_ns:
+            ready = wait_while_running(
+                self.proc, lambda: READY_LINE in self.log()[self._offset :], timeout_s, _POLL_S
+            )
+            if not ready:
                 raise RouterStartError(
                     f"pdq-router on {self.endpoint} did not say {READY_LINE!r} within {timeout_s:g} s "
                     f"(exit code {self.proc.poll()}): {self.log()[-1500:]}"
                 )
-            else:
-                time.sleep(_POLL_S)
+            self.ready_ns = time.monotonic_ns()
         return self.ready_ns
 
     def kill(self) -> int:

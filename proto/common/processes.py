@@ -10,7 +10,11 @@ import signal
 import socket
 import subprocess
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import TypeVar, cast
+
+from pdqik.common.polling import wait_for
 
 #: Where the kernel takes the local port of a socket that connects (or binds port 0) from.
 EPHEMERAL_RANGE_FILE = Path("/proc/sys/net/ipv4/ip_local_port_range")
@@ -23,6 +27,9 @@ PORT_ATTEMPTS = 200
 #: How long a SIGKILLed child may take to be reaped, s: at once on a quiet machine, but a process
 #: with many threads on a loaded core took over 5 s (once, in a suite run pinned to one core).
 REAP_TIMEOUT_S = 30.0
+#: What wait_while_running's poll returns when the child has exited.
+_EXITED = object()
+T = TypeVar("T")
 _random = random.SystemRandom()  # forked children must not share one sequence of ports
 
 #: prctl(2)'s option that signals a child when the thread that started it ends (Linux).
@@ -79,6 +86,15 @@ def stop_child(proc: subprocess.Popen, timeout_s: float = 10.0, sig: int = signa
             proc.kill()
             proc.wait(timeout=REAP_TIMEOUT_S)
     return proc.returncode
+
+
+def wait_while_running(
+    proc: subprocess.Popen, probe: Callable[[], T], timeout_s: float, interval_s: float
+) -> T | None:
+    """``probe``'s first truthy value (a line in the child's log, say), polled with ``wait_for``
+    while the child runs; None when the child exited first or ``timeout_s`` passed."""
+    value = wait_for(lambda: probe() or (proc.poll() is not None and _EXITED), timeout_s, interval_s)
+    return None if value is _EXITED else cast("T", value)
 
 
 def kill_child(proc: subprocess.Popen) -> int:

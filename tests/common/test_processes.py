@@ -10,7 +10,7 @@ import sys
 import time
 
 from pdqik.common import processes
-from pdqik.common.processes import kill_child, stop_child
+from pdqik.common.processes import kill_child, stop_child, wait_while_running
 
 
 def _sleeper() -> subprocess.Popen:
@@ -29,6 +29,36 @@ def test_a_stopped_child_gets_sigterm_and_one_that_already_exited_is_only_reaped
     proc = _sleeper()
     assert stop_child(proc, 10.0) == -signal.SIGTERM
     assert stop_child(proc, 10.0) == -signal.SIGTERM
+
+
+def test_waiting_on_a_running_child_returns_what_the_probe_found_in_its_output(tmp_path):
+    log = tmp_path / "child.log"
+    with open(log, "wb") as out:
+        proc = subprocess.Popen(
+            [sys.executable, "-c", "print('ready 42', flush=True); import time; time.sleep(60)"], stdout=out
+        )
+    try:
+        found = wait_while_running(proc, lambda: "ready 42" in log.read_text(), 30.0, 0.01)
+    finally:
+        kill_child(proc)
+    assert found is True
+
+
+def test_waiting_on_a_child_that_exits_without_the_line_gives_up_at_its_exit_not_the_timeout(tmp_path):
+    proc = subprocess.Popen([sys.executable, "-c", "pass"])
+    begin = time.monotonic()
+    assert wait_while_running(proc, lambda: False, 60.0, 0.01) is None
+    assert time.monotonic() - begin < 50.0  # well before the timeout: it saw the exit
+    kill_child(proc)
+
+
+def test_waiting_on_a_child_that_runs_on_gives_up_after_the_timeout():
+    proc = _sleeper()
+    try:
+        assert wait_while_running(proc, lambda: None, 0.2, 0.01) is None
+        assert proc.poll() is None
+    finally:
+        kill_child(proc)
 
 
 def test_a_child_tied_to_its_parent_gets_sigterm_when_the_parent_is_killed(tmp_path):

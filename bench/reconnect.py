@@ -36,6 +36,7 @@ import zenoh
 from pdqik.bench.figures import write_figures
 from pdqik.bench.served import ServedRobot
 from pdqik.bench.stream_process import StreamProcess
+from pdqik.common.polling import wait_for
 from pdqik.common.processes import free_loopback_port
 from pdqik.proto.codec import decode_solution
 from pdqik.proto.errors import ProtocolError
@@ -149,10 +150,7 @@ class AnswerWatch:
     def wait_fresh(self, kill_ns: int, timeout_s: float = FRESH_TIMEOUT_S) -> int:
         """Waits (bounded) for the first answer to a target sent after ``kill_ns``; its arrival
         (0: none came within timeout_s)."""
-        deadline = time.monotonic() + timeout_s
-        while not (fresh := first_fresh(self.arrivals(), kill_ns)) and time.monotonic() < deadline:
-            time.sleep(0.005)
-        return fresh
+        return wait_for(lambda: first_fresh(self.arrivals(), kill_ns), timeout_s, 0.005) or 0
 
     def close(self) -> None:
         """Closes the session."""
